@@ -1,0 +1,6 @@
+//! link_distance_monitor: exact minimum distances between convex bodies (robot link hulls and
+//! obstacles) with QLDPA, the quasilocal descent-projection algorithm.
+//!
+//! The [`geometry`] module is the pure core: no I/O, no async, no ROS types.
+
+pub mod geometry;
