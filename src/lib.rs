@@ -4,3 +4,4 @@
 //! The [`geometry`] module is the pure core: no I/O, no async, no ROS types.
 
 pub mod geometry;
+pub mod query_command;

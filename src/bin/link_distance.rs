@@ -1,1 +1,86 @@
-fn main() {}
+//! `link_distance`: command-line front end of link_distance_monitor.
+
+use std::fs::File;
+use std::io::{self, BufReader};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use link_distance_monitor::geometry::QueryParams;
+use link_distance_monitor::query_command::{run_query, QueryOptions};
+
+#[derive(Parser)]
+#[command(name = "link_distance", version, about = "Exact distances between convex bodies (QLDPA)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Answer distance cases given as JSON Lines (one case a line) from a file or stdin.
+    Query {
+        /// Input file; `-` or absent reads stdin.
+        input: Option<PathBuf>,
+        /// Time each case N times (cold queries, no warm start carried over) and report the median.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+        repeat: u32,
+        /// Convergence threshold EPS of the swap-algorithm steps (absolute length).
+        #[arg(long, default_value_t = QueryParams::default().eps)]
+        eps: f64,
+        /// Relaxation parameter t of the swap step (0 <= t < 1).
+        #[arg(long, default_value_t = 0.0)]
+        t: f64,
+        /// Attach an optimality certificate (separating-plane check) to every answer.
+        #[arg(long)]
+        certify: bool,
+        /// Scan all of N(A) and N(B) in the descent, as the paper does, instead of only the faces
+        /// containing the witness points.
+        #[arg(long)]
+        no_prune: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Query { input, repeat, eps, t, certify, no_prune } => {
+            if !(eps > 0.0 && eps.is_finite()) {
+                eprintln!("error: --eps must be a positive number, got {eps}");
+                return ExitCode::from(2);
+            }
+            if !(0.0..1.0).contains(&t) {
+                eprintln!("error: --t must be in [0, 1), got {t}");
+                return ExitCode::from(2);
+            }
+            let params = QueryParams { eps, t, prune_neighbors: !no_prune, ..QueryParams::default() };
+            let opts = QueryOptions { params, repeat, certify };
+            let stdout = io::stdout().lock();
+            let result = match input.as_deref() {
+                None => run_query(io::stdin().lock(), stdout, &opts),
+                Some(p) if p.as_os_str() == "-" => run_query(io::stdin().lock(), stdout, &opts),
+                Some(p) => match File::open(p) {
+                    Ok(f) => run_query(BufReader::new(f), stdout, &opts),
+                    Err(e) => {
+                        eprintln!("error: cannot open {}: {e}", p.display());
+                        return ExitCode::from(2);
+                    }
+                },
+            };
+            match result {
+                Ok((ok, 0)) => {
+                    eprintln!("{ok} cases answered");
+                    ExitCode::SUCCESS
+                }
+                Ok((ok, failed)) => {
+                    eprintln!("{ok} cases answered, {failed} failed (see the \"error\" lines)");
+                    ExitCode::from(1)
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(2)
+                }
+            }
+        }
+    }
+}

@@ -92,6 +92,14 @@ pub struct ConvexPolyhedron {
     /// CSR: face `f` has vertices `face_vertices[face_start[f]..face_start[f + 1]]`.
     face_start: Vec<u32>,
     face_vertices: Vec<VertexId>,
+    /// Aligned with `face_vertices`: a contiguous copy of the vertex coordinates of each face, so
+    /// polygon routines get a slice without gathering.
+    face_points: Vec<Point3<f64>>,
+    /// Polar-dual point of each face of a solid, `n_F / (h_F - n_F · c)` with `c` the centroid:
+    /// `(x - c) · dual_F` is largest on the face through which the ray from `c` to `x` leaves the
+    /// body, and it exceeds 1 exactly when `x` is outside. Maximising this linear function over the
+    /// dual polytope's vertices by hill climbing on face adjacency is exact. Zero for non-solids.
+    face_dual: Vec<Vector3<f64>>,
     /// Aligned with `face_vertices`: the face across the edge from vertex `i` to vertex `i + 1`
     /// of the face (the other face of that edge). For point and segment bodies: the face itself.
     face_edge_opposite: Vec<FaceId>,
@@ -311,11 +319,26 @@ impl ConvexPolyhedron {
             neighbor_start.push(neighbors.len() as u32);
         }
 
+        let face_points: Vec<Point3<f64>> = face_vertices.iter().map(|&v| vertices[v as usize]).collect();
+        let face_dual: Vec<Vector3<f64>> = planes
+            .iter()
+            .map(|pl| {
+                let depth = pl.offset - pl.normal.dot(&centroid.coords);
+                if kind == BodyKind::Solid && depth > 0.0 {
+                    pl.normal / depth
+                } else {
+                    Vector3::zeros()
+                }
+            })
+            .collect();
+
         Ok(ConvexPolyhedron {
             kind,
             vertices,
             face_start,
             face_vertices,
+            face_points,
+            face_dual,
             face_edge_opposite,
             planes,
             neighbor_start,
@@ -362,6 +385,13 @@ impl ConvexPolyhedron {
         let s = self.face_start[f as usize] as usize;
         let e = self.face_start[f as usize + 1] as usize;
         &self.face_vertices[s..e]
+    }
+    /// Coordinates of the vertices of face `f` (same order as [`Self::face`]).
+    #[inline]
+    pub fn face_points(&self, f: FaceId) -> &[Point3<f64>] {
+        let s = self.face_start[f as usize] as usize;
+        let e = self.face_start[f as usize + 1] as usize;
+        &self.face_points[s..e]
     }
     /// For each edge `i -> i+1` of face `f`, the face on the other side of that edge.
     #[inline]
@@ -444,6 +474,32 @@ impl ConvexPolyhedron {
             steps += 1;
             if !improved || steps >= limit {
                 return (best, steps);
+            }
+        }
+    }
+
+    /// The face through which the ray from the centroid towards `x` leaves a solid body, found by
+    /// hill climbing on the polar-dual vertices from face `start`, with its ray parameter
+    /// `(x - c) · dual_F` (> 1 iff `x` is outside) and the number of steps. Bounded by the face count.
+    pub fn ray_face_from(&self, x: &Point3<f64>, start: FaceId) -> (FaceId, f64, usize) {
+        let rel = x - self.centroid;
+        let mut best = start;
+        let mut best_val = rel.dot(&self.face_dual[best as usize]);
+        let mut steps = 0usize;
+        let limit = self.planes.len() + 1;
+        loop {
+            let mut improved = false;
+            for &g in self.face_edge_opposites(best) {
+                let val = rel.dot(&self.face_dual[g as usize]);
+                if val > best_val {
+                    best_val = val;
+                    best = g;
+                    improved = true;
+                }
+            }
+            steps += 1;
+            if !improved || steps >= limit {
+                return (best, best_val, steps);
             }
         }
     }

@@ -1,0 +1,102 @@
+//! Optimality certificate of a distance result, checked independently of how it was computed.
+//!
+//! For a separated result with witness points `a`, `b` and `u = (b - a) / |b - a|`:
+//! `|a - b|` is an upper bound on the distance (both points must lie on their bodies), and the
+//! slab between the planes `u · x = max_A u · x` and `u · x = min_B u · x` gives a lower bound
+//! `min_B u · x - max_A u · x` (support queries). The result is certified when the two bounds agree
+//! to rounding. For distance-0 results the certificate is a common point (checked to lie in both)
+//! and, for touching, the separating plane through it.
+
+use nalgebra::{Isometry3, Point3};
+use serde::Serialize;
+
+use super::pair::PairFrame;
+use super::polyhedron::{BodyKind, ConvexPolyhedron};
+use super::projection::contains_point;
+use super::result::{ContactStatus, DistanceResult, QueryStats};
+use super::contact::{frame_support_a, frame_support_b};
+
+/// Multiple of the pair's rounding tolerance allowed between the bounds.
+pub const CERTIFICATE_SLACK: f64 = 64.0;
+
+/// Outcome of [`certify`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Certificate {
+    /// Every check passed.
+    pub holds: bool,
+    /// Proven upper bound on the distance (`|a - b|`, or 0 for a common point).
+    pub upper: f64,
+    /// Proven lower bound on the distance from the separating slab (0 when none applies).
+    pub lower: f64,
+    /// What failed, if anything.
+    pub failure: Option<String>,
+}
+
+/// Checks `result` for bodies `a` at `pose_a` and `b` at `pose_b`.
+pub fn certify(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPolyhedron, pose_b: &Isometry3<f64>, result: &DistanceResult) -> Certificate {
+    let frame = PairFrame::new(a, pose_a, b, pose_b);
+    let tol = CERTIFICATE_SLACK * frame.tol;
+    let mut stats = QueryStats::default();
+    let inv = pose_a.inverse();
+    let pa = inv * result.point_a;
+    let pb = inv * result.point_b;
+    let fail = |upper: f64, lower: f64, why: String| Certificate { holds: false, upper, lower, failure: Some(why) };
+
+    if !(result.distance.is_finite() && result.distance >= 0.0) {
+        return fail(f64::NAN, f64::NAN, format!("distance {} is not a finite non-negative number", result.distance));
+    }
+    if !on_body(a, &pa, tol) {
+        return fail(f64::NAN, f64::NAN, "witness point A does not lie on body A".into());
+    }
+    if !on_body(b, &frame.to_b(&pb), tol) {
+        return fail(f64::NAN, f64::NAN, "witness point B does not lie on body B".into());
+    }
+    let upper = (pb - pa).norm();
+    if (upper - result.distance).abs() > tol {
+        return fail(upper, 0.0, format!("distance {} differs from |a - b| = {}", result.distance, upper));
+    }
+    match result.status {
+        ContactStatus::Overlapping | ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => {
+            if upper > tol {
+                return fail(upper, 0.0, "a distance-0 status with distinct witness points".into());
+            }
+            if result.status == ContactStatus::ContainedBInA {
+                if let Some(v) = b.vertices().iter().find(|v| !contains_point(a, &frame.to_a(v), 0, tol).0) {
+                    return fail(0.0, 0.0, format!("status says B inside A, but B's vertex {:?} is outside A", v));
+                }
+            }
+            if result.status == ContactStatus::ContainedAInB {
+                if let Some(v) = a.vertices().iter().find(|v| !contains_point(b, &frame.to_b(v), 0, tol).0) {
+                    return fail(0.0, 0.0, format!("status says A inside B, but A's vertex {:?} is outside B", v));
+                }
+            }
+            Certificate { holds: true, upper: 0.0, lower: 0.0, failure: None }
+        }
+        ContactStatus::Separated | ContactStatus::Touching => {
+            let u = inv.rotation * result.normal;
+            if (u.norm() - 1.0).abs() > 1e-9 {
+                return fail(upper, 0.0, format!("normal {:?} is not a unit vector", result.normal));
+            }
+            if result.status == ContactStatus::Separated {
+                let d = (pb - pa) / upper.max(f64::MIN_POSITIVE);
+                if upper <= 0.0 || (d - u).norm() > 1e-6 {
+                    return fail(upper, 0.0, "normal does not point from A's witness to B's".into());
+                }
+            }
+            let lower = frame_support_b(&frame, &(-u), &mut stats) * -1.0 - frame_support_a(&frame, &u, &mut stats);
+            if upper - lower > tol {
+                return fail(upper, lower, format!("not optimal: |a - b| = {upper:e} but the slab along the normal only proves {lower:e}"));
+            }
+            Certificate { holds: true, upper, lower, failure: None }
+        }
+    }
+}
+
+/// Whether `p` (local frame) lies on or in `body` within `tol`.
+fn on_body(body: &ConvexPolyhedron, p: &Point3<f64>, tol: f64) -> bool {
+    match body.kind() {
+        BodyKind::Solid => body.max_face_height(p) <= tol,
+        _ => contains_point(body, p, 0, tol).0,
+    }
+}
+

@@ -1,0 +1,209 @@
+//! `PairFrame`: two bodies and their relative pose, with every computation done in A's local frame.
+//!
+//! Working in A's frame means a query only ever transforms the few B features it touches (a face's
+//! vertices, a projected point), never a whole body: that is what keeps QLDPA sublinear in the
+//! vertex count. Witness points go back to the world frame once, at the end.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+
+use super::polygon::{closest_point_on_polygon, polygon_distance, PolygonDistance};
+use super::polyhedron::{ConvexPolyhedron, FaceId, Feature, Plane, ROUNDING_FACTOR};
+use super::result::QueryStats;
+
+/// Faces of up to this many vertices are transformed into a stack buffer; larger ones use a heap
+/// buffer kept in the frame (allocated at most once per frame).
+const SMALL_FACE: usize = 32;
+
+/// Ratio between the tolerance used to classify where a witness point lies (vertex, edge, face
+/// interior) and the rounding tolerance. Classifying generously only costs a few extra polygon
+/// distances (a face is scanned that need not be), while classifying too tightly could skip a
+/// face that matters; so the margin is wide.
+const FEATURE_TOLERANCE_FACTOR: f64 = 1024.0;
+
+/// Two bodies placed in the world, seen from A's local frame.
+pub struct PairFrame<'a> {
+    pub a: &'a ConvexPolyhedron,
+    pub b: &'a ConvexPolyhedron,
+    /// A's local frame to world.
+    pub pose_a: Isometry3<f64>,
+    /// B's local frame to A's local frame.
+    pub b_to_a: Isometry3<f64>,
+    /// A's local frame to B's local frame.
+    pub a_to_b: Isometry3<f64>,
+    /// Rounding tolerance of the pair (absolute, A frame): coordinates of both bodies in A's frame
+    /// are at most `a.magnitude() + b.magnitude() + |t_ab|`.
+    pub tol: f64,
+    /// Tolerance for feature classification of witness points.
+    pub feature_tol: f64,
+    small: [Point3<f64>; SMALL_FACE],
+    large: Vec<Point3<f64>>,
+}
+
+impl<'a> PairFrame<'a> {
+    pub fn new(a: &'a ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &'a ConvexPolyhedron, pose_b: &Isometry3<f64>) -> Self {
+        let b_to_a = pose_a.inv_mul(pose_b);
+        let a_to_b = b_to_a.inverse();
+        let magnitude = a.magnitude().max(a.size()) + b.magnitude().max(b.size()) + b_to_a.translation.vector.norm();
+        let tol = ROUNDING_FACTOR * magnitude.max(f64::MIN_POSITIVE);
+        PairFrame {
+            a,
+            b,
+            pose_a: *pose_a,
+            b_to_a,
+            a_to_b,
+            tol,
+            feature_tol: FEATURE_TOLERANCE_FACTOR * tol,
+            small: [Point3::origin(); SMALL_FACE],
+            large: Vec::new(),
+        }
+    }
+
+    /// Plane of B's face `g`, expressed in A's frame.
+    #[inline]
+    pub fn plane_b_in_a(&self, g: FaceId) -> Plane {
+        let pl = self.b.plane(g);
+        let normal = self.b_to_a.rotation * pl.normal;
+        Plane { normal, offset: pl.offset + normal.dot(&self.b_to_a.translation.vector) }
+    }
+
+    /// Exact distance between face `f` of A and face `g` of B, in A's frame.
+    pub fn face_distance(&mut self, f: FaceId, g: FaceId, stats: &mut QueryStats) -> PolygonDistance {
+        stats.polygon_distances += 1;
+        let plane_b = self.plane_b_in_a(g);
+        let pts_b = self.b.face_points(g);
+        let n = pts_b.len();
+        let iso = self.b_to_a;
+        let buf: &mut [Point3<f64>] = if n <= SMALL_FACE {
+            &mut self.small[..n]
+        } else {
+            self.large.clear();
+            self.large.resize(n, Point3::origin());
+            &mut self.large[..]
+        };
+        for (dst, src) in buf.iter_mut().zip(pts_b) {
+            *dst = iso * src;
+        }
+        polygon_distance(self.a.face_points(f), self.a.plane(f), buf, &plane_b)
+    }
+
+    /// Reciprocal visibility of faces `f` (of A) and `g` (of B) given their nearest pair `pd`:
+    /// `n_A · (b - a) >= 0` and `n_B · (a - b) >= 0`, to rounding. Faces of point and segment
+    /// bodies have a zero normal and count as visible from everywhere.
+    #[inline]
+    pub fn reciprocally_visible(&self, f: FaceId, g: FaceId, pd: &PolygonDistance) -> bool {
+        let d = pd.point_b - pd.point_a;
+        let na = self.a.plane(f).normal;
+        let nb = self.b_to_a.rotation * self.b.plane(g).normal;
+        na.dot(&d) >= -self.tol && nb.dot(&d) <= self.tol
+    }
+
+    /// Transforms a point of A's frame into B's frame.
+    #[inline]
+    pub fn to_b(&self, p: &Point3<f64>) -> Point3<f64> {
+        self.a_to_b * p
+    }
+
+    /// Transforms a point of B's frame into A's frame.
+    #[inline]
+    pub fn to_a(&self, p: &Point3<f64>) -> Point3<f64> {
+        self.b_to_a * p
+    }
+}
+
+/// The lowest-dimensional feature of face `f` of `body` (local frame) within `tol` of `p`:
+/// a vertex, an edge, or the face itself.
+pub fn classify_on_face(body: &ConvexPolyhedron, f: FaceId, p: &Point3<f64>, tol: f64) -> Feature {
+    let ids = body.face(f);
+    let pts = body.face_points(f);
+    let tol_sq = tol * tol;
+    for (i, q) in pts.iter().enumerate() {
+        if (p - q).norm_squared() <= tol_sq {
+            return Feature::Vertex(ids[i]);
+        }
+    }
+    if pts.len() >= 2 {
+        let m = if pts.len() == 2 { 1 } else { pts.len() };
+        for i in 0..m {
+            let j = (i + 1) % pts.len();
+            if point_segment_dist_sq(p, &pts[i], &pts[j]) <= tol_sq {
+                let (u, v) = (ids[i], ids[j]);
+                return Feature::Edge(u.min(v), u.max(v));
+            }
+        }
+    }
+    Feature::Face(f)
+}
+
+/// Faces of `body` that contain `feature` (a feature of face `f`), `f` included: all faces at a
+/// vertex, the two faces of an edge, or the face alone. No allocation.
+pub fn faces_of_feature_iter<'b>(body: &'b ConvexPolyhedron, f: FaceId, feature: Feature) -> FeatureFaces<'b> {
+    match feature {
+        Feature::Vertex(v) => FeatureFaces::Slice(body.vertex_faces(v).iter()),
+        Feature::Edge(u, v) => {
+            // The face across the edge from f; for non-solids the opposite table points to the
+            // other copy (polygon) or to f itself (segment).
+            let ids = body.face(f);
+            let opp = body.face_edge_opposites(f);
+            let mut other = f;
+            for i in 0..ids.len() {
+                let j = (i + 1) % ids.len();
+                if (ids[i] == u && ids[j] == v) || (ids[i] == v && ids[j] == u) {
+                    other = opp[i];
+                    break;
+                }
+            }
+            FeatureFaces::Two([f, other], 0)
+        }
+        Feature::Face(g) => FeatureFaces::Two([g, g], 1),
+    }
+}
+
+/// Iterator over the faces containing a feature.
+pub enum FeatureFaces<'b> {
+    Slice(std::slice::Iter<'b, FaceId>),
+    Two([FaceId; 2], usize),
+}
+
+impl Iterator for FeatureFaces<'_> {
+    type Item = FaceId;
+    #[inline]
+    fn next(&mut self) -> Option<FaceId> {
+        match self {
+            FeatureFaces::Slice(it) => it.next().copied(),
+            FeatureFaces::Two(ids, i) => {
+                if *i < 2 {
+                    let r = ids[*i];
+                    *i += 1;
+                    Some(r)
+                } else {
+                    None
+                }
+            }
+        }
+    }
+}
+
+#[inline]
+pub fn point_segment_dist_sq(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
+    let ab = b - a;
+    let len_sq = ab.norm_squared();
+    let t = if len_sq > 0.0 { ((p - a).dot(&ab) / len_sq).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (a + ab * t)).norm_squared()
+}
+
+/// Nearest point of face `f` of `body` to `p` (local frame) and the squared distance.
+#[inline]
+pub fn closest_on_face(body: &ConvexPolyhedron, f: FaceId, p: &Point3<f64>) -> (Point3<f64>, f64) {
+    closest_point_on_polygon(p, body.face_points(f), body.plane(f))
+}
+
+/// Unit vector or zero.
+#[inline]
+pub fn normalize_or_zero(v: &Vector3<f64>) -> Vector3<f64> {
+    let n = v.norm();
+    if n > 0.0 && n.is_finite() {
+        v / n
+    } else {
+        Vector3::zeros()
+    }
+}

@@ -1,0 +1,374 @@
+//! QLDPA, the quasilocal descent-projection algorithm (Llanas, Fernández de Sevilla, Feliú).
+//!
+//! Steps (see `docs/qldpa.md` for the reconstruction and the proofs we rely on):
+//! - **I, start**: the paper's strategy of Section 4.1 (centroids instead of bounding-box centres,
+//!   which the paper allows and which always lie inside), or a warm-start face pair.
+//! - **II/III, descent** from a reciprocally visible (RV) pair `(A, B)` with nearest pair `(a, b)`:
+//!   scan neighbour faces of `B` against `A` and of `A` against `B`. By Lemma 4 of the paper only
+//!   faces that contain `b` (resp. `a`) can improve, so with pruning on we scan just those: none when
+//!   the witness point is inside its face. The best improving RV pair is a visible descent.
+//! - **IV, decision**: no improving neighbour and `(A, B)` RV: Theorem 1 (the sufficient condition
+//!   of global minimum) says `(A, B)` is a nearest face pair. Improving pairs that are all non-RV
+//!   make `(A, B)` a WVD pair: move to the best of them and project (V).
+//! - **V, projection** (one swap-algorithm step): `bp = π_B(a)`, `ap = π_A(bp)`; an RV pair among the
+//!   faces containing `ap` and `bp` returns to II; `|a - ap| < EPS` ends with the swap criterion;
+//!   otherwise `a <- t a + (1 - t) ap` and repeat.
+//! Every loop is bounded; the result names the exit that ended it.
+//!
+//! Formula (3) (distance = least face-pair distance) fails when one body contains the other; a
+//! positive face-pair minimum is therefore followed by a containment test, and every common point
+//! found on the way is classified exactly (see [`super::contact`]).
+
+use nalgebra::{Isometry3, Point3, Vector3};
+
+use super::contact::classify_common_point;
+use super::pair::{classify_on_face, faces_of_feature_iter, normalize_or_zero, PairFrame};
+use super::polygon::PolygonDistance;
+use super::polyhedron::{ConvexPolyhedron, FaceId, Feature};
+use super::projection::{contains_point, project_point, Projection};
+use super::result::{ContactStatus, DistanceResult, Exit, QueryParams, QueryStats, WarmStart};
+
+/// Exact distance between `a` placed at `pose_a` and `b` placed at `pose_b` (local to world) by
+/// QLDPA. `warm` starts the descent from a previous result's faces.
+pub fn qldpa_distance(
+    a: &ConvexPolyhedron,
+    pose_a: &Isometry3<f64>,
+    b: &ConvexPolyhedron,
+    pose_b: &Isometry3<f64>,
+    params: &QueryParams,
+    warm: Option<WarmStart>,
+) -> DistanceResult {
+    let mut q = Qldpa { frame: PairFrame::new(a, pose_a, b, pose_b), params, stats: QueryStats::default() };
+    q.run(warm)
+}
+
+/// A face pair with its nearest pair of points (A frame).
+#[derive(Clone, Copy, Debug)]
+struct FacePair {
+    fa: FaceId,
+    fb: FaceId,
+    pd: PolygonDistance,
+}
+
+enum Next {
+    Descend(FacePair),
+    Project(FacePair),
+    Done(DistanceResult),
+}
+
+struct Qldpa<'a, 'p> {
+    frame: PairFrame<'a>,
+    params: &'p QueryParams,
+    stats: QueryStats,
+}
+
+impl Qldpa<'_, '_> {
+    fn run(&mut self, warm: Option<WarmStart>) -> DistanceResult {
+        let mut next = match warm.filter(|w| (w.face_a as usize) < self.frame.a.num_faces() && (w.face_b as usize) < self.frame.b.num_faces()) {
+            Some(w) => self.enter(w.face_a, w.face_b),
+            None => self.start(),
+        };
+        let mut descents = 0u32;
+        loop {
+            next = match next {
+                Next::Done(r) => return r,
+                Next::Descend(pair) => {
+                    descents += 1;
+                    if descents > self.params.max_descent_steps {
+                        return self.finish_separated(&pair, Exit::IterationLimit);
+                    }
+                    self.descend(pair)
+                }
+                Next::Project(pair) => self.project(pair),
+            }
+        }
+    }
+
+    /// Step I with the paper's start strategy (Section 4.1).
+    fn start(&mut self) -> Next {
+        let (a, b) = (self.frame.a, self.frame.b);
+        let cp = *a.centroid();
+        let cq = self.frame.to_a(b.centroid());
+        let s = cq - cp;
+        if s == Vector3::zeros() {
+            // The centroids are common points (each lies in its body).
+            return Next::Done(self.common_point(&cp, 0, 0, false, Exit::CommonPoint));
+        }
+        // v0: vertex of B minimising v · s (hill climbing in B's frame).
+        let s_b = self.frame.a_to_b.rotation * s;
+        let (v0, steps) = b.support_vertex_from(&(-s_b), 0);
+        self.stats.walk_steps += steps as u32;
+        let v0_a = self.frame.to_a(b.vertex(v0));
+        let proj = self.project_a(&v0_a, 0);
+        if proj.inside {
+            let on_boundary = a.plane(proj.face).height(&v0_a) >= -self.frame.tol;
+            let fb = b.vertex_faces(v0)[0];
+            return Next::Done(self.common_point(&v0_a, proj.face, fb, on_boundary, Exit::CommonPoint));
+        }
+        let r = proj.point - v0_a;
+        // A0: a face containing p with r · n <= 0, i.e. facing v0 (the most facing one).
+        let mut fa = proj.face;
+        let mut best = f64::NEG_INFINITY;
+        for f in faces_of_feature_iter(a, proj.face, proj.feature) {
+            let facing = -r.dot(&a.plane(f).normal);
+            if facing > best {
+                best = facing;
+                fa = f;
+            }
+        }
+        // B0: a face containing v0, preferably with r · n_B >= 0 (the most facing one).
+        let r_b = self.frame.a_to_b.rotation * r;
+        let mut fb = b.vertex_faces(v0)[0];
+        let mut best = f64::NEG_INFINITY;
+        for &g in b.vertex_faces(v0) {
+            let facing = r_b.dot(&b.plane(g).normal);
+            if facing > best {
+                best = facing;
+                fb = g;
+            }
+        }
+        self.enter(fa, fb)
+    }
+
+    /// Evaluates a face pair and decides where to go: contact, descent (RV) or projection (non-RV).
+    fn enter(&mut self, fa: FaceId, fb: FaceId) -> Next {
+        let pd = self.frame.face_distance(fa, fb, &mut self.stats);
+        let pair = FacePair { fa, fb, pd };
+        if pd.intersecting {
+            return Next::Done(self.common_point(&pd.point_a, fa, fb, true, Exit::CommonPoint));
+        }
+        if self.frame.reciprocally_visible(fa, fb, &pd) {
+            Next::Descend(pair)
+        } else {
+            Next::Project(pair)
+        }
+    }
+
+    /// Steps II–IV from an RV pair.
+    fn descend(&mut self, cur: FacePair) -> Next {
+        let (a, b) = (self.frame.a, self.frame.b);
+        let d_cur = cur.pd.dist_sq;
+        let mut best_rv: Option<FacePair> = None;
+        let mut best_non_rv: Option<FacePair> = None;
+
+        // II: neighbours of B (containing b) against A.
+        let b_local = self.frame.to_b(&cur.pd.point_b);
+        let feat_b = if self.params.prune_neighbors { classify_on_face(b, cur.fb, &b_local, self.frame.feature_tol) } else { Feature::Face(cur.fb) };
+        let cands_b: CandidateFaces = if self.params.prune_neighbors {
+            CandidateFaces::Feature(faces_of_feature_iter(b, cur.fb, feat_b))
+        } else {
+            CandidateFaces::All(b.face_neighbors(cur.fb).iter())
+        };
+        for g in cands_b {
+            if g == cur.fb {
+                continue;
+            }
+            let pd = self.frame.face_distance(cur.fa, g, &mut self.stats);
+            let cand = FacePair { fa: cur.fa, fb: g, pd };
+            if pd.intersecting {
+                return Next::Done(self.common_point(&pd.point_a, cur.fa, g, true, Exit::CommonPoint));
+            }
+            self.consider(cand, d_cur, &mut best_rv, &mut best_non_rv);
+        }
+        // III: neighbours of A (containing a) against B.
+        let feat_a = if self.params.prune_neighbors { classify_on_face(a, cur.fa, &cur.pd.point_a, self.frame.feature_tol) } else { Feature::Face(cur.fa) };
+        let cands_a: CandidateFaces = if self.params.prune_neighbors {
+            CandidateFaces::Feature(faces_of_feature_iter(a, cur.fa, feat_a))
+        } else {
+            CandidateFaces::All(a.face_neighbors(cur.fa).iter())
+        };
+        for f in cands_a {
+            if f == cur.fa {
+                continue;
+            }
+            let pd = self.frame.face_distance(f, cur.fb, &mut self.stats);
+            let cand = FacePair { fa: f, fb: cur.fb, pd };
+            if pd.intersecting {
+                return Next::Done(self.common_point(&pd.point_a, f, cur.fb, true, Exit::CommonPoint));
+            }
+            self.consider(cand, d_cur, &mut best_rv, &mut best_non_rv);
+        }
+
+        // IV.
+        if let Some(p) = best_rv {
+            self.stats.descent_steps += 1;
+            return Next::Descend(p);
+        }
+        if let Some(p) = best_non_rv {
+            // (A, B) is a WVD pair: invisible descent, then projection.
+            self.stats.descent_steps += 1;
+            return Next::Project(p);
+        }
+        Next::Done(self.finish_separated(&cur, Exit::GlobalMinimum))
+    }
+
+    /// Keeps `cand` if it improves on the current distance by more than rounding. Moves that gain
+    /// less than the pair tolerance are noise: taking them could cycle between a WVD pair and the
+    /// RV pair its projection leads back to, and refusing them costs at most that tolerance.
+    fn consider(&self, cand: FacePair, d_cur_sq: f64, best_rv: &mut Option<FacePair>, best_non_rv: &mut Option<FacePair>) {
+        let d_cur = d_cur_sq.sqrt();
+        if d_cur <= self.frame.tol || cand.pd.dist_sq.sqrt() >= d_cur - self.frame.tol {
+            return;
+        }
+        let slot = if self.frame.reciprocally_visible(cand.fa, cand.fb, &cand.pd) { best_rv } else { best_non_rv };
+        if slot.map_or(true, |s| cand.pd.dist_sq < s.pd.dist_sq) {
+            *slot = Some(cand);
+        }
+    }
+
+    /// Step V: swap-algorithm steps from the point `a` of `pair` until an RV face pair appears.
+    fn project(&mut self, pair: FacePair) -> Next {
+        let (a_body, b_body) = (self.frame.a, self.frame.b);
+        let mut x = pair.pd.point_a;
+        let mut start_a = pair.fa;
+        let mut start_b = pair.fb;
+        let mut best = pair;
+        for _ in 0..self.params.max_swap_iterations {
+            self.stats.swap_iterations += 1;
+            let bp = self.project_b(&x, start_b);
+            if bp.inside {
+                // x, a point of A's boundary (exactly so when t = 0), lies in B.
+                return Next::Done(self.common_point(&x, start_a, bp.face, true, Exit::CommonPoint));
+            }
+            let bp_a = self.frame.to_a(&bp.point);
+            let ap = self.project_a(&bp_a, start_a);
+            if ap.inside {
+                // bp, a point of B's boundary, lies in A.
+                return Next::Done(self.common_point(&bp_a, ap.face, bp.face, true, Exit::CommonPoint));
+            }
+            start_a = ap.face;
+            start_b = bp.face;
+            // Look for an RV pair among FP(ap) × FQ(bp).
+            let mut rv: Option<FacePair> = None;
+            for f in faces_of_feature_iter(a_body, ap.face, ap.feature) {
+                for g in faces_of_feature_iter(b_body, bp.face, bp.feature) {
+                    let pd = self.frame.face_distance(f, g, &mut self.stats);
+                    if pd.intersecting {
+                        return Next::Done(self.common_point(&pd.point_a, f, g, true, Exit::CommonPoint));
+                    }
+                    let cand = FacePair { fa: f, fb: g, pd };
+                    if pd.dist_sq < best.pd.dist_sq {
+                        best = cand;
+                    }
+                    if self.frame.reciprocally_visible(f, g, &pd) && rv.map_or(true, |r| pd.dist_sq < r.pd.dist_sq) {
+                        rv = Some(cand);
+                    }
+                }
+            }
+            if let Some(p) = rv {
+                return Next::Descend(p);
+            }
+            let step = (x - ap.point).norm();
+            if step < self.params.eps {
+                return Next::Done(self.finish_separated(&best, Exit::SwapConverged));
+            }
+            let t = self.params.t;
+            x = Point3::from(x.coords * t + ap.point.coords * (1.0 - t));
+        }
+        Next::Done(self.finish_separated(&best, Exit::IterationLimit))
+    }
+
+    fn project_a(&mut self, x_a: &Point3<f64>, start: FaceId) -> Projection {
+        self.stats.projections += 1;
+        let p = project_point(self.frame.a, x_a, start, self.frame.tol, self.frame.feature_tol);
+        self.stats.walk_steps += p.steps;
+        p
+    }
+
+    /// Projects a point of A's frame onto B; the result is in B's frame.
+    fn project_b(&mut self, x_a: &Point3<f64>, start: FaceId) -> Projection {
+        self.stats.projections += 1;
+        let x_b = self.frame.to_b(x_a);
+        let p = project_point(self.frame.b, &x_b, start, self.frame.tol, self.frame.feature_tol);
+        self.stats.walk_steps += p.steps;
+        p
+    }
+
+    /// Result for a common point `p` (A frame).
+    fn common_point(&mut self, p: &Point3<f64>, fa: FaceId, fb: FaceId, on_boundary: bool, exit: Exit) -> DistanceResult {
+        let verdict = classify_common_point(&self.frame, p, fa, fb, on_boundary, &mut self.stats);
+        let exit = if matches!(verdict.status, ContactStatus::ContainedAInB | ContactStatus::ContainedBInA) { Exit::Containment } else { exit };
+        let point = self.frame.pose_a * verdict.point;
+        let normal = self.frame.pose_a.rotation * verdict.normal;
+        let fa = fa.min(self.frame.a.num_faces() as u32 - 1);
+        let fb = fb.min(self.frame.b.num_faces() as u32 - 1);
+        DistanceResult {
+            distance: 0.0,
+            point_a: point,
+            point_b: point,
+            normal,
+            status: verdict.status,
+            exit,
+            face_a: fa,
+            face_b: fb,
+            feature_a: Feature::Face(fa),
+            feature_b: Feature::Face(fb),
+            stats: self.stats,
+        }
+    }
+
+    /// Result for a face pair at positive distance: containment test, then the separated (or, at
+    /// rounding-level distance, touching) result.
+    fn finish_separated(&mut self, pair: &FacePair, exit: Exit) -> DistanceResult {
+        let (a, b) = (self.frame.a, self.frame.b);
+        let pd = &pair.pd;
+        let distance = pd.dist_sq.sqrt();
+        let touching = distance <= 4.0 * self.frame.tol;
+        let mut normal_a = normalize_or_zero(&(pd.point_b - pd.point_a));
+        let mut status = ContactStatus::Separated;
+        if touching {
+            let verdict = classify_common_point(&self.frame, &pd.point_a, pair.fa, pair.fb, true, &mut self.stats);
+            match verdict.status {
+                ContactStatus::Touching => {
+                    status = ContactStatus::Touching;
+                    normal_a = verdict.normal;
+                }
+                _ => return self.common_point(&pd.point_a, pair.fa, pair.fb, true, exit),
+            }
+        }
+        // Containment: with boundaries apart, one body is inside the other iff any of its points is.
+        let (b_in_a, _, s1) = contains_point(a, &self.frame.to_a(b.vertex(0)), pair.fa, self.frame.tol);
+        self.stats.walk_steps += s1;
+        if b_in_a && a.kind() == super::polyhedron::BodyKind::Solid && status == ContactStatus::Separated {
+            let p = self.frame.to_a(b.vertex(0));
+            return self.common_point(&p, pair.fa, pair.fb, false, Exit::Containment);
+        }
+        let (a_in_b, _, s2) = contains_point(b, &self.frame.to_b(a.vertex(0)), pair.fb, self.frame.tol);
+        self.stats.walk_steps += s2;
+        if a_in_b && b.kind() == super::polyhedron::BodyKind::Solid && status == ContactStatus::Separated {
+            let p = *a.vertex(0);
+            return self.common_point(&p, pair.fa, pair.fb, false, Exit::Containment);
+        }
+        let b_local = self.frame.to_b(&pd.point_b);
+        DistanceResult {
+            distance,
+            point_a: self.frame.pose_a * pd.point_a,
+            point_b: self.frame.pose_a * pd.point_b,
+            normal: self.frame.pose_a.rotation * normal_a,
+            status,
+            exit,
+            face_a: pair.fa,
+            face_b: pair.fb,
+            feature_a: classify_on_face(a, pair.fa, &pd.point_a, self.frame.tol * 16.0),
+            feature_b: classify_on_face(b, pair.fb, &b_local, self.frame.tol * 16.0),
+            stats: self.stats,
+        }
+    }
+}
+
+/// Faces to scan in steps II/III: those containing the witness feature (pruned) or all of N(F).
+enum CandidateFaces<'b> {
+    Feature(super::pair::FeatureFaces<'b>),
+    All(std::slice::Iter<'b, FaceId>),
+}
+
+impl Iterator for CandidateFaces<'_> {
+    type Item = FaceId;
+    #[inline]
+    fn next(&mut self) -> Option<FaceId> {
+        match self {
+            CandidateFaces::Feature(it) => it.next(),
+            CandidateFaces::All(it) => it.next().copied(),
+        }
+    }
+}

@@ -1,0 +1,147 @@
+//! What a distance query returns: distance, witness points, normal, status, the exit that ended
+//! the query, and per-query statistics. Shared by QLDPA, the swap algorithm and the oracle.
+
+use nalgebra::{Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use super::polyhedron::{FaceId, Feature};
+
+/// How two bodies relate. Every status except `Separated` has distance 0 (or, for `Touching`, a
+/// distance at rounding level).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactStatus {
+    /// Positive distance; `normal` points from A's witness point to B's.
+    Separated,
+    /// The boundaries meet (distance 0 to rounding) and a plane separates the bodies; `normal` is
+    /// that plane's normal, from A to B.
+    Touching,
+    /// The interiors intersect; distance 0, witness points are one common point, `normal` is zero.
+    Overlapping,
+    /// Body A lies inside body B; distance 0, witness points are a point of A (inside B).
+    ContainedAInB,
+    /// Body B lies inside body A.
+    ContainedBInA,
+}
+
+impl ContactStatus {
+    /// The name used on the wire (JSON, messages): `separated`, `touching`, `overlapping`, `contained`.
+    pub fn wire_name(self) -> &'static str {
+        match self {
+            ContactStatus::Separated => "separated",
+            ContactStatus::Touching => "touching",
+            ContactStatus::Overlapping => "overlapping",
+            ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => "contained",
+        }
+    }
+}
+
+/// Which branch ended a query. Every loop that iterates to convergence is bounded and names its exit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Exit {
+    /// QLDPA: a reciprocally visible face pair with no improving neighbour (Theorem 1, the
+    /// sufficient condition of global minimum). Exact.
+    GlobalMinimum,
+    /// A common point of the two bodies was found (faces crossing or touching, or a vertex of one
+    /// body inside the other); the status was then decided exactly. Exact.
+    CommonPoint,
+    /// The face pairs are all apart but one body lies inside the other. Exact.
+    Containment,
+    /// The swap algorithm's criterion `|a - ap| < EPS` ended the query: the distance is an upper
+    /// bound accurate to about EPS, not exact.
+    SwapConverged,
+    /// The exhaustive face-pair method (Red's) ended the query. Exact.
+    Exhaustive,
+    /// A descent or projection loop reached its bound; the distance is an upper bound only.
+    IterationLimit,
+}
+
+impl Exit {
+    /// Whether the distance is exact to floating-point accuracy by construction.
+    pub fn is_exact(self) -> bool {
+        matches!(self, Exit::GlobalMinimum | Exit::CommonPoint | Exit::Containment | Exit::Exhaustive)
+    }
+}
+
+/// Work done by one query.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct QueryStats {
+    /// Polygon–polygon distances evaluated (the paper's NDP).
+    pub polygon_distances: u32,
+    /// Point-to-polyhedron projections (LSABF calls).
+    pub projections: u32,
+    /// Swap-algorithm iterations (each is two projections).
+    pub swap_iterations: u32,
+    /// Accepted descent moves between face pairs.
+    pub descent_steps: u32,
+    /// Hill-climbing and local-search steps inside projections and support queries.
+    pub walk_steps: u32,
+}
+
+/// Result of a distance query between bodies A and B. Points and normal are in the world frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DistanceResult {
+    /// Euclidean distance (0 for overlapping and contained bodies).
+    pub distance: f64,
+    /// Witness point on A (world frame).
+    pub point_a: Point3<f64>,
+    /// Witness point on B (world frame).
+    pub point_b: Point3<f64>,
+    /// Unit normal from A to B (world frame); zero when undefined (overlap, containment).
+    pub normal: Vector3<f64>,
+    pub status: ContactStatus,
+    pub exit: Exit,
+    /// Face of A containing `point_a` and face of B containing `point_b` (for warm starts).
+    pub face_a: FaceId,
+    pub face_b: FaceId,
+    /// The lowest-dimensional feature of A / B containing the witness point.
+    pub feature_a: Feature,
+    pub feature_b: Feature,
+    pub stats: QueryStats,
+}
+
+impl DistanceResult {
+    /// Whether the distance is exact to floating-point accuracy (see [`Exit::is_exact`]).
+    pub fn is_exact(&self) -> bool {
+        self.exit.is_exact()
+    }
+}
+
+/// Parameters of QLDPA and of the swap algorithm.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct QueryParams {
+    /// Convergence threshold of the swap-algorithm steps, `|a - ap| < eps` (absolute, in the
+    /// bodies' length unit). QLDPA only falls back on it after a WVD pair; its result is then
+    /// marked [`Exit::SwapConverged`].
+    pub eps: f64,
+    /// Relaxation parameter of the swap step `a <- t a + (1 - t) ap`; the paper found 0 best.
+    pub t: f64,
+    /// Bound on descent moves (each strictly lowers the face-pair distance, so the true bound is
+    /// the number of face pairs; this is a safety net).
+    pub max_descent_steps: u32,
+    /// Bound on swap iterations.
+    pub max_swap_iterations: u32,
+    /// Scan only the neighbour faces that contain the current witness points (see the notes on
+    /// Theorem 1); `false` scans all of `N(A)` and `N(B)` as the paper does.
+    pub prune_neighbors: bool,
+}
+
+impl Default for QueryParams {
+    fn default() -> Self {
+        QueryParams { eps: 1e-12, t: 0.0, max_descent_steps: 100_000, max_swap_iterations: 10_000, prune_neighbors: true }
+    }
+}
+
+/// Face pair to start from: the previous result's faces (the paper's "with initialization").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct WarmStart {
+    pub face_a: FaceId,
+    pub face_b: FaceId,
+}
+
+impl From<&DistanceResult> for WarmStart {
+    fn from(r: &DistanceResult) -> Self {
+        WarmStart { face_a: r.face_a, face_b: r.face_b }
+    }
+}

@@ -1,0 +1,206 @@
+//! The `link_distance query` command: JSON Lines in, JSON Lines out, one distance case a line.
+//!
+//! Input line:
+//! `{"id": "c1", "a": {"vertices": [[x,y,z], ...]}, "b": {"vertices": [...]},
+//!   "pose_a": [x,y,z,qx,qy,qz,qw], "pose_b": [...], "method": "qldpa" | "sa" | "exhaustive"}`
+//! (vertices in each body's own frame, the body is their convex hull; poses body-to-world with the
+//! quaternion in ROS order x, y, z, w; poses default to identity, method to qldpa).
+//!
+//! Output line: `{"id", "distance", "point_a", "point_b", "normal", "status", "polygon_distances",
+//! "projections", "time_ns", ...}` or `{"id", "error"}`. A bad line never stops the run.
+
+use std::io::{BufRead, Write};
+use std::time::Instant;
+
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use crate::geometry::{self, certify, convex_hull, ConvexPolyhedron, DistanceResult, Method, QueryParams};
+
+/// Options of the `query` command.
+#[derive(Clone, Debug)]
+pub struct QueryOptions {
+    pub params: QueryParams,
+    /// Time each case this many times (cold queries) and report the median.
+    pub repeat: u32,
+    /// Attach an optimality certificate to every answer.
+    pub certify: bool,
+}
+
+impl Default for QueryOptions {
+    fn default() -> Self {
+        QueryOptions { params: QueryParams::default(), repeat: 1, certify: false }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BodyIn {
+    vertices: Vec<[f64; 3]>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CaseIn {
+    #[serde(default)]
+    id: Option<Value>,
+    a: BodyIn,
+    b: BodyIn,
+    #[serde(default)]
+    pose_a: Option<Vec<f64>>,
+    #[serde(default)]
+    pose_b: Option<Vec<f64>>,
+    #[serde(default)]
+    method: Option<String>,
+}
+
+/// One answered case.
+#[derive(Serialize, Debug, Clone, PartialEq)]
+pub struct CaseOut {
+    pub id: Value,
+    pub distance: f64,
+    pub point_a: [f64; 3],
+    pub point_b: [f64; 3],
+    pub normal: [f64; 3],
+    pub status: &'static str,
+    /// `contained` says which way: `a_in_b` or `b_in_a`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contained: Option<&'static str>,
+    pub exit: geometry::Exit,
+    pub exact: bool,
+    pub method: Method,
+    pub face_a: u32,
+    pub face_b: u32,
+    pub polygon_distances: u32,
+    pub projections: u32,
+    pub swap_iterations: u32,
+    pub descent_steps: u32,
+    pub time_ns: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub certificate: Option<geometry::Certificate>,
+}
+
+/// A failed line.
+#[derive(Serialize, Debug, Clone, PartialEq)]
+pub struct CaseError {
+    pub id: Value,
+    pub error: String,
+}
+
+/// Answers one input line. `line_no` (1-based) is used in error messages.
+pub fn answer_line(line: &str, line_no: usize, opts: &QueryOptions) -> Result<CaseOut, CaseError> {
+    let raw: Value = serde_json::from_str(line).map_err(|e| CaseError { id: Value::Null, error: format!("line {line_no}: not valid JSON: {e}") })?;
+    let id = raw.get("id").cloned().unwrap_or(Value::Null);
+    let err = |msg: String| CaseError { id: id.clone(), error: format!("line {line_no}: {msg}") };
+    let case: CaseIn = serde_json::from_value(raw.clone()).map_err(|e| err(format!("bad case: {e}")))?;
+    let method = match case.method.as_deref() {
+        None | Some("qldpa") => Method::Qldpa,
+        Some("sa") => Method::Sa,
+        Some("exhaustive") => Method::Exhaustive,
+        Some(other) => return Err(err(format!("unknown method {other:?} (expected \"qldpa\", \"sa\" or \"exhaustive\")"))),
+    };
+    let body_a = build_body(&case.a, "a").map_err(&err)?;
+    let body_b = build_body(&case.b, "b").map_err(&err)?;
+    let pose_a = parse_pose(case.pose_a.as_deref(), "pose_a").map_err(&err)?;
+    let pose_b = parse_pose(case.pose_b.as_deref(), "pose_b").map_err(&err)?;
+    let _ = case.id;
+
+    let repeat = opts.repeat.max(1);
+    let mut times = Vec::with_capacity(repeat as usize);
+    let mut result: Option<DistanceResult> = None;
+    for _ in 0..repeat {
+        let t0 = Instant::now();
+        let r = geometry::distance(&body_a, &pose_a, &body_b, &pose_b, method, &opts.params, None);
+        times.push(t0.elapsed().as_nanos() as u64);
+        result = Some(r);
+    }
+    times.sort_unstable();
+    let time_ns = times[times.len() / 2];
+    let r = result.expect("repeat >= 1");
+    if !r.distance.is_finite() {
+        return Err(err(format!("internal error: non-finite distance {} (please report this case)", r.distance)));
+    }
+    let certificate = opts.certify.then(|| certify(&body_a, &pose_a, &body_b, &pose_b, &r));
+    let contained = match r.status {
+        geometry::ContactStatus::ContainedAInB => Some("a_in_b"),
+        geometry::ContactStatus::ContainedBInA => Some("b_in_a"),
+        _ => None,
+    };
+    Ok(CaseOut {
+        id,
+        distance: r.distance,
+        point_a: r.point_a.coords.into(),
+        point_b: r.point_b.coords.into(),
+        normal: r.normal.into(),
+        status: r.status.wire_name(),
+        contained,
+        exit: r.exit,
+        exact: r.is_exact(),
+        method,
+        face_a: r.face_a,
+        face_b: r.face_b,
+        polygon_distances: r.stats.polygon_distances,
+        projections: r.stats.projections,
+        swap_iterations: r.stats.swap_iterations,
+        descent_steps: r.stats.descent_steps,
+        time_ns,
+        certificate,
+    })
+}
+
+fn build_body(body: &BodyIn, name: &str) -> Result<ConvexPolyhedron, String> {
+    let pts: Vec<Point3<f64>> = body.vertices.iter().map(|v| Point3::new(v[0], v[1], v[2])).collect();
+    convex_hull(&pts).map_err(|e| format!("body {name:?}: {e}"))
+}
+
+/// Parses `[x, y, z, qx, qy, qz, qw]` (ROS order). Quaternions within 1e-3 of unit length are
+/// normalised (recorded data is often slightly off); anything else is an error.
+pub fn parse_pose(pose: Option<&[f64]>, name: &str) -> Result<Isometry3<f64>, String> {
+    let Some(p) = pose else { return Ok(Isometry3::identity()) };
+    if p.len() != 7 {
+        return Err(format!("{name} must have 7 numbers [x, y, z, qx, qy, qz, qw], got {}", p.len()));
+    }
+    if let Some(i) = p.iter().position(|v| !v.is_finite()) {
+        return Err(format!("{name}[{i}] is not a finite number"));
+    }
+    let q = Quaternion::new(p[6], p[3], p[4], p[5]);
+    let norm = q.norm();
+    if (norm - 1.0).abs() > 1e-3 {
+        return Err(format!("{name} quaternion (x, y, z, w) = ({}, {}, {}, {}) has norm {norm}, expected 1", p[3], p[4], p[5], p[6]));
+    }
+    Ok(Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]), UnitQuaternion::from_quaternion(q)))
+}
+
+/// Runs the command over `input`, writing one line per non-empty input line to `out`.
+/// Returns (answered, failed).
+pub fn run_query<R: BufRead, W: Write>(input: R, mut out: W, opts: &QueryOptions) -> std::io::Result<(usize, usize)> {
+    let (mut ok, mut failed) = (0usize, 0usize);
+    for (i, line) in input.lines().enumerate() {
+        let line = match line {
+            Ok(l) => l,
+            Err(e) => {
+                failed += 1;
+                let msg = CaseError { id: Value::Null, error: format!("line {}: unreadable input: {e}", i + 1) };
+                writeln!(out, "{}", serde_json::to_string(&msg).unwrap_or_default())?;
+                continue;
+            }
+        };
+        if line.trim().is_empty() {
+            continue;
+        }
+        let text = match answer_line(&line, i + 1, opts) {
+            Ok(r) => {
+                ok += 1;
+                serde_json::to_string(&r)
+            }
+            Err(e) => {
+                failed += 1;
+                serde_json::to_string(&e)
+            }
+        };
+        writeln!(out, "{}", text.unwrap_or_else(|e| format!("{{\"error\":\"cannot serialise answer: {e}\"}}")))?;
+    }
+    out.flush()?;
+    Ok((ok, failed))
+}

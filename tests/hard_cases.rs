@@ -1,0 +1,192 @@
+//! Fixed families where distance methods usually fail: touching, parallel faces at tiny gaps,
+//! edge–edge parallel contact, containment both ways, slight overlap, large offsets, tiny bodies,
+//! flat and needle bodies, nearly coplanar clouds, duplicate points. Each checked against the
+//! oracle, the certificate and, where it exists, the analytic answer.
+
+mod common;
+
+use common::{check_pair, pose};
+use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, parallelepiped, tetrahedron};
+use link_distance_monitor::geometry::{convex_hull, BodyKind, ContactStatus, ConvexPolyhedron};
+use nalgebra::{Isometry3, Point3};
+
+fn cube(h: f64) -> ConvexPolyhedron {
+    parallelepiped(h, h, h)
+}
+
+fn hull(raw: &[[f64; 3]]) -> ConvexPolyhedron {
+    convex_hull(&common::points(raw)).expect("hull")
+}
+
+const ROTATIONS: [[f64; 3]; 4] = [[0.0, 0.0, 0.0], [0.3, -0.2, 0.9], [1.1, 0.4, -0.7], [-2.0, 1.5, 0.25]];
+
+/// Places a pair rigidly (same motion applied to both), so the analytic distance is unchanged.
+fn moved(m: &Isometry3<f64>, p: &Isometry3<f64>) -> Isometry3<f64> {
+    m * p
+}
+
+#[test]
+fn parallel_faces_at_tiny_gaps() {
+    let a = cube(0.5);
+    let b = cube(0.3);
+    for gap in [1.0, 1e-1, 1e-3, 1e-6, 1e-9, 1e-12] {
+        for (k, rot) in ROTATIONS.iter().enumerate() {
+            let m = pose([0.2, -0.4, 0.7], *rot);
+            let pa = moved(&m, &Isometry3::identity());
+            let pb = moved(&m, &pose([0.1, 0.05, 0.5 + 0.3 + gap], [0.0, 0.0, 0.0]));
+            let c = check_pair(&a, &pa, &b, &pb, 1e-13, &format!("parallel gap {gap} rot {k}"));
+            assert_eq!(c.qldpa.status, if gap >= 1e-12 { ContactStatus::Separated } else { ContactStatus::Touching });
+            assert!((c.qldpa.distance - gap).abs() <= 1e-15 * 8.0, "gap {gap}: {}", c.qldpa.distance);
+        }
+    }
+}
+
+#[test]
+fn touching_face_face_edge_edge_vertex_face() {
+    let a = cube(0.5);
+    // Face on face.
+    let c = check_pair(&a, &Isometry3::identity(), &a, &pose([0.3, 0.2, 1.0], [0.0, 0.0, 0.0]), 1e-13, "face-face");
+    assert_eq!(c.qldpa.status, ContactStatus::Touching);
+    assert!(c.qldpa.distance <= 1e-15);
+    assert!((c.qldpa.normal.z - 1.0).abs() < 1e-12, "normal {:?}", c.qldpa.normal);
+    // Edge on edge, crossed at 90 degrees: cubes rotated 45 degrees about x and about y.
+    let s = 0.5 * std::f64::consts::SQRT_2;
+    let pa = pose([0.0, 0.0, 0.0], [std::f64::consts::FRAC_PI_4, 0.0, 0.0]);
+    let pb = pose([0.0, 0.0, 2.0 * s], [0.0, std::f64::consts::FRAC_PI_4, 0.0]);
+    let c = check_pair(&a, &pa, &a, &pb, 1e-13, "edge-edge crossed");
+    assert_eq!(c.qldpa.status, ContactStatus::Touching);
+    // Edge on edge, parallel (both rotated about x): contact along a segment.
+    let pb = pose([0.3, 0.0, 2.0 * s], [std::f64::consts::FRAC_PI_4, 0.0, 0.0]);
+    let c = check_pair(&a, &pa, &a, &pb, 1e-13, "edge-edge parallel");
+    assert_eq!(c.qldpa.status, ContactStatus::Touching);
+    // Parallel edges at small gaps.
+    for gap in [1e-3, 1e-6, 1e-9] {
+        let pb = pose([0.3, 0.0, 2.0 * s + gap], [std::f64::consts::FRAC_PI_4, 0.0, 0.0]);
+        let c = check_pair(&a, &pa, &a, &pb, 1e-13, &format!("edge-edge parallel gap {gap}"));
+        assert!((c.qldpa.distance - gap).abs() < 1e-14, "{} vs {gap}", c.qldpa.distance);
+    }
+    // Vertex on face: tetrahedron vertex (1,1,1)*s pointing down onto the cube's top face.
+    let t = tetrahedron(0.2);
+    let v = Point3::new(0.2, 0.2, 0.2);
+    let rot = nalgebra::UnitQuaternion::rotation_between(&v.coords, &-nalgebra::Vector3::z()).unwrap();
+    let pt = Isometry3::from_parts(nalgebra::Translation3::new(0.1, 0.0, 0.5 + v.coords.norm()), rot);
+    let c = check_pair(&a, &Isometry3::identity(), &t, &pt, 1e-13, "vertex-face");
+    assert_eq!(c.qldpa.status, ContactStatus::Touching);
+}
+
+#[test]
+fn containment_both_ways_and_slight_overlap() {
+    let big = icosahedron(1.0);
+    let small = cube(0.1);
+    let c = check_pair(&big, &Isometry3::identity(), &small, &pose([0.1, 0.2, -0.1], [0.4, 0.1, 0.2]), 1e-13, "B in A");
+    assert_eq!(c.qldpa.status, ContactStatus::ContainedBInA);
+    assert_eq!(c.qldpa.distance, 0.0);
+    let c = check_pair(&small, &pose([0.1, 0.2, -0.1], [0.4, 0.1, 0.2]), &big, &Isometry3::identity(), 1e-13, "A in B");
+    assert_eq!(c.qldpa.status, ContactStatus::ContainedAInB);
+    // Concentric identical bodies: contained both ways; either verdict is a containment.
+    let c = check_pair(&small, &Isometry3::identity(), &small, &Isometry3::identity(), 1e-13, "identical");
+    assert_eq!(c.qldpa.distance, 0.0);
+    // Slight overlaps.
+    let a = cube(0.5);
+    for depth in [1e-3, 1e-6, 1e-9] {
+        for (k, rot) in ROTATIONS.iter().enumerate() {
+            let m = pose([0.0, 0.0, 0.0], *rot);
+            let pb = m * pose([0.2, 0.1, 1.0 - depth], [0.0, 0.0, 0.0]);
+            let c = check_pair(&a, &m, &a, &pb, 1e-13, &format!("overlap {depth} rot {k}"));
+            assert_eq!(c.qldpa.status, ContactStatus::Overlapping, "depth {depth}");
+            assert_eq!(c.qldpa.distance, 0.0);
+        }
+    }
+    // Internal touching: a small cube inside, sharing part of a face with the big one.
+    let c = check_pair(&a, &Isometry3::identity(), &small, &pose([0.0, 0.0, 0.4], [0.0, 0.0, 0.0]), 1e-13, "inner touching");
+    assert_eq!(c.qldpa.status, ContactStatus::ContainedBInA);
+}
+
+#[test]
+fn large_offsets_and_tiny_bodies() {
+    let a = icosahedron(0.3);
+    let b = e_polyhedron(13, 10, 0.5, 0.5);
+    for offset in [1e3, 1e6] {
+        for gap in [0.5, 1e-3] {
+            let base = pose([offset, -offset, offset], [0.0, 0.0, 0.0]);
+            let pb = base * pose([0.0, 0.0, 0.3 * 1.902_113 + gap], [0.0, 0.0, 0.0]);
+            check_pair(&a, &base, &b, &pb, 1e-12, &format!("offset {offset} gap {gap}"));
+        }
+    }
+    // Vertices themselves far from their frame's origin.
+    let far: Vec<[f64; 3]> = (0..8).map(|i| [1e6 + (i & 1) as f64, 1e6 + ((i >> 1) & 1) as f64, (i >> 2) as f64]).collect();
+    let fa = hull(&far);
+    check_pair(&fa, &Isometry3::identity(), &fa, &pose([0.0, 0.0, 1.0 + 1e-6], [0.0, 0.0, 0.0]), 1e-12, "vertices at 1e6");
+    // Bodies of size 1e-4 at gaps of 1e-6 .. 1e-12.
+    let t = tetrahedron(1e-4);
+    let c4 = cube(1e-4);
+    for gap in [1e-6, 1e-9, 1e-12] {
+        let c = check_pair(&c4, &Isometry3::identity(), &c4, &pose([3e-5, 0.0, 2e-4 + gap], [0.0, 0.0, 0.0]), 1e-12, &format!("tiny gap {gap}"));
+        assert_eq!(c.qldpa.status, ContactStatus::Separated, "tiny bodies {gap} apart");
+        assert!((c.qldpa.distance - gap).abs() < 1e-18, "{} vs {gap}", c.qldpa.distance);
+        for (k, rot) in ROTATIONS.iter().enumerate() {
+            check_pair(&t, &pose([0.0, 0.0, 0.0], *rot), &c4, &pose([1e-4, 2e-4, 3e-4 + gap], [0.1, 0.2, 0.3]), 1e-12, &format!("tiny {gap} {k}"));
+        }
+    }
+}
+
+#[test]
+fn flat_and_needle_bodies() {
+    let square = hull(&[[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0], [0.2, 0.1, 0.0]]);
+    assert_eq!(square.kind(), BodyKind::Polygon);
+    let needle = hull(&[[0.0, 0.0, -1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.3]]);
+    assert_eq!(needle.kind(), BodyKind::Segment);
+    let point = hull(&[[0.1, 0.2, 0.3], [0.1, 0.2, 0.3]]);
+    assert_eq!(point.kind(), BodyKind::Point);
+    let box_ = cube(0.5);
+    let bodies = [&square, &needle, &point, &box_];
+    let mut n = 0;
+    for (i, a) in bodies.iter().enumerate() {
+        for (j, b) in bodies.iter().enumerate() {
+            for (k, rot) in ROTATIONS.iter().enumerate() {
+                for dz in [0.0, 0.4, 1.0, 1.5, 2.0 + 1e-9, 3.0] {
+                    let pb = pose([0.3, -0.2, dz], *rot);
+                    check_pair(a, &Isometry3::identity(), b, &pb, 1e-12, &format!("degenerate {i}-{j} rot {k} dz {dz}"));
+                    n += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(n, 4 * 4 * 4 * 6);
+    // Coplanar flat bodies side by side and overlapping.
+    let c = check_pair(&square, &Isometry3::identity(), &square, &pose([2.5, 0.0, 0.0], [0.0, 0.0, 0.3]), 1e-12, "coplanar apart");
+    assert_eq!(c.qldpa.status, ContactStatus::Separated);
+    check_pair(&square, &Isometry3::identity(), &square, &pose([0.5, 0.0, 0.0], [0.0, 0.0, 0.3]), 1e-12, "coplanar overlapping");
+    // A needle through a box, and a needle parallel to a face at 1e-9.
+    let c = check_pair(&box_, &Isometry3::identity(), &needle, &Isometry3::identity(), 1e-12, "needle through box");
+    assert_eq!(c.qldpa.distance, 0.0);
+    let c = check_pair(&box_, &Isometry3::identity(), &needle, &pose([0.5 + 1e-9, 0.0, 0.0], [0.0, 0.0, 0.0]), 1e-12, "needle along face");
+    assert!((c.qldpa.distance - 1e-9).abs() < 1e-15);
+}
+
+#[test]
+fn nearly_coplanar_clouds_and_duplicates() {
+    // A disc of points with 1e-9 relative out-of-plane noise: a thin solid, not a flat body.
+    let mut pts = Vec::new();
+    for i in 0..40 {
+        let th = i as f64 * 0.157;
+        let z = if i % 3 == 0 { 1e-9 } else if i % 3 == 1 { -1e-9 } else { 0.0 };
+        pts.push([th.cos(), th.sin(), z]);
+    }
+    let thin = hull(&pts);
+    assert_eq!(thin.kind(), BodyKind::Solid, "1e-9 noise must give a thin solid");
+    // Duplicates of every point change nothing.
+    let mut dup = pts.clone();
+    dup.extend(pts.iter().copied());
+    let thin2 = hull(&dup);
+    assert_eq!(thin2.num_vertices(), thin.num_vertices());
+    let box_ = cube(0.5);
+    for (k, rot) in ROTATIONS.iter().enumerate() {
+        for dz in [0.5 + 1e-9, 0.52, 0.3, 2.0] {
+            check_pair(&thin, &pose([0.0, 0.0, 0.0], *rot), &box_, &pose([0.1, 0.0, dz], [0.0, 0.0, 0.0]), 1e-12, &format!("thin {k} {dz}"));
+        }
+    }
+    // Thin against thin, parallel at a gap of 1e-9.
+    let c = check_pair(&thin, &Isometry3::identity(), &thin, &pose([0.2, 0.0, 2e-9 + 1e-9], [0.0, 0.0, 0.0]), 1e-12, "thin-thin");
+    assert!((c.qldpa.distance - 1e-9).abs() < 1e-15, "{}", c.qldpa.distance);
+}
