@@ -1,3 +1,4 @@
+#![doc = include_str!("../README.md")]
 //! link_distance_monitor: exact minimum distances between convex bodies (robot link hulls and
 //! obstacles) with QLDPA, the quasilocal descent-projection algorithm.
 //!

@@ -61,12 +61,12 @@ pub fn certify(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPolyhedr
                 return fail(upper, 0.0, "a distance-0 status with distinct witness points".into());
             }
             if result.status == ContactStatus::ContainedBInA {
-                if let Some(v) = b.vertices().iter().find(|v| !contains_point(a, &frame.to_a(v), 0, tol).0) {
+                if let Some(v) = b.vertices().iter().find(|v| !contains_point(a, &frame.to_a(v), None, tol).0) {
                     return fail(0.0, 0.0, format!("status says B inside A, but B's vertex {:?} is outside A", v));
                 }
             }
             if result.status == ContactStatus::ContainedAInB {
-                if let Some(v) = a.vertices().iter().find(|v| !contains_point(b, &frame.to_b(v), 0, tol).0) {
+                if let Some(v) = a.vertices().iter().find(|v| !contains_point(b, &frame.to_b(v), None, tol).0) {
                     return fail(0.0, 0.0, format!("status says A inside B, but A's vertex {:?} is outside B", v));
                 }
             }
@@ -96,7 +96,7 @@ pub fn certify(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPolyhedr
 fn on_body(body: &ConvexPolyhedron, p: &Point3<f64>, tol: f64) -> bool {
     match body.kind() {
         BodyKind::Solid => body.max_face_height(p) <= tol,
-        _ => contains_point(body, p, 0, tol).0,
+        _ => contains_point(body, p, None, tol).0,
     }
 }
 

@@ -65,14 +65,14 @@ pub fn inside_all(
     tol: f64,
     stats: &mut QueryStats,
 ) -> Option<Point3<f64>> {
-    let mut start = 0;
+    let mut start = None;
     for v in inner.vertices() {
         let (inside, face, steps) = contains_point(outer, &map(v), start, tol);
         stats.walk_steps += steps;
         if !inside {
             return None;
         }
-        start = face;
+        start = Some(face);
     }
     inner.vertices().first().copied()
 }
@@ -143,7 +143,7 @@ fn feature_edges(body: &ConvexPolyhedron, _face: FaceId, feature: Feature) -> Ve
 
 /// `max_{x in A} u · x` with `u` in A's frame.
 pub fn frame_support_a(frame: &PairFrame<'_>, u: &Vector3<f64>, stats: &mut QueryStats) -> f64 {
-    let (v, steps) = frame.a.support_vertex_from(u, 0);
+    let (v, steps) = frame.a.support_vertex(u);
     stats.walk_steps += steps as u32;
     u.dot(&frame.a.vertex(v).coords)
 }
@@ -151,7 +151,7 @@ pub fn frame_support_a(frame: &PairFrame<'_>, u: &Vector3<f64>, stats: &mut Quer
 /// `max_{x in B} u · x` with `u` and `x` in A's frame.
 pub fn frame_support_b(frame: &PairFrame<'_>, u: &Vector3<f64>, stats: &mut QueryStats) -> f64 {
     let u_b = frame.a_to_b.rotation * u;
-    let (v, steps) = frame.b.support_vertex_from(&u_b, 0);
+    let (v, steps) = frame.b.support_vertex(&u_b);
     stats.walk_steps += steps as u32;
     u.dot(&frame.to_a(frame.b.vertex(v)).coords)
 }

@@ -117,6 +117,8 @@ pub struct ConvexPolyhedron {
     centroid: Point3<f64>,
     aabb_min: Point3<f64>,
     aabb_max: Point3<f64>,
+    /// Start hints for hill climbing, by direction (empty for small bodies).
+    direction_map: DirectionMap,
     /// Largest absolute coordinate: the magnitude that sets rounding errors.
     magnitude: f64,
     /// Geometric tolerance at rounding level for this body: what "on a plane" means.
@@ -332,7 +334,7 @@ impl ConvexPolyhedron {
             })
             .collect();
 
-        Ok(ConvexPolyhedron {
+        let mut body = ConvexPolyhedron {
             kind,
             vertices,
             face_start,
@@ -350,9 +352,30 @@ impl ConvexPolyhedron {
             centroid,
             aabb_min,
             aabb_max,
+            direction_map: DirectionMap::default(),
             magnitude,
             tolerance,
-        })
+        };
+        body.direction_map = DirectionMap::build(&body);
+        Ok(body)
+    }
+
+    /// A vertex near the support vertex in direction `dir`: where hill climbing should start.
+    #[inline]
+    pub fn support_start(&self, dir: &Vector3<f64>) -> VertexId {
+        self.direction_map.lookup(dir).map_or(0, |c| c.0)
+    }
+
+    /// A face near the one the ray from the centroid in direction `dir` leaves by.
+    #[inline]
+    pub fn ray_face_start(&self, dir: &Vector3<f64>) -> FaceId {
+        self.direction_map.lookup(dir).map_or(0, |c| c.1)
+    }
+
+    /// Support vertex in direction `dir` (hill climbing from the direction map's hint).
+    #[inline]
+    pub fn support_vertex(&self, dir: &Vector3<f64>) -> (VertexId, usize) {
+        self.support_vertex_from(dir, self.support_start(dir))
     }
 
     #[inline]
@@ -506,7 +529,7 @@ impl ConvexPolyhedron {
 
     /// `max_x dir · x` over the body by hill climbing (see [`Self::support_vertex_from`]).
     pub fn support_value(&self, dir: &Vector3<f64>) -> f64 {
-        let (v, _) = self.support_vertex_from(dir, 0);
+        let (v, _) = self.support_vertex(dir);
         dir.dot(&self.vertices[v as usize].coords)
     }
 
@@ -587,6 +610,76 @@ impl ConvexPolyhedron {
             }
         }
         Ok(())
+    }
+}
+
+/// Cube map of directions to hill-climbing start points: each of the 6 cube faces is split into
+/// `GRID × GRID` cells; a cell stores the support vertex and the ray face of its centre direction.
+/// A lookup is O(1), and the walk from the hint is short because neighbouring directions have
+/// nearby supports. Only built for bodies large enough for walks to matter.
+#[derive(Clone, Debug, Default)]
+struct DirectionMap {
+    cells: Vec<(VertexId, FaceId)>,
+}
+
+const DIRECTION_GRID: usize = 8;
+const DIRECTION_MAP_MIN_VERTICES: usize = 48;
+
+impl DirectionMap {
+    fn build(body: &ConvexPolyhedron) -> Self {
+        if body.num_vertices() < DIRECTION_MAP_MIN_VERTICES {
+            return DirectionMap::default();
+        }
+        let g = DIRECTION_GRID;
+        let mut cells = Vec::with_capacity(6 * g * g);
+        let (mut v, mut f) = (0u32, 0u32);
+        for face in 0..6 {
+            for i in 0..g {
+                for j in 0..g {
+                    let u = (i as f64 + 0.5) / g as f64 * 2.0 - 1.0;
+                    let w = (j as f64 + 0.5) / g as f64 * 2.0 - 1.0;
+                    let dir = cube_direction(face, u, w);
+                    v = body.support_vertex_from(&dir, v).0;
+                    if body.kind == BodyKind::Solid {
+                        f = body.ray_face_from(&(body.centroid + dir), f).0;
+                    }
+                    cells.push((v, f));
+                }
+            }
+        }
+        DirectionMap { cells }
+    }
+
+    #[inline]
+    fn lookup(&self, d: &Vector3<f64>) -> Option<(VertexId, FaceId)> {
+        if self.cells.is_empty() {
+            return None;
+        }
+        let (ax, ay, az) = (d.x.abs(), d.y.abs(), d.z.abs());
+        let (face, major, u, w) = if ax >= ay && ax >= az {
+            (if d.x >= 0.0 { 0 } else { 1 }, ax, d.y, d.z)
+        } else if ay >= az {
+            (if d.y >= 0.0 { 2 } else { 3 }, ay, d.x, d.z)
+        } else {
+            (if d.z >= 0.0 { 4 } else { 5 }, az, d.x, d.y)
+        };
+        if !(major > 0.0) {
+            return Some(self.cells[0]);
+        }
+        let g = DIRECTION_GRID as f64;
+        let cell = |t: f64| (((t / major + 1.0) * 0.5 * g) as usize).min(DIRECTION_GRID - 1);
+        Some(self.cells[(face * DIRECTION_GRID + cell(u)) * DIRECTION_GRID + cell(w)])
+    }
+}
+
+fn cube_direction(face: usize, u: f64, w: f64) -> Vector3<f64> {
+    match face {
+        0 => Vector3::new(1.0, u, w),
+        1 => Vector3::new(-1.0, u, w),
+        2 => Vector3::new(u, 1.0, w),
+        3 => Vector3::new(u, -1.0, w),
+        4 => Vector3::new(u, w, 1.0),
+        _ => Vector3::new(u, w, -1.0),
     }
 }
 

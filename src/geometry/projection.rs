@@ -30,9 +30,10 @@ pub struct Projection {
     pub steps: u32,
 }
 
-/// Projects `x` (body's local frame) onto `body`, starting the hill climb at `start`.
+/// Projects `x` (body's local frame) onto `body`, starting the hill climb at `start` (or, when
+/// `None`, at the body's direction-map hint).
 /// `tol` is the rounding tolerance and `feature_tol` the feature-classification tolerance.
-pub fn project_point(body: &ConvexPolyhedron, x: &Point3<f64>, start: FaceId, tol: f64, feature_tol: f64) -> Projection {
+pub fn project_point(body: &ConvexPolyhedron, x: &Point3<f64>, start: Option<FaceId>, tol: f64, feature_tol: f64) -> Projection {
     match body.kind() {
         BodyKind::Solid => project_onto_solid(body, x, start, feature_tol),
         BodyKind::Polygon => {
@@ -52,7 +53,8 @@ pub fn project_point(body: &ConvexPolyhedron, x: &Point3<f64>, start: FaceId, to
     }
 }
 
-fn project_onto_solid(body: &ConvexPolyhedron, x: &Point3<f64>, start: FaceId, feature_tol: f64) -> Projection {
+fn project_onto_solid(body: &ConvexPolyhedron, x: &Point3<f64>, start: Option<FaceId>, feature_tol: f64) -> Projection {
+    let start = start.unwrap_or_else(|| body.ray_face_start(&(x - body.centroid())));
     let (mut face, ray, climb) = body.ray_face_from(x, start);
     let mut steps = climb as u32;
     // `ray <= 1` iff x is inside (the ray from the centroid leaves the body at or beyond x). The
@@ -93,9 +95,10 @@ fn project_onto_solid(body: &ConvexPolyhedron, x: &Point3<f64>, start: FaceId, f
 
 /// Whether `p` (local frame) lies in `body` within `tol`, with a face to start the next test from.
 /// Solid bodies use the dual hill climb (sublinear); other kinds test the distance to the body.
-pub fn contains_point(body: &ConvexPolyhedron, p: &Point3<f64>, start: FaceId, tol: f64) -> (bool, FaceId, u32) {
+pub fn contains_point(body: &ConvexPolyhedron, p: &Point3<f64>, start: Option<FaceId>, tol: f64) -> (bool, FaceId, u32) {
     match body.kind() {
         BodyKind::Solid => {
+            let start = start.unwrap_or_else(|| body.ray_face_start(&(p - body.centroid())));
             let (face, _, steps) = body.ray_face_from(p, start);
             (body.plane(face).height(p) <= tol, face, steps as u32)
         }

@@ -24,7 +24,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use super::contact::classify_common_point;
 use super::pair::{classify_on_face, faces_of_feature_iter, normalize_or_zero, PairFrame};
 use super::polygon::PolygonDistance;
-use super::polyhedron::{ConvexPolyhedron, FaceId, Feature};
+use super::polyhedron::{BodyKind, ConvexPolyhedron, FaceId, Feature};
 use super::projection::{contains_point, project_point, Projection};
 use super::result::{ContactStatus, DistanceResult, Exit, QueryParams, QueryStats, WarmStart};
 
@@ -96,10 +96,10 @@ impl Qldpa<'_, '_> {
         }
         // v0: vertex of B minimising v · s (hill climbing in B's frame).
         let s_b = self.frame.a_to_b.rotation * s;
-        let (v0, steps) = b.support_vertex_from(&(-s_b), 0);
+        let (v0, steps) = b.support_vertex(&(-s_b));
         self.stats.walk_steps += steps as u32;
         let v0_a = self.frame.to_a(b.vertex(v0));
-        let proj = self.project_a(&v0_a, 0);
+        let proj = self.project_a(&v0_a, None);
         if proj.inside {
             let on_boundary = a.plane(proj.face).height(&v0_a) >= -self.frame.tol;
             let fb = b.vertex_faces(v0)[0];
@@ -225,13 +225,13 @@ impl Qldpa<'_, '_> {
         let mut best = pair;
         for _ in 0..self.params.max_swap_iterations {
             self.stats.swap_iterations += 1;
-            let bp = self.project_b(&x, start_b);
+            let bp = self.project_b(&x, Some(start_b));
             if bp.inside {
                 // x, a point of A's boundary (exactly so when t = 0), lies in B.
                 return Next::Done(self.common_point(&x, start_a, bp.face, true, Exit::CommonPoint));
             }
             let bp_a = self.frame.to_a(&bp.point);
-            let ap = self.project_a(&bp_a, start_a);
+            let ap = self.project_a(&bp_a, Some(start_a));
             if ap.inside {
                 // bp, a point of B's boundary, lies in A.
                 return Next::Done(self.common_point(&bp_a, ap.face, bp.face, true, Exit::CommonPoint));
@@ -268,7 +268,7 @@ impl Qldpa<'_, '_> {
         Next::Done(self.finish_separated(&best, Exit::IterationLimit))
     }
 
-    fn project_a(&mut self, x_a: &Point3<f64>, start: FaceId) -> Projection {
+    fn project_a(&mut self, x_a: &Point3<f64>, start: Option<FaceId>) -> Projection {
         self.stats.projections += 1;
         let p = project_point(self.frame.a, x_a, start, self.frame.tol, self.frame.feature_tol);
         self.stats.walk_steps += p.steps;
@@ -276,7 +276,7 @@ impl Qldpa<'_, '_> {
     }
 
     /// Projects a point of A's frame onto B; the result is in B's frame.
-    fn project_b(&mut self, x_a: &Point3<f64>, start: FaceId) -> Projection {
+    fn project_b(&mut self, x_a: &Point3<f64>, start: Option<FaceId>) -> Projection {
         self.stats.projections += 1;
         let x_b = self.frame.to_b(x_a);
         let p = project_point(self.frame.b, &x_b, start, self.frame.tol, self.frame.feature_tol);
@@ -326,18 +326,22 @@ impl Qldpa<'_, '_> {
                 _ => return self.common_point(&pd.point_a, pair.fa, pair.fb, true, exit),
             }
         }
-        // Containment: with boundaries apart, one body is inside the other iff any of its points is.
-        let (b_in_a, _, s1) = contains_point(a, &self.frame.to_a(b.vertex(0)), pair.fa, self.frame.tol);
-        self.stats.walk_steps += s1;
-        if b_in_a && a.kind() == super::polyhedron::BodyKind::Solid && status == ContactStatus::Separated {
-            let p = self.frame.to_a(b.vertex(0));
-            return self.common_point(&p, pair.fa, pair.fb, false, Exit::Containment);
-        }
-        let (a_in_b, _, s2) = contains_point(b, &self.frame.to_b(a.vertex(0)), pair.fb, self.frame.tol);
-        self.stats.walk_steps += s2;
-        if a_in_b && b.kind() == super::polyhedron::BodyKind::Solid && status == ContactStatus::Separated {
-            let p = *a.vertex(0);
-            return self.common_point(&p, pair.fa, pair.fb, false, Exit::Containment);
+        // Containment. At a global-minimum exit the pair is RV with D > 0, which excludes it:
+        // n_A · (b - a) >= 0 puts b outside A's face plane (or on it but off the face), so b is not
+        // in A and B is not inside A; symmetrically for A. Other exits test the witness points
+        // (with boundaries apart, one body is inside the other iff any of its points is), each
+        // from the face next to it so the hill climb is short.
+        if exit != Exit::GlobalMinimum && status == ContactStatus::Separated {
+            let (b_in_a, _, s1) = contains_point(a, &pd.point_b, Some(pair.fa), self.frame.tol);
+            self.stats.walk_steps += s1;
+            if b_in_a && a.kind() == BodyKind::Solid {
+                return self.common_point(&pd.point_b, pair.fa, pair.fb, false, Exit::Containment);
+            }
+            let (a_in_b, _, s2) = contains_point(b, &self.frame.to_b(&pd.point_a), Some(pair.fb), self.frame.tol);
+            self.stats.walk_steps += s2;
+            if a_in_b && b.kind() == BodyKind::Solid {
+                return self.common_point(&pd.point_a, pair.fa, pair.fb, false, Exit::Containment);
+            }
         }
         let b_local = self.frame.to_b(&pd.point_b);
         DistanceResult {

@@ -40,7 +40,7 @@ pub fn swap_distance(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPo
 
     let cq = frame.to_a(b.centroid());
     stats.projections += 1;
-    let first = project_point(a, &cq, 0, tol, ftol);
+    let first = project_point(a, &cq, None, tol, ftol);
     stats.walk_steps += first.steps;
     if first.inside {
         return common(&frame, cq, first.face, 0, &mut stats);
@@ -52,12 +52,12 @@ pub fn swap_distance(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPo
     for _ in 0..params.max_swap_iterations {
         stats.swap_iterations += 1;
         stats.projections += 2;
-        let bp = project_point(b, &frame.to_b(&x), fb, tol, ftol);
+        let bp = project_point(b, &frame.to_b(&x), Some(fb), tol, ftol);
         if bp.inside {
             return common(&frame, x, fa, bp.face, &mut stats);
         }
         let bp_a = frame.to_a(&bp.point);
-        let ap = project_point(a, &bp_a, fa, tol, ftol);
+        let ap = project_point(a, &bp_a, Some(fa), tol, ftol);
         stats.walk_steps += bp.steps + ap.steps;
         if ap.inside {
             return common(&frame, bp_a, ap.face, bp.face, &mut stats);
