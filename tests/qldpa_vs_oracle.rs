@@ -74,3 +74,78 @@ fn random_tiny_point_sets_match_the_oracle() {
     // 4..6 points: tetrahedra, flat quads, and clouds that degenerate.
     run("tiny", 6000, 6, 2.0);
 }
+
+/// Random pairs moved along the oracle's normal until they touch, overlap by 1e-9, or leave a
+/// gap of 1e-9: the configurations where tolerance-based methods return silent zeros.
+#[test]
+fn random_pairs_brought_into_contact() {
+    use link_distance_monitor::geometry::exhaustive_distance;
+    use nalgebra::{Isometry3, Translation3};
+    let mut runner = TestRunner::new(Config { cases: cases(1500), failure_persistence: None, ..Config::default() });
+    let seen = std::cell::RefCell::new([0usize; 5]);
+    runner
+        .run(&(cloud(20), cloud(20), placement(4.0), placement(4.0)), |(ca, cb, (ta, ra), (tb, rb))| {
+            let a = convex_hull(&to_points(&ca)).expect("hull");
+            let b = convex_hull(&to_points(&cb)).expect("hull");
+            let (pa, pb) = (pose(ta, ra), pose(tb, rb));
+            let o = exhaustive_distance(&a, &pa, &b, &pb);
+            if o.status != ContactStatus::Separated {
+                return Ok(());
+            }
+            for (k, shift) in [o.distance, o.distance + 1e-9, o.distance - 1e-9].into_iter().enumerate() {
+                let moved: Isometry3<f64> = Translation3::from(-o.normal * shift) * pb;
+                let c = check_pair(&a, &pa, &b, &moved, 1e-12, &format!("contact shift {k}"));
+                if k == 2 {
+                    assert!((c.qldpa.distance - 1e-9).abs() < 1e-13, "gap of 1e-9 measured as {:e}", c.qldpa.distance);
+                    assert_eq!(c.qldpa.status, ContactStatus::Separated);
+                }
+                if k == 1 {
+                    // Moving 1e-9 past contact: the old witness points are now 1e-9 apart the
+                    // other way, so the distance is at most that (often an overlap, not always:
+                    // sharp features can slide past each other).
+                    assert!(c.qldpa.distance <= 1e-9 + 1e-13, "moved past contact, distance {:e}", c.qldpa.distance);
+                }
+                let idx = match c.oracle.status {
+                    ContactStatus::Separated => 0,
+                    ContactStatus::Touching => 1,
+                    ContactStatus::Overlapping => 2,
+                    _ => 3,
+                };
+                seen.borrow_mut()[idx] += 1;
+            }
+            Ok(())
+        })
+        .unwrap();
+    let s = *seen.borrow();
+    eprintln!("contact family: separated {}, touching {}, overlapping {}, other {}", s[0], s[1], s[2], s[3]);
+    assert!(s[1] > 0 && s[2] > 0);
+}
+
+/// A small random body inside a larger one (both orders), and just poking out of it.
+#[test]
+fn random_containment() {
+    let mut runner = TestRunner::new(Config { cases: cases(2000), failure_persistence: None, ..Config::default() });
+    let seen = std::cell::RefCell::new([0usize; 5]);
+    runner
+        .run(&(cloud(24), cloud(16), prop::array::uniform3(-0.05f64..0.05), prop::array::uniform3(-3.2f64..3.2), 0.01f64..0.6), |(ca, cb, t, r, s)| {
+            let big = convex_hull(&to_points(&ca)).expect("hull");
+            let small_pts: Vec<[f64; 3]> = cb.iter().map(|p| [p[0] * s, p[1] * s, p[2] * s]).collect();
+            let small = convex_hull(&to_points(&small_pts)).expect("hull");
+            let c = *big.centroid();
+            let p_small = pose([c.x + t[0], c.y + t[1], c.z + t[2]], r);
+            let id = pose([0.0; 3], [0.0; 3]);
+            let x = check_pair(&big, &id, &small, &p_small, 1e-12, "small in big");
+            check_pair(&small, &p_small, &big, &id, 1e-12, "big around small");
+            let idx = match x.oracle.status {
+                ContactStatus::ContainedBInA => 0,
+                ContactStatus::Overlapping => 1,
+                _ => 2,
+            };
+            seen.borrow_mut()[idx] += 1;
+            Ok(())
+        })
+        .unwrap();
+    let s = *seen.borrow();
+    eprintln!("containment family: contained {}, overlapping {}, other {}", s[0], s[1], s[2]);
+    assert!(s[0] > 0 && s[1] > 0);
+}

@@ -11,7 +11,7 @@ use nalgebra::{Isometry3, Point3};
 use serde::Serialize;
 
 use super::pair::PairFrame;
-use super::polyhedron::{BodyKind, ConvexPolyhedron};
+use super::polyhedron::{BodyKind, ConvexPolyhedron, ROUNDING_FACTOR};
 use super::projection::contains_point;
 use super::result::{ContactStatus, DistanceResult, QueryStats};
 use super::contact::{frame_support_a, frame_support_b};
@@ -35,7 +35,10 @@ pub struct Certificate {
 /// Checks `result` for bodies `a` at `pose_a` and `b` at `pose_b`.
 pub fn certify(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPolyhedron, pose_b: &Isometry3<f64>, result: &DistanceResult) -> Certificate {
     let frame = PairFrame::new(a, pose_a, b, pose_b);
-    let tol = CERTIFICATE_SLACK * frame.tol;
+    // World-frame witness points carry rounding of the world coordinates' magnitude (a body at
+    // 1e6 has points accurate to ~1e-10), on top of the pair's own tolerance.
+    let world = result.point_a.coords.amax().max(result.point_b.coords.amax()) + pose_a.translation.vector.amax() + pose_b.translation.vector.amax();
+    let tol = CERTIFICATE_SLACK * (frame.tol + ROUNDING_FACTOR * world);
     let mut stats = QueryStats::default();
     let inv = pose_a.inverse();
     let pa = inv * result.point_a;
@@ -78,8 +81,9 @@ pub fn certify(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPolyhedr
                 return fail(upper, 0.0, format!("normal {:?} is not a unit vector", result.normal));
             }
             if result.status == ContactStatus::Separated {
-                let d = (pb - pa) / upper.max(f64::MIN_POSITIVE);
-                if upper <= 0.0 || (d - u).norm() > 1e-6 {
+                // Compare vectors, not directions: at tiny distances the direction of b - a
+                // recomputed from world points is dominated by their rounding.
+                if upper <= 0.0 || ((pb - pa) - u * result.distance).norm() > tol {
                     return fail(upper, 0.0, "normal does not point from A's witness to B's".into());
                 }
             }

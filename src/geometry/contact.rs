@@ -79,41 +79,10 @@ pub fn inside_all(
 
 /// A separating plane normal (A frame, from A to B) through the common boundary point `p`, if one exists.
 fn separating_axis_at(frame: &PairFrame<'_>, p: &Point3<f64>, face_a: FaceId, face_b: FaceId, stats: &mut QueryStats) -> Option<Vector3<f64>> {
-    let (a, b) = (frame.a, frame.b);
-    let p_b = frame.to_b(p);
-    let feat_a = classify_on_face(a, face_a, p, frame.feature_tol);
-    let feat_b = classify_on_face(b, face_b, &p_b, frame.feature_tol);
-    let rot = frame.b_to_a.rotation;
-
-    let mut axes: Vec<Vector3<f64>> = Vec::with_capacity(32);
-    for f in faces_of_feature_iter(a, face_a, feat_a) {
-        axes.push(a.plane(f).normal);
-    }
-    for g in faces_of_feature_iter(b, face_b, feat_b) {
-        axes.push(-(rot * b.plane(g).normal));
-    }
-    let edges_a = feature_edges(a, face_a, feat_a);
-    let edges_b: Vec<Vector3<f64>> = feature_edges(b, face_b, feat_b).iter().map(|e| rot * e).collect();
-    for ea in &edges_a {
-        for eb in &edges_b {
-            let c = normalize_or_zero(&ea.cross(eb));
-            if c != Vector3::zeros() {
-                axes.push(c);
-                axes.push(-c);
-            }
-        }
-        if axes.len() >= MAX_AXES {
-            break;
-        }
-    }
-    // A segment or point body has no faces with normals: any direction perpendicular to the
-    // segment through p might separate; the edge cross products and A's normals cover it.
+    let axes = candidate_axes(frame, p, face_a, &frame.to_b(p), face_b, None);
     let tol = 4.0 * frame.tol;
     let mut best: Option<(f64, Vector3<f64>)> = None;
     for u in axes {
-        if u == Vector3::zeros() {
-            continue;
-        }
         let up = u.dot(&p.coords);
         let sep_a = frame_support_a(frame, &u, stats) - up;
         if sep_a > tol {
@@ -129,6 +98,76 @@ fn separating_axis_at(frame: &PairFrame<'_>, p: &Point3<f64>, face_a: FaceId, fa
         }
     }
     best.map(|(_, u)| u)
+}
+
+/// The normal (A frame) that best proves the distance between witness points `pa` (on face
+/// `face_a`) and `pb` (A frame, on face `face_b`) of bodies a small distance apart.
+///
+/// Near contact, `(pb - pa) / |pb - pa|` is tilted by the points' rounding over the distance (1e-7
+/// at a gap of 1e-9), and when the witness features are degenerate (a vertex where the true
+/// nearest features are an edge running into it) that tilt opens the separating slab by the tilt
+/// times the body size. The exact normal is one of the feature directions at the witness points
+/// (face normals, edge cross products, the witness direction with an edge component removed);
+/// this picks, among those within `max_tilt` of the witness direction, the one whose slab
+/// `min_B u·y - max_A u·x` is largest. Two support queries per candidate.
+pub fn best_slab_normal(frame: &PairFrame<'_>, pa: &Point3<f64>, face_a: FaceId, pb: &Point3<f64>, face_b: FaceId, initial: &Vector3<f64>, max_tilt: f64, stats: &mut QueryStats) -> Vector3<f64> {
+    let u0 = normalize_or_zero(&(pb - pa));
+    let mut best = (slab(frame, initial, stats), *initial);
+    for u in candidate_axes(frame, pa, face_a, &frame.to_b(pb), face_b, Some(&u0)) {
+        if (u - u0).norm() > max_tilt {
+            continue;
+        }
+        let l = slab(frame, &u, stats);
+        if l > best.0 {
+            best = (l, u);
+        }
+    }
+    best.1
+}
+
+/// Lower bound on the distance from the slab between the bodies along unit `u` (A frame).
+pub fn slab(frame: &PairFrame<'_>, u: &Vector3<f64>, stats: &mut QueryStats) -> f64 {
+    -frame_support_b(frame, &(-u), stats) - frame_support_a(frame, u, stats)
+}
+
+/// Candidate separating normals (A frame) from the features of A at `pa` (on `face_a`, A frame)
+/// and of B at `pb_local` (on `face_b`, B frame): face normals (B's negated), cross products of
+/// edges (both signs), and, when `witness` is given, the witness direction with each edge's
+/// component removed.
+fn candidate_axes(frame: &PairFrame<'_>, pa: &Point3<f64>, face_a: FaceId, pb_local: &Point3<f64>, face_b: FaceId, witness: Option<&Vector3<f64>>) -> Vec<Vector3<f64>> {
+    let (a, b) = (frame.a, frame.b);
+    let feat_a = classify_on_face(a, face_a, pa, frame.feature_tol);
+    let feat_b = classify_on_face(b, face_b, pb_local, frame.feature_tol);
+    let rot = frame.b_to_a.rotation;
+    let mut axes: Vec<Vector3<f64>> = Vec::with_capacity(32);
+    for f in faces_of_feature_iter(a, face_a, feat_a) {
+        axes.push(a.plane(f).normal);
+    }
+    for g in faces_of_feature_iter(b, face_b, feat_b) {
+        axes.push(-(rot * b.plane(g).normal));
+    }
+    let edges_a = feature_edges(a, face_a, feat_a);
+    let edges_b: Vec<Vector3<f64>> = feature_edges(b, face_b, feat_b).iter().map(|e| rot * e).collect();
+    'outer: for ea in &edges_a {
+        for eb in &edges_b {
+            let c = normalize_or_zero(&ea.cross(eb));
+            if c != Vector3::zeros() {
+                axes.push(c);
+                axes.push(-c);
+            }
+            if axes.len() >= MAX_AXES {
+                break 'outer;
+            }
+        }
+    }
+    if let Some(w) = witness {
+        for e in edges_a.iter().chain(edges_b.iter()) {
+            let e = normalize_or_zero(e);
+            axes.push(normalize_or_zero(&(w - e * w.dot(&e))));
+        }
+    }
+    axes.retain(|u| *u != Vector3::zeros());
+    axes
 }
 
 /// Directions of the edges of `body` (local frame) at a feature: all edges at a vertex, the edge

@@ -9,8 +9,8 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::contact::classify_common_point;
-use super::pair::{classify_on_face, normalize_or_zero, PairFrame};
-use super::polyhedron::{BodyKind, ConvexPolyhedron, Feature};
+use super::pair::{normalize_or_zero, PairFrame};
+use super::polyhedron::{BodyKind, ConvexPolyhedron};
 use super::result::{ContactStatus, DistanceResult, Exit, QueryStats};
 
 /// Above this many elementary operations the brute-force status decision defers to the local one.
@@ -33,21 +33,12 @@ pub fn exhaustive_distance(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &Co
         unreachable!("every body has at least one face")
     };
     let tol = frame.tol;
-    let world = |p: &Point3<f64>| frame.pose_a * p;
-    let zero_result = |status: ContactStatus, point: Point3<f64>, normal: Vector3<f64>, stats: QueryStats| DistanceResult {
-        distance: 0.0,
-        point_a: frame.pose_a * point,
-        point_b: frame.pose_a * point,
-        normal: frame.pose_a.rotation * normal,
-        status,
-        exit: Exit::Exhaustive,
-        face_a: fa,
-        face_b: fb,
-        feature_a: Feature::Face(fa),
-        feature_b: Feature::Face(fb),
-        stats,
+    let contact = |status: ContactStatus, p: Point3<f64>, normal: Vector3<f64>, stats: QueryStats| {
+        let exit = Exit::Exhaustive;
+        frame.contact_result(status, &p, &normal, fa, fb, exit, stats)
     };
 
+    // Touching first (a plane through the contact separates), as QLDPA decides it.
     let distance = pd.dist_sq.sqrt();
     if pd.intersecting || distance <= 4.0 * tol {
         let verdict = match brute_force_separation(&frame) {
@@ -61,52 +52,22 @@ pub fn exhaustive_distance(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &Co
         });
         if status == ContactStatus::Touching {
             if pd.intersecting {
-                return zero_result(status, pd.point_a, normal, stats);
+                return contact(status, pd.point_a, normal, stats);
             }
-            // Touching at a rounding-level positive distance: keep the computed points.
-            return DistanceResult {
-            distance,
-            point_a: world(&pd.point_a),
-            point_b: world(&pd.point_b),
-            normal: frame.pose_a.rotation * normal,
-            status: ContactStatus::Touching,
-            exit: Exit::Exhaustive,
-            face_a: fa,
-            face_b: fb,
-            feature_a: classify_on_face(a, fa, &pd.point_a, tol * 16.0),
-            feature_b: classify_on_face(b, fb, &frame.to_b(&pd.point_b), tol * 16.0),
-            stats,
-            };
+            return frame.pair_result(status, &pd.point_a, &pd.point_b, Some(normal), fa, fb, Exit::Exhaustive, stats);
         }
     }
     // Containment: every vertex of one body inside the other (brute force over face planes).
-    if a.kind() == BodyKind::Solid {
-        if b.vertices().iter().all(|v| a.max_face_height(&frame.to_a(v)) <= tol) {
-            return zero_result(ContactStatus::ContainedBInA, frame.to_a(b.vertex(0)), Vector3::zeros(), stats);
-        }
+    if a.kind() == BodyKind::Solid && b.vertices().iter().all(|v| a.max_face_height(&frame.to_a(v)) <= tol) {
+        return contact(ContactStatus::ContainedBInA, frame.to_a(b.vertex(0)), Vector3::zeros(), stats);
     }
-    if b.kind() == BodyKind::Solid {
-        if a.vertices().iter().all(|v| b.max_face_height(&frame.to_b(v)) <= tol) {
-            return zero_result(ContactStatus::ContainedAInB, *a.vertex(0), Vector3::zeros(), stats);
-        }
+    if b.kind() == BodyKind::Solid && a.vertices().iter().all(|v| b.max_face_height(&frame.to_b(v)) <= tol) {
+        return contact(ContactStatus::ContainedAInB, *a.vertex(0), Vector3::zeros(), stats);
     }
-
-    if pd.intersecting {
-        return zero_result(ContactStatus::Overlapping, pd.point_a, Vector3::zeros(), stats);
+    if pd.intersecting || distance <= 4.0 * tol {
+        return contact(ContactStatus::Overlapping, pd.point_a, Vector3::zeros(), stats);
     }
-    DistanceResult {
-        distance,
-        point_a: world(&pd.point_a),
-        point_b: world(&pd.point_b),
-        normal: frame.pose_a.rotation * normalize_or_zero(&(pd.point_b - pd.point_a)),
-        status: ContactStatus::Separated,
-        exit: Exit::Exhaustive,
-        face_a: fa,
-        face_b: fb,
-        feature_a: classify_on_face(a, fa, &pd.point_a, tol * 16.0),
-        feature_b: classify_on_face(b, fb, &frame.to_b(&pd.point_b), tol * 16.0),
-        stats,
-    }
+    frame.pair_result(ContactStatus::Separated, &pd.point_a, &pd.point_b, None, fa, fb, Exit::Exhaustive, stats)
 }
 
 /// Largest separation `min_B u·x - max_A u·x` over all separating-axis candidates (face normals

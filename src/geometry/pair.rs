@@ -7,8 +7,8 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::polygon::{closest_point_on_polygon, polygon_distance, PolygonDistance};
-use super::polyhedron::{ConvexPolyhedron, FaceId, Feature, Plane, ROUNDING_FACTOR};
-use super::result::QueryStats;
+use super::polyhedron::{BodyKind, ConvexPolyhedron, FaceId, Feature, Plane, ROUNDING_FACTOR};
+use super::result::{ContactStatus, DistanceResult, Exit, QueryStats};
 
 /// Faces of up to this many vertices are transformed into a stack buffer; larger ones use a heap
 /// buffer kept in the frame (allocated at most once per frame).
@@ -116,22 +116,30 @@ pub fn classify_on_face(body: &ConvexPolyhedron, f: FaceId, p: &Point3<f64>, tol
     let ids = body.face(f);
     let pts = body.face_points(f);
     let tol_sq = tol * tol;
+    // Nearest vertex, then nearest edge: on sliver faces a point can be within `tol` of two
+    // edges, and the first one found need not be the one it lies on.
+    let mut best: Option<(f64, Feature)> = None;
     for (i, q) in pts.iter().enumerate() {
-        if (p - q).norm_squared() <= tol_sq {
-            return Feature::Vertex(ids[i]);
+        let d = (p - q).norm_squared();
+        if d <= tol_sq && best.map_or(true, |(bd, _)| d < bd) {
+            best = Some((d, Feature::Vertex(ids[i])));
         }
+    }
+    if let Some((_, feature)) = best {
+        return feature;
     }
     if pts.len() >= 2 {
         let m = if pts.len() == 2 { 1 } else { pts.len() };
         for i in 0..m {
             let j = (i + 1) % pts.len();
-            if point_segment_dist_sq(p, &pts[i], &pts[j]) <= tol_sq {
+            let d = point_segment_dist_sq(p, &pts[i], &pts[j]);
+            if d <= tol_sq && best.map_or(true, |(bd, _)| d < bd) {
                 let (u, v) = (ids[i], ids[j]);
-                return Feature::Edge(u.min(v), u.max(v));
+                best = Some((d, Feature::Edge(u.min(v), u.max(v))));
             }
         }
     }
-    Feature::Face(f)
+    best.map_or(Feature::Face(f), |(_, feature)| feature)
 }
 
 /// Faces of `body` that contain `feature` (a feature of face `f`), `f` included: all faces at a
@@ -154,6 +162,8 @@ pub fn faces_of_feature_iter<'b>(body: &'b ConvexPolyhedron, f: FaceId, feature:
             }
             FeatureFaces::Two([f, other], 0)
         }
+        // A flat body's two faces are copies of one polygon: every point of one lies on the other.
+        Feature::Face(_) if body.kind() == BodyKind::Polygon => FeatureFaces::Two([0, 1], 0),
         Feature::Face(g) => FeatureFaces::Two([g, g], 1),
     }
 }
@@ -205,5 +215,122 @@ pub fn normalize_or_zero(v: &Vector3<f64>) -> Vector3<f64> {
         v / n
     } else {
         Vector3::zeros()
+    }
+}
+
+impl PairFrame<'_> {
+    /// Result with distance 0 at the common point `p` (A frame); `normal` (A frame) may be zero.
+    pub fn contact_result(&self, status: ContactStatus, p: &Point3<f64>, normal: &Vector3<f64>, fa: FaceId, fb: FaceId, exit: Exit, stats: QueryStats) -> DistanceResult {
+        let w = self.pose_a * p;
+        DistanceResult {
+            distance: 0.0,
+            point_a: w,
+            point_b: w,
+            normal: self.pose_a.rotation * normal,
+            status,
+            exit,
+            face_a: fa,
+            face_b: fb,
+            feature_a: classify_on_face(self.a, fa, p, self.feature_tol),
+            feature_b: classify_on_face(self.b, fb, &self.to_b(p), self.feature_tol),
+            stats,
+        }
+    }
+
+    /// Result for witness points `pa` on face `fa` and `pb` on face `fb` (A frame). The normal is
+    /// `normal` when given (a separating-plane normal found for touching bodies), else the
+    /// witness direction refined with the witness features (see [`Self::refined_normal`]).
+    #[allow(clippy::too_many_arguments)]
+    pub fn pair_result(&self, status: ContactStatus, pa: &Point3<f64>, pb: &Point3<f64>, normal: Option<Vector3<f64>>, fa: FaceId, fb: FaceId, exit: Exit, stats: QueryStats) -> DistanceResult {
+        let pb_local = self.to_b(pb);
+        let feature_a = classify_on_face(self.a, fa, pa, 16.0 * self.tol);
+        let feature_b = classify_on_face(self.b, fb, &pb_local, 16.0 * self.tol);
+        let normal = normal.unwrap_or_else(|| {
+            let (refined, from_features) = self.refined_normal(&(pb - pa), feature_a, feature_b);
+            // Near contact the witness direction is only known to (point rounding) / distance;
+            // search the feature normals for the one that proves the distance (see
+            // `best_slab_normal`). Far away, the witness direction is exact enough as it is.
+            let tilt = self.tol / (pb - pa).norm();
+            if !from_features && tilt > 1e-13 {
+                let mut scratch = QueryStats::default();
+                super::contact::best_slab_normal(self, pa, fa, pb, fb, &refined, (1e3 * tilt).min(0.1), &mut scratch)
+            } else {
+                refined
+            }
+        });
+        DistanceResult {
+            distance: (pb - pa).norm(),
+            point_a: self.pose_a * pa,
+            point_b: self.pose_a * pb,
+            normal: self.pose_a.rotation * normal,
+            status,
+            exit,
+            face_a: fa,
+            face_b: fb,
+            feature_a,
+            feature_b,
+            stats,
+        }
+    }
+
+    /// Unit normal from A to B (A frame) for witness difference `d = b - a`.
+    ///
+    /// `d / |d|` carries the witness points' rounding divided by the distance, which at small
+    /// distances tilts the normal enough to spoil a separating-slab certificate (an error of
+    /// 1e-16 in the points tilts a normal of a 1e-6 gap by 1e-10). The witness features pin the
+    /// exact normal down: a face interior gives its plane normal, two edges their cross product,
+    /// one edge a direction perpendicular to it. The refined normal is used only when it lies
+    /// within the rounding uncertainty of `d / |d|` (a few ulps of the coordinates over the
+    /// distance): a witness feature misread on a sliver face must not tilt the normal.
+    /// Returns the normal and whether it was pinned down exactly by the features (a face normal
+    /// or an edge cross product).
+    pub fn refined_normal(&self, d: &Vector3<f64>, feature_a: Feature, feature_b: Feature) -> (Vector3<f64>, bool) {
+        let u0 = normalize_or_zero(d);
+        if u0 == Vector3::zeros() {
+            return (u0, false);
+        }
+        let uncertainty = (self.tol / 16.0 / d.norm()).min(0.05);
+        let agree = |u: Vector3<f64>| (u - u0).norm() <= uncertainty;
+        let rot = self.b_to_a.rotation;
+        if let Feature::Face(f) = feature_a {
+            let n = self.a.plane(f).normal;
+            if agree(n) {
+                return (n, true);
+            }
+        }
+        if let Feature::Face(g) = feature_b {
+            let n = -(rot * self.b.plane(g).normal);
+            if agree(n) {
+                return (n, true);
+            }
+        }
+        let edge_a = match feature_a {
+            Feature::Edge(u, v) => Some(normalize_or_zero(&(self.a.vertex(v) - self.a.vertex(u)))),
+            _ => None,
+        };
+        let edge_b = match feature_b {
+            Feature::Edge(u, v) => Some(normalize_or_zero(&(rot * (self.b.vertex(v) - self.b.vertex(u))))),
+            _ => None,
+        };
+        if let (Some(ea), Some(eb)) = (edge_a, edge_b) {
+            let c = ea.cross(&eb);
+            if c.norm() > 1e-3 {
+                let c = c.normalize();
+                let c = if c.dot(&u0) < 0.0 { -c } else { c };
+                if agree(c) {
+                    return (c, true);
+                }
+            }
+        }
+        let mut u = u0;
+        for e in [edge_a, edge_b].into_iter().flatten() {
+            u -= e * u.dot(&e);
+        }
+        let u = normalize_or_zero(&u);
+        if agree(u) {
+            (u, false)
+        } else {
+            (u0, false)
+        }
     }
 }

@@ -22,7 +22,7 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::contact::classify_common_point;
-use super::pair::{classify_on_face, faces_of_feature_iter, normalize_or_zero, PairFrame};
+use super::pair::{classify_on_face, faces_of_feature_iter, PairFrame};
 use super::polygon::PolygonDistance;
 use super::polyhedron::{BodyKind, ConvexPolyhedron, FaceId, Feature};
 use super::projection::{contains_point, project_point, Projection};
@@ -288,23 +288,7 @@ impl Qldpa<'_, '_> {
     fn common_point(&mut self, p: &Point3<f64>, fa: FaceId, fb: FaceId, on_boundary: bool, exit: Exit) -> DistanceResult {
         let verdict = classify_common_point(&self.frame, p, fa, fb, on_boundary, &mut self.stats);
         let exit = if matches!(verdict.status, ContactStatus::ContainedAInB | ContactStatus::ContainedBInA) { Exit::Containment } else { exit };
-        let point = self.frame.pose_a * verdict.point;
-        let normal = self.frame.pose_a.rotation * verdict.normal;
-        let fa = fa.min(self.frame.a.num_faces() as u32 - 1);
-        let fb = fb.min(self.frame.b.num_faces() as u32 - 1);
-        DistanceResult {
-            distance: 0.0,
-            point_a: point,
-            point_b: point,
-            normal,
-            status: verdict.status,
-            exit,
-            face_a: fa,
-            face_b: fb,
-            feature_a: Feature::Face(fa),
-            feature_b: Feature::Face(fb),
-            stats: self.stats,
-        }
+        self.frame.contact_result(verdict.status, &verdict.point, &verdict.normal, fa, fb, exit, self.stats)
     }
 
     /// Result for a face pair at positive distance: containment test, then the separated (or, at
@@ -314,14 +298,14 @@ impl Qldpa<'_, '_> {
         let pd = &pair.pd;
         let distance = pd.dist_sq.sqrt();
         let touching = distance <= 4.0 * self.frame.tol;
-        let mut normal_a = normalize_or_zero(&(pd.point_b - pd.point_a));
+        let mut normal_a = None;
         let mut status = ContactStatus::Separated;
         if touching {
             let verdict = classify_common_point(&self.frame, &pd.point_a, pair.fa, pair.fb, true, &mut self.stats);
             match verdict.status {
                 ContactStatus::Touching => {
                     status = ContactStatus::Touching;
-                    normal_a = verdict.normal;
+                    normal_a = Some(verdict.normal);
                 }
                 _ => return self.common_point(&pd.point_a, pair.fa, pair.fb, true, exit),
             }
@@ -343,20 +327,7 @@ impl Qldpa<'_, '_> {
                 return self.common_point(&pd.point_a, pair.fa, pair.fb, false, Exit::Containment);
             }
         }
-        let b_local = self.frame.to_b(&pd.point_b);
-        DistanceResult {
-            distance,
-            point_a: self.frame.pose_a * pd.point_a,
-            point_b: self.frame.pose_a * pd.point_b,
-            normal: self.frame.pose_a.rotation * normal_a,
-            status,
-            exit,
-            face_a: pair.fa,
-            face_b: pair.fb,
-            feature_a: classify_on_face(a, pair.fa, &pd.point_a, self.frame.tol * 16.0),
-            feature_b: classify_on_face(b, pair.fb, &b_local, self.frame.tol * 16.0),
-            stats: self.stats,
-        }
+        self.frame.pair_result(status, &pd.point_a, &pd.point_b, normal_a, pair.fa, pair.fb, exit, self.stats)
     }
 }
 

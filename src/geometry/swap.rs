@@ -6,8 +6,8 @@
 use nalgebra::{Isometry3, Point3};
 
 use super::contact::classify_common_point;
-use super::pair::{classify_on_face, normalize_or_zero, PairFrame};
-use super::polyhedron::{ConvexPolyhedron, Feature};
+use super::pair::PairFrame;
+use super::polyhedron::ConvexPolyhedron;
 use super::projection::project_point;
 use super::result::{ContactStatus, DistanceResult, Exit, QueryParams, QueryStats};
 
@@ -22,20 +22,7 @@ pub fn swap_distance(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPo
     let common = |frame: &PairFrame<'_>, p: Point3<f64>, fa: u32, fb: u32, stats: &mut QueryStats| {
         let v = classify_common_point(frame, &p, fa, fb, true, stats);
         let exit = if matches!(v.status, ContactStatus::ContainedAInB | ContactStatus::ContainedBInA) { Exit::Containment } else { Exit::CommonPoint };
-        let w = frame.pose_a * v.point;
-        DistanceResult {
-            distance: 0.0,
-            point_a: w,
-            point_b: w,
-            normal: frame.pose_a.rotation * v.normal,
-            status: v.status,
-            exit,
-            face_a: fa,
-            face_b: fb,
-            feature_a: Feature::Face(fa),
-            feature_b: Feature::Face(fb),
-            stats: *stats,
-        }
+        frame.contact_result(v.status, &v.point, &v.normal, fa, fb, exit, *stats)
     };
 
     let cq = frame.to_a(b.centroid());
@@ -73,19 +60,6 @@ pub fn swap_distance(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPo
         }
     }
     let (pa, pb) = last;
-    let distance = (pb - pa).norm();
-    let status = if distance <= 4.0 * tol { ContactStatus::Touching } else { ContactStatus::Separated };
-    DistanceResult {
-        distance,
-        point_a: frame.pose_a * pa,
-        point_b: frame.pose_a * pb,
-        normal: frame.pose_a.rotation * normalize_or_zero(&(pb - pa)),
-        status,
-        exit,
-        face_a: fa,
-        face_b: fb,
-        feature_a: classify_on_face(a, fa, &pa, tol * 16.0),
-        feature_b: classify_on_face(b, fb, &frame.to_b(&pb), tol * 16.0),
-        stats,
-    }
+    let status = if (pb - pa).norm() <= 4.0 * tol { ContactStatus::Touching } else { ContactStatus::Separated };
+    frame.pair_result(status, &pa, &pb, None, fa, fb, exit, stats)
 }
