@@ -7,7 +7,9 @@
 pub mod certificate;
 pub mod contact;
 pub mod exhaustive;
+pub mod hull;
 pub mod pair;
+pub mod polygon;
 pub mod polyhedron;
 pub mod projection;
 pub mod qldpa;
@@ -17,6 +19,7 @@ pub mod swap;
 
 pub use certificate::{certify, Certificate};
 pub use exhaustive::exhaustive_distance;
+pub use hull::{convex_hull, HullError};
 pub use polyhedron::{BodyKind, ConvexPolyhedron, FaceId, Feature, Plane, TopologyError, VertexId};
 pub use projection::{project_point, Projection};
 pub use qldpa::qldpa_distance;

@@ -148,6 +148,8 @@ impl ConvexPolyhedron {
         if !expected_faces.0 {
             return Err(TopologyError::FaceCount { kind, expected: expected_faces.1, got: faces.len() });
         }
+        // Repeated vertices within a face: a stamp per vertex keeps this linear in the face size.
+        let mut stamp = vec![u32::MAX; nv];
         for (fi, f) in faces.iter().enumerate() {
             let ok = match kind {
                 BodyKind::Point => f.len() == 1,
@@ -162,13 +164,14 @@ impl ConvexPolyhedron {
                 };
                 return Err(TopologyError::FaceSize { face: fi, count: f.len(), kind, expected });
             }
-            for (i, &v) in f.iter().enumerate() {
+            for &v in f.iter() {
                 if v as usize >= nv {
                     return Err(TopologyError::VertexOutOfRange { face: fi, vertex: v, vertex_count: nv });
                 }
-                if f[..i].contains(&v) {
+                if stamp[v as usize] == fi as u32 {
                     return Err(TopologyError::RepeatedVertex { face: fi, vertex: v });
                 }
+                stamp[v as usize] = fi as u32;
             }
         }
 
@@ -203,22 +206,27 @@ impl ConvexPolyhedron {
             let plane = match kind {
                 BodyKind::Point | BodyKind::Segment => Plane { normal: Vector3::zeros(), offset: 0.0 },
                 _ => {
-                    let mut n: Vector3<f64> = Vector3::zeros();
+                    // Newell's method on coordinates relative to the face centroid: the products
+                    // then carry rounding of the face's size, not of its distance from the
+                    // origin, which keeps long thin faces far from the origin accurate.
                     let mut c: Vector3<f64> = Vector3::zeros();
+                    for &v in f {
+                        c += vertices[v as usize].coords;
+                    }
+                    let c = c / f.len() as f64;
+                    let mut n: Vector3<f64> = Vector3::zeros();
                     for i in 0..f.len() {
-                        let p = vertices[f[i] as usize].coords;
-                        let q = vertices[f[(i + 1) % f.len()] as usize].coords;
+                        let p = vertices[f[i] as usize].coords - c;
+                        let q = vertices[f[(i + 1) % f.len()] as usize].coords - c;
                         n.x += (p.y - q.y) * (p.z + q.z);
                         n.y += (p.z - q.z) * (p.x + q.x);
                         n.z += (p.x - q.x) * (p.y + q.y);
-                        c += p;
                     }
                     let len = n.norm();
                     if !(len > 0.0) || !len.is_finite() {
                         return Err(TopologyError::DegenerateNormal { face: fi });
                     }
                     let n = n / len;
-                    let c = c / f.len() as f64;
                     Plane { normal: n, offset: n.dot(&c) }
                 }
             };

@@ -23,12 +23,6 @@ pub fn pair_scale(a: &ConvexPolyhedron, b: &ConvexPolyhedron) -> f64 {
     a.size().max(b.size()).max(a.magnitude()).max(b.magnitude())
 }
 
-/// Whether two statuses agree. Touching and separated-at-rounding-distance are the same fact
-/// seen from two sides; so are touching and overlapping at rounding depth when `lenient`.
-fn same_relation(x: ContactStatus, y: ContactStatus) -> bool {
-    x == y
-}
-
 #[derive(Debug)]
 pub struct Checked {
     pub oracle: DistanceResult,
@@ -40,6 +34,13 @@ pub struct Checked {
 /// witness points consistent with the distance, and a holding certificate.
 pub fn check_pair(a: &ConvexPolyhedron, pa: &Isometry3<f64>, b: &ConvexPolyhedron, pb: &Isometry3<f64>, rel_tol: f64, label: &str) -> Checked {
     let params = QueryParams::default();
+    // The topology check on every body a test uses: closed, Euler, planar faces, outward
+    // normals, convex (slack for long thin faces, whose normals carry more rounding).
+    for (name, body) in [("A", a), ("B", b)] {
+        if let Err(e) = body.validate(64.0) {
+            panic!("{label}: body {name} fails the topology check: {e}");
+        }
+    }
     let oracle = exhaustive_distance(a, pa, b, pb);
     let scale = pair_scale(a, b) + pa.translation.vector.norm() + pb.translation.vector.norm();
     let tol = rel_tol * scale.max(1e-300);
@@ -75,9 +76,9 @@ pub fn check_pair(a: &ConvexPolyhedron, pa: &Isometry3<f64>, b: &ConvexPolyhedro
     Checked { oracle, qldpa: results[0].1 }
 }
 
-/// Statuses must agree, except that touching and separated at rounding distance are one fact.
+/// Statuses must agree exactly (both sides use the same rounding tolerance for "touching").
 pub fn same_status(x: ContactStatus, y: ContactStatus) -> bool {
-    same_relation(x, y)
+    x == y
 }
 
 /// No NaN, distance non-negative, |a - b| = distance for separated results, unit normal.
@@ -101,7 +102,6 @@ pub fn assert_result_sane(r: &DistanceResult, label: &str, name: &str) {
             assert!((r.normal.norm() - 1.0).abs() < 1e-9, "{label}: {name} touching without a unit normal: {:?}", r.normal);
         }
     }
-    let _ = Exit::GlobalMinimum;
 }
 
 /// Also run the swap algorithm and check it agrees to its EPS-level accuracy when it converged.
