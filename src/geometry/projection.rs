@@ -108,3 +108,49 @@ pub fn contains_point(body: &ConvexPolyhedron, p: &Point3<f64>, start: Option<Fa
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::hull::convex_hull;
+    use crate::geometry::pair::closest_on_face;
+    use rand::{Rng, SeedableRng};
+
+    /// LSABF against brute force: the nearest point over all faces, and inside/outside from every
+    /// face plane. Random hulls (solids, and flat or thin ones), random points near and far.
+    #[test]
+    fn projection_matches_brute_force() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut outside = 0;
+        for case in 0..3000 {
+            let n = rng.random_range(1..40);
+            let flat = case % 7 == 0;
+            let scale = [rng.random_range(0.01..2.0), rng.random_range(0.01..2.0), if flat { 0.0 } else { rng.random_range(0.001..2.0) }];
+            let pts: Vec<Point3<f64>> = (0..n)
+                .map(|_| Point3::new(rng.random_range(-1.0..1.0) * scale[0], rng.random_range(-1.0..1.0) * scale[1], rng.random_range(-1.0..1.0) * scale[2]))
+                .collect();
+            let body = convex_hull(&pts).expect("hull");
+            let tol = body.tolerance();
+            for _ in 0..8 {
+                let r = rng.random_range(0.0..3.0);
+                let x = Point3::new(rng.random_range(-r..r), rng.random_range(-r..r), rng.random_range(-r..r));
+                let start = if rng.random_bool(0.5) { None } else { Some(rng.random_range(0..body.num_faces() as u32)) };
+                let p = project_point(&body, &x, start, tol, 1024.0 * tol);
+                let brute = (0..body.num_faces() as u32).map(|f| closest_on_face(&body, f, &x).1).fold(f64::INFINITY, f64::min);
+                let inside = body.kind() == BodyKind::Solid && body.max_face_height(&x) <= 0.0;
+                if inside {
+                    assert!(p.inside || p.dist_sq <= 4.0 * tol * tol, "case {case}: {x:?} is inside but projected to distance {}", p.dist_sq.sqrt());
+                } else {
+                    outside += 1;
+                    assert!(!p.inside || brute.sqrt() <= 4.0 * tol, "case {case}: {x:?} is {} outside but reported inside", brute.sqrt());
+                    assert!((p.dist_sq.sqrt() - brute.sqrt()).abs() <= 8.0 * tol, "case {case}: LSABF {} vs brute force {}", p.dist_sq.sqrt(), brute.sqrt());
+                    assert!(((p.point - x).norm_squared() - p.dist_sq).abs() <= 8.0 * tol * (1.0 + p.dist_sq.sqrt()));
+                    // The projected point lies on its face.
+                    let (_, on_face) = closest_on_face(&body, p.face, &p.point);
+                    assert!(on_face.sqrt() <= 8.0 * tol, "case {case}: projected point {} off its face", on_face.sqrt());
+                }
+            }
+        }
+        assert!(outside > 10_000);
+    }
+}

@@ -104,15 +104,21 @@ pub fn assert_result_sane(r: &DistanceResult, label: &str, name: &str) {
     }
 }
 
-/// Also run the swap algorithm and check it agrees to its EPS-level accuracy when it converged.
+/// Also run the swap algorithm: never below the true distance, never flagged exact, and within
+/// 1e-6 of it when its criterion ended the query (it stops on the step size, so on slow,
+/// quasi-parallel cases its error exceeds EPS; measured worst on random pairs at EPS = 1e-10:
+/// 4e-15, see docs/qldpa.md).
 pub fn check_swap(a: &ConvexPolyhedron, pa: &Isometry3<f64>, b: &ConvexPolyhedron, pb: &Isometry3<f64>, oracle: &DistanceResult, label: &str) {
     let params = QueryParams { eps: 1e-10, ..QueryParams::default() };
     let r = swap_distance(a, pa, b, pb, &params);
     assert_result_sane(&r, label, "sa");
-    if r.exit == Exit::SwapConverged {
-        // SA's distance is an upper bound that approaches the true one; it stops on the step
-        // size, so its error can exceed EPS on slow (quasi-parallel) cases, but never by much.
-        assert!(r.distance >= oracle.distance - 1e-9 * (1.0 + oracle.distance), "{label}: SA below the true distance: {} < {}", r.distance, oracle.distance);
+    let scale = pair_scale(a, b) + pa.translation.vector.norm() + pb.translation.vector.norm();
+    if oracle.status == ContactStatus::Separated {
+        assert!(r.distance >= oracle.distance - 1e-12 * scale, "{label}: SA below the true distance: {} < {}", r.distance, oracle.distance);
+        if r.exit == Exit::SwapConverged {
+            assert!(!r.is_exact(), "{label}: SA result flagged exact");
+            assert!(r.distance - oracle.distance <= 1e-6 * scale, "{label}: SA converged to {} but the distance is {}", r.distance, oracle.distance);
+        }
     }
 }
 
