@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Python side of the test suite: a virtual environment with Pinocchio (PyPI `pin`, the independent
-# forward-kinematics reference) and `example-robot-data` (real URDFs with STL/DAE meshes: Panda,
-# UR5, ...). The scene tests (tests/scene_*.rs) find it through LDM_PYTHON (a python executable)
-# or, by default, at .venv/bin/python in the repository, and FAIL (not skip) when it is missing.
+# forward-kinematics reference) and `example-robot-data` (real URDFs with STL/DAE/OBJ meshes:
+# Panda, UR5, ...; a data-only package whose files land in
+# site-packages/cmeel.prefix/share/example-robot-data). The scene tests (tests/scene_*.rs) find it
+# through LDM_PYTHON (a python executable) or, by default, .venv/bin/python in the repository, and
+# FAIL (they are not skipped) when it is missing.
 #
 #   bash scripts/setup-python.sh            # create .venv (idempotent: quick when already set up)
 #   LDM_VENV=/some/dir bash scripts/setup-python.sh
@@ -14,21 +16,25 @@ PY="${PYTHON:-python3}"
 PIN_SPEC='pin>=4,<5'
 ERD_SPEC='example-robot-data>=6,<7'
 
-if [ -x "$VENV/bin/python" ] && "$VENV/bin/python" - <<'PYEOF' 2>/dev/null
-import pinocchio, example_robot_data, sys
-sys.exit(0 if pinocchio.__version__.startswith("4.") else 1)
+# Prints the example-robot-data folder and exits 0 when the venv is complete.
+check() {
+    "$VENV/bin/python" - <<'PYEOF'
+import os, sys, sysconfig
+import pinocchio
+if not pinocchio.__version__.startswith("4."):
+    sys.exit(f"pinocchio {pinocchio.__version__} is not 4.x")
+erd = os.path.join(sysconfig.get_paths()["purelib"], "cmeel.prefix", "share", "example-robot-data")
+if not os.path.isdir(os.path.join(erd, "robots", "panda_description")):
+    sys.exit(f"example-robot-data not found at {erd}")
+print(f"setup-python: pinocchio {pinocchio.__version__}, example-robot-data at {erd}")
 PYEOF
-then
-    echo "setup-python: $VENV already has pinocchio and example-robot-data"
+}
+
+if [ -x "$VENV/bin/python" ] && check 2>/dev/null; then
     exit 0
 fi
 
 echo "setup-python: creating $VENV with $PIN_SPEC and $ERD_SPEC"
 "$PY" -m venv "$VENV"
-"$VENV/bin/python" -m pip install --quiet --upgrade pip
-"$VENV/bin/python" -m pip install --quiet "$PIN_SPEC" "$ERD_SPEC"
-"$VENV/bin/python" - <<'PYEOF'
-import pinocchio, example_robot_data
-print("setup-python: pinocchio", pinocchio.__version__, "example_robot_data at",
-      example_robot_data.getModelPath("panda_description/urdf/panda.urdf"))
-PYEOF
+"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "$PIN_SPEC" "$ERD_SPEC"
+check

@@ -2,7 +2,9 @@
 //! link_distance_monitor: exact minimum distances between convex bodies (robot link hulls and
 //! obstacles) with QLDPA, the quasilocal descent-projection algorithm.
 //!
-//! The [`geometry`] module is the pure core: no I/O, no async, no ROS types.
+//! The [`geometry`] module is the pure core: no I/O, no async, no ROS types. The [`scene`] module
+//! reads robot descriptions (URDF, meshes, the pairs config) into link hulls, pairs and kinematics.
 
 pub mod geometry;
 pub mod query_command;
+pub mod scene;

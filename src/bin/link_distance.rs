@@ -8,6 +8,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use link_distance_monitor::geometry::QueryParams;
 use link_distance_monitor::query_command::{run_query, QueryOptions};
+use link_distance_monitor::scene::export::ExportFormat;
+use link_distance_monitor::scene::hull_command::{run_hull_command, HullCommandOptions};
 
 #[derive(Parser)]
 #[command(name = "link_distance", version, about = "Exact distances between convex bodies (QLDPA)")]
@@ -39,11 +41,41 @@ enum Command {
         #[arg(long)]
         no_prune: bool,
     },
+    /// Build the link hulls of a URDF for a pairs config: print each monitored body's hull
+    /// (vertices, faces, volume, bounding box, error, source files) and the pairs; optionally
+    /// export the hulls.
+    Hull {
+        /// URDF file (xacro must be expanded first); default: the config's `urdf:`.
+        #[arg(long)]
+        urdf: Option<PathBuf>,
+        /// Pairs config (YAML), e.g. config/demo_pairs.yaml.
+        #[arg(long)]
+        config: PathBuf,
+        /// Extra folder to search for package:// URIs (after the config's package_paths); repeatable.
+        #[arg(long = "package-path")]
+        package_paths: Vec<PathBuf>,
+        /// Write each body's hull into this folder.
+        #[arg(long)]
+        export_dir: Option<PathBuf>,
+        /// Export format: stl (binary) or obj.
+        #[arg(long, default_value = "stl")]
+        format: ExportFormat,
+    },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Hull { urdf, config, package_paths, export_dir, format } => {
+            let opts = HullCommandOptions { urdf, config, package_paths, export_dir, format };
+            match run_hull_command(&opts, &mut io::stdout().lock()) {
+                Ok(_) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
         Command::Query { input, repeat, eps, t, certify, no_prune } => {
             if !(eps > 0.0 && eps.is_finite()) {
                 eprintln!("error: --eps must be a positive number, got {eps}");

@@ -1,0 +1,354 @@
+//! The pairs config: which bodies to monitor, obstacles, and how to build hulls (YAML; see
+//! `config/demo_pairs.yaml` for a commented example and the README section "Scenes").
+//!
+//! Paths in the file (`urdf`, `srdf`, `package_paths`, obstacle mesh files) are relative to the
+//! config file's folder. Unknown keys are errors (a typo must not silently change what is
+//! monitored).
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use super::mesh::MeshLimits;
+
+/// The whole config file.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneConfig {
+    /// URDF to load when the caller gives none.
+    #[serde(default)]
+    pub urdf: Option<PathBuf>,
+    /// MoveIt SRDF whose `<disable_collisions>` entries are removed from group pairs.
+    #[serde(default)]
+    pub srdf: Option<PathBuf>,
+    /// Folders searched first for `package://` URIs (each holds packages, or is one).
+    #[serde(default)]
+    pub package_paths: Vec<PathBuf>,
+    /// Also search `ROS_PACKAGE_PATH` and `AMENT_PREFIX_PATH` (default true).
+    #[serde(default = "yes")]
+    pub use_ros_env: bool,
+    /// Largest distance (metres) by which a sphere, cylinder or capsule polyhedron may reach
+    /// beyond the true shape (it always contains it). Default 0.001.
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f64,
+    /// Accept links whose hull is flat, a segment or a point (default false: an error, since a
+    /// flat collision mesh is usually a broken export).
+    #[serde(default)]
+    pub allow_degenerate: bool,
+    /// Conservative hull simplification (absent: hulls are exact).
+    #[serde(default)]
+    pub simplify: Option<SimplifyConfig>,
+    /// Mesh size limits.
+    #[serde(default)]
+    pub limits: MeshLimits,
+    /// Explicit pairs of link names.
+    #[serde(default)]
+    pub pairs: Vec<[String; 2]>,
+    /// Link groups: all pairs of each group, minus adjacent links, minus the SRDF's
+    /// `disable_collisions`, minus `exclude`.
+    #[serde(default)]
+    pub groups: Vec<GroupConfig>,
+    /// Pairs removed from the group pairs.
+    #[serde(default)]
+    pub exclude: Vec<[String; 2]>,
+    /// Static obstacles.
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleConfig>,
+    /// Folder of the config file (set by [`SceneConfig::from_file`]); relative paths resolve
+    /// against it. Not read from YAML.
+    #[serde(skip)]
+    pub base_dir: Option<PathBuf>,
+    /// Where the config came from (for messages).
+    #[serde(skip)]
+    pub origin: String,
+}
+
+fn yes() -> bool {
+    true
+}
+fn default_tolerance() -> f64 {
+    0.001
+}
+
+/// Conservative simplification: the simplified hull contains the exact one.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SimplifyConfig {
+    /// Vertex budget per link hull (at least 8).
+    #[serde(default)]
+    pub max_vertices: Option<usize>,
+    /// Stop refining once the simplified hull reaches at most this far (metres) beyond the
+    /// exact one.
+    #[serde(default)]
+    pub tolerance: Option<f64>,
+}
+
+/// A set of links: an explicit list or `all` (every link with collision geometry).
+#[derive(Clone, Debug, PartialEq)]
+pub enum LinkSet {
+    All,
+    List(Vec<String>),
+}
+
+impl<'de> Deserialize<'de> for LinkSet {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Word(String),
+            List(Vec<String>),
+        }
+        match Raw::deserialize(d)? {
+            Raw::Word(w) if w == "all" => Ok(LinkSet::All),
+            Raw::Word(w) => Err(serde::de::Error::custom(format!("expected a list of link names or the word `all`, got {w:?}"))),
+            Raw::List(l) => Ok(LinkSet::List(l)),
+        }
+    }
+}
+
+/// One link group.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GroupConfig {
+    /// Name used in reports.
+    #[serde(default)]
+    pub name: Option<String>,
+    pub links: LinkSet,
+    /// Drop pairs of links joined by a joint (default true).
+    #[serde(default = "yes")]
+    pub skip_adjacent: bool,
+    /// Drop the SRDF's `disable_collisions` pairs (default true; needs `srdf`).
+    #[serde(default = "yes")]
+    pub use_srdf: bool,
+}
+
+/// `xyz` (metres) and `rpy` (radians, URDF convention).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OriginConfig {
+    #[serde(default)]
+    pub xyz: [f64; 3],
+    #[serde(default)]
+    pub rpy: [f64; 3],
+}
+
+/// Geometry of an obstacle (same meaning as URDF's).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ShapeConfig {
+    Box {
+        size: [f64; 3],
+    },
+    Sphere {
+        radius: f64,
+    },
+    Cylinder {
+        radius: f64,
+        length: f64,
+    },
+    Capsule {
+        radius: f64,
+        length: f64,
+    },
+    Mesh {
+        /// `package://`, `file://`, absolute, or relative to the config file.
+        filename: String,
+        scale: Option<[f64; 3]>,
+    },
+}
+
+impl<'de> Deserialize<'de> for ShapeConfig {
+    /// A map with exactly one key, the shape: `{box: {size: [x, y, z]}}`, `{sphere: {radius: r}}`,
+    /// `{cylinder: {radius: r, length: l}}`, `{capsule: {radius: r, length: l}}`,
+    /// `{mesh: {filename: f, scale: [sx, sy, sz]}}`.
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct BoxRaw {
+            size: [f64; 3],
+        }
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct SphereRaw {
+            radius: f64,
+        }
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct RoundRaw {
+            radius: f64,
+            length: f64,
+        }
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct MeshRaw {
+            filename: String,
+            #[serde(default)]
+            scale: Option<[f64; 3]>,
+        }
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Raw {
+            #[serde(rename = "box")]
+            box_: Option<BoxRaw>,
+            sphere: Option<SphereRaw>,
+            cylinder: Option<RoundRaw>,
+            capsule: Option<RoundRaw>,
+            mesh: Option<MeshRaw>,
+        }
+        let r = Raw::deserialize(d)?;
+        let mut shapes = Vec::new();
+        if let Some(b) = r.box_ {
+            shapes.push(ShapeConfig::Box { size: b.size });
+        }
+        if let Some(s) = r.sphere {
+            shapes.push(ShapeConfig::Sphere { radius: s.radius });
+        }
+        if let Some(c) = r.cylinder {
+            shapes.push(ShapeConfig::Cylinder { radius: c.radius, length: c.length });
+        }
+        if let Some(c) = r.capsule {
+            shapes.push(ShapeConfig::Capsule { radius: c.radius, length: c.length });
+        }
+        if let Some(m) = r.mesh {
+            shapes.push(ShapeConfig::Mesh { filename: m.filename, scale: m.scale });
+        }
+        if shapes.len() != 1 {
+            return Err(serde::de::Error::custom(format!(
+                "geometry needs exactly one of box, sphere, cylinder, capsule, mesh; got {}",
+                shapes.len()
+            )));
+        }
+        Ok(shapes.pop().unwrap())
+    }
+}
+
+/// A static obstacle.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleConfig {
+    pub name: String,
+    /// Frame the obstacle is fixed in: a URDF link, or `world` (the frame the robot's root link
+    /// is placed in).
+    #[serde(default = "world")]
+    pub frame: String,
+    #[serde(default)]
+    pub origin: OriginConfig,
+    pub geometry: ShapeConfig,
+    /// Links it is monitored against (`all`: every link with collision geometry).
+    pub against: LinkSet,
+}
+
+fn world() -> String {
+    "world".into()
+}
+
+/// Why a config could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read config file {path}: {source}")]
+    Read { path: PathBuf, source: std::io::Error },
+    /// serde_norway's message carries the line and column.
+    #[error("{origin}: {message}")]
+    Yaml { origin: String, message: String, line: Option<usize>, column: Option<usize> },
+    #[error("{origin}: {field}: unknown link {name:?}; the URDF's links are: {}", valid.join(", "))]
+    UnknownLink { origin: String, field: String, name: String, valid: Vec<String> },
+    #[error("{origin}: {field}: link {name:?} has no <collision> geometry, so it is not a body; links with collision geometry: {}", valid.join(", "))]
+    NoCollision { origin: String, field: String, name: String, valid: Vec<String> },
+    #[error("{origin}: {field}: a link cannot be paired with itself ({name:?})")]
+    SelfPair { origin: String, field: String, name: String },
+    #[error("{origin}: {field}: unknown frame {name:?}; use `world` or one of the URDF's links: {}", valid.join(", "))]
+    UnknownFrame { origin: String, field: String, name: String, valid: Vec<String> },
+    #[error("{origin}: {field}: {message}")]
+    Invalid { origin: String, field: String, message: String },
+    #[error("{origin}: nothing to monitor: give `pairs`, `groups` or `obstacles`")]
+    NothingToMonitor { origin: String },
+}
+
+impl SceneConfig {
+    /// Reads a config file.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.to_path_buf(), source })?;
+        let base = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+        Self::from_yaml(&text, Some(&base), &path.display().to_string())
+    }
+
+    /// Parses YAML text; `base_dir` is where relative paths resolve, `origin` names the text in
+    /// messages.
+    pub fn from_yaml(text: &str, base_dir: Option<&Path>, origin: &str) -> Result<Self, ConfigError> {
+        let mut cfg: SceneConfig = serde_norway::from_str(text).map_err(|e| {
+            let loc = e.location();
+            ConfigError::Yaml {
+                origin: origin.to_string(),
+                message: e.to_string(),
+                line: loc.as_ref().map(|l| l.line()),
+                column: loc.as_ref().map(|l| l.column()),
+            }
+        })?;
+        cfg.base_dir = base_dir.map(Path::to_path_buf);
+        cfg.origin = origin.to_string();
+        cfg.check_values()?;
+        Ok(cfg)
+    }
+
+    /// A config with explicit pairs only (defaults elsewhere): for code that builds scenes
+    /// without a file.
+    pub fn with_pairs(pairs: &[(&str, &str)]) -> Self {
+        SceneConfig {
+            pairs: pairs.iter().map(|(a, b)| [a.to_string(), b.to_string()]).collect(),
+            use_ros_env: true,
+            tolerance: default_tolerance(),
+            origin: "<config>".into(),
+            ..Default::default()
+        }
+    }
+
+    /// `path` resolved against the config's folder.
+    pub fn resolve_path(&self, path: &Path) -> PathBuf {
+        match &self.base_dir {
+            Some(b) if path.is_relative() => b.join(path),
+            _ => path.to_path_buf(),
+        }
+    }
+
+    fn invalid(&self, field: impl Into<String>, message: impl Into<String>) -> ConfigError {
+        ConfigError::Invalid { origin: self.origin.clone(), field: field.into(), message: message.into() }
+    }
+
+    fn check_values(&self) -> Result<(), ConfigError> {
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return Err(self.invalid("tolerance", format!("must be a positive number of metres, got {}", self.tolerance)));
+        }
+        if let Some(s) = &self.simplify {
+            if s.max_vertices.is_none() && s.tolerance.is_none() {
+                return Err(self.invalid("simplify", "give max_vertices, tolerance or both"));
+            }
+            if let Some(v) = s.max_vertices {
+                if v < 8 {
+                    return Err(self.invalid("simplify.max_vertices", format!("must be at least 8, got {v}")));
+                }
+            }
+            if let Some(t) = s.tolerance {
+                if !(t.is_finite() && t >= 0.0) {
+                    return Err(self.invalid("simplify.tolerance", format!("must be a number of metres >= 0, got {t}")));
+                }
+            }
+        }
+        let mut names = std::collections::HashSet::new();
+        for (i, o) in self.obstacles.iter().enumerate() {
+            if o.name.is_empty() {
+                return Err(self.invalid(format!("obstacles[{i}].name"), "must not be empty"));
+            }
+            if !names.insert(o.name.as_str()) {
+                return Err(self.invalid(format!("obstacles[{i}].name"), format!("obstacle name {:?} is used twice", o.name)));
+            }
+            let finite = o.origin.xyz.iter().chain(&o.origin.rpy).all(|v| v.is_finite());
+            if !finite {
+                return Err(self.invalid(format!("obstacles[{i}].origin"), "must be finite"));
+            }
+        }
+        if self.pairs.is_empty() && self.groups.is_empty() && self.obstacles.is_empty() {
+            return Err(ConfigError::NothingToMonitor { origin: self.origin.clone() });
+        }
+        Ok(())
+    }
+}

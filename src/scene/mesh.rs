@@ -1,0 +1,207 @@
+//! Reading collision meshes (STL binary and ASCII, COLLADA `.dae`, Wavefront `.obj`) with the
+//! `mesh-loader` crate, down to the distinct vertices a hull needs.
+//!
+//! Only the vertices of the mesh's triangles matter for a convex hull, so a mesh is reduced to its
+//! distinct vertex positions (in the mesh file's units and frame: COLLADA `<unit>` and node
+//! transforms are applied by mesh-loader; `up_axis` is not, as in RViz). Materials, normals and
+//! textures are ignored (an OBJ's `.mtl` is never read).
+//!
+//! Bounds: a file larger than [`MeshLimits::max_file_bytes`] is refused before it is read, and a
+//! mesh with more than [`MeshLimits::max_vertices`] triangle corners is refused after parsing, so
+//! time and memory stay proportional to the limits (about 5 bytes of memory per byte of binary STL
+//! while parsing).
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// The mesh formats read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MeshFormat {
+    Stl,
+    Collada,
+    Obj,
+}
+
+impl MeshFormat {
+    /// From the file extension (case-insensitive): `.stl`, `.dae`, `.obj`.
+    pub fn from_path(path: &Path) -> Option<MeshFormat> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "stl" => Some(MeshFormat::Stl),
+            "dae" => Some(MeshFormat::Collada),
+            "obj" => Some(MeshFormat::Obj),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            MeshFormat::Stl => "STL",
+            MeshFormat::Collada => "COLLADA",
+            MeshFormat::Obj => "OBJ",
+        }
+    }
+}
+
+/// Size limits that bound the time and memory of reading one mesh.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MeshLimits {
+    /// Largest mesh file read, in bytes (default 256 MiB).
+    pub max_file_bytes: u64,
+    /// Largest number of triangle corners (vertices before de-duplication; default 20 million).
+    pub max_vertices: usize,
+}
+
+impl Default for MeshLimits {
+    fn default() -> Self {
+        MeshLimits { max_file_bytes: 256 << 20, max_vertices: 20_000_000 }
+    }
+}
+
+/// Why a mesh file could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum MeshError {
+    #[error("unsupported mesh format {extension:?} (supported: .stl, .dae, .obj)")]
+    Unsupported { extension: String },
+    #[error("the file is {bytes} bytes, over the limit of {limit} bytes (limits.max_file_bytes)")]
+    TooLarge { bytes: u64, limit: u64 },
+    #[error("the mesh has {count} vertices, over the limit of {limit} (limits.max_vertices)")]
+    TooManyVertices { count: usize, limit: usize },
+    #[error("cannot read the file: {0}")]
+    Read(#[source] std::io::Error),
+    #[error("cannot parse it as {format}: {message}")]
+    Parse { format: &'static str, message: String },
+    #[error("the mesh has no triangles (no vertices to build a hull from)")]
+    Empty,
+    #[error("vertex {index} (triangle {triangle} of sub-mesh {submesh}) is not finite: {value:?}")]
+    NonFinite { submesh: usize, index: usize, triangle: usize, value: [f32; 3] },
+}
+
+/// A mesh reduced to its distinct vertices.
+#[derive(Clone, Debug)]
+pub struct MeshPoints {
+    pub format: MeshFormat,
+    pub file_bytes: u64,
+    /// Triangles in the file (all sub-meshes).
+    pub triangles: usize,
+    /// Triangle corners / vertices as parsed (before de-duplication).
+    pub raw_vertices: usize,
+    /// Distinct vertex positions, in the file's frame and units.
+    pub points: Vec<[f32; 3]>,
+    /// Time to read, parse and de-duplicate.
+    pub load_time: Duration,
+}
+
+/// Reads `path` (the format from its extension) and returns its distinct vertices.
+pub fn load_mesh_points(path: &Path, limits: &MeshLimits) -> Result<MeshPoints, MeshError> {
+    let start = Instant::now();
+    let format = MeshFormat::from_path(path).ok_or_else(|| MeshError::Unsupported {
+        extension: path.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_else(|| "(none)".into()),
+    })?;
+    let file_bytes = std::fs::metadata(path).map_err(MeshError::Read)?.len();
+    if file_bytes > limits.max_file_bytes {
+        return Err(MeshError::TooLarge { bytes: file_bytes, limit: limits.max_file_bytes });
+    }
+    let bytes = std::fs::read(path).map_err(MeshError::Read)?;
+    mesh_points_from_bytes(&bytes, path, format, limits, start)
+}
+
+/// As [`load_mesh_points`] from bytes already read (`path` only names the file).
+pub fn mesh_points_from_bytes(
+    bytes: &[u8],
+    path: &Path,
+    format: MeshFormat,
+    limits: &MeshLimits,
+    start: Instant,
+) -> Result<MeshPoints, MeshError> {
+    if bytes.len() as u64 > limits.max_file_bytes {
+        return Err(MeshError::TooLarge { bytes: bytes.len() as u64, limit: limits.max_file_bytes });
+    }
+    if format == MeshFormat::Stl {
+        check_stl_size(bytes)?;
+    }
+    // Materials are irrelevant: never read an OBJ's .mtl (a broken one must not fail the mesh).
+    let loader = mesh_loader::Loader::default().custom_reader(|_| Ok(Vec::new()));
+    // A mesh file is untrusted input: should the parser panic on it, that is an error for this
+    // mesh, not the end of the process.
+    let parsed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match format {
+        MeshFormat::Stl => loader.load_stl_from_slice(bytes, path),
+        MeshFormat::Collada => loader.load_collada_from_slice(bytes, path),
+        MeshFormat::Obj => loader.load_obj_from_slice(bytes, path),
+    }))
+    .map_err(|_| MeshError::Parse { format: format.name(), message: "the mesh parser failed on this file (panicked)".into() })?;
+    let scene = parsed.map_err(|e| MeshError::Parse { format: format.name(), message: e.to_string() })?;
+    let mut raw_vertices = 0usize;
+    let mut triangles = 0usize;
+    for m in &scene.meshes {
+        raw_vertices += m.faces.len() * 3;
+        triangles += m.faces.len();
+    }
+    if raw_vertices > limits.max_vertices {
+        return Err(MeshError::TooManyVertices { count: raw_vertices, limit: limits.max_vertices });
+    }
+    let mut points: Vec<[f32; 3]> = Vec::with_capacity(raw_vertices);
+    for (si, m) in scene.meshes.iter().enumerate() {
+        for (ti, face) in m.faces.iter().enumerate() {
+            for &vi in face {
+                let Some(v) = m.vertices.get(vi as usize) else {
+                    return Err(MeshError::Parse {
+                        format: format.name(),
+                        message: format!("triangle {ti} of sub-mesh {si} refers to vertex {vi}, but there are {}", m.vertices.len()),
+                    });
+                };
+                if !v.iter().all(|c| c.is_finite()) {
+                    return Err(MeshError::NonFinite { submesh: si, index: vi as usize, triangle: ti, value: *v });
+                }
+                // -0.0 and 0.0 are the same point.
+                points.push([v[0] + 0.0, v[1] + 0.0, v[2] + 0.0]);
+            }
+        }
+    }
+    drop(scene);
+    if points.is_empty() {
+        return Err(MeshError::Empty);
+    }
+    points.sort_unstable_by_key(|p| [p[0].to_bits(), p[1].to_bits(), p[2].to_bits()]);
+    points.dedup();
+    points.shrink_to_fit();
+    Ok(MeshPoints { format, file_bytes: bytes.len() as u64, triangles, raw_vertices, points, load_time: start.elapsed() })
+}
+
+/// A binary STL's size must match its triangle count (mesh-loader reads what is there of a
+/// truncated file); a file that is not binary-sized must be ASCII (`solid ...`).
+fn check_stl_size(bytes: &[u8]) -> Result<(), MeshError> {
+    if bytes.len() >= 84 {
+        let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as u64;
+        if 84 + 50 * n == bytes.len() as u64 {
+            return Ok(());
+        }
+        let head = &bytes[..bytes.len().min(512)];
+        let ascii = bytes.starts_with(b"solid") && head.iter().all(|b| b.is_ascii());
+        if !ascii {
+            return Err(MeshError::Parse {
+                format: "STL",
+                message: format!(
+                    "binary STL header says {n} triangles ({} bytes) but the file has {} bytes: truncated or corrupt",
+                    84 + 50 * n,
+                    bytes.len()
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// A mesh file that was read for a link: what the report shows.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct MeshFileInfo {
+    pub uri: String,
+    pub path: PathBuf,
+    pub format: MeshFormat,
+    pub file_bytes: u64,
+    pub triangles: usize,
+    pub distinct_vertices: usize,
+    pub load_time: Duration,
+}
