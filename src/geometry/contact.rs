@@ -112,11 +112,15 @@ fn separating_axis_at(frame: &PairFrame<'_>, p: &Point3<f64>, face_a: FaceId, fa
 /// `min_B u·y - max_A u·x` is largest. Two support queries per candidate.
 pub fn best_slab_normal(frame: &PairFrame<'_>, pa: &Point3<f64>, face_a: FaceId, pb: &Point3<f64>, face_b: FaceId, initial: &Vector3<f64>, max_tilt: f64, stats: &mut QueryStats) -> Vector3<f64> {
     let u0 = normalize_or_zero(&(pb - pa));
+    let mut candidates = candidate_axes(frame, pa, face_a, &frame.to_b(pb), face_b, Some(&u0));
+    candidates.retain(|u| (u - u0).norm() <= max_tilt && (u - initial).norm() > 0.0);
+    if candidates.is_empty() {
+        // Nothing but the initial normal is compatible with the witness direction: no support
+        // queries needed.
+        return *initial;
+    }
     let mut best = (slab(frame, initial, stats), *initial);
-    for u in candidate_axes(frame, pa, face_a, &frame.to_b(pb), face_b, Some(&u0)) {
-        if (u - u0).norm() > max_tilt {
-            continue;
-        }
+    for u in candidates {
         let l = slab(frame, &u, stats);
         if l > best.0 {
             best = (l, u);

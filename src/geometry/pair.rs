@@ -251,7 +251,7 @@ impl PairFrame<'_> {
             // search the feature normals for the one that proves the distance (see
             // `best_slab_normal`). Far away, the witness direction is exact enough as it is.
             let tilt = self.tol / (pb - pa).norm();
-            if !from_features && tilt > 1e-13 {
+            if !from_features && tilt > 1e-12 {
                 let mut scratch = QueryStats::default();
                 super::contact::best_slab_normal(self, pa, fa, pb, fb, &refined, (1e3 * tilt).min(0.1), &mut scratch)
             } else {
