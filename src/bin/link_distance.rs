@@ -36,10 +36,10 @@ enum Command {
         /// Attach an optimality certificate (separating-plane check) to every answer.
         #[arg(long)]
         certify: bool,
-        /// Scan all of N(A) and N(B) in the descent, as the paper does, instead of only the faces
-        /// containing the witness points.
+        /// Run QLDPA's descent exactly as the paper does: scan all of N(A) and N(B) instead of only
+        /// the faces containing the witness points, and skip the local slab proof.
         #[arg(long)]
-        no_prune: bool,
+        paper: bool,
     },
     /// Build the link hulls of a URDF for a pairs config: print each monitored body's hull
     /// (vertices, faces, volume, bounding box, error, source files) and the pairs; optionally
@@ -76,7 +76,7 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Query { input, repeat, eps, t, certify, no_prune } => {
+        Command::Query { input, repeat, eps, t, certify, paper } => {
             if !(eps > 0.0 && eps.is_finite()) {
                 eprintln!("error: --eps must be a positive number, got {eps}");
                 return ExitCode::from(2);
@@ -85,7 +85,8 @@ fn main() -> ExitCode {
                 eprintln!("error: --t must be in [0, 1), got {t}");
                 return ExitCode::from(2);
             }
-            let params = QueryParams { eps, t, prune_neighbors: !no_prune, ..QueryParams::default() };
+            let base = if paper { QueryParams::paper() } else { QueryParams::default() };
+            let params = QueryParams { eps, t, ..base };
             let opts = QueryOptions { params, repeat, certify };
             let stdout = io::stdout().lock();
             let result = match input.as_deref() {

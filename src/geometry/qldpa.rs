@@ -24,7 +24,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use super::contact::classify_common_point;
 use super::pair::{classify_on_face, faces_of_feature_iter, PairFrame};
 use super::polygon::PolygonDistance;
-use super::polyhedron::{BodyKind, ConvexPolyhedron, FaceId, Feature};
+use super::polyhedron::{BodyKind, ConvexPolyhedron, FaceId, Feature, VertexId};
 use super::projection::{contains_point, project_point, Projection};
 use super::result::{ContactStatus, DistanceResult, Exit, QueryParams, QueryStats, WarmStart};
 
@@ -137,6 +137,9 @@ impl Qldpa<'_, '_> {
         if pd.intersecting {
             return Next::Done(self.common_point(&pd.point_a, fa, fb, true, Exit::CommonPoint));
         }
+        if let Some(normal) = self.slab_proof(&pair) {
+            return Next::Done(self.finish_proven(&pair, normal));
+        }
         if self.frame.reciprocally_visible(fa, fb, &pd) {
             Next::Descend(pair)
         } else {
@@ -144,9 +147,54 @@ impl Qldpa<'_, '_> {
         }
     }
 
+    /// A local proof that `pair`'s witness points are a nearest pair of the bodies, without
+    /// evaluating any other face pair (not in the paper).
+    ///
+    /// With `u` the unit normal from a to b, the slab `min_B u·y - max_A u·x` is a lower bound on
+    /// the distance, and it equals `|b - a|` exactly when the witness feature of A is a support
+    /// feature of A in direction `u` and B's witness feature one of B in `-u`. On a convex
+    /// polytope a vertex is a support vertex iff none of its edge neighbours is higher, so the
+    /// check only reads the neighbours of the witness features' vertices (a face needs none when
+    /// `u` is its own normal). The normal comes from the features where they pin it down (face
+    /// normal, edge cross product); a witness direction tilted by rounding simply fails the check
+    /// and the descent goes on as in the paper. Returns the proven normal (A frame).
+    fn slab_proof(&mut self, pair: &FacePair) -> Option<Vector3<f64>> {
+        if !self.params.slab_proof {
+            return None;
+        }
+        let (a, b) = (self.frame.a, self.frame.b);
+        let pd = &pair.pd;
+        let d = pd.point_b - pd.point_a;
+        if d.norm() <= 4.0 * self.frame.tol {
+            return None;
+        }
+        let tol = self.frame.tol;
+        let b_local = self.frame.to_b(&pd.point_b);
+        let feat_a = classify_on_face(a, pair.fa, &pd.point_a, 16.0 * tol);
+        let feat_b = classify_on_face(b, pair.fb, &b_local, 16.0 * tol);
+        let (u, _) = self.frame.refined_normal(&d, feat_a, feat_b);
+        if !locally_supporting(a, pair.fa, feat_a, &u, tol) {
+            return None;
+        }
+        let u_b = self.frame.a_to_b.rotation * (-u);
+        if !locally_supporting(b, pair.fb, feat_b, &u_b, tol) {
+            return None;
+        }
+        Some(u)
+    }
+
+    /// Result for a pair proven optimal by [`Self::slab_proof`].
+    fn finish_proven(&mut self, pair: &FacePair, normal: Vector3<f64>) -> DistanceResult {
+        let pd = &pair.pd;
+        self.frame.pair_result(ContactStatus::Separated, &pd.point_a, &pd.point_b, Some(normal), pair.fa, pair.fb, Exit::GlobalMinimum, self.stats)
+    }
+
     /// Steps II–IV from an RV pair.
     fn descend(&mut self, cur: FacePair) -> Next {
         let (a, b) = (self.frame.a, self.frame.b);
+        if let Some(normal) = self.slab_proof(&cur) {
+            return Next::Done(self.finish_proven(&cur, normal));
+        }
         let d_cur = cur.pd.dist_sq;
         let mut best_rv: Option<FacePair> = None;
         let mut best_non_rv: Option<FacePair> = None;
@@ -328,6 +376,28 @@ impl Qldpa<'_, '_> {
             }
         }
         self.frame.pair_result(status, &pd.point_a, &pd.point_b, normal_a, pair.fa, pair.fb, exit, self.stats)
+    }
+}
+
+/// Whether the witness `feature` (on face `face`) of `body` is a support feature in direction
+/// `dir` (local frame): every vertex of the feature is at least as high along `dir` as each of its
+/// edge neighbours, to `tol`. A face whose normal is `dir` supports by definition.
+fn locally_supporting(body: &ConvexPolyhedron, face: FaceId, feature: Feature, dir: &Vector3<f64>, tol: f64) -> bool {
+    let check = |v: VertexId| {
+        let h = dir.dot(&body.vertex(v).coords);
+        body.vertex_neighbors(v).iter().all(|&w| dir.dot(&body.vertex(w).coords) <= h + tol)
+    };
+    match feature {
+        Feature::Vertex(v) => check(v),
+        Feature::Edge(p, q) => check(p) && check(q),
+        Feature::Face(f) => {
+            let n = body.plane(f).normal;
+            if n != Vector3::zeros() && (n - dir).norm() <= 4.0 * f64::EPSILON {
+                return true;
+            }
+            let _ = face;
+            body.face(f).iter().all(|&v| check(v))
+        }
     }
 }
 

@@ -125,11 +125,22 @@ pub struct QueryParams {
     /// Scan only the neighbour faces that contain the current witness points (see the notes on
     /// Theorem 1); `false` scans all of `N(A)` and `N(B)` as the paper does.
     pub prune_neighbors: bool,
+    /// Before scanning neighbours, try to prove the current pair optimal from the supports of its
+    /// witness features (a local separating-slab check, see `qldpa.rs`); `false` runs the descent
+    /// exactly as the paper does.
+    pub slab_proof: bool,
+}
+
+impl QueryParams {
+    /// The paper's QLDPA: full neighbour scans, no local slab proof.
+    pub fn paper() -> Self {
+        QueryParams { prune_neighbors: false, slab_proof: false, ..QueryParams::default() }
+    }
 }
 
 impl Default for QueryParams {
     fn default() -> Self {
-        QueryParams { eps: 1e-12, t: 0.0, max_descent_steps: 100_000, max_swap_iterations: 10_000, prune_neighbors: true }
+        QueryParams { eps: 1e-12, t: 0.0, max_descent_steps: 100_000, max_swap_iterations: 10_000, prune_neighbors: true, slab_proof: true }
     }
 }
 

@@ -50,8 +50,8 @@ pub fn check_pair(a: &ConvexPolyhedron, pa: &Isometry3<f64>, b: &ConvexPolyhedro
 
     let mut results = vec![("qldpa", qldpa_distance(a, pa, b, pb, &params, None))];
     results.push(("qldpa-warm", qldpa_distance(a, pa, b, pb, &params, Some(WarmStart::from(&oracle)))));
-    let unpruned = QueryParams { prune_neighbors: false, ..params };
-    results.push(("qldpa-unpruned", qldpa_distance(a, pa, b, pb, &unpruned, None)));
+    // The paper's own descent: full neighbour scans, no local slab proof.
+    results.push(("qldpa-paper", qldpa_distance(a, pa, b, pb, &QueryParams::paper(), None)));
     for (name, r) in &results {
         assert_result_sane(r, label, name);
         assert!(r.exit.is_exact(), "{label}: {name} ended inexactly ({:?}); oracle {:?}\n{r:?}", r.exit, oracle.distance);
