@@ -535,6 +535,30 @@ impl ConvexPolyhedron {
         }
     }
 
+    /// Whether the point `at` of `feature` is a support point in unit direction `dir` (local
+    /// frame): every vertex of the feature is a local maximum along `dir` among its edge
+    /// neighbours and no higher than `at`, to `tol`. On a convex polytope the local condition is
+    /// global (a vertex with no higher neighbour is a support vertex), so this proves
+    /// `max_body dir · x <= dir · at + tol`. A face whose normal is `dir` supports by definition.
+    pub fn feature_supports(&self, feature: Feature, dir: &Vector3<f64>, at: &Point3<f64>, tol: f64) -> bool {
+        let h_at = dir.dot(&at.coords);
+        let check = |v: VertexId| {
+            let h = dir.dot(&self.vertices[v as usize].coords);
+            h <= h_at + tol && self.vertex_neighbors(v).iter().all(|&w| dir.dot(&self.vertices[w as usize].coords) <= h + tol)
+        };
+        match feature {
+            Feature::Vertex(v) => check(v),
+            Feature::Edge(p, q) => check(p) && check(q),
+            Feature::Face(f) => {
+                let n = self.planes[f as usize].normal;
+                if n != Vector3::zeros() && (n - dir).norm() <= 4.0 * f64::EPSILON {
+                    return true;
+                }
+                self.face(f).iter().all(|&v| check(v))
+            }
+        }
+    }
+
     /// `max_x dir · x` over the body by hill climbing (see [`Self::support_vertex_from`]).
     pub fn support_value(&self, dir: &Vector3<f64>) -> f64 {
         let (v, _) = self.support_vertex(dir);

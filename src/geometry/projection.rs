@@ -35,7 +35,7 @@ pub struct Projection {
 /// `tol` is the rounding tolerance and `feature_tol` the feature-classification tolerance.
 pub fn project_point(body: &ConvexPolyhedron, x: &Point3<f64>, start: Option<FaceId>, tol: f64, feature_tol: f64) -> Projection {
     match body.kind() {
-        BodyKind::Solid => project_onto_solid(body, x, start, feature_tol),
+        BodyKind::Solid => project_onto_solid(body, x, start, tol, feature_tol),
         BodyKind::Polygon => {
             let (y, d) = closest_on_face(body, 0, x);
             // Of the two copies, the face whose normal looks at x (either one if x is on the plane).
@@ -53,7 +53,7 @@ pub fn project_point(body: &ConvexPolyhedron, x: &Point3<f64>, start: Option<Fac
     }
 }
 
-fn project_onto_solid(body: &ConvexPolyhedron, x: &Point3<f64>, start: Option<FaceId>, feature_tol: f64) -> Projection {
+fn project_onto_solid(body: &ConvexPolyhedron, x: &Point3<f64>, start: Option<FaceId>, tol: f64, feature_tol: f64) -> Projection {
     let start = start.unwrap_or_else(|| body.ray_face_start(&(x - body.centroid())));
     let (mut face, ray, climb) = body.ray_face_from(x, start);
     let mut steps = climb as u32;
@@ -69,7 +69,13 @@ fn project_onto_solid(body: &ConvexPolyhedron, x: &Point3<f64>, start: Option<Fa
     loop {
         feature = classify_on_face(body, face, &y, feature_tol);
         let mut best: Option<(FaceId, Point3<f64>, f64)> = None;
-        if !matches!(feature, Feature::Face(_)) {
+        // Shortcut: y is the projection iff x - y is in the normal cone at y, i.e. y's feature
+        // supports the body in direction x - y; that reads only the feature's vertex neighbours,
+        // while the face scan below computes a nearest point on every face at the feature.
+        let dir = x - y;
+        let dist = dir.norm();
+        let proven = dist > 0.0 && body.feature_supports(feature, &(dir / dist), &y, tol);
+        if !proven && !matches!(feature, Feature::Face(_)) {
             for g in faces_of_feature_iter(body, face, feature) {
                 if g == face {
                     continue;

@@ -24,7 +24,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use super::contact::classify_common_point;
 use super::pair::{classify_on_face, faces_of_feature_iter, PairFrame};
 use super::polygon::PolygonDistance;
-use super::polyhedron::{BodyKind, ConvexPolyhedron, FaceId, Feature, VertexId};
+use super::polyhedron::{BodyKind, ConvexPolyhedron, FaceId, Feature};
 use super::projection::{contains_point, project_point, Projection};
 use super::result::{ContactStatus, DistanceResult, Exit, QueryParams, QueryStats, WarmStart};
 
@@ -116,15 +116,44 @@ impl Qldpa<'_, '_> {
                 fa = f;
             }
         }
-        // B0: a face containing v0, preferably with r · n_B >= 0 (the most facing one).
-        let r_b = self.frame.a_to_b.rotation * r;
-        let mut fb = b.vertex_faces(v0)[0];
+        if !self.params.polish_start {
+            // B0: a face containing v0, preferably with r · n_B >= 0 (the most facing one).
+            let r_b = self.frame.a_to_b.rotation * r;
+            let mut fb = b.vertex_faces(v0)[0];
+            let mut best = f64::NEG_INFINITY;
+            for &g in b.vertex_faces(v0) {
+                let facing = r_b.dot(&b.plane(g).normal);
+                if facing > best {
+                    best = facing;
+                    fb = g;
+                }
+            }
+            return self.enter(fa, fb);
+        }
+        // Polished start (not in the paper): one swap step back, q = π_B(p). The pair of faces
+        // containing p and q is usually the nearest one already, so the slab proof can close the
+        // query with a single polygon distance instead of a descent over vertex neighbourhoods.
+        let q = self.project_b(&proj.point, None);
+        if q.inside {
+            return Next::Done(self.common_point(&proj.point, fa, q.face, true, Exit::CommonPoint));
+        }
+        let q_a = self.frame.to_a(&q.point);
+        let dq = q_a - proj.point;
+        let mut fb = q.face;
         let mut best = f64::NEG_INFINITY;
-        for &g in b.vertex_faces(v0) {
-            let facing = r_b.dot(&b.plane(g).normal);
+        for g in faces_of_feature_iter(b, q.face, q.feature) {
+            let facing = -(self.frame.b_to_a.rotation * b.plane(g).normal).dot(&dq);
             if facing > best {
                 best = facing;
                 fb = g;
+            }
+        }
+        let mut best = f64::NEG_INFINITY;
+        for f in faces_of_feature_iter(a, proj.face, proj.feature) {
+            let facing = a.plane(f).normal.dot(&dq);
+            if facing > best {
+                best = facing;
+                fa = f;
             }
         }
         self.enter(fa, fb)
@@ -173,11 +202,11 @@ impl Qldpa<'_, '_> {
         let feat_a = classify_on_face(a, pair.fa, &pd.point_a, 16.0 * tol);
         let feat_b = classify_on_face(b, pair.fb, &b_local, 16.0 * tol);
         let (u, _) = self.frame.refined_normal(&d, feat_a, feat_b);
-        if !locally_supporting(a, pair.fa, feat_a, &u, tol) {
+        if !a.feature_supports(feat_a, &u, &pd.point_a, tol) {
             return None;
         }
         let u_b = self.frame.a_to_b.rotation * (-u);
-        if !locally_supporting(b, pair.fb, feat_b, &u_b, tol) {
+        if !b.feature_supports(feat_b, &u_b, &b_local, tol) {
             return None;
         }
         Some(u)
@@ -376,28 +405,6 @@ impl Qldpa<'_, '_> {
             }
         }
         self.frame.pair_result(status, &pd.point_a, &pd.point_b, normal_a, pair.fa, pair.fb, exit, self.stats)
-    }
-}
-
-/// Whether the witness `feature` (on face `face`) of `body` is a support feature in direction
-/// `dir` (local frame): every vertex of the feature is at least as high along `dir` as each of its
-/// edge neighbours, to `tol`. A face whose normal is `dir` supports by definition.
-fn locally_supporting(body: &ConvexPolyhedron, face: FaceId, feature: Feature, dir: &Vector3<f64>, tol: f64) -> bool {
-    let check = |v: VertexId| {
-        let h = dir.dot(&body.vertex(v).coords);
-        body.vertex_neighbors(v).iter().all(|&w| dir.dot(&body.vertex(w).coords) <= h + tol)
-    };
-    match feature {
-        Feature::Vertex(v) => check(v),
-        Feature::Edge(p, q) => check(p) && check(q),
-        Feature::Face(f) => {
-            let n = body.plane(f).normal;
-            if n != Vector3::zeros() && (n - dir).norm() <= 4.0 * f64::EPSILON {
-                return true;
-            }
-            let _ = face;
-            body.face(f).iter().all(|&v| check(v))
-        }
     }
 }
 

@@ -129,18 +129,21 @@ pub struct QueryParams {
     /// witness features (a local separating-slab check, see `qldpa.rs`); `false` runs the descent
     /// exactly as the paper does.
     pub slab_proof: bool,
+    /// Start from the faces of `p = π_A(v0)` and `π_B(p)` (one swap step after the paper's start)
+    /// instead of the faces at `v0`; `false` is the paper's start strategy.
+    pub polish_start: bool,
 }
 
 impl QueryParams {
-    /// The paper's QLDPA: full neighbour scans, no local slab proof.
+    /// The paper's QLDPA: its start strategy, full neighbour scans, no local slab proof.
     pub fn paper() -> Self {
-        QueryParams { prune_neighbors: false, slab_proof: false, ..QueryParams::default() }
+        QueryParams { prune_neighbors: false, slab_proof: false, polish_start: false, ..QueryParams::default() }
     }
 }
 
 impl Default for QueryParams {
     fn default() -> Self {
-        QueryParams { eps: 1e-12, t: 0.0, max_descent_steps: 100_000, max_swap_iterations: 10_000, prune_neighbors: true, slab_proof: true }
+        QueryParams { eps: 1e-12, t: 0.0, max_descent_steps: 100_000, max_swap_iterations: 10_000, prune_neighbors: true, slab_proof: true, polish_start: true }
     }
 }
 
