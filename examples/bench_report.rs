@@ -913,17 +913,14 @@ fn main() {
 fn chart(points: &[(String, &'static str, f64, f64, f64)], dir: &Path) -> Result<(), String> {
     use plotters::prelude::*;
     let font = ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "/usr/share/fonts/TTF/DejaVuSans.ttf"].iter().find_map(|p| std::fs::read(p).ok());
+    // Text layout needs a font for both backends (plotters' pure-Rust ab_glyph renderer).
+    let bytes = font.ok_or("no DejaVuSans.ttf found (install fonts-dejavu-core)")?;
+    let leaked: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+    plotters::style::register_font("sans-serif", FontStyle::Normal, leaked).map_err(|_| "cannot register font".to_string())?;
     let svg = dir.join("speed_accuracy.svg");
     draw_chart(SVGBackend::new(&svg, (900, 600)).into_drawing_area(), points)?;
-    match font {
-        Some(bytes) => {
-            let leaked: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-            plotters::style::register_font("sans-serif", FontStyle::Normal, leaked).map_err(|_| "cannot register font".to_string())?;
-            let png = dir.join("speed_accuracy.png");
-            draw_chart(BitMapBackend::new(&png, (900, 600)).into_drawing_area(), points)?;
-        }
-        None => eprintln!("warning: no DejaVuSans.ttf found; PNG chart skipped (SVG written)"),
-    }
+    let png = dir.join("speed_accuracy.png");
+    draw_chart(BitMapBackend::new(&png, (900, 600)).into_drawing_area(), points)?;
     Ok(())
 }
 

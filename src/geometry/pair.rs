@@ -242,9 +242,14 @@ impl PairFrame<'_> {
     /// witness direction refined with the witness features (see [`Self::refined_normal`]).
     #[allow(clippy::too_many_arguments)]
     pub fn pair_result(&self, status: ContactStatus, pa: &Point3<f64>, pb: &Point3<f64>, normal: Option<Vector3<f64>>, fa: FaceId, fb: FaceId, exit: Exit, stats: QueryStats) -> DistanceResult {
-        let pb_local = self.to_b(pb);
         let feature_a = classify_on_face(self.a, fa, pa, 16.0 * self.tol);
-        let feature_b = classify_on_face(self.b, fb, &pb_local, 16.0 * self.tol);
+        let feature_b = classify_on_face(self.b, fb, &self.to_b(pb), 16.0 * self.tol);
+        self.pair_result_with_features(status, pa, pb, normal, (fa, feature_a), (fb, feature_b), exit, stats)
+    }
+
+    /// [`Self::pair_result`] with the witness features already classified (16 × tolerance).
+    #[allow(clippy::too_many_arguments)]
+    pub fn pair_result_with_features(&self, status: ContactStatus, pa: &Point3<f64>, pb: &Point3<f64>, normal: Option<Vector3<f64>>, (fa, feature_a): (FaceId, Feature), (fb, feature_b): (FaceId, Feature), exit: Exit, stats: QueryStats) -> DistanceResult {
         let normal = normal.unwrap_or_else(|| {
             let (refined, from_features) = self.refined_normal(&(pb - pa), feature_a, feature_b);
             // Near contact the witness direction is only known to (point rounding) / distance;

@@ -646,15 +646,20 @@ impl ConvexPolyhedron {
 }
 
 /// Cube map of directions to hill-climbing start points: each of the 6 cube faces is split into
-/// `GRID × GRID` cells; a cell stores the support vertex and the ray face of its centre direction.
+/// `grid × grid` cells; a cell stores the support vertex and the ray face of its centre direction.
 /// A lookup is O(1), and the walk from the hint is short because neighbouring directions have
 /// nearby supports. Only built for bodies large enough for walks to matter.
 #[derive(Clone, Debug, Default)]
 struct DirectionMap {
+    grid: usize,
     cells: Vec<(VertexId, FaceId)>,
 }
 
-const DIRECTION_GRID: usize = 8;
+/// Cells per cube-face side: about sqrt(V) / 4, so that the walk from a hint stays short on
+/// quasi-spherical bodies (whose walks grow like sqrt(V)), between 8 and 64.
+fn direction_grid(num_vertices: usize) -> usize {
+    (((num_vertices as f64).sqrt() / 4.0) as usize).clamp(8, 64)
+}
 const DIRECTION_MAP_MIN_VERTICES: usize = 48;
 
 impl DirectionMap {
@@ -662,7 +667,7 @@ impl DirectionMap {
         if body.num_vertices() < DIRECTION_MAP_MIN_VERTICES {
             return DirectionMap::default();
         }
-        let g = DIRECTION_GRID;
+        let g = direction_grid(body.num_vertices());
         let mut cells = Vec::with_capacity(6 * g * g);
         let (mut v, mut f) = (0u32, 0u32);
         for face in 0..6 {
@@ -679,7 +684,7 @@ impl DirectionMap {
                 }
             }
         }
-        DirectionMap { cells }
+        DirectionMap { grid: g, cells }
     }
 
     #[inline]
@@ -698,13 +703,15 @@ impl DirectionMap {
         if !(major > 0.0) {
             return Some(self.cells[0]);
         }
-        let g = DIRECTION_GRID as f64;
-        let cell = |t: f64| (((t / major + 1.0) * 0.5 * g) as usize).min(DIRECTION_GRID - 1);
-        Some(self.cells[(face * DIRECTION_GRID + cell(u)) * DIRECTION_GRID + cell(w)])
+        let n = self.grid;
+        let cell = |t: f64| (((t / major + 1.0) * 0.5 * n as f64) as usize).min(n - 1);
+        Some(self.cells[(face * n + cell(u)) * n + cell(w)])
     }
 }
 
-fn cube_direction(face: usize, u: f64, w: f64) -> Vector3<f64> {
+/// The (unnormalised) direction through point `(u, w)` of cube face `face` (0..6: +x, -x, +y, -y,
+/// +z, -z), with `u`, `w` the two other coordinates: the cube-map parametrisation of directions.
+pub fn cube_direction(face: usize, u: f64, w: f64) -> Vector3<f64> {
     match face {
         0 => Vector3::new(1.0, u, w),
         1 => Vector3::new(-1.0, u, w),

@@ -54,15 +54,24 @@ pub fn project_point(body: &ConvexPolyhedron, x: &Point3<f64>, start: Option<Fac
 }
 
 fn project_onto_solid(body: &ConvexPolyhedron, x: &Point3<f64>, start: Option<FaceId>, tol: f64, feature_tol: f64) -> Projection {
-    let start = start.unwrap_or_else(|| body.ray_face_start(&(x - body.centroid())));
-    let (mut face, ray, climb) = body.ray_face_from(x, start);
+    // A start face that x sees proves x outside and is a good place to start the local search
+    // (usually the caller's guess is near the answer); otherwise find the face through which
+    // the ray from the centroid leaves, which also tells inside from outside.
+    let (mut face, climb) = match start {
+        Some(s) if body.plane(s).height(x) > 0.0 => (s, 0usize),
+        _ => {
+            let start = start.unwrap_or_else(|| body.ray_face_start(&(x - body.centroid())));
+            let (face, ray, climb) = body.ray_face_from(x, start);
+            // `ray <= 1` iff x is inside (the ray from the centroid leaves the body at or beyond
+            // x). The face height gives the same answer without the division in the dual points.
+            if ray <= 1.0 || body.plane(face).height(x) <= 0.0 {
+                let feature = Feature::Face(face);
+                return Projection { point: *x, dist_sq: 0.0, face, feature, inside: true, steps: climb as u32 };
+            }
+            (face, climb)
+        }
+    };
     let mut steps = climb as u32;
-    // `ray <= 1` iff x is inside (the ray from the centroid leaves the body at or beyond x). The
-    // face height gives the same answer without the division baked into the dual points.
-    if ray <= 1.0 || body.plane(face).height(x) <= 0.0 {
-        let feature = Feature::Face(face);
-        return Projection { point: *x, dist_sq: 0.0, face, feature, inside: true, steps };
-    }
     let (mut y, mut d) = closest_on_face(body, face, x);
     let limit = body.num_faces() as u32 + 1;
     let mut feature;

@@ -133,7 +133,19 @@ impl Qldpa<'_, '_> {
         // Polished start (not in the paper): one swap step back, q = π_B(p). The pair of faces
         // containing p and q is usually the nearest one already, so the slab proof can close the
         // query with a single polygon distance instead of a descent over vertex neighbourhoods.
-        let q = self.project_b(&proj.point, None);
+        // Start the local search on B at the face of v0 that faces p (v0 is B's vertex nearest
+        // A along the centre line, so q is usually close to it).
+        let r_b = self.frame.a_to_b.rotation * r;
+        let mut near_v0 = b.vertex_faces(v0)[0];
+        let mut best_facing = f64::NEG_INFINITY;
+        for &g in b.vertex_faces(v0) {
+            let facing = r_b.dot(&b.plane(g).normal);
+            if facing > best_facing {
+                best_facing = facing;
+                near_v0 = g;
+            }
+        }
+        let q = self.project_b(&proj.point, Some(near_v0));
         if q.inside {
             return Next::Done(self.common_point(&proj.point, fa, q.face, true, Exit::CommonPoint));
         }
@@ -166,8 +178,8 @@ impl Qldpa<'_, '_> {
         if pd.intersecting {
             return Next::Done(self.common_point(&pd.point_a, fa, fb, true, Exit::CommonPoint));
         }
-        if let Some(normal) = self.slab_proof(&pair) {
-            return Next::Done(self.finish_proven(&pair, normal));
+        if let Some(proof) = self.slab_proof(&pair) {
+            return Next::Done(self.finish_proven(&pair, proof));
         }
         if self.frame.reciprocally_visible(fa, fb, &pd) {
             Next::Descend(pair)
@@ -187,7 +199,7 @@ impl Qldpa<'_, '_> {
     /// `u` is its own normal). The normal comes from the features where they pin it down (face
     /// normal, edge cross product); a witness direction tilted by rounding simply fails the check
     /// and the descent goes on as in the paper. Returns the proven normal (A frame).
-    fn slab_proof(&mut self, pair: &FacePair) -> Option<Vector3<f64>> {
+    fn slab_proof(&mut self, pair: &FacePair) -> Option<(Vector3<f64>, Feature, Feature)> {
         if !self.params.slab_proof {
             return None;
         }
@@ -209,20 +221,20 @@ impl Qldpa<'_, '_> {
         if !b.feature_supports(feat_b, &u_b, &b_local, tol) {
             return None;
         }
-        Some(u)
+        Some((u, feat_a, feat_b))
     }
 
     /// Result for a pair proven optimal by [`Self::slab_proof`].
-    fn finish_proven(&mut self, pair: &FacePair, normal: Vector3<f64>) -> DistanceResult {
+    fn finish_proven(&mut self, pair: &FacePair, (normal, feat_a, feat_b): (Vector3<f64>, Feature, Feature)) -> DistanceResult {
         let pd = &pair.pd;
-        self.frame.pair_result(ContactStatus::Separated, &pd.point_a, &pd.point_b, Some(normal), pair.fa, pair.fb, Exit::GlobalMinimum, self.stats)
+        self.frame.pair_result_with_features(ContactStatus::Separated, &pd.point_a, &pd.point_b, Some(normal), (pair.fa, feat_a), (pair.fb, feat_b), Exit::GlobalMinimum, self.stats)
     }
 
     /// Steps II–IV from an RV pair.
     fn descend(&mut self, cur: FacePair) -> Next {
         let (a, b) = (self.frame.a, self.frame.b);
-        if let Some(normal) = self.slab_proof(&cur) {
-            return Next::Done(self.finish_proven(&cur, normal));
+        if let Some(proof) = self.slab_proof(&cur) {
+            return Next::Done(self.finish_proven(&cur, proof));
         }
         let d_cur = cur.pd.dist_sq;
         let mut best_rv: Option<FacePair> = None;

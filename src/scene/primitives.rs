@@ -118,14 +118,7 @@ fn cube_sphere_directions(n: usize) -> Vec<Vector3<f64>> {
         for i in 0..=n {
             for j in 0..=n {
                 let (u, w) = (t(i).tan(), t(j).tan());
-                let d = match face {
-                    0 => Vector3::new(1.0, u, w),
-                    1 => Vector3::new(-1.0, u, w),
-                    2 => Vector3::new(u, 1.0, w),
-                    3 => Vector3::new(u, -1.0, w),
-                    4 => Vector3::new(u, w, 1.0),
-                    _ => Vector3::new(u, w, -1.0),
-                };
+                let d = crate::geometry::polyhedron::cube_direction(face, u, w);
                 out.push(d.normalize());
             }
         }
