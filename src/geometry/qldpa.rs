@@ -150,6 +150,13 @@ impl Qldpa<'_, '_> {
             return Next::Done(self.common_point(&proj.point, fa, q.face, true, Exit::CommonPoint));
         }
         let q_a = self.frame.to_a(&q.point);
+        // And forward again, p2 = π_A(q): a full swap iteration, which on large bodies lands
+        // next to the nearest pair and saves descent moves over thin faces.
+        let p2 = self.project_a(&q_a, Some(fa));
+        if p2.inside {
+            return Next::Done(self.common_point(&q_a, p2.face, q.face, true, Exit::CommonPoint));
+        }
+        let proj = p2;
         let dq = q_a - proj.point;
         let mut fb = q.face;
         let mut best = f64::NEG_INFINITY;
@@ -178,14 +185,14 @@ impl Qldpa<'_, '_> {
         if pd.intersecting {
             return Next::Done(self.common_point(&pd.point_a, fa, fb, true, Exit::CommonPoint));
         }
+        if self.frame.reciprocally_visible(fa, fb, &pd) {
+            // The descent tries the slab proof first.
+            return Next::Descend(pair);
+        }
         if let Some(proof) = self.slab_proof(&pair) {
             return Next::Done(self.finish_proven(&pair, proof));
         }
-        if self.frame.reciprocally_visible(fa, fb, &pd) {
-            Next::Descend(pair)
-        } else {
-            Next::Project(pair)
-        }
+        Next::Project(pair)
     }
 
     /// A local proof that `pair`'s witness points are a nearest pair of the bodies, without
