@@ -692,6 +692,7 @@ fn main() {
     let mut md = String::new();
     writeln!(md, "# Benchmarks\n").unwrap();
     writeln!(md, "Regenerate with `cargo run --release --example bench_report` (needs `bash scripts/setup-python.sh` for Coal and the robot meshes).\n").unwrap();
+    writeln!(md, "Profiling notes, the improvements they led to and why the unmet targets are unmet: [performance.md](performance.md).\n").unwrap();
     writeln!(md, "- Machine: {}", machine()).unwrap();
     writeln!(md, "- Mode: {}; times are medians of {} batches of {} calls (cold queries unless marked warm), in µs.", if quick { "quick (harness check only)" } else { "full" }, timer.repeat, timer.batch).unwrap();
     writeln!(md, "- Errors are |d − d_ref| / body size; d_ref is the exhaustive oracle, or for the largest bodies QLDPA's result proven by its separating-slab certificate.").unwrap();
