@@ -939,7 +939,14 @@ fn draw_chart<DB: plotters::prelude::DrawingBackend>(root: plotters::prelude::Dr
         .y_label_area_size(70)
         .build_cartesian_2d((xmin.max(1e-3)..xmax.max(1.0)).log_scale(), (floor..1.0).log_scale())
         .map_err(e)?;
-    chart.configure_mesh().x_desc("median time per query (µs)").y_desc("worst error / body size").draw().map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("median time per query (µs)")
+        .y_desc("worst error / body size (zero errors drawn at 1e-17)")
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .x_label_formatter(&|v| format!("{v}"))
+        .draw()
+        .map_err(e)?;
     let groups = ["small bodies", "robot links", "large bodies"];
     let colors = [RED, BLUE, GREEN];
     for (g, color) in groups.iter().zip(colors) {
@@ -956,7 +963,7 @@ fn draw_chart<DB: plotters::prelude::DrawingBackend>(root: plotters::prelude::Dr
             .draw_series(pts.iter().map(|(x, y, name)| Text::new(name.clone(), (*x, *y), ("sans-serif", 11).into_font().color(&BLACK))))
             .map_err(e)?;
     }
-    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
+    chart.configure_series_labels().position(SeriesLabelPosition::UpperLeft).background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
     root.present().map_err(e)?;
     Ok(())
 }
