@@ -107,74 +107,30 @@ impl Qldpa<'_, '_> {
         }
         let r = proj.point - v0_a;
         // A0: a face containing p with r · n <= 0, i.e. facing v0 (the most facing one).
-        let mut fa = proj.face;
-        let mut best = f64::NEG_INFINITY;
-        for f in faces_of_feature_iter(a, proj.face, proj.feature) {
-            let facing = -r.dot(&a.plane(f).normal);
-            if facing > best {
-                best = facing;
-                fa = f;
-            }
-        }
-        if !self.params.polish_start {
-            // B0: a face containing v0, preferably with r · n_B >= 0 (the most facing one).
-            let r_b = self.frame.a_to_b.rotation * r;
-            let mut fb = b.vertex_faces(v0)[0];
-            let mut best = f64::NEG_INFINITY;
-            for &g in b.vertex_faces(v0) {
-                let facing = r_b.dot(&b.plane(g).normal);
-                if facing > best {
-                    best = facing;
-                    fb = g;
-                }
-            }
-            return self.enter(fa, fb);
-        }
-        // Polished start (not in the paper): one swap step back, q = π_B(p). The pair of faces
-        // containing p and q is usually the nearest one already, so the slab proof can close the
-        // query with a single polygon distance instead of a descent over vertex neighbourhoods.
-        // Start the local search on B at the face of v0 that faces p (v0 is B's vertex nearest
-        // A along the centre line, so q is usually close to it).
+        let fa = most_facing(a, faces_of_feature_iter(a, proj.face, proj.feature), &(-r)).unwrap_or(proj.face);
+        // B0: a face containing v0, preferably with r · n_B >= 0 (the most facing one).
         let r_b = self.frame.a_to_b.rotation * r;
-        let mut near_v0 = b.vertex_faces(v0)[0];
-        let mut best_facing = f64::NEG_INFINITY;
-        for &g in b.vertex_faces(v0) {
-            let facing = r_b.dot(&b.plane(g).normal);
-            if facing > best_facing {
-                best_facing = facing;
-                near_v0 = g;
-            }
+        let fb0 = most_facing(b, b.vertex_faces(v0).iter().copied(), &r_b).unwrap_or(b.vertex_faces(v0)[0]);
+        if !self.params.polish_start {
+            return self.enter(fa, fb0);
         }
-        let q = self.project_b(&proj.point, Some(near_v0));
+        // Polished start (not in the paper): one full swap iteration, q = π_B(p), p2 = π_A(q),
+        // started from the faces just chosen (q is usually next to v0). The faces containing p2
+        // and q are usually the nearest pair already, so the slab proof can close the query with
+        // a single polygon distance instead of a descent over vertex neighbourhoods.
+        let q = self.project_b(&proj.point, Some(fb0));
         if q.inside {
             return Next::Done(self.common_point(&proj.point, fa, q.face, true, Exit::CommonPoint));
         }
         let q_a = self.frame.to_a(&q.point);
-        // And forward again, p2 = π_A(q): a full swap iteration, which on large bodies lands
-        // next to the nearest pair and saves descent moves over thin faces.
         let p2 = self.project_a(&q_a, Some(fa));
         if p2.inside {
             return Next::Done(self.common_point(&q_a, p2.face, q.face, true, Exit::CommonPoint));
         }
-        let proj = p2;
-        let dq = q_a - proj.point;
-        let mut fb = q.face;
-        let mut best = f64::NEG_INFINITY;
-        for g in faces_of_feature_iter(b, q.face, q.feature) {
-            let facing = -(self.frame.b_to_a.rotation * b.plane(g).normal).dot(&dq);
-            if facing > best {
-                best = facing;
-                fb = g;
-            }
-        }
-        let mut best = f64::NEG_INFINITY;
-        for f in faces_of_feature_iter(a, proj.face, proj.feature) {
-            let facing = a.plane(f).normal.dot(&dq);
-            if facing > best {
-                best = facing;
-                fa = f;
-            }
-        }
+        let dq = q_a - p2.point;
+        let dq_b = self.frame.a_to_b.rotation * dq;
+        let fb = most_facing(b, faces_of_feature_iter(b, q.face, q.feature), &(-dq_b)).unwrap_or(q.face);
+        let fa = most_facing(a, faces_of_feature_iter(a, p2.face, p2.feature), &dq).unwrap_or(p2.face);
         self.enter(fa, fb)
     }
 
@@ -425,6 +381,11 @@ impl Qldpa<'_, '_> {
         }
         self.frame.pair_result(status, &pd.point_a, &pd.point_b, normal_a, pair.fa, pair.fb, exit, self.stats)
     }
+}
+
+/// The face among `faces` whose outward normal points most along `dir` (body's frame).
+fn most_facing(body: &ConvexPolyhedron, faces: impl Iterator<Item = FaceId>, dir: &Vector3<f64>) -> Option<FaceId> {
+    faces.map(|f| (dir.dot(&body.plane(f).normal), f)).max_by(|x, y| x.0.total_cmp(&y.0)).map(|(_, f)| f)
 }
 
 /// Faces to scan in steps II/III: those containing the witness feature (pruned) or all of N(F).
