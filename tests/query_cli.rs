@@ -81,19 +81,31 @@ fn bad_lines_get_errors_and_the_rest_is_answered() {
 }
 
 #[test]
-fn reads_the_bundled_example_file() {
-    let out = Command::new(env!("CARGO_BIN_EXE_link_distance"))
-        .args(["query", concat!(env!("CARGO_MANIFEST_DIR"), "/examples/cases.jsonl")])
-        .output()
-        .unwrap();
-    let text = String::from_utf8(out.stdout).unwrap();
-    let lines: Vec<Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
-    assert_eq!(lines.len(), 9);
-    assert_eq!(out.status.code(), Some(1), "the example ends with a deliberately bad line");
+fn reads_the_bundled_example_files() {
+    let run_file = |name: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_link_distance"))
+            .args(["query", &format!("{}/examples/{name}", env!("CARGO_MANIFEST_DIR"))])
+            .output()
+            .unwrap();
+        let text = String::from_utf8(out.stdout).unwrap();
+        let lines: Vec<Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        (lines, out.status.code())
+    };
+    // The README's run command: every case answered, exit code 0.
+    let (lines, code) = run_file("cases.jsonl");
+    assert_eq!(code, Some(0));
+    assert_eq!(lines.len(), 8);
     let by_id = |id: &str| lines.iter().find(|l| l["id"] == id).unwrap().clone();
     assert_eq!(by_id("contained")["status"], "contained");
     assert_eq!(by_id("contained")["contained"], "b_in_a");
     assert_eq!(by_id("touching")["status"], "touching");
+    assert_eq!(by_id("overlapping")["status"], "overlapping");
     assert!((by_id("gap-1e-9")["distance"].as_f64().unwrap() - 1e-9).abs() < 1e-15);
-    assert!(by_id("bad-pose")["error"].is_string());
+    assert_eq!(by_id("swap-baseline")["method"], "sa");
+    // The bad examples: each line an error naming the problem, exit code 1.
+    let (lines, code) = run_file("bad_cases.jsonl");
+    assert_eq!(code, Some(1));
+    assert_eq!(lines.len(), 2);
+    assert!(lines[0]["error"].as_str().unwrap().contains("quaternion"));
+    assert!(lines[1]["error"].as_str().unwrap().contains("unknown method"));
 }
