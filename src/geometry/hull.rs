@@ -1801,8 +1801,9 @@ mod tests {
         poly
     }
 
-    /// [`hull_ok`] that also prints how long `convex_hull` itself took (checks excluded).
-    fn timed_hull_ok(label: &str, points: &[Point3<f64>]) -> ConvexPolyhedron {
+    /// A hull built with its own build time printed (checks excluded); `strict` as in
+    /// [`check_with`].
+    fn timed_hull(label: &str, points: &[Point3<f64>], strict: bool) -> ConvexPolyhedron {
         let start = Instant::now();
         let poly = convex_hull(points).unwrap_or_else(|e| panic!("hull failed: {e}"));
         eprintln!(
@@ -1812,22 +1813,7 @@ mod tests {
             poly.num_vertices(),
             poly.num_faces()
         );
-        check_with(points, &poly, true);
-        poly
-    }
-
-    /// [`hull_conditioned`] that also prints how long `convex_hull` itself took.
-    fn timed_hull_conditioned(label: &str, points: &[Point3<f64>]) -> ConvexPolyhedron {
-        let start = Instant::now();
-        let poly = convex_hull(points).unwrap_or_else(|e| panic!("hull failed: {e}"));
-        eprintln!(
-            "{label} ({} points): {:?}, V {} F {}",
-            points.len(),
-            start.elapsed(),
-            poly.num_vertices(),
-            poly.num_faces()
-        );
-        check_with(points, &poly, false);
+        check_with(points, &poly, strict);
         poly
     }
 
@@ -2034,7 +2020,7 @@ mod tests {
                 p(t.cos(), t.sin(), 0.25)
             })
             .collect();
-        let poly = timed_hull_ok("circle", &pts);
+        let poly = timed_hull("circle", &pts, true);
         assert_eq!(poly.kind(), BodyKind::Polygon);
         assert_eq!(poly.num_vertices(), n);
     }
@@ -2289,7 +2275,7 @@ mod tests {
     #[test]
     fn grid_on_cube_faces_merges_to_six_faces() {
         let pts = grid_on_cube_faces(200);
-        let poly = timed_hull_ok("grid on cube faces", &pts);
+        let poly = timed_hull("grid on cube faces", &pts, true);
         assert_eq!(face_sizes(&poly), vec![4; 6]);
         assert_eq!(poly.num_vertices(), 8);
     }
@@ -2305,7 +2291,7 @@ mod tests {
                 Vector3::new(1e6, 0.0, 1e6)
             };
             let pts = transform(&grid, &random_rotation(&mut rng), o);
-            let poly = timed_hull_ok("rotated grid", &pts);
+            let poly = timed_hull("rotated grid", &pts, true);
             assert_eq!(poly.num_faces(), 6, "trial {trial}: {:?}", face_sizes(&poly));
         }
         let pts = transform(
@@ -2313,7 +2299,7 @@ mod tests {
             &random_rotation(&mut rng),
             Vector3::new(0.1, 0.2, 0.3),
         );
-        let poly = timed_hull_ok("rotated grid", &pts);
+        let poly = timed_hull("rotated grid", &pts, true);
         assert_eq!(poly.num_faces(), 6);
     }
 
@@ -2353,7 +2339,7 @@ mod tests {
                 pts.push(p(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos()));
             }
         }
-        let poly = timed_hull_ok("uv sphere", &pts);
+        let poly = timed_hull("uv sphere", &pts, true);
         // Poles collapse to one vertex each; every ring is a vertex ring.
         assert_eq!(poly.num_vertices(), (rings - 1) * segs + 2);
     }
@@ -2471,7 +2457,7 @@ mod tests {
             base.push(p(v[0], v[1], v[2]));
         }
         let pts = transform(&base, &random_rotation(&mut rng), Vector3::new(0.5, 0.25, -0.125));
-        let poly = timed_hull_ok("random points on rotated cube faces", &pts);
+        let poly = timed_hull("random points on rotated cube faces", &pts, true);
         assert_eq!(face_sizes(&poly), vec![4; 6]);
     }
 
@@ -2534,13 +2520,13 @@ mod tests {
                 pts.push(c + d * 0.25 * tol);
             }
         }
-        let poly = timed_hull_ok("cube with clustered corners", &pts);
+        let poly = timed_hull("cube with clustered corners", &pts, true);
         assert_eq!(face_sizes(&poly), vec![4; 6]);
         // Clusters a few tolerances wide are tiny polytopes of their own: valid, not merged away.
         for q in pts.iter_mut().skip(8) {
             *q = Point3::from(q.coords.map(|c| c.signum()) + (q.coords - q.coords.map(|c| c.signum())) * 12.0);
         }
-        timed_hull_conditioned("cube with wider clusters", &pts);
+        timed_hull("cube with wider clusters", &pts, false);
     }
 
     /// Regression (found by `proptest_nearly_degenerate_clouds`): clusters on a line, so that
