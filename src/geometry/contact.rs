@@ -150,8 +150,8 @@ fn candidate_axes(frame: &PairFrame<'_>, pa: &Point3<f64>, face_a: FaceId, pb_lo
     for g in faces_of_feature_iter(b, face_b, feat_b) {
         axes.push(-(rot * b.plane(g).normal));
     }
-    let edges_a = feature_edges(a, face_a, feat_a);
-    let edges_b: Vec<Vector3<f64>> = feature_edges(b, face_b, feat_b).iter().map(|e| rot * e).collect();
+    let edges_a = feature_edges(a, feat_a);
+    let edges_b: Vec<Vector3<f64>> = feature_edges(b, feat_b).iter().map(|e| rot * e).collect();
     'outer: for ea in &edges_a {
         for eb in &edges_b {
             let c = normalize_or_zero(&ea.cross(eb));
@@ -176,7 +176,7 @@ fn candidate_axes(frame: &PairFrame<'_>, pa: &Point3<f64>, face_a: FaceId, pb_lo
 
 /// Directions of the edges of `body` (local frame) at a feature: all edges at a vertex, the edge
 /// itself, none for a face interior.
-fn feature_edges(body: &ConvexPolyhedron, _face: FaceId, feature: Feature) -> Vec<Vector3<f64>> {
+fn feature_edges(body: &ConvexPolyhedron, feature: Feature) -> Vec<Vector3<f64>> {
     match feature {
         Feature::Vertex(v) => body.vertex_neighbors(v).iter().map(|&w| body.vertex(w) - body.vertex(v)).collect(),
         Feature::Edge(u, v) => vec![body.vertex(v) - body.vertex(u)],

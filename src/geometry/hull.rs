@@ -2461,23 +2461,26 @@ mod tests {
         assert_eq!(face_sizes(&poly), vec![4; 6]);
     }
 
+    /// The unit cube's corners plus `n` points on its faces, each moved off its face by up to
+    /// `noise` (absolute).
+    fn noisy_cube(rng: &mut ChaCha8Rng, n: usize, noise: f64) -> Vec<Point3<f64>> {
+        let mut pts = cube_corners(1.0);
+        for _ in 0..n {
+            let mut v = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+            let a = rng.random_range(0..3);
+            let s = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+            v[a] = s * (1.0 + rng.random_range(-1.0..1.0) * noise);
+            pts.push(p(v[0], v[1], v[2]));
+        }
+        pts
+    }
+
     #[test]
     fn noise_below_the_tolerance_on_cube_faces_still_merges() {
         let mut rng = ChaCha8Rng::seed_from_u64(19);
         let tol = cloud_tol(&cube_corners(1.0));
         for &k in &[0.25, 0.5, 0.9] {
-            let mut pts = cube_corners(1.0);
-            for _ in 0..5000 {
-                let mut v = [
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                ];
-                let a = rng.random_range(0..3);
-                let s = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
-                v[a] = s * (1.0 + rng.random_range(-1.0..1.0) * k * tol);
-                pts.push(p(v[0], v[1], v[2]));
-            }
+            let pts = noisy_cube(&mut rng, 5000, k * tol);
             let poly = hull_conditioned(&pts);
             assert_eq!(poly.num_faces(), 6, "noise {k} tol: {:?}", face_sizes(&poly));
         }
@@ -2488,18 +2491,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(20);
         let tol = cloud_tol(&cube_corners(1.0));
         for &k in &[1.5, 3.0, 10.0, 100.0] {
-            let mut pts = cube_corners(1.0);
-            for _ in 0..3000 {
-                let mut v = [
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                ];
-                let a = rng.random_range(0..3);
-                let s = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
-                v[a] = s * (1.0 + rng.random_range(-1.0..1.0) * k * tol);
-                pts.push(p(v[0], v[1], v[2]));
-            }
+            let pts = noisy_cube(&mut rng, 3000, k * tol);
             let pts = transform(&pts, &random_rotation(&mut rng), Vector3::zeros());
             hull_conditioned(&pts);
         }

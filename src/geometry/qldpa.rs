@@ -195,50 +195,18 @@ impl Qldpa<'_, '_> {
 
     /// Steps II–IV from an RV pair.
     fn descend(&mut self, cur: FacePair) -> Next {
-        let (a, b) = (self.frame.a, self.frame.b);
         if let Some(proof) = self.slab_proof(&cur) {
             return Next::Done(self.finish_proven(&cur, proof));
         }
-        let d_cur = cur.pd.dist_sq;
         let mut best_rv: Option<FacePair> = None;
         let mut best_non_rv: Option<FacePair> = None;
 
-        // II: neighbours of B (containing b) against A.
-        let b_local = self.frame.to_b(&cur.pd.point_b);
-        let feat_b = if self.params.prune_neighbors { classify_on_face(b, cur.fb, &b_local, self.frame.feature_tol) } else { Feature::Face(cur.fb) };
-        let cands_b: CandidateFaces = if self.params.prune_neighbors {
-            CandidateFaces::Feature(faces_of_feature_iter(b, cur.fb, feat_b))
-        } else {
-            CandidateFaces::All(b.face_neighbors(cur.fb).iter())
-        };
-        for g in cands_b {
-            if g == cur.fb {
-                continue;
+        // II: neighbours of B (containing b) against A; III: neighbours of A (containing a)
+        // against B.
+        for side in [Side::B, Side::A] {
+            if let Some(done) = self.scan_neighbours(&cur, side, &mut best_rv, &mut best_non_rv) {
+                return done;
             }
-            let pd = self.frame.face_distance(cur.fa, g, &mut self.stats);
-            let cand = FacePair { fa: cur.fa, fb: g, pd };
-            if pd.intersecting {
-                return Next::Done(self.common_point(&pd.point_a, cur.fa, g, true, Exit::CommonPoint));
-            }
-            self.consider(cand, d_cur, &mut best_rv, &mut best_non_rv);
-        }
-        // III: neighbours of A (containing a) against B.
-        let feat_a = if self.params.prune_neighbors { classify_on_face(a, cur.fa, &cur.pd.point_a, self.frame.feature_tol) } else { Feature::Face(cur.fa) };
-        let cands_a: CandidateFaces = if self.params.prune_neighbors {
-            CandidateFaces::Feature(faces_of_feature_iter(a, cur.fa, feat_a))
-        } else {
-            CandidateFaces::All(a.face_neighbors(cur.fa).iter())
-        };
-        for f in cands_a {
-            if f == cur.fa {
-                continue;
-            }
-            let pd = self.frame.face_distance(f, cur.fb, &mut self.stats);
-            let cand = FacePair { fa: f, fb: cur.fb, pd };
-            if pd.intersecting {
-                return Next::Done(self.common_point(&pd.point_a, f, cur.fb, true, Exit::CommonPoint));
-            }
-            self.consider(cand, d_cur, &mut best_rv, &mut best_non_rv);
         }
 
         // IV.
@@ -257,6 +225,36 @@ impl Qldpa<'_, '_> {
     /// Keeps `cand` if it improves on the current distance by more than rounding. Moves that gain
     /// less than the pair tolerance are noise: taking them could cycle between a WVD pair and the
     /// RV pair its projection leads back to, and refusing them costs at most that tolerance.
+    /// Steps II (`Side::B`: faces of B next to the current one, against A's face) and III
+    /// (`Side::A`). Returns the query's end when a candidate pair intersects.
+    fn scan_neighbours(&mut self, cur: &FacePair, side: Side, best_rv: &mut Option<FacePair>, best_non_rv: &mut Option<FacePair>) -> Option<Next> {
+        let (body, own, witness) = match side {
+            Side::A => (self.frame.a, cur.fa, cur.pd.point_a),
+            Side::B => (self.frame.b, cur.fb, self.frame.to_b(&cur.pd.point_b)),
+        };
+        let candidates = if self.params.prune_neighbors {
+            let feature = classify_on_face(body, own, &witness, self.frame.feature_tol);
+            CandidateFaces::Feature(faces_of_feature_iter(body, own, feature))
+        } else {
+            CandidateFaces::All(body.face_neighbors(own).iter())
+        };
+        for g in candidates {
+            if g == own {
+                continue;
+            }
+            let (fa, fb) = match side {
+                Side::A => (g, cur.fb),
+                Side::B => (cur.fa, g),
+            };
+            let pd = self.frame.face_distance(fa, fb, &mut self.stats);
+            if pd.intersecting {
+                return Some(Next::Done(self.common_point(&pd.point_a, fa, fb, true, Exit::CommonPoint)));
+            }
+            self.consider(FacePair { fa, fb, pd }, cur.pd.dist_sq, best_rv, best_non_rv);
+        }
+        None
+    }
+
     fn consider(&self, cand: FacePair, d_cur_sq: f64, best_rv: &mut Option<FacePair>, best_non_rv: &mut Option<FacePair>) {
         let d_cur = d_cur_sq.sqrt();
         if d_cur <= self.frame.tol || cand.pd.dist_sq.sqrt() >= d_cur - self.frame.tol {
@@ -386,6 +384,13 @@ impl Qldpa<'_, '_> {
 /// The face among `faces` whose outward normal points most along `dir` (body's frame).
 fn most_facing(body: &ConvexPolyhedron, faces: impl Iterator<Item = FaceId>, dir: &Vector3<f64>) -> Option<FaceId> {
     faces.map(|f| (dir.dot(&body.plane(f).normal), f)).max_by(|x, y| x.0.total_cmp(&y.0)).map(|(_, f)| f)
+}
+
+/// Which body's neighbour faces a scan walks.
+#[derive(Clone, Copy)]
+enum Side {
+    A,
+    B,
 }
 
 /// Faces to scan in steps II/III: those containing the witness feature (pruned) or all of N(F).
