@@ -1,0 +1,36 @@
+# Minimum distance between two monitored bodies (robot links or static obstacles), computed
+# exactly by QLDPA on the bodies' convex hulls. Points and normal are in the fixed frame of the
+# enclosing PairDistanceArray's header.
+
+# status: what `distance` means. Only SEPARATED .. CONTAINED carry a computed distance; for the
+# others distance, points and normal are NaN, never a silent 0.
+uint8 STATUS_SEPARATED=0      # distance > 0; normal points from point_a to point_b
+uint8 STATUS_TOUCHING=1       # boundaries meet (distance 0 to rounding); normal separates a from b
+uint8 STATUS_OVERLAPPING=2    # interiors intersect; distance 0, point_a == point_b, normal zero
+uint8 STATUS_CONTAINED=3      # one hull inside the other (see a_inside_b); distance 0, normal zero
+uint8 STATUS_POSE_MISSING=4   # a body's frame has no pose (yet) in the TF buffer
+uint8 STATUS_POSE_STALE=5     # a body's pose is older than the node's max_pose_age
+uint8 STATUS_NOT_COMPUTED=6   # not computed (see exit for why)
+
+string body_a                 # link name, or obstacle name when body_a_is_obstacle
+string body_b
+bool body_a_is_obstacle
+bool body_b_is_obstacle
+uint8 status
+bool a_inside_b               # with STATUS_CONTAINED: true if a lies inside b, false if b inside a
+bool exact                    # distance exact to floating-point accuracy (false: an upper bound)
+string exit                   # branch that ended the query: global_minimum, common_point, ...
+
+float64 distance              # metres, between the hulls
+geometry_msgs/Point point_a   # witness point on body_a
+geometry_msgs/Point point_b   # witness point on body_b
+geometry_msgs/Vector3 normal  # unit normal from body_a to body_b (zero when undefined)
+float64 approximation_error   # metres: hulls may reach this much beyond the true geometry (sum of both)
+float64 pose_age              # seconds between the newest pose received and the oldest pose used
+
+# Work done by this query.
+uint32 polygon_distances      # face-pair (polygon-polygon) distances evaluated
+uint32 projections            # point-to-polyhedron projections
+uint32 swap_iterations
+uint32 descent_steps
+bool warm_started             # started from the previous update's face pair
