@@ -26,7 +26,7 @@ geometry_msgs/Point point_a   # witness point on body_a
 geometry_msgs/Point point_b   # witness point on body_b
 geometry_msgs/Vector3 normal  # unit normal from body_a to body_b (zero when undefined)
 float64 approximation_error   # metres: hulls may reach this much beyond the true geometry (sum of both)
-float64 pose_age              # seconds between the newest pose received and the oldest pose used
+float64 pose_age              # seconds from the oldest transform used to the time of evaluation
 
 # Work done by this query.
 uint32 polygon_distances      # face-pair (polygon-polygon) distances evaluated
