@@ -6,5 +6,7 @@
 //! reads robot descriptions (URDF, meshes, the pairs config) into link hulls, pairs and kinematics.
 
 pub mod geometry;
+pub mod msgs;
+pub mod pipeline;
 pub mod query_command;
 pub mod scene;

@@ -536,10 +536,23 @@ impl Scene {
             (None, None) => return Err(SceneError::NoUrdf { config: cfg.origin.clone() }),
         };
         let model = RobotModel::from_file(&urdf_path)?;
+        Self::load_model(&model, &cfg, extra_package_paths, start)
+    }
+
+    /// As [`Self::load_with`] with the URDF given as text (e.g. from `/robot_description`);
+    /// the config's `urdf:` is ignored. Relative mesh paths resolve against the config's folder.
+    pub fn load_urdf_xml(xml: &str, config_path: &Path, extra_package_paths: &[PathBuf]) -> Result<Scene, SceneError> {
+        let start = Instant::now();
+        let cfg = SceneConfig::from_file(config_path)?;
+        let model = RobotModel::from_xml(xml, config_path.parent())?;
+        Self::load_model(&model, &cfg, extra_package_paths, start)
+    }
+
+    fn load_model(model: &RobotModel, cfg: &SceneConfig, extra_package_paths: &[PathBuf], start: Instant) -> Result<Scene, SceneError> {
         let mut paths: Vec<PathBuf> = cfg.package_paths.iter().map(|p| cfg.resolve_path(p)).collect();
         paths.extend(extra_package_paths.iter().cloned());
         let search = if cfg.use_ros_env { PackageSearch::with_env(paths) } else { PackageSearch::new(paths) };
-        let mut scene = Self::build(&model, &cfg, &search)?;
+        let mut scene = Self::build(model, cfg, &search)?;
         scene.report.total_time = start.elapsed();
         Ok(scene)
     }

@@ -1,0 +1,14 @@
+//! From poses to distances: the TF buffer, the monitor that runs QLDPA for every monitored pair
+//! with warm starts, and the conversion of its results into messages. Shared by the ROS node,
+//! the offline bag replay and the query service; no I/O, no clock, no DDS.
+
+pub mod diagnostics;
+pub mod markers;
+pub mod monitor;
+pub mod output;
+pub mod tf_buffer;
+
+pub use monitor::{
+    JointStateError, Monitor, MonitorSettings, PairOutcome, PairReport, PairSelectionError, PoseInput, Snapshot,
+};
+pub use tf_buffer::{LookupError, StampedPose, TfBuffer, TfRejected, TfUpdate};

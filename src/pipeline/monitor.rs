@@ -1,0 +1,483 @@
+//! The distance monitor: poses in (TF messages or joint states), one QLDPA query per monitored
+//! pair with the previous update's face pair as warm start, a [`Snapshot`] out.
+//!
+//! This is the one pipeline behind the ROS node, the offline bag replay and the query service,
+//! so all three give the same numbers for the same poses. It does no I/O and knows no clock: the
+//! caller passes "now" (wall or ROS time in the node, the message's bag time in a replay).
+
+use std::collections::HashMap;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use nalgebra::Isometry3;
+
+use crate::geometry::{qldpa_distance, ContactStatus, DistanceResult, Exit, QueryParams, WarmStart};
+use crate::msgs::{JointState, TFMessage};
+use crate::scene::{BodyId, BodyName, KinematicsError, Scene};
+
+use super::tf_buffer::{LookupError, TfBuffer, TfUpdate};
+
+/// Where the monitor's current poses come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PoseInput {
+    /// `/tf` and `/tf_static`.
+    Tf,
+    /// `/joint_states` through the URDF's kinematics (the root link placed by TF if TF knows
+    /// it, else at the fixed frame's origin).
+    JointStates,
+}
+
+/// Settings of a [`Monitor`].
+#[derive(Clone, Debug)]
+pub struct MonitorSettings {
+    /// Frame all results are expressed in; `None`: the URDF's root link.
+    pub fixed_frame: Option<String>,
+    /// A pose older than this (seconds) makes its pairs [`PairOutcome::PoseStale`]; 0 or less
+    /// disables the check.
+    pub max_pose_age: f64,
+    pub params: QueryParams,
+    /// Start each pair's query from its previous face pair.
+    pub warm_start: bool,
+    pub input: PoseInput,
+}
+
+impl Default for MonitorSettings {
+    fn default() -> Self {
+        MonitorSettings {
+            fixed_frame: None,
+            max_pose_age: 0.5,
+            params: QueryParams::default(),
+            warm_start: true,
+            input: PoseInput::Tf,
+        }
+    }
+}
+
+/// Why a pair has no distance.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PairOutcome {
+    /// The distance was computed.
+    Computed { result: DistanceResult, warm_started: bool },
+    /// A body's frame has no pose.
+    PoseMissing { frame: String, reason: String },
+    /// A body's pose is older than `max_pose_age`.
+    PoseStale { frame: String, age: f64 },
+    /// The poses could not be formed (e.g. joint positions the kinematics refused).
+    NotComputed { reason: String },
+}
+
+/// One monitored pair at one instant.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PairReport {
+    /// Index in [`Scene::pairs`].
+    pub pair: usize,
+    pub body_a: BodyName,
+    pub body_b: BodyName,
+    pub outcome: PairOutcome,
+    /// Seconds from the oldest transform used to "now" (0 when only static ones were used).
+    pub pose_age: f64,
+    /// Sum of the two hulls' approximation errors (metres).
+    pub approximation_error: f64,
+}
+
+impl PairReport {
+    /// The computed result, if any.
+    pub fn result(&self) -> Option<&DistanceResult> {
+        match &self.outcome {
+            PairOutcome::Computed { result, .. } => Some(result),
+            _ => None,
+        }
+    }
+}
+
+/// Results of one evaluation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    /// Time (ns) of the poses used: the oldest transform any pair used; "now" if none was dated.
+    pub stamp_ns: i64,
+    /// Frame of every point and normal.
+    pub frame_id: String,
+    pub pairs: Vec<PairReport>,
+    /// Index in `pairs` of the smallest computed distance.
+    pub closest: Option<usize>,
+    pub compute_time: Duration,
+}
+
+/// A request for pairs that are not monitored.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum PairSelectionError {
+    #[error("{a:?} and {b:?} are not a monitored pair; monitored pairs: {}", valid.join(", "))]
+    Unknown { a: String, b: String, valid: Vec<String> },
+    #[error("pairs_a has {a} names but pairs_b has {b}; give one name of each per pair")]
+    Lengths { a: usize, b: usize },
+}
+
+/// Why a joint-state message was not taken.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum JointStateError {
+    #[error("joint_states: {names} names but {positions} positions")]
+    Lengths { names: usize, positions: usize },
+    #[error("joint_states: position of {joint:?} is not finite ({value})")]
+    NotFinite { joint: String, value: f64 },
+    #[error("joint_states: the robot's kinematics is unavailable: {0}")]
+    NoKinematics(String),
+}
+
+/// Distances of the monitored pairs of a scene, tracked over pose updates.
+pub struct Monitor {
+    scene: Arc<Scene>,
+    settings: MonitorSettings,
+    tf: TfBuffer,
+    fixed_frame: String,
+    root_link: String,
+    /// Last good position of each independent joint (joint-state input).
+    joints: HashMap<String, f64>,
+    joint_stamp_ns: Option<i64>,
+    warm: Vec<Option<WarmStart>>,
+    pair_names: Vec<(String, String)>,
+}
+
+/// Poses given in place of the buffer's (frame → pose in the fixed frame, with its stamp).
+type Overrides = HashMap<String, (Isometry3<f64>, Option<i64>)>;
+
+impl Monitor {
+    pub fn new(scene: Arc<Scene>, settings: MonitorSettings) -> Self {
+        let root_link = match scene.kinematics() {
+            Ok(k) => k.root_link().to_string(),
+            Err(_) => String::new(),
+        };
+        let fixed_frame = settings.fixed_frame.clone().filter(|f| !f.is_empty()).unwrap_or_else(|| root_link.clone());
+        let pair_names = scene
+            .pairs()
+            .iter()
+            .map(|p| (plain_name(&scene.body_name(p.a)), plain_name(&scene.body_name(p.b))))
+            .collect();
+        Monitor {
+            warm: vec![None; scene.pairs().len()],
+            tf: TfBuffer::new(fixed_frame.clone()),
+            scene,
+            settings,
+            fixed_frame,
+            root_link,
+            joints: HashMap::new(),
+            joint_stamp_ns: None,
+            pair_names,
+        }
+    }
+
+    pub fn scene(&self) -> &Arc<Scene> {
+        &self.scene
+    }
+    pub fn settings(&self) -> &MonitorSettings {
+        &self.settings
+    }
+    pub fn fixed_frame(&self) -> &str {
+        &self.fixed_frame
+    }
+    pub fn tf_buffer(&self) -> &TfBuffer {
+        &self.tf
+    }
+    /// `(a, b)` names of every monitored pair, in [`Scene::pairs`] order.
+    pub fn pair_names(&self) -> &[(String, String)] {
+        &self.pair_names
+    }
+
+    /// Takes a `/tf` (or, `is_static`, `/tf_static`) message.
+    pub fn apply_tf(&mut self, msg: &TFMessage, is_static: bool) -> TfUpdate {
+        self.tf.apply(msg, is_static)
+    }
+
+    /// Takes a `/joint_states` message: the positions of known independent joints are kept
+    /// (others — mimic joints, other robots' joints — are ignored and counted in the `Ok`
+    /// value). A message with mismatched lengths or a non-finite position is refused whole, and
+    /// the last good positions stay.
+    pub fn apply_joint_state(&mut self, msg: &JointState) -> Result<usize, JointStateError> {
+        let k = self.scene.kinematics().map_err(|e| JointStateError::NoKinematics(e.to_string()))?;
+        if msg.name.len() != msg.position.len() {
+            return Err(JointStateError::Lengths { names: msg.name.len(), positions: msg.position.len() });
+        }
+        if let Some(i) = msg.position.iter().position(|v| !v.is_finite()) {
+            return Err(JointStateError::NotFinite { joint: msg.name[i].clone(), value: msg.position[i] });
+        }
+        let mut ignored = 0;
+        for (n, &v) in msg.name.iter().zip(&msg.position) {
+            if k.joint_names().iter().any(|j| j == n) {
+                self.joints.insert(n.clone(), v);
+            } else {
+                ignored += 1;
+            }
+        }
+        let stamp = msg.header.stamp.as_nanos();
+        self.joint_stamp_ns = Some(self.joint_stamp_ns.map_or(stamp, |s| s.max(stamp)));
+        Ok(ignored)
+    }
+
+    /// Whether every monitored pair's bodies have a pose now (the moment to publish on "every
+    /// complete pose update").
+    pub fn poses_complete(&self) -> bool {
+        let overrides = match self.current_overrides() {
+            Ok(o) => o,
+            Err(_) => return false,
+        };
+        self.scene.pairs().iter().all(|p| {
+            self.body_pose(p.a, &overrides).is_ok() && self.body_pose(p.b, &overrides).is_ok()
+        })
+    }
+
+    /// Distances of every monitored pair at the current poses; updates the warm starts.
+    pub fn evaluate(&mut self, now_ns: i64) -> Snapshot {
+        let all: Vec<usize> = (0..self.scene.pairs().len()).collect();
+        match self.current_overrides() {
+            Ok(o) => self.evaluate_with(&all, &o, now_ns, true),
+            Err(reason) => self.not_computed(&all, now_ns, reason),
+        }
+    }
+
+    /// Indices of the requested pairs (`a[i]` with `b[i]`, either order); all when both are empty.
+    pub fn select_pairs(&self, a: &[String], b: &[String]) -> Result<Vec<usize>, PairSelectionError> {
+        if a.len() != b.len() {
+            return Err(PairSelectionError::Lengths { a: a.len(), b: b.len() });
+        }
+        if a.is_empty() {
+            return Ok((0..self.pair_names.len()).collect());
+        }
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| {
+                self.pair_names
+                    .iter()
+                    .position(|(p, q)| (p == x && q == y) || (p == y && q == x))
+                    .ok_or_else(|| PairSelectionError::Unknown {
+                        a: x.clone(),
+                        b: y.clone(),
+                        valid: self.pair_names.iter().map(|(p, q)| format!("{p}/{q}")).collect(),
+                    })
+            })
+            .collect()
+    }
+
+    /// Distances of `pairs` at the current poses (warm starts read, not updated).
+    pub fn query_current(&self, pairs: &[usize], now_ns: i64) -> Snapshot {
+        match self.current_overrides() {
+            Ok(o) => self.evaluate_ro(pairs, &o, now_ns),
+            Err(reason) => self.not_computed(pairs, now_ns, reason),
+        }
+    }
+
+    /// Distances of `pairs` with the given link poses (fixed frame) in place of the buffer's;
+    /// frames not given come from the buffer.
+    pub fn query_link_poses(&self, pairs: &[usize], poses: &[(String, Isometry3<f64>)], now_ns: i64) -> Snapshot {
+        let mut o: Overrides = match self.current_overrides() {
+            Ok(o) => o,
+            Err(_) => HashMap::new(),
+        };
+        for (n, p) in poses {
+            o.insert(n.clone(), (*p, None));
+        }
+        self.evaluate_ro(pairs, &o, now_ns)
+    }
+
+    /// Distances of `pairs` with the given joint positions; joints not given keep their last
+    /// `/joint_states` value, or 0.
+    pub fn query_joint_positions(
+        &self,
+        pairs: &[usize],
+        positions: &[(String, f64)],
+        now_ns: i64,
+    ) -> Result<Snapshot, KinematicsError> {
+        let k = self.scene.kinematics().map_err(|e| e.clone())?;
+        let mut q: HashMap<String, f64> = k.joint_names().iter().map(|n| (n.clone(), 0.0)).collect();
+        q.extend(self.joints.iter().map(|(n, v)| (n.clone(), *v)));
+        for (n, v) in positions {
+            if !k.joint_names().contains(n) {
+                // Let the kinematics name the problem (unknown joint or mimic joint).
+                k.forward_named([(n.as_str(), *v)])?;
+            }
+            q.insert(n.clone(), *v);
+        }
+        let o = self.fk_overrides(&q, None)?;
+        Ok(self.evaluate_ro(pairs, &o, now_ns))
+    }
+
+    // ---- internals ----
+
+    /// The poses that replace the buffer for the current input: none for TF, all links for
+    /// joint states.
+    fn current_overrides(&self) -> Result<Overrides, String> {
+        match self.settings.input {
+            PoseInput::Tf => Ok(HashMap::new()),
+            PoseInput::JointStates => {
+                let k = self.scene.kinematics().map_err(|e| e.to_string())?;
+                if let Some(missing) = k.joint_names().iter().find(|n| !self.joints.contains_key(*n)) {
+                    return Err(format!("no /joint_states position received yet for joint {missing:?}"));
+                }
+                self.fk_overrides(&self.joints, self.joint_stamp_ns).map_err(|e| e.to_string())
+            }
+        }
+    }
+
+    fn fk_overrides(&self, q: &HashMap<String, f64>, stamp: Option<i64>) -> Result<Overrides, KinematicsError> {
+        let k = self.scene.kinematics().map_err(|e| e.clone())?;
+        let root = match self.tf.lookup(&self.root_link) {
+            Ok(p) => p.pose,
+            Err(_) => Isometry3::identity(),
+        };
+        let poses = k.forward_named(q.iter().map(|(n, v)| (n.as_str(), *v)))?;
+        let mut o = HashMap::new();
+        for (name, p) in poses.iter() {
+            o.insert(name.to_string(), (root * p, stamp));
+        }
+        Ok(o)
+    }
+
+    /// Pose of a frame: given, else from the buffer; `world` that TF does not know is the root
+    /// link's frame (the scene's convention for obstacles).
+    fn frame_pose(&self, frame: &str, o: &Overrides) -> Result<(Isometry3<f64>, Option<i64>), String> {
+        if let Some(p) = o.get(frame) {
+            return Ok(*p);
+        }
+        match self.tf.lookup(frame) {
+            Ok(p) => Ok((p.pose, p.stamp_ns)),
+            Err(LookupError::Unknown { .. }) if frame == "world" && !self.root_link.is_empty() => {
+                self.frame_pose(&self.root_link.clone(), o)
+            }
+            Err(e) => Err(e.to_string()),
+        }
+    }
+
+    fn body_frame(&self, id: BodyId) -> (String, Isometry3<f64>) {
+        match id {
+            BodyId::Link(i) => (self.scene.links()[i].name.clone(), Isometry3::identity()),
+            BodyId::Obstacle(i) => {
+                let ob = &self.scene.obstacles()[i];
+                (ob.frame.clone(), ob.origin)
+            }
+        }
+    }
+
+    fn body_pose(&self, id: BodyId, o: &Overrides) -> Result<(Isometry3<f64>, Option<i64>), (String, String)> {
+        let (frame, origin) = self.body_frame(id);
+        self.frame_pose(&frame, o).map(|(p, s)| (p * origin, s)).map_err(|e| (frame, e))
+    }
+
+    fn evaluate_ro(&self, pairs: &[usize], o: &Overrides, now_ns: i64) -> Snapshot {
+        let warm = self.warm.clone();
+        self.run(pairs, o, now_ns, &warm).0
+    }
+
+    fn evaluate_with(&mut self, pairs: &[usize], o: &Overrides, now_ns: i64, update_warm: bool) -> Snapshot {
+        let (snap, new_warm) = self.run(pairs, o, now_ns, &self.warm);
+        if update_warm {
+            for (k, &i) in pairs.iter().enumerate() {
+                self.warm[i] = new_warm[k];
+            }
+        }
+        snap
+    }
+
+    fn run(&self, pairs: &[usize], o: &Overrides, now_ns: i64, warm: &[Option<WarmStart>]) -> (Snapshot, Vec<Option<WarmStart>>) {
+        let start = Instant::now();
+        let mut reports = Vec::with_capacity(pairs.len());
+        let mut next_warm = Vec::with_capacity(pairs.len());
+        let mut oldest: Option<i64> = None;
+        let max_age = self.settings.max_pose_age;
+        for &i in pairs {
+            let p = &self.scene.pairs()[i];
+            let (body_a, body_b) = (self.scene.body_name(p.a), self.scene.body_name(p.b));
+            let approximation_error = self.scene.approximation_error(p.a) + self.scene.approximation_error(p.b);
+            let mut report = PairReport { pair: i, body_a, body_b, outcome: PairOutcome::NotComputed { reason: String::new() }, pose_age: 0.0, approximation_error };
+            let poses = (self.body_pose(p.a, o), self.body_pose(p.b, o));
+            let ((pa, sa), (pb, sb)) = match poses {
+                (Err((frame, reason)), _) | (_, Err((frame, reason))) => {
+                    report.outcome = PairOutcome::PoseMissing { frame, reason };
+                    reports.push(report);
+                    next_warm.push(None);
+                    continue;
+                }
+                (Ok(a), Ok(b)) => (a, b),
+            };
+            let stamp = match (sa, sb) {
+                (Some(x), Some(y)) => Some(x.min(y)),
+                (x, y) => x.or(y),
+            };
+            if let Some(s) = stamp {
+                oldest = Some(oldest.map_or(s, |o: i64| o.min(s)));
+                report.pose_age = ((now_ns - s) as f64 * 1e-9).max(0.0);
+            }
+            if max_age > 0.0 && report.pose_age > max_age {
+                let frame = if sa == stamp { self.body_frame(p.a).0 } else { self.body_frame(p.b).0 };
+                report.outcome = PairOutcome::PoseStale { frame, age: report.pose_age };
+                reports.push(report);
+                next_warm.push(None);
+                continue;
+            }
+            let w = if self.settings.warm_start { warm[i] } else { None };
+            let result = qldpa_distance(self.scene.hull(p.a), &pa, self.scene.hull(p.b), &pb, &self.settings.params, w);
+            next_warm.push(Some(WarmStart::from(&result)));
+            report.outcome = PairOutcome::Computed { result, warm_started: w.is_some() };
+            reports.push(report);
+        }
+        let closest = reports
+            .iter()
+            .enumerate()
+            .filter_map(|(k, r)| r.result().map(|res| (k, res.distance)))
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .map(|(k, _)| k);
+        let snap = Snapshot {
+            stamp_ns: oldest.unwrap_or(now_ns),
+            frame_id: self.fixed_frame.clone(),
+            pairs: reports,
+            closest,
+            compute_time: start.elapsed(),
+        };
+        (snap, next_warm)
+    }
+
+    fn not_computed(&self, pairs: &[usize], now_ns: i64, reason: String) -> Snapshot {
+        let reports = pairs
+            .iter()
+            .map(|&i| {
+                let p = &self.scene.pairs()[i];
+                PairReport {
+                    pair: i,
+                    body_a: self.scene.body_name(p.a),
+                    body_b: self.scene.body_name(p.b),
+                    outcome: PairOutcome::NotComputed { reason: reason.clone() },
+                    pose_age: 0.0,
+                    approximation_error: self.scene.approximation_error(p.a) + self.scene.approximation_error(p.b),
+                }
+            })
+            .collect();
+        Snapshot { stamp_ns: now_ns, frame_id: self.fixed_frame.clone(), pairs: reports, closest: None, compute_time: Duration::ZERO }
+    }
+}
+
+/// A body's name without its kind.
+pub fn plain_name(n: &BodyName) -> String {
+    match n {
+        BodyName::Link(s) | BodyName::Obstacle(s) => s.clone(),
+    }
+}
+
+/// The wire name of an exit (`global_minimum`, `common_point`, ...).
+pub fn exit_name(e: Exit) -> &'static str {
+    match e {
+        Exit::GlobalMinimum => "global_minimum",
+        Exit::CommonPoint => "common_point",
+        Exit::Containment => "containment",
+        Exit::SwapConverged => "swap_converged",
+        Exit::Exhaustive => "exhaustive",
+        Exit::IterationLimit => "iteration_limit",
+    }
+}
+
+/// Wire status of a computed result.
+pub fn status_code(s: ContactStatus) -> u8 {
+    use crate::msgs::PairDistance as P;
+    match s {
+        ContactStatus::Separated => P::STATUS_SEPARATED,
+        ContactStatus::Touching => P::STATUS_TOUCHING,
+        ContactStatus::Overlapping => P::STATUS_OVERLAPPING,
+        ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => P::STATUS_CONTAINED,
+    }
+}

@@ -1,0 +1,86 @@
+//! [`Snapshot`] → `PairDistanceArray`, the one place results become messages.
+
+use crate::msgs::{Header, PairDistance, PairDistanceArray, Point, Time, Vector3};
+use crate::geometry::ContactStatus;
+use crate::scene::BodyName;
+
+use super::monitor::{exit_name, plain_name, status_code, PairOutcome, PairReport, Snapshot};
+
+const NAN_POINT: Point = Point { x: f64::NAN, y: f64::NAN, z: f64::NAN };
+const NAN_VECTOR: Vector3 = Vector3 { x: f64::NAN, y: f64::NAN, z: f64::NAN };
+
+fn is_obstacle(n: &BodyName) -> bool {
+    matches!(n, BodyName::Obstacle(_))
+}
+
+/// The message entry of one pair. Without a computed distance, distance, points and normal are
+/// NaN and `status` says why (never a silent 0).
+pub fn pair_to_msg(r: &PairReport) -> PairDistance {
+    let mut m = PairDistance {
+        body_a: plain_name(&r.body_a),
+        body_b: plain_name(&r.body_b),
+        body_a_is_obstacle: is_obstacle(&r.body_a),
+        body_b_is_obstacle: is_obstacle(&r.body_b),
+        approximation_error: r.approximation_error,
+        pose_age: r.pose_age,
+        distance: f64::NAN,
+        point_a: NAN_POINT,
+        point_b: NAN_POINT,
+        normal: NAN_VECTOR,
+        ..Default::default()
+    };
+    match &r.outcome {
+        PairOutcome::Computed { result, warm_started } => {
+            m.status = status_code(result.status);
+            m.a_inside_b = result.status == ContactStatus::ContainedAInB;
+            m.exact = result.is_exact();
+            m.exit = exit_name(result.exit).to_string();
+            m.distance = result.distance;
+            m.point_a = Point { x: result.point_a.x, y: result.point_a.y, z: result.point_a.z };
+            m.point_b = Point { x: result.point_b.x, y: result.point_b.y, z: result.point_b.z };
+            m.normal = Vector3 { x: result.normal.x, y: result.normal.y, z: result.normal.z };
+            m.polygon_distances = result.stats.polygon_distances;
+            m.projections = result.stats.projections;
+            m.swap_iterations = result.stats.swap_iterations;
+            m.descent_steps = result.stats.descent_steps;
+            m.warm_started = *warm_started;
+        }
+        PairOutcome::PoseMissing { .. } => {
+            m.status = PairDistance::STATUS_POSE_MISSING;
+            m.exit = "pose_missing".into();
+        }
+        PairOutcome::PoseStale { .. } => {
+            m.status = PairDistance::STATUS_POSE_STALE;
+            m.exit = "pose_stale".into();
+        }
+        PairOutcome::NotComputed { .. } => {
+            m.status = PairDistance::STATUS_NOT_COMPUTED;
+            m.exit = "not_computed".into();
+        }
+    }
+    m
+}
+
+impl Snapshot {
+    /// The `PairDistanceArray` message of this snapshot.
+    pub fn to_msg(&self) -> PairDistanceArray {
+        PairDistanceArray {
+            header: Header { stamp: Time::from_nanos(self.stamp_ns), frame_id: self.frame_id.clone() },
+            pairs: self.pairs.iter().map(pair_to_msg).collect(),
+            closest_index: self.closest.map_or(-1, |i| i as i32),
+            compute_time: self.compute_time.as_secs_f64(),
+        }
+    }
+}
+
+impl PairOutcome {
+    /// A one-line reason for a pair without a distance (for logs and diagnostics).
+    pub fn reason(&self) -> Option<String> {
+        match self {
+            PairOutcome::Computed { .. } => None,
+            PairOutcome::PoseMissing { frame, reason } => Some(format!("no pose for frame {frame:?}: {reason}")),
+            PairOutcome::PoseStale { frame, age } => Some(format!("pose of frame {frame:?} is {age:.3} s old")),
+            PairOutcome::NotComputed { reason } => Some(reason.clone()),
+        }
+    }
+}
