@@ -8,5 +8,6 @@
 pub mod geometry;
 pub mod msgs;
 pub mod pipeline;
+pub mod ros;
 pub mod query_command;
 pub mod scene;

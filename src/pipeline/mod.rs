@@ -6,6 +6,7 @@ pub mod diagnostics;
 pub mod markers;
 pub mod monitor;
 pub mod output;
+pub mod query;
 pub mod tf_buffer;
 
 pub use monitor::{

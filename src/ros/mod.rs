@@ -1,0 +1,5 @@
+//! ROS 2 side: the command line and parameters, the DDS participant, and the node runtime.
+
+pub mod dds;
+pub mod latency;
+pub mod node;

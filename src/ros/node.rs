@@ -1,0 +1,535 @@
+//! The ROS 2 node: `/tf`, `/tf_static` (or `/joint_states`) and the URDF in; distances, markers
+//! and diagnostics out; the `query_distances` service; logging to the console and `/rosout`.
+//!
+//! All distance logic lives in [`crate::pipeline`]; this module only moves messages between
+//! DDS and the [`Monitor`], keeps the clock, and decides when to publish.
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use futures::{pin_mut, FutureExt, StreamExt};
+use ros2_client::log::LogLevel;
+use ros2_client::qos::{Durability, History, Reliability, WhenFull};
+use ros2_client::rosout::RosoutRaw;
+use ros2_client::{
+    Message, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, QosProfile, ServiceMapping,
+    ServiceTypeName,
+};
+
+use crate::geometry::QueryParams;
+use crate::msgs::{
+    DiagnosticArray, JointState, MarkerArray, PairDistanceArray, QueryDistancesRequest, QueryDistancesResponse,
+    RosMessage, StringMsg, TFMessage, Time,
+};
+use crate::pipeline::diagnostics::{diagnostics, NodeFigures};
+use crate::pipeline::markers::{hull_markers, witness_markers};
+use crate::pipeline::{query, Monitor, MonitorSettings, PoseInput, Snapshot};
+use crate::scene::Scene;
+
+use super::dds::{make_context, DiscoveryScope};
+use super::latency::LatencyStats;
+
+macro_rules! impl_message {
+    ($($t:ty),*) => { $(impl Message for $t {})* };
+}
+impl_message!(TFMessage, JointState, StringMsg, PairDistanceArray, MarkerArray, DiagnosticArray, QueryDistancesRequest, QueryDistancesResponse);
+
+/// `rosgraph_msgs/msg/Clock` (`/clock`, read when `use_sim_time` is true).
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct Clock {
+    pub clock: Time,
+}
+impl Message for Clock {}
+
+/// Fully qualified names of everything the node reads and writes (remaps applied).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Topics {
+    pub tf: String,
+    pub tf_static: String,
+    pub joint_states: String,
+    pub robot_description: String,
+    pub clock: String,
+    pub distances: String,
+    pub markers: String,
+    pub diagnostics: String,
+    pub query_service: String,
+}
+
+/// Everything the node needs to run, resolved from the command line, parameters and environment.
+#[derive(Clone, Debug)]
+pub struct NodeConfig {
+    pub node_name: String,
+    /// Absolute namespace (`/` or `/a/b`).
+    pub namespace: String,
+    pub domain_id: u16,
+    pub discovery: DiscoveryScope,
+    pub service_mapping: ServiceMapping,
+    pub topics: Topics,
+    /// The URDF file; `None`: wait for `topics.robot_description`.
+    pub urdf_file: Option<PathBuf>,
+    pub config_file: PathBuf,
+    pub fixed_frame: Option<String>,
+    /// Hz; 0: on every complete pose update.
+    pub publish_rate: f64,
+    pub max_pose_age: f64,
+    pub use_joint_states: bool,
+    pub publish_markers: bool,
+    pub marker_hulls: bool,
+    pub marker_max_distance: f64,
+    pub warn_distance: f64,
+    pub diagnostics_rate: f64,
+    pub warm_start: bool,
+    pub query_params: QueryParams,
+    pub use_sim_time: bool,
+    /// Console threshold (`/rosout` gets the same).
+    pub log_level: LogLevel,
+    /// Parameters to declare (so `ros2 param list/get` see them), with their values.
+    pub declared_parameters: Vec<(String, ParameterValue)>,
+    /// Print a one-line summary each second on stdout (the demo reads the topic instead).
+    pub print_status: bool,
+}
+
+/// Why the node could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    #[error(transparent)]
+    Dds(#[from] super::dds::DdsError),
+    #[error("cannot create {what} {name:?}: {message}")]
+    Create { what: &'static str, name: String, message: String },
+    #[error("cannot load the robot: {0}")]
+    Scene(#[from] crate::scene::SceneError),
+}
+
+fn create_err<'a>(what: &'static str, name: &'a str) -> impl FnOnce(String) -> NodeError + 'a {
+    move |message| NodeError::Create { what, name: name.to_string(), message }
+}
+
+/// What the node did, returned when it stops.
+#[derive(Clone, Debug, Default)]
+pub struct NodeSummary {
+    pub tf_messages: u64,
+    pub published: u64,
+    pub rejected_transforms: u64,
+    pub undecodable_messages: u64,
+    pub requests: u64,
+    pub latency: LatencyStats,
+}
+
+fn qos(reliable: bool, transient_local: bool, depth: usize) -> QosProfile {
+    let q = QosProfile::subscription_default().history(History::KeepLast { depth });
+    let q = if reliable {
+        q.reliability(Reliability::Reliable { when_full: WhenFull::DEFAULT })
+    } else {
+        q.reliability(Reliability::BestEffort)
+    };
+    q.durability(if transient_local { Durability::TransientLocal } else { Durability::Volatile })
+}
+
+fn type_name<T: RosMessage>() -> MessageTypeName {
+    let parts: Vec<&str> = T::TYPE_NAME.split('/').collect();
+    MessageTypeName::new(parts[0], parts[parts.len() - 1])
+}
+
+fn name(full: &str) -> Result<Name, NodeError> {
+    Name::parse(full).map_err(|e| NodeError::Create { what: "topic name", name: full.into(), message: format!("{e:?}") })
+}
+
+/// Console + `/rosout` logger with per-key throttling (a 10 kHz stream of bad transforms gives
+/// one line per interval, with the count).
+pub struct Logger {
+    name: String,
+    level: LogLevel,
+    throttled: HashMap<String, (Instant, u64)>,
+}
+
+impl Logger {
+    pub const THROTTLE: Duration = Duration::from_secs(5);
+
+    pub fn new(name: &str, level: LogLevel) -> Self {
+        Logger { name: name.to_string(), level, throttled: HashMap::new() }
+    }
+
+    pub fn log(&self, node: Option<&Node>, level: LogLevel, msg: &str) {
+        if (level as u8) < (self.level as u8) {
+            return;
+        }
+        let tag = match level {
+            LogLevel::Debug => "DEBUG",
+            LogLevel::Info => "INFO",
+            LogLevel::Warn => "WARN",
+            LogLevel::Error => "ERROR",
+            LogLevel::Fatal => "FATAL",
+        };
+        let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+        eprintln!("[{tag}] [{}.{:09}] [{}]: {msg}", now.as_secs(), now.subsec_nanos(), self.name);
+        if let Some(node) = node {
+            node.rosout_raw(ros2_client::builtin_interfaces::Time::now(), level, &self.name, msg, file!(), "node", line!());
+        }
+    }
+
+    /// Logs `msg` under `key` at most once per [`Self::THROTTLE`], with the count of the
+    /// suppressed repeats.
+    pub fn log_throttled(&mut self, node: Option<&Node>, level: LogLevel, key: &str, msg: &str) {
+        let now = Instant::now();
+        let entry = self.throttled.entry(key.to_string()).or_insert((now - Self::THROTTLE * 2, 0));
+        if now.duration_since(entry.0) >= Self::THROTTLE {
+            let suppressed = entry.1;
+            *entry = (now, 0);
+            let text = if suppressed > 0 { format!("{msg} ({suppressed} more like this since the last report)") } else { msg.to_string() };
+            self.log(node, level, &text);
+        } else {
+            entry.1 += 1;
+        }
+    }
+}
+
+/// A short name of a rejection's kind, for throttling keys.
+fn reject_kind(r: &crate::pipeline::TfRejected) -> &'static str {
+    use crate::pipeline::TfRejected as R;
+    match r {
+        R::EmptyFrameId { .. } => "empty",
+        R::SelfTransform { .. } => "self",
+        R::NotFinite { .. } => "nan",
+        R::NotUnitQuaternion { .. } => "quaternion",
+        R::OutOfOrder { .. } => "order",
+        R::Loop { .. } => "loop",
+    }
+}
+
+fn wall_now_ns() -> i64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos() as i64).unwrap_or(0)
+}
+
+/// Runs the node until `shutdown` resolves. Loads the scene first (from the file, or from the
+/// robot description topic), then serves.
+pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output = ()>) -> Result<NodeSummary, NodeError> {
+    let mut log = Logger::new(&cfg.node_name, cfg.log_level);
+    let ctx = make_context(cfg.domain_id, cfg.discovery)?;
+    let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(true);
+    for (n, v) in &cfg.declared_parameters {
+        options = options.declare_parameter(n, v.clone());
+    }
+    let node_name = NodeName::new(&cfg.namespace, &cfg.node_name)
+        .map_err(|e| NodeError::Create { what: "node", name: cfg.node_name.clone(), message: format!("{e:?}") })?;
+    let mut node = ctx
+        .new_node(node_name, options)
+        .map_err(|e| NodeError::Create { what: "node", name: cfg.node_name.clone(), message: format!("{e:?}") })?;
+
+    let t = &cfg.topics;
+    let tf_topic = node.create_topic(&name(&t.tf)?, type_name::<TFMessage>(), &qos(true, false, 100)).map_err(|e| create_err("topic", &t.tf)(e.to_string()))?;
+    let tf_static_topic = node
+        .create_topic(&name(&t.tf_static)?, type_name::<TFMessage>(), &qos(true, true, 100))
+        .map_err(|e| create_err("topic", &t.tf_static)(e.to_string()))?;
+    let js_topic = node
+        .create_topic(&name(&t.joint_states)?, type_name::<JointState>(), &qos(true, false, 100))
+        .map_err(|e| create_err("topic", &t.joint_states)(e.to_string()))?;
+    let rd_topic = node
+        .create_topic(&name(&t.robot_description)?, type_name::<StringMsg>(), &qos(true, true, 1))
+        .map_err(|e| create_err("topic", &t.robot_description)(e.to_string()))?;
+    let clock_topic = node
+        .create_topic(&name(&t.clock)?, MessageTypeName::new("rosgraph_msgs", "Clock"), &qos(false, false, 10))
+        .map_err(|e| create_err("topic", &t.clock)(e.to_string()))?;
+    let dist_topic = node
+        .create_topic(&name(&t.distances)?, type_name::<PairDistanceArray>(), &qos(true, false, 10))
+        .map_err(|e| create_err("topic", &t.distances)(e.to_string()))?;
+    let marker_topic = node
+        .create_topic(&name(&t.markers)?, type_name::<MarkerArray>(), &qos(true, false, 10))
+        .map_err(|e| create_err("topic", &t.markers)(e.to_string()))?;
+    let diag_topic = node
+        .create_topic(&name(&t.diagnostics)?, type_name::<DiagnosticArray>(), &qos(true, false, 10))
+        .map_err(|e| create_err("topic", &t.diagnostics)(e.to_string()))?;
+
+    let tf_sub = node.create_subscription::<TFMessage>(&tf_topic, None).map_err(|e| create_err("subscription", &t.tf)(e.to_string()))?;
+    let tf_static_sub =
+        node.create_subscription::<TFMessage>(&tf_static_topic, None).map_err(|e| create_err("subscription", &t.tf_static)(e.to_string()))?;
+    let js_sub = if cfg.use_joint_states {
+        Some(node.create_subscription::<JointState>(&js_topic, None).map_err(|e| create_err("subscription", &t.joint_states)(e.to_string()))?)
+    } else {
+        None
+    };
+    let rd_sub = if cfg.urdf_file.is_none() {
+        Some(node.create_subscription::<StringMsg>(&rd_topic, None).map_err(|e| create_err("subscription", &t.robot_description)(e.to_string()))?)
+    } else {
+        None
+    };
+    let clock_sub = if cfg.use_sim_time {
+        Some(node.create_subscription::<Clock>(&clock_topic, None).map_err(|e| create_err("subscription", &t.clock)(e.to_string()))?)
+    } else {
+        None
+    };
+    let dist_pub = node.create_publisher::<PairDistanceArray>(&dist_topic, None).map_err(|e| create_err("publisher", &t.distances)(e.to_string()))?;
+    let marker_pub = node.create_publisher::<MarkerArray>(&marker_topic, None).map_err(|e| create_err("publisher", &t.markers)(e.to_string()))?;
+    let diag_pub = node.create_publisher::<DiagnosticArray>(&diag_topic, None).map_err(|e| create_err("publisher", &t.diagnostics)(e.to_string()))?;
+    let service_qos = qos(true, false, 10);
+    let server = node
+        .create_server::<QueryDistancesRequest, QueryDistancesResponse>(
+            cfg.service_mapping,
+            &name(&t.query_service)?,
+            &ServiceTypeName::new("link_distance_monitor", "QueryDistances"),
+            service_qos.clone(),
+            service_qos,
+        )
+        .map_err(|e| create_err("service", &t.query_service)(e.to_string()))?;
+
+    let spinner = node.spinner().map_err(|e| create_err("spinner", &cfg.node_name)(e.to_string()))?;
+    let spin_task = tokio::spawn(spinner.spin());
+
+    let settings = MonitorSettings {
+        fixed_frame: cfg.fixed_frame.clone(),
+        max_pose_age: cfg.max_pose_age,
+        params: cfg.query_params,
+        warm_start: cfg.warm_start,
+        input: if cfg.use_joint_states { PoseInput::JointStates } else { PoseInput::Tf },
+    };
+
+    // The scene: from the file now, or from the first robot description.
+    let tf_stream = tf_sub.async_stream().fuse();
+    let tf_static_stream = tf_static_sub.async_stream().fuse();
+    pin_mut!(tf_stream, tf_static_stream);
+    let shutdown = shutdown.fuse();
+    pin_mut!(shutdown);
+    let mut summary = NodeSummary::default();
+
+    let scene = match &cfg.urdf_file {
+        Some(urdf) => Scene::load(Some(urdf), &cfg.config_file)?,
+        None => {
+            let rd_sub = rd_sub.as_ref().expect("subscribed when no urdf_file");
+            let rd_stream = rd_sub.async_stream().fuse();
+            pin_mut!(rd_stream);
+            log.log(Some(&node), LogLevel::Info, &format!("no urdf_file parameter: waiting for the URDF on {}", t.robot_description));
+            let mut reminder = tokio::time::interval(Duration::from_secs(5));
+            reminder.tick().await;
+            loop {
+                futures::select! {
+                    m = rd_stream.select_next_some() => match m {
+                        Ok((msg, _)) => match Scene::load_urdf_xml(&msg.data, &cfg.config_file, &[]) {
+                            Ok(s) => break s,
+                            Err(e) => log.log(Some(&node), LogLevel::Error, &format!("the URDF on {} is unusable: {e}; waiting for another", t.robot_description)),
+                        },
+                        Err(e) => log.log(Some(&node), LogLevel::Warn, &format!("undecodable message on {}: {e}", t.robot_description)),
+                    },
+                    _ = reminder.tick().fuse() => log.log(Some(&node), LogLevel::Warn, &format!("still waiting for the URDF on {}", t.robot_description)),
+                    _ = shutdown => {
+                        node.stop_spinner();
+                        let _ = spin_task.await;
+                        return Ok(summary);
+                    }
+                }
+            }
+        }
+    };
+    let scene = Arc::new(scene);
+    let mut monitor = Monitor::new(scene.clone(), settings);
+    let pairs = scene.pairs().len();
+    let node_fqn = if cfg.namespace == "/" { format!("/{}", cfg.node_name) } else { format!("{}/{}", cfg.namespace, cfg.node_name) };
+    println!(
+        "link_distance_monitor ready: node {node_fqn}, robot {:?}, {pairs} pairs, fixed frame {:?}, domain {}, discovery {:?}, publishing {}",
+        scene.robot_name(),
+        monitor.fixed_frame(),
+        cfg.domain_id,
+        cfg.discovery,
+        t.distances
+    );
+    log.log(Some(&node), LogLevel::Info, &format!("monitoring {pairs} pairs of robot {:?} in frame {:?}", scene.robot_name(), monitor.fixed_frame()));
+
+    let js_stream = futures::stream::iter(js_sub.iter()).flat_map(|s| s.async_stream()).fuse();
+    let clock_stream = futures::stream::iter(clock_sub.iter()).flat_map(|s| s.async_stream()).fuse();
+    let req_stream = server.receive_request_stream().fuse();
+    pin_mut!(js_stream, clock_stream, req_stream);
+
+    let mut publish_timer = tokio::time::interval(if cfg.publish_rate > 0.0 { Duration::from_secs_f64(1.0 / cfg.publish_rate) } else { Duration::from_secs(3600) });
+    let watchdog_period = if cfg.max_pose_age > 0.0 { Duration::from_secs_f64((cfg.max_pose_age / 4.0).max(0.01)) } else { Duration::from_secs(3600) };
+    let mut watchdog = tokio::time::interval(watchdog_period);
+    let mut diag_timer = tokio::time::interval(if cfg.diagnostics_rate > 0.0 { Duration::from_secs_f64(1.0 / cfg.diagnostics_rate) } else { Duration::from_secs(3600) });
+    let mut status_timer = tokio::time::interval(Duration::from_secs(1));
+    for t in [&mut publish_timer, &mut watchdog, &mut diag_timer, &mut status_timer] {
+        t.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    }
+
+    let mut sim_now: Option<i64> = None;
+    let now_ns = |sim_now: &Option<i64>| if cfg.use_sim_time { sim_now.unwrap_or(0) } else { wall_now_ns() };
+    let mut last_snapshot: Option<Snapshot> = None;
+    let mut last_publish = Instant::now();
+    let mut pending_since: Option<Instant> = None;
+    let mut published_at_last_status = 0u64;
+    let mut last_status = Instant::now();
+    let mut hulls_sent = false;
+
+    // Publishes one snapshot: distances, then markers.
+    let publish = |snap: &Snapshot, summary: &mut NodeSummary, received: Option<Instant>| -> Result<(), String> {
+        dist_pub.publish(snap.to_msg()).map_err(|e| format!("{e:?}"))?;
+        if let Some(r) = received {
+            summary.latency.record(r.elapsed());
+        }
+        summary.published += 1;
+        if cfg.publish_markers {
+            marker_pub.publish(witness_markers(snap, cfg.marker_max_distance, 0.005)).map_err(|e| format!("{e:?}"))?;
+        }
+        Ok(())
+    };
+
+    loop {
+        let mut evaluate_now: Option<Instant> = None;
+        futures::select! {
+            _ = shutdown => break,
+            m = tf_stream.select_next_some() => {
+                let received = Instant::now();
+                summary.tf_messages += 1;
+                match m {
+                    Ok((msg, _)) => {
+                        let u = monitor.apply_tf(&msg, false);
+                        summary.rejected_transforms += u.rejected.len() as u64;
+                        for r in &u.rejected {
+                            log.log_throttled(Some(&node), LogLevel::Warn, &format!("tf-reject-{}", reject_kind(r)), &format!("{}: {r}", t.tf));
+                        }
+                        for f in &u.time_jumps {
+                            log.log_throttled(Some(&node), LogLevel::Warn, &format!("jump-{f}"), &format!("{}: the clock of frame {f:?} jumped back by more than 1 s; taking the new transforms", t.tf));
+                        }
+                        if u.accepted > 0 { evaluate_now = Some(received); }
+                    }
+                    Err(e) => {
+                        summary.undecodable_messages += 1;
+                        log.log_throttled(Some(&node), LogLevel::Warn, "tf-decode", &format!("undecodable message on {}: {e}", t.tf));
+                    }
+                }
+            }
+            m = tf_static_stream.select_next_some() => {
+                let received = Instant::now();
+                match m {
+                    Ok((msg, _)) => {
+                        let u = monitor.apply_tf(&msg, true);
+                        summary.rejected_transforms += u.rejected.len() as u64;
+                        for r in &u.rejected {
+                            log.log(Some(&node), LogLevel::Warn, &format!("{}: {r}", t.tf_static));
+                        }
+                        if u.accepted > 0 { evaluate_now = Some(received); }
+                    }
+                    Err(e) => {
+                        summary.undecodable_messages += 1;
+                        log.log_throttled(Some(&node), LogLevel::Warn, "tf-static-decode", &format!("undecodable message on {}: {e}", t.tf_static));
+                    }
+                }
+            }
+            m = js_stream.select_next_some() => {
+                let received = Instant::now();
+                match m {
+                    Ok((msg, _)) => match monitor.apply_joint_state(&msg) {
+                        Ok(_) => evaluate_now = Some(received),
+                        Err(e) => log.log_throttled(Some(&node), LogLevel::Warn, "js-reject", &format!("{}: {e}; the last good positions stay", t.joint_states)),
+                    },
+                    Err(e) => {
+                        summary.undecodable_messages += 1;
+                        log.log_throttled(Some(&node), LogLevel::Warn, "js-decode", &format!("undecodable message on {}: {e}", t.joint_states));
+                    }
+                }
+            }
+            m = clock_stream.select_next_some() => {
+                if let Ok((c, _)) = m { sim_now = Some(c.clock.as_nanos()); }
+            }
+            r = req_stream.select_next_some() => {
+                match r {
+                    Ok((id, req)) => {
+                        summary.requests += 1;
+                        let resp = query::answer(&monitor, &req, now_ns(&sim_now));
+                        if !resp.success {
+                            log.log(Some(&node), LogLevel::Warn, &format!("{}: request refused: {}", t.query_service, resp.message));
+                        }
+                        if let Err(e) = server.send_response(id, resp) {
+                            log.log(Some(&node), LogLevel::Error, &format!("{}: cannot send the response: {e:?}", t.query_service));
+                        }
+                    }
+                    Err(e) => {
+                        summary.undecodable_messages += 1;
+                        log.log_throttled(Some(&node), LogLevel::Warn, "req-decode", &format!("undecodable request on {}: {e}", t.query_service));
+                    }
+                }
+            }
+            _ = publish_timer.tick().fuse() => {
+                if cfg.publish_rate > 0.0 {
+                    if let Some(since) = pending_since.take() {
+                        let snap = monitor.evaluate(now_ns(&sim_now));
+                        if let Err(e) = publish(&snap, &mut summary, Some(since)) {
+                            log.log_throttled(Some(&node), LogLevel::Error, "publish", &format!("cannot publish: {e}"));
+                        }
+                        last_publish = Instant::now();
+                        last_snapshot = Some(snap);
+                    }
+                }
+            }
+            _ = watchdog.tick().fuse() => {
+                // No fresh poses for max_pose_age: say so (pairs go stale), rather than stay silent.
+                if last_publish.elapsed().as_secs_f64() > cfg.max_pose_age && monitor.tf_buffer().frames().next().is_some() {
+                    let snap = monitor.evaluate(now_ns(&sim_now));
+                    if let Err(e) = publish(&snap, &mut summary, None) {
+                        log.log_throttled(Some(&node), LogLevel::Error, "publish", &format!("cannot publish: {e}"));
+                    }
+                    let stale: Vec<String> = snap.pairs.iter().filter_map(|r| r.outcome.reason()).take(3).collect();
+                    if !stale.is_empty() {
+                        log.log_throttled(Some(&node), LogLevel::Warn, "stale", &format!("no fresh poses: {}", stale.join("; ")));
+                    }
+                    last_publish = Instant::now();
+                    last_snapshot = Some(snap);
+                }
+            }
+            _ = diag_timer.tick().fuse() => {
+                if cfg.diagnostics_rate > 0.0 {
+                    if let Some(snap) = &last_snapshot {
+                        let figures = NodeFigures {
+                            updates: summary.published,
+                            publish_rate_hz: 0.0,
+                            latency_p50_s: summary.latency.quantile(0.5).as_secs_f64(),
+                            latency_p99_s: summary.latency.quantile(0.99).as_secs_f64(),
+                            rejected_transforms: summary.rejected_transforms,
+                            out_of_order_transforms: monitor.tf_buffer().out_of_order_count(),
+                            undecodable_messages: summary.undecodable_messages,
+                        };
+                        let _ = diag_pub.publish(diagnostics(snap, &cfg.node_name, cfg.warn_distance, &figures, now_ns(&sim_now)));
+                    }
+                    if cfg.publish_markers && cfg.marker_hulls && !hulls_sent {
+                        hulls_sent = marker_pub.publish(hull_markers(&scene, now_ns(&sim_now))).is_ok();
+                    }
+                }
+            }
+            _ = status_timer.tick().fuse() => {
+                if cfg.print_status {
+                    let rate = (summary.published - published_at_last_status) as f64 / last_status.elapsed().as_secs_f64();
+                    published_at_last_status = summary.published;
+                    last_status = Instant::now();
+                    if let Some(snap) = &last_snapshot {
+                        if let Some(i) = snap.closest {
+                            let r = &snap.pairs[i];
+                            println!("{:.1} Hz, closest {} / {}: {:.4} m", rate, crate::pipeline::monitor::plain_name(&r.body_a), crate::pipeline::monitor::plain_name(&r.body_b), r.result().map_or(f64::NAN, |x| x.distance));
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(received) = evaluate_now {
+            if cfg.publish_rate > 0.0 {
+                pending_since.get_or_insert(received);
+            } else if monitor.poses_complete() {
+                let snap = monitor.evaluate(now_ns(&sim_now));
+                if let Err(e) = publish(&snap, &mut summary, Some(received)) {
+                    log.log_throttled(Some(&node), LogLevel::Error, "publish", &format!("cannot publish: {e}"));
+                }
+                last_publish = Instant::now();
+                last_snapshot = Some(snap);
+            }
+        }
+    }
+    node.stop_spinner();
+    let _ = tokio::time::timeout(Duration::from_secs(2), spin_task).await;
+    println!(
+        "link_distance_monitor stopped: {} tf messages, {} distance arrays published, {} requests, {} rejected transforms, {} undecodable messages, latency p50 {:.1} us p99 {:.1} us",
+        summary.tf_messages,
+        summary.published,
+        summary.requests,
+        summary.rejected_transforms,
+        summary.undecodable_messages,
+        summary.latency.quantile(0.5).as_secs_f64() * 1e6,
+        summary.latency.quantile(0.99).as_secs_f64() * 1e6
+    );
+    Ok(summary)
+}
