@@ -1,0 +1,268 @@
+//! The pose pipeline against the exhaustive oracle: TF messages built the way
+//! robot_state_publisher builds them (one transform per joint, parent → child), composed by the
+//! TF buffer, run through the monitor with warm starts, compared pair by pair with the
+//! exhaustive face-pair method on the directly computed link poses. Then staleness, bad
+//! transforms, the joint-state input and the query service.
+
+use std::sync::Arc;
+
+use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus};
+use link_distance_monitor::msgs::{
+    Header, JointState, PairDistance, Pose, Quaternion, QueryDistancesRequest as Req, TFMessage, Time, Transform,
+    TransformStamped, Vector3,
+};
+use link_distance_monitor::pipeline::{query, Monitor, MonitorSettings, PairOutcome, PoseInput};
+use link_distance_monitor::scene::{BodyId, LinkPoses, Scene};
+use nalgebra::Isometry3;
+use rand::{Rng, SeedableRng};
+
+fn repo(p: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+fn demo_scene() -> Arc<Scene> {
+    Arc::new(Scene::load(Some(&repo("robots/demo/demo_arm.urdf")), &repo("config/demo_pairs.yaml")).expect("demo scene"))
+}
+
+fn transform(parent: &str, child: &str, iso: &Isometry3<f64>, ns: i64) -> TransformStamped {
+    let t = iso.translation.vector;
+    let q = iso.rotation.quaternion();
+    TransformStamped {
+        header: Header { stamp: Time::from_nanos(ns), frame_id: parent.into() },
+        child_frame_id: child.into(),
+        transform: Transform {
+            translation: Vector3 { x: t.x, y: t.y, z: t.z },
+            rotation: Quaternion { x: q.i, y: q.j, z: q.k, w: q.w },
+        },
+    }
+}
+
+/// `(static, dynamic)` TF messages for link poses, one transform per URDF joint.
+fn rsp_messages(scene: &Scene, poses: &LinkPoses, ns: i64) -> (TFMessage, TFMessage) {
+    let urdf = link_distance_monitor::scene::RobotModel::from_file(repo("robots/demo/demo_arm.urdf")).unwrap();
+    let (mut stat, mut dynamic) = (TFMessage::default(), TFMessage::default());
+    for j in &urdf.robot.joints {
+        let (p, c) = (&j.parent.link, &j.child.link);
+        let rel = poses.get(p).unwrap().inverse() * poses.get(c).unwrap();
+        let t = transform(p, c, &rel, ns);
+        if matches!(j.joint_type, urdf_rs::JointType::Fixed) {
+            stat.transforms.push(t);
+        } else {
+            dynamic.transforms.push(t);
+        }
+    }
+    let _ = scene;
+    (stat, dynamic)
+}
+
+fn random_q(scene: &Scene, rng: &mut impl Rng) -> Vec<f64> {
+    let k = scene.kinematics().unwrap();
+    k.joint_limits()
+        .iter()
+        .map(|&(lo, hi)| if lo.is_finite() && hi.is_finite() && hi > lo { rng.random_range(lo..hi) } else { rng.random_range(-3.0..3.0) })
+        .collect()
+}
+
+fn world_pose(scene: &Scene, id: BodyId, poses: &LinkPoses) -> Isometry3<f64> {
+    scene.body_pose(id, poses).expect("pose")
+}
+
+#[test]
+fn tracked_distances_equal_the_exhaustive_oracle() {
+    let scene = demo_scene();
+    let mut m = Monitor::new(scene.clone(), MonitorSettings { max_pose_age: 0.0, ..Default::default() });
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let k = scene.kinematics().unwrap();
+    let mut q = random_q(&scene, &mut rng);
+    let mut checked = 0;
+    for step in 0..200 {
+        // A smooth walk (tracking) with an occasional jump.
+        if step % 50 == 0 {
+            q = random_q(&scene, &mut rng);
+        } else {
+            for v in q.iter_mut() {
+                *v += rng.random_range(-0.02..0.02);
+            }
+        }
+        let poses = k.forward(&q).unwrap();
+        let (stat, dynamic) = rsp_messages(&scene, &poses, step * 10_000_000);
+        if step == 0 {
+            assert_eq!(m.apply_tf(&stat, true).rejected, vec![]);
+            assert!(!m.poses_complete(), "no dynamic transforms yet");
+        }
+        let u = m.apply_tf(&dynamic, false);
+        assert!(u.rejected.is_empty(), "{:?}", u.rejected);
+        assert!(m.poses_complete());
+        let snap = m.evaluate(step * 10_000_000);
+        assert_eq!(snap.stamp_ns, step * 10_000_000);
+        assert_eq!(snap.frame_id, "base_link");
+        for r in &snap.pairs {
+            let p = &scene.pairs()[r.pair];
+            let (pa, pb) = (world_pose(&scene, p.a, &poses), world_pose(&scene, p.b, &poses));
+            let oracle = exhaustive_distance(scene.hull(p.a), &pa, scene.hull(p.b), &pb);
+            let PairOutcome::Computed { result, warm_started } = &r.outcome else { panic!("step {step}: {r:?}") };
+            assert_eq!(*warm_started, step > 0, "warm start from the previous update");
+            assert!(result.is_exact(), "{result:?}");
+            assert!((result.distance - oracle.distance).abs() <= 1e-9, "step {step} {:?}/{:?}: {} vs oracle {}", r.body_a, r.body_b, result.distance, oracle.distance);
+            let same_kind = |s: ContactStatus| match s {
+                ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => 3,
+                ContactStatus::Separated => 0,
+                ContactStatus::Touching => 1,
+                ContactStatus::Overlapping => 2,
+            };
+            assert_eq!(same_kind(result.status), same_kind(oracle.status), "step {step} {:?}/{:?}", r.body_a, r.body_b);
+            if result.status == ContactStatus::Separated {
+                assert!(((result.point_b - result.point_a).norm() - result.distance).abs() <= 1e-9);
+            }
+            checked += 1;
+        }
+        // The message carries the same numbers.
+        let msg = snap.to_msg();
+        assert_eq!(msg.pairs.len(), snap.pairs.len());
+        let closest = msg.pairs[msg.closest_index as usize].distance;
+        assert!(msg.pairs.iter().all(|p| p.distance >= closest));
+    }
+    assert!(checked > 1000, "{checked}");
+}
+
+#[test]
+fn stale_and_missing_poses_are_reported_never_a_silent_distance() {
+    let scene = demo_scene();
+    let mut m = Monitor::new(scene.clone(), MonitorSettings { max_pose_age: 0.5, ..Default::default() });
+    let k = scene.kinematics().unwrap();
+    let q = vec![0.3; k.joint_names().len()];
+    let poses = k.forward(&q).unwrap();
+    let (stat, dynamic) = rsp_messages(&scene, &poses, 1_000_000_000);
+    // Nothing yet: every pair says pose missing, with NaN numbers on the wire.
+    // Nothing received yet: every pair with a moving link says pose missing, with NaN numbers
+    // on the wire. (The root link is the fixed frame and `world` obstacles sit in it, so the
+    // ball / base_link pair needs no transform at all.)
+    let moves = |id: BodyId| matches!(id, BodyId::Link(i) if scene.links()[i].name != "base_link");
+    let snap = m.evaluate(1_000_000_000);
+    let msg = snap.to_msg();
+    let mut missing = 0;
+    for (r, p) in snap.pairs.iter().zip(&msg.pairs) {
+        let pair = &scene.pairs()[r.pair];
+        if moves(pair.a) || moves(pair.b) {
+            assert!(matches!(r.outcome, PairOutcome::PoseMissing { .. }), "{r:?}");
+            assert!(p.status == PairDistance::STATUS_POSE_MISSING && p.distance.is_nan() && p.point_a.x.is_nan(), "{p:?}");
+            missing += 1;
+        } else {
+            assert!(r.result().is_some(), "{r:?}");
+        }
+    }
+    assert!(missing > 20, "{missing}");
+    m.apply_tf(&stat, true);
+    m.apply_tf(&dynamic, false);
+    let fresh = m.evaluate(1_200_000_000);
+    assert!(fresh.pairs.iter().all(|r| r.result().is_some()));
+    let age = fresh.pairs.iter().map(|r| r.pose_age).fold(0.0, f64::max);
+    assert!((age - 0.2).abs() < 1e-9, "{age}");
+    // 0.6 s later with no new transform: every pair whose bodies move is stale.
+    let stale = m.evaluate(1_600_000_001);
+    let msg = stale.to_msg();
+    for (r, p) in stale.pairs.iter().zip(&msg.pairs) {
+        if moves(scene.pairs()[r.pair].a) || moves(scene.pairs()[r.pair].b) {
+            assert!(matches!(r.outcome, PairOutcome::PoseStale { .. }), "{r:?}");
+            assert_eq!(p.status, PairDistance::STATUS_POSE_STALE);
+            assert!(p.distance.is_nan());
+        }
+    }
+}
+
+#[test]
+fn bad_transforms_are_rejected_and_the_last_good_pose_stays() {
+    let scene = demo_scene();
+    let mut m = Monitor::new(scene.clone(), MonitorSettings { max_pose_age: 0.0, ..Default::default() });
+    let k = scene.kinematics().unwrap();
+    let poses = k.forward(&vec![0.2; k.joint_names().len()]).unwrap();
+    let (stat, dynamic) = rsp_messages(&scene, &poses, 0);
+    m.apply_tf(&stat, true);
+    m.apply_tf(&dynamic, false);
+    let good = m.evaluate(0);
+    let mut bad = dynamic.clone();
+    bad.transforms[0].transform.translation.x = f64::NAN;
+    bad.transforms[1].transform.rotation = Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 };
+    for t in bad.transforms.iter_mut() {
+        t.header.stamp = Time::from_nanos(5_000_000);
+    }
+    let u = m.apply_tf(&bad, false);
+    assert_eq!(u.rejected.len(), 2, "{u:?}");
+    assert_eq!(u.accepted, bad.transforms.len() - 2);
+    let after = m.evaluate(5_000_000);
+    for (g, a) in good.pairs.iter().zip(&after.pairs) {
+        assert_eq!(g.result().unwrap().distance, a.result().unwrap().distance);
+    }
+}
+
+#[test]
+fn joint_state_input_and_every_query_source_agree_with_tf() {
+    let scene = demo_scene();
+    let k = scene.kinematics().unwrap();
+    let q: Vec<f64> = vec![0.4, -0.7, 1.1, 0.3, 0.01, 0.01][..k.joint_names().len()].to_vec();
+    let poses = k.forward(&q).unwrap();
+    let (stat, dynamic) = rsp_messages(&scene, &poses, 0);
+    let mut tf = Monitor::new(scene.clone(), MonitorSettings { max_pose_age: 0.0, ..Default::default() });
+    tf.apply_tf(&stat, true);
+    tf.apply_tf(&dynamic, false);
+    let by_tf = tf.evaluate(0);
+
+    let mut js = Monitor::new(scene.clone(), MonitorSettings { max_pose_age: 0.0, input: PoseInput::JointStates, ..Default::default() });
+    assert!(!js.poses_complete());
+    let msg = JointState { name: k.joint_names().to_vec(), position: q.clone(), ..Default::default() };
+    assert_eq!(js.apply_joint_state(&msg), Ok(0));
+    let by_js = js.evaluate(0);
+    let bad = JointState { name: vec!["j1".into()], position: vec![f64::NAN], ..Default::default() };
+    assert!(js.apply_joint_state(&bad).is_err());
+
+    let names: Vec<String> = k.joint_names().to_vec();
+    let by_query_q = query::answer(&tf, &Req { source: Req::SOURCE_JOINT_POSITIONS, joint_names: names.clone(), joint_positions: q.clone(), ..Default::default() }, 0);
+    assert!(by_query_q.success, "{}", by_query_q.message);
+    let link_names: Vec<String> = scene.links().iter().map(|l| l.name.clone()).collect();
+    let link_poses: Vec<Pose> = link_names
+        .iter()
+        .map(|n| {
+            let p = poses.get(n).unwrap();
+            let t = transform("x", "y", p, 0).transform;
+            Pose { position: link_distance_monitor::msgs::Point { x: t.translation.x, y: t.translation.y, z: t.translation.z }, orientation: t.rotation }
+        })
+        .collect();
+    let by_query_poses = query::answer(&tf, &Req { source: Req::SOURCE_LINK_POSES, link_names, link_poses, ..Default::default() }, 0);
+    assert!(by_query_poses.success, "{}", by_query_poses.message);
+    let by_query_now = query::answer(&tf, &Req::default(), 0);
+    for i in 0..by_tf.pairs.len() {
+        let d = by_tf.pairs[i].result().unwrap().distance;
+        for (what, other) in [
+            ("joint states", by_js.pairs[i].result().unwrap().distance),
+            ("query joints", by_query_q.distances.pairs[i].distance),
+            ("query poses", by_query_poses.distances.pairs[i].distance),
+            ("query current", by_query_now.distances.pairs[i].distance),
+        ] {
+            assert!((d - other).abs() <= 1e-12, "pair {i} {what}: {other} vs tf {d}");
+        }
+    }
+}
+
+#[test]
+fn bad_queries_get_a_failure_naming_the_problem() {
+    let scene = demo_scene();
+    let m = Monitor::new(scene.clone(), MonitorSettings::default());
+    let r = query::answer(&m, &Req { pairs_a: vec!["base_link".into()], pairs_b: vec!["nope".into()], ..Default::default() }, 0);
+    assert!(!r.success);
+    assert!(r.message.contains("\"nope\"") && r.message.contains("monitored pairs:") && r.message.contains("finger_left/base_link"), "{}", r.message);
+    let r = query::answer(&m, &Req { pairs_a: vec!["a".into()], ..Default::default() }, 0);
+    assert!(!r.success && r.message.contains("pairs_b"), "{}", r.message);
+    let r = query::answer(&m, &Req { source: 9, ..Default::default() }, 0);
+    assert!(!r.success && r.message.contains("unknown source 9"), "{}", r.message);
+    let bad_pose = Pose { orientation: Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 }, ..Default::default() };
+    let r = query::answer(&m, &Req { source: 1, link_names: vec!["wrist".into()], link_poses: vec![bad_pose], ..Default::default() }, 0);
+    assert!(!r.success && r.message.contains("\"wrist\"") && r.message.contains("unit quaternion"), "{}", r.message);
+    let r = query::answer(&m, &Req { source: 2, joint_names: vec!["elbow_of_nothing".into()], joint_positions: vec![0.0], ..Default::default() }, 0);
+    assert!(!r.success && r.message.contains("elbow_of_nothing"), "{}", r.message);
+    // Selecting a pair in either order works; with no poses it answers with pose_missing.
+    let r = query::answer(&m, &Req { pairs_a: vec!["base_link".into()], pairs_b: vec!["finger_left".into()], ..Default::default() }, 0);
+    assert!(r.success, "{}", r.message);
+    assert_eq!(r.distances.pairs.len(), 1);
+    assert_eq!(r.distances.pairs[0].status, PairDistance::STATUS_POSE_MISSING);
+    assert!(r.message.contains("without a distance"), "{}", r.message);
+}
