@@ -10,4 +10,5 @@ pub mod msgs;
 pub mod pipeline;
 pub mod ros;
 pub mod query_command;
+pub mod replay;
 pub mod scene;

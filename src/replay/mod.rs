@@ -1,0 +1,6 @@
+//! Offline replay of recorded pose bags through the node's own pipeline.
+
+pub mod plot;
+pub mod summary;
+
+pub use summary::{PairSummary, ReplaySummary};
