@@ -1,5 +1,6 @@
 //! ROS 2 side: the command line and parameters, the DDS participant, and the node runtime.
 
 pub mod dds;
+pub mod isolation;
 pub mod latency;
 pub mod node;
