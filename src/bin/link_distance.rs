@@ -20,6 +20,12 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run the ROS 2 node (ROS arguments: `link_distance node --ros-args -p config_file:=...`;
+    /// `link_distance node --help` lists its parameters).
+    Node {
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        ros_args: Vec<String>,
+    },
     /// Answer distance cases given as JSON Lines (one case a line) from a file or stdin.
     Query {
         /// Input file; `-` or absent reads stdin.
@@ -64,8 +70,16 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // `node` takes the ROS command line as launch_ros builds it, which clap cannot parse.
+    let mut raw = std::env::args_os();
+    let _program = raw.next();
+    let rest: Vec<std::ffi::OsString> = raw.collect();
+    if rest.first().is_some_and(|a| a == "node") {
+        return link_distance_monitor::ros::launch::node_main(rest[1..].to_vec());
+    }
     let cli = Cli::parse();
     match cli.command {
+        Command::Node { .. } => unreachable!("`node` is dispatched before clap"),
         Command::Hull { urdf, config, package_paths, export_dir, format } => {
             let opts = HullCommandOptions { urdf, config, package_paths, export_dir, format };
             match run_hull_command(&opts, &mut io::stdout().lock()) {

@@ -509,7 +509,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
         if let Some(received) = evaluate_now {
             if cfg.publish_rate > 0.0 {
                 pending_since.get_or_insert(received);
-            } else if monitor.poses_complete() {
+            } else if monitor.computable_pairs() > 0 {
                 let snap = monitor.evaluate(now_ns(&sim_now));
                 if let Err(e) = publish(&snap, &mut summary, Some(received)) {
                     log.log_throttled(Some(&node), LogLevel::Error, "publish", &format!("cannot publish: {e}"));

@@ -1,0 +1,275 @@
+//! The replay: every pose message of a bag, in file order, through the node's own [`Monitor`]
+//! (same TF buffer, same warm starts), each complete update written to the output bag and added
+//! to the summary. Damage in the bag ends reading with a warning; everything computed before it
+//! is kept and the output bag is finished properly.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use crate::bag::{cdr, Bag, BagError, McapBagWriter, Progress, TopicFilter};
+use crate::msgs::{JointState, MarkerArray, PairDistanceArray, RosMessage, TFMessage};
+use crate::pipeline::markers::witness_markers;
+use crate::pipeline::{Monitor, MonitorSettings, PoseInput};
+use crate::scene::Scene;
+
+use super::summary::ReplaySummary;
+
+/// What to read, what to write.
+#[derive(Clone, Debug)]
+pub struct ReplayOptions {
+    pub bag: PathBuf,
+    /// Output bag folder (rosbag2 layout: the folder, an MCAP file and metadata.yaml).
+    pub out: Option<PathBuf>,
+    pub tf_topic: String,
+    pub tf_static_topic: String,
+    /// Read poses from this `sensor_msgs/JointState` topic through the URDF's kinematics
+    /// instead of `/tf`.
+    pub joint_states_topic: Option<String>,
+    /// Topic names in the output bag.
+    pub distances_topic: String,
+    pub markers_topic: Option<String>,
+    pub marker_max_distance: f64,
+    /// Distance below which time is counted in the summary (metres).
+    pub threshold: f64,
+    pub settings: MonitorSettings,
+}
+
+/// Why a replay could not run at all (damage met while reading is a warning, not this).
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    #[error(transparent)]
+    Bag(#[from] BagError),
+    #[error("{bag}: no topic {topic:?} to read poses from; the bag has: {}{hint}", available.join(", "))]
+    MissingTopic { bag: String, topic: String, available: Vec<String>, hint: String },
+    #[error("{bag}: topic {topic:?} has type {found:?}, expected {expected:?}")]
+    WrongType { bag: String, topic: String, found: String, expected: String },
+}
+
+/// What the replay did.
+#[derive(Clone, Debug)]
+pub struct ReplayReport {
+    pub summary: ReplaySummary,
+    /// Pose messages read (after the topic filter).
+    pub messages: u64,
+    /// Distance arrays computed (one per complete pose update).
+    pub updates: u64,
+    pub pair_evaluations: u64,
+    /// Time spent in the pipeline (decoding, TF, QLDPA), excluding reading and writing.
+    pub compute_time: Duration,
+    pub wall_time: Duration,
+    /// Everything that went wrong but did not stop the replay, in order.
+    pub warnings: Vec<String>,
+    /// The output bag's MCAP file, when one was written.
+    pub output_file: Option<PathBuf>,
+}
+
+/// Progress callback: the bag's reading progress and the updates computed so far.
+pub type ProgressFn<'a> = dyn FnMut(&Progress, u64) + 'a;
+
+/// At most this many undecodable messages are listed one by one; the rest are counted.
+const LISTED_DECODE_ERRORS: usize = 5;
+
+/// Runs the replay of `opts.bag` on `scene`.
+pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, progress: &mut ProgressFn<'_>) -> Result<ReplayReport, ReplayError> {
+    let started = Instant::now();
+    let bag = Bag::open(&opts.bag)?;
+    let bag_name = opts.bag.display().to_string();
+    let mut warnings = Vec::new();
+    if let Some(w) = bag.open_warning() {
+        warnings.push(w.to_string());
+    }
+    let available: Vec<String> = bag.topics().iter().map(|t| format!("{} ({})", t.name, t.type_name)).collect();
+    let check = |topic: &str, expected: &str, required: bool, hint: String| -> Result<bool, ReplayError> {
+        match bag.topic(topic) {
+            Some(t) if t.type_name == expected => Ok(true),
+            Some(t) => Err(ReplayError::WrongType { bag: bag_name.clone(), topic: topic.into(), found: t.type_name.clone(), expected: expected.into() }),
+            None if required => Err(ReplayError::MissingTopic { bag: bag_name.clone(), topic: topic.into(), available: available.clone(), hint }),
+            None => Ok(false),
+        }
+    };
+    let mut topics = Vec::new();
+    let mut settings = opts.settings.clone();
+    match &opts.joint_states_topic {
+        Some(js) => {
+            check(js, JointState::TYPE_NAME, true, String::new())?;
+            topics.push(js.clone());
+            settings.input = PoseInput::JointStates;
+        }
+        None => {
+            let js_hint = bag
+                .topics()
+                .iter()
+                .find(|t| t.type_name == JointState::TYPE_NAME)
+                .map(|t| format!(" (it has joint states on {}: try --joint-states {})", t.name, t.name))
+                .unwrap_or_default();
+            let remap_hint = bag
+                .topics()
+                .iter()
+                .find(|t| t.type_name == TFMessage::TYPE_NAME && t.name != opts.tf_static_topic)
+                .map(|t| format!(" (it has {} on {}: try --tf-topic {})", TFMessage::TYPE_NAME, t.name, t.name))
+                .unwrap_or(js_hint);
+            check(&opts.tf_topic, TFMessage::TYPE_NAME, true, remap_hint)?;
+            topics.push(opts.tf_topic.clone());
+        }
+    }
+    // Static transforms matter with either input (the root link may sit under a fixed frame).
+    if check(&opts.tf_static_topic, TFMessage::TYPE_NAME, false, String::new())? {
+        topics.push(opts.tf_static_topic.clone());
+    } else if opts.joint_states_topic.is_none() {
+        warnings.push(format!("{bag_name}: no {} topic: only the transforms on {} are used", opts.tf_static_topic, opts.tf_topic));
+    }
+
+    let mut writer = match &opts.out {
+        Some(out) => {
+            let mut w = McapBagWriter::create(out)?;
+            w.add_topic(&opts.distances_topic, PairDistanceArray::TYPE_NAME, &PairDistanceArray::definition(), None)?;
+            if let Some(m) = &opts.markers_topic {
+                w.add_topic(m, MarkerArray::TYPE_NAME, &MarkerArray::definition(), None)?;
+            }
+            Some(w)
+        }
+        None => None,
+    };
+
+    let mut monitor = Monitor::new(scene.clone(), settings);
+    let mut summary = ReplaySummary::new(monitor.pair_names(), opts.threshold);
+    let mut report = ReplayReport {
+        summary: ReplaySummary::new(&[], opts.threshold),
+        messages: 0,
+        updates: 0,
+        pair_evaluations: 0,
+        compute_time: Duration::ZERO,
+        wall_time: Duration::ZERO,
+        warnings: Vec::new(),
+        output_file: writer.as_ref().map(|w| w.file_path().to_path_buf()),
+    };
+    let mut decode_errors = 0usize;
+    let mut rejected = 0u64;
+    let mut last_progress = Instant::now();
+    let mut write_failed = false;
+    let mut messages = bag.messages(&TopicFilter::topics(topics));
+    while let Some(item) = messages.next() {
+        let m = match item {
+            Ok(m) => m,
+            Err(e) => {
+                let ends = e.ends_file();
+                warnings.push(if ends { format!("{e}; reading stopped there, results up to it are kept") } else { e.to_string() });
+                continue;
+            }
+        };
+        report.messages += 1;
+        let t0 = Instant::now();
+        let updated = if Some(&m.topic) == opts.joint_states_topic.as_ref() {
+            match cdr::decode::<JointState>(&m.data) {
+                Ok(js) => match monitor.apply_joint_state(&js) {
+                    Ok(_) => true,
+                    Err(e) => {
+                        warnings.push(format!("{bag_name}: message {} ({} at {} ns): {e}", m.index, m.topic, m.log_time_ns));
+                        false
+                    }
+                },
+                Err(e) => {
+                    decode_errors += 1;
+                    if decode_errors <= LISTED_DECODE_ERRORS {
+                        warnings.push(format!("{bag_name}: message {} on {} at {} ns is undecodable: {e}; skipped", m.index, m.topic, m.log_time_ns));
+                    }
+                    false
+                }
+            }
+        } else {
+            match cdr::decode::<TFMessage>(&m.data) {
+                Ok(tf) => {
+                    let u = monitor.apply_tf(&tf, m.topic == opts.tf_static_topic);
+                    for r in &u.rejected {
+                        rejected += 1;
+                        if rejected <= LISTED_DECODE_ERRORS as u64 {
+                            warnings.push(format!("{bag_name}: message {} on {} at {} ns: {r}", m.index, m.topic, m.log_time_ns));
+                        }
+                    }
+                    u.accepted > 0
+                }
+                Err(e) => {
+                    decode_errors += 1;
+                    if decode_errors <= LISTED_DECODE_ERRORS {
+                        warnings.push(format!("{bag_name}: message {} on {} at {} ns is undecodable: {e}; skipped", m.index, m.topic, m.log_time_ns));
+                    }
+                    false
+                }
+            }
+        };
+        if updated && monitor.computable_pairs() > 0 {
+            let snap = monitor.evaluate(m.log_time_ns);
+            report.compute_time += t0.elapsed();
+            report.updates += 1;
+            report.pair_evaluations += snap.pairs.len() as u64;
+            summary.add(&snap, m.log_time_ns);
+            if let (Some(w), false) = (writer.as_mut(), write_failed) {
+                let mut r = w.write(&opts.distances_topic, m.log_time_ns.max(0), &cdr::encode(&snap.to_msg()));
+                if let (Ok(()), Some(mt)) = (&r, &opts.markers_topic) {
+                    r = w.write(mt, m.log_time_ns.max(0), &cdr::encode(&witness_markers(&snap, opts.marker_max_distance, 0.005)));
+                }
+                if let Err(e) = r {
+                    warnings.push(format!("{e}; the output bag stops here, the summary goes on"));
+                    write_failed = true;
+                }
+            }
+        } else {
+            report.compute_time += t0.elapsed();
+        }
+        if last_progress.elapsed() >= Duration::from_millis(500) {
+            progress(&messages.progress(), report.updates);
+            last_progress = Instant::now();
+        }
+    }
+    progress(&messages.progress(), report.updates);
+    let order = messages.order().clone();
+    if order.out_of_order > 0 {
+        let first = order.first.as_ref().map(|f| {
+            format!(" (first: message {} on {} at {} ns, after {} ns)", f.index, f.topic, f.log_time_ns, f.previous_max_ns)
+        });
+        warnings.push(format!(
+            "{bag_name}: {} messages have log times earlier than a message before them{}; they were replayed in file order, as recorded",
+            order.out_of_order,
+            first.unwrap_or_default()
+        ));
+    }
+    if decode_errors > LISTED_DECODE_ERRORS {
+        warnings.push(format!("{bag_name}: {} more undecodable messages not listed", decode_errors - LISTED_DECODE_ERRORS));
+    }
+    if rejected > LISTED_DECODE_ERRORS as u64 {
+        warnings.push(format!("{bag_name}: {} more rejected transforms not listed", rejected - LISTED_DECODE_ERRORS as u64));
+    }
+    // Frames that never appeared: name them once, with the pairs they cost.
+    let mut never: Vec<String> = Vec::new();
+    for (i, p) in summary.pairs.iter().enumerate() {
+        if p.min.is_none() {
+            let pair = &scene.pairs()[i];
+            let _ = pair;
+            never.push(format!("{} / {}", p.body_a, p.body_b));
+        }
+    }
+    if !never.is_empty() {
+        let frames: Vec<String> = scene
+            .links()
+            .iter()
+            .map(|l| l.name.clone())
+            .filter(|n| monitor.tf_buffer().lookup(n).is_err() && opts.joint_states_topic.is_none())
+            .collect();
+        warnings.push(format!(
+            "{bag_name}: {} pairs never had a distance ({}){}",
+            never.len(),
+            never.join(", "),
+            if frames.is_empty() { String::new() } else { format!("; frames never connected to {:?}: {}", monitor.fixed_frame(), frames.join(", ")) }
+        ));
+    }
+    if let Some(mut w) = writer {
+        if let Err(e) = w.finish() {
+            warnings.push(format!("finishing the output bag failed: {e}"));
+        }
+    }
+    report.summary = summary;
+    report.warnings = warnings;
+    report.wall_time = started.elapsed();
+    Ok(report)
+}
