@@ -5,6 +5,7 @@
 //! The [`geometry`] module is the pure core: no I/O, no async, no ROS types. The [`scene`] module
 //! reads robot descriptions (URDF, meshes, the pairs config) into link hulls, pairs and kinematics.
 
+pub mod bag;
 pub mod geometry;
 pub mod msgs;
 pub mod pipeline;

@@ -26,6 +26,86 @@ enum Command {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         ros_args: Vec<String>,
     },
+    /// The demo: the node on the bundled robot, the bundled pose bag played to it over DDS (in a
+    /// private network namespace), a live summary, then the same bag replayed offline and compared.
+    Demo {
+        /// Pose bag to play (rosbag2: MCAP or sqlite3, folder or file).
+        #[arg(long, default_value = "bags/demo_arm.mcap")]
+        bag: PathBuf,
+        /// URDF; default: the config's `urdf:`.
+        #[arg(long)]
+        urdf: Option<PathBuf>,
+        /// Pairs config.
+        #[arg(long, default_value = "config/demo_pairs.yaml")]
+        config: PathBuf,
+        /// Playback speed (1 = as recorded).
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// Do not enter a private network namespace (DDS stays limited to 127.0.0.1).
+        #[arg(long)]
+        no_isolation: bool,
+        /// DDS domain (default 0 in the private namespace, 77 outside it).
+        #[arg(long)]
+        domain: Option<u16>,
+    },
+    /// Replay a recorded pose bag through the node's pipeline offline: summary (minimum distance
+    /// per pair, when, time below a threshold, statuses), optional output bag, CSV, JSON, plot.
+    Replay {
+        /// Input bag: a rosbag2 folder (metadata.yaml) or an .mcap / .db3 file.
+        #[arg(long)]
+        bag: PathBuf,
+        /// Pairs config (YAML).
+        #[arg(long)]
+        config: PathBuf,
+        /// URDF; default: the config's `urdf:`.
+        #[arg(long)]
+        urdf: Option<PathBuf>,
+        /// Extra folder to search for package:// URIs; repeatable.
+        #[arg(long = "package-path")]
+        package_paths: Vec<PathBuf>,
+        /// Output bag folder (MCAP, with the distance arrays; never overwritten).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Also write RViz markers to the output bag.
+        #[arg(long)]
+        markers: bool,
+        /// Every pair at every update as CSV.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// The summary as JSON.
+        #[arg(long)]
+        summary_json: Option<PathBuf>,
+        /// Plot of distance over time for the closest pairs (.svg or .png).
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Pairs in the plot.
+        #[arg(long, default_value_t = 6)]
+        plot_pairs: usize,
+        /// Time below this distance (metres) is reported per pair.
+        #[arg(long, default_value_t = 0.01)]
+        threshold: f64,
+        /// Topic of the dynamic transforms.
+        #[arg(long, default_value = "/tf")]
+        tf_topic: String,
+        /// Topic of the static transforms.
+        #[arg(long, default_value = "/tf_static")]
+        tf_static_topic: String,
+        /// Take poses from this sensor_msgs/JointState topic and the URDF's kinematics instead of /tf.
+        #[arg(long)]
+        joint_states: Option<String>,
+        /// Frame of the results; default: the URDF's root link.
+        #[arg(long)]
+        fixed_frame: Option<String>,
+        /// A pose older than this (seconds, bag time) makes its pairs stale; 0 disables.
+        #[arg(long, default_value_t = 0.5)]
+        max_pose_age: f64,
+        /// Start every query cold (no warm start from the previous update).
+        #[arg(long)]
+        no_warm_start: bool,
+        /// No progress lines on stderr.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Answer distance cases given as JSON Lines (one case a line) from a file or stdin.
     Query {
         /// Input file; `-` or absent reads stdin.
@@ -80,6 +160,57 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Node { .. } => unreachable!("`node` is dispatched before clap"),
+        Command::Demo { bag, urdf, config, speed, no_isolation, domain } => {
+            if !(speed > 0.0 && speed.is_finite()) {
+                eprintln!("error: --speed must be a positive number, got {speed}");
+                return ExitCode::from(2);
+            }
+            let opts = link_distance_monitor::ros::demo::DemoOptions { bag, urdf, config, speed, no_isolation, domain };
+            match link_distance_monitor::ros::demo::run_demo(&opts) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
+        Command::Replay {
+            bag, config, urdf, package_paths, out, markers, csv, summary_json, plot, plot_pairs, threshold, tf_topic,
+            tf_static_topic, joint_states, fixed_frame, max_pose_age, no_warm_start, quiet,
+        } => {
+            use link_distance_monitor::pipeline::MonitorSettings;
+            use link_distance_monitor::replay::command::{run_replay_command, ReplayCommand};
+            use link_distance_monitor::replay::run::ReplayOptions;
+            let cmd = ReplayCommand {
+                urdf,
+                config,
+                package_paths,
+                replay: ReplayOptions {
+                    bag,
+                    out,
+                    tf_topic,
+                    tf_static_topic,
+                    joint_states_topic: joint_states,
+                    distances_topic: "/link_distance_monitor/distances".into(),
+                    markers_topic: markers.then(|| "/link_distance_monitor/markers".to_string()),
+                    marker_max_distance: 0.3,
+                    threshold,
+                    settings: MonitorSettings { fixed_frame, max_pose_age, warm_start: !no_warm_start, ..Default::default() },
+                },
+                csv,
+                summary_json,
+                plot,
+                plot_pairs,
+                quiet,
+            };
+            match run_replay_command(&cmd, &mut io::stdout().lock()) {
+                Ok(_) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
         Command::Hull { urdf, config, package_paths, export_dir, format } => {
             let opts = HullCommandOptions { urdf, config, package_paths, export_dir, format };
             match run_hull_command(&opts, &mut io::stdout().lock()) {

@@ -1,7 +1,8 @@
 //! Offline replay of recorded pose bags through the node's own pipeline.
 
+pub mod command;
 pub mod plot;
-// pub mod run; (needs crate::bag)
+pub mod run;
 pub mod summary;
 
 pub use summary::{PairSummary, ReplaySummary};

@@ -64,14 +64,23 @@ pub struct ReplayReport {
     pub output_file: Option<PathBuf>,
 }
 
-/// Progress callback: the bag's reading progress and the updates computed so far.
-pub type ProgressFn<'a> = dyn FnMut(&Progress, u64) + 'a;
+/// Told of what the replay does as it goes (progress display, per-update consumers).
+pub trait ReplayObserver {
+    /// About twice a second: the bag's reading progress and the updates computed so far.
+    fn progress(&mut self, _progress: &Progress, _updates: u64) {}
+    /// Every computed update, with the bag time of the message that triggered it.
+    fn update(&mut self, _snapshot: &crate::pipeline::Snapshot, _log_time_ns: i64) {}
+}
+
+/// An observer that ignores everything.
+pub struct Quiet;
+impl ReplayObserver for Quiet {}
 
 /// At most this many undecodable messages are listed one by one; the rest are counted.
 const LISTED_DECODE_ERRORS: usize = 5;
 
 /// Runs the replay of `opts.bag` on `scene`.
-pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, progress: &mut ProgressFn<'_>) -> Result<ReplayReport, ReplayError> {
+pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn ReplayObserver) -> Result<ReplayReport, ReplayError> {
     let started = Instant::now();
     let bag = Bag::open(&opts.bag)?;
     let bag_name = opts.bag.display().to_string();
@@ -160,6 +169,7 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, progress: &mut ProgressFn
         };
         report.messages += 1;
         let t0 = Instant::now();
+        let is_static = m.topic == opts.tf_static_topic;
         let updated = if Some(&m.topic) == opts.joint_states_topic.as_ref() {
             match cdr::decode::<JointState>(&m.data) {
                 Ok(js) => match monitor.apply_joint_state(&js) {
@@ -198,12 +208,15 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, progress: &mut ProgressFn
                 }
             }
         };
-        if updated && monitor.computable_pairs() > 0 {
+        // A static transform alone is an update only once it completes the poses (robot_state_publisher
+        // latches /tf_static before the first /tf: no half-empty array for it).
+        if updated && (!is_static || monitor.poses_complete()) && monitor.computable_pairs() > 0 {
             let snap = monitor.evaluate(m.log_time_ns);
             report.compute_time += t0.elapsed();
             report.updates += 1;
             report.pair_evaluations += snap.pairs.len() as u64;
             summary.add(&snap, m.log_time_ns);
+            observer.update(&snap, m.log_time_ns);
             if let (Some(w), false) = (writer.as_mut(), write_failed) {
                 let mut r = w.write(&opts.distances_topic, m.log_time_ns.max(0), &cdr::encode(&snap.to_msg()));
                 if let (Ok(()), Some(mt)) = (&r, &opts.markers_topic) {
@@ -218,11 +231,11 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, progress: &mut ProgressFn
             report.compute_time += t0.elapsed();
         }
         if last_progress.elapsed() >= Duration::from_millis(500) {
-            progress(&messages.progress(), report.updates);
+            observer.progress(&messages.progress(), report.updates);
             last_progress = Instant::now();
         }
     }
-    progress(&messages.progress(), report.updates);
+    observer.progress(&messages.progress(), report.updates);
     let order = messages.order().clone();
     if order.out_of_order > 0 {
         let first = order.first.as_ref().map(|f| {

@@ -404,7 +404,8 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                         for r in &u.rejected {
                             log.log(Some(&node), LogLevel::Warn, &format!("{}: {r}", t.tf_static));
                         }
-                        if u.accepted > 0 { evaluate_now = Some(received); }
+                        // Static transforms alone publish only once they complete the poses.
+                        if u.accepted > 0 && monitor.poses_complete() { evaluate_now = Some(received); }
                     }
                     Err(e) => {
                         summary.undecodable_messages += 1;

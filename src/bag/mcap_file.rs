@@ -1,0 +1,317 @@
+//! MCAP storage: streaming message reader and topic discovery.
+//!
+//! Messages are read with the `mcap` crate's sans-io [`LinearReader`], front to back, feeding
+//! it at most [`READ_BLOCK`] bytes at a time. Compressed chunks (zstd, lz4) are decompressed as
+//! a stream, so the records of a chunk are delivered as they are decoded: a file cut in the
+//! middle of a chunk still yields every message whose bytes are complete, then one
+//! [`BagError::McapDamaged`] naming the file, the byte offset reached and what failed (for a
+//! cut file: "MCAP file ended in the middle of a record"). Nothing read before is lost, and no
+//! index or summary is needed, which is what makes damaged files readable at all.
+//!
+//! Chunk CRCs are checked at the end of each chunk (not before: that would drop the good
+//! messages of a cut chunk). A CRC failure is reported as damage after the chunk's messages
+//! were delivered.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::{Read, Seek};
+use std::path::{Path, PathBuf};
+
+use mcap::records::Record;
+use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+
+use super::error::BagError;
+use super::metadata::qos_is_transient_local;
+use super::TopicInfo;
+
+/// Bytes handed to the linear reader per read (bounds memory for a garbage length field).
+pub const READ_BLOCK: usize = 1 << 20;
+/// Largest non-chunk record accepted (a larger length field is treated as damage).
+pub const RECORD_LIMIT: usize = 1 << 30;
+
+/// One MCAP channel as needed to label messages.
+#[derive(Debug, Clone)]
+pub(crate) struct ChannelMeta {
+    pub topic: String,
+    pub type_name: String,
+    pub encoding: String,
+    pub metadata: BTreeMap<String, String>,
+    pub definition: Option<String>,
+}
+
+/// A record of interest, copied out of the reader's buffer.
+pub(crate) enum McapItem {
+    Message { channel_id: u16, log_time: u64, data: Vec<u8> },
+    /// A channel was defined (its id); the caller may look it up in [`McapStream::channel`].
+    Channel(u16),
+}
+
+/// Streams records of one MCAP file (plain, or through a decompressing reader for rosbag2's
+/// file compression mode).
+pub(crate) struct McapStream {
+    path: PathBuf,
+    input: Box<dyn Read + Send>,
+    reader: LinearReader,
+    schemas: HashMap<u16, (String, Option<String>)>,
+    channels: HashMap<u16, ChannelMeta>,
+    /// Bytes of the (possibly decompressed) file fed to the reader so far.
+    pub fed: u64,
+    /// Bytes of the file on disk (progress is reported against this when the input is
+    /// decompressed, see `Messages::progress`).
+    pub file_len: u64,
+    pub messages: u64,
+    done: bool,
+}
+
+impl McapStream {
+    pub fn open(path: &Path, file_compressed: bool) -> Result<Self, BagError> {
+        let file = File::open(path).map_err(|e| BagError::io(path, "cannot open MCAP file", e))?;
+        let file_len = file.metadata().map(|m| m.len()).unwrap_or(0);
+        let input: Box<dyn Read + Send> = if file_compressed {
+            Box::new(
+                zstd::stream::read::Decoder::new(file)
+                    .map_err(|e| BagError::io(path, "cannot start zstd decompression", e))?,
+            )
+        } else {
+            Box::new(file)
+        };
+        let options = LinearReaderOptions::default()
+            .with_validate_chunk_crcs(true)
+            .with_record_length_limit(RECORD_LIMIT);
+        Ok(McapStream {
+            path: path.to_path_buf(),
+            input,
+            reader: LinearReader::new_with_options(options),
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+            fed: 0,
+            file_len,
+            messages: 0,
+            done: false,
+        })
+    }
+
+    pub fn channel(&self, id: u16) -> Option<&ChannelMeta> {
+        self.channels.get(&id)
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn damaged(&mut self, reason: String) -> BagError {
+        self.done = true;
+        BagError::McapDamaged {
+            path: self.path.clone(),
+            offset: self.fed,
+            file_len: self.file_len.max(self.fed),
+            messages_before: self.messages,
+            reason,
+        }
+    }
+
+    /// The next message or channel definition; `None` at the clean end of the file. After an
+    /// `Err` the stream is finished.
+    pub fn next_item(&mut self) -> Option<Result<McapItem, BagError>> {
+        if self.done {
+            return None;
+        }
+        loop {
+            let event = match self.reader.next_event() {
+                None => {
+                    self.done = true;
+                    return None;
+                }
+                Some(Err(e)) => {
+                    let reason = e.to_string();
+                    return Some(Err(self.damaged(reason)));
+                }
+                Some(Ok(event)) => event,
+            };
+            match event {
+                LinearReadEvent::ReadRequest(need) => {
+                    let want = need.clamp(1, READ_BLOCK);
+                    let buf = self.reader.insert(want);
+                    let got = loop {
+                        match self.input.read(buf) {
+                            Ok(n) => break Ok(n),
+                            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                            Err(e) => break Err(e),
+                        }
+                    };
+                    match got {
+                        Ok(n) => {
+                            self.reader.notify_read(n);
+                            self.fed += n as u64;
+                        }
+                        Err(e) => {
+                            // A failing zstd stream (file compression) is damage too.
+                            self.reader.notify_read(0);
+                            return Some(Err(self.damaged(format!("read failed: {e}"))));
+                        }
+                    }
+                }
+                LinearReadEvent::Record { opcode, data } => {
+                    let record = match mcap::parse_record(opcode, data) {
+                        Ok(r) => r,
+                        Err(e) => {
+                            let reason = format!("unparsable record (opcode {opcode:#04x}): {e}");
+                            return Some(Err(self.damaged(reason)));
+                        }
+                    };
+                    match record {
+                        Record::Schema { header, data } => {
+                            let text = std::str::from_utf8(&data).ok().map(str::to_owned);
+                            self.schemas.insert(header.id, (header.name, text));
+                        }
+                        Record::Channel(ch) => {
+                            let (type_name, definition) = match self.schemas.get(&ch.schema_id) {
+                                Some((name, text)) => (name.clone(), text.clone()),
+                                None => (String::new(), None),
+                            };
+                            let id = ch.id;
+                            self.channels.insert(
+                                id,
+                                ChannelMeta {
+                                    topic: ch.topic,
+                                    type_name,
+                                    encoding: ch.message_encoding,
+                                    metadata: ch.metadata,
+                                    definition,
+                                },
+                            );
+                            return Some(Ok(McapItem::Channel(id)));
+                        }
+                        Record::Message { header, data } => {
+                            self.messages += 1;
+                            return Some(Ok(McapItem::Message {
+                                channel_id: header.channel_id,
+                                log_time: header.log_time,
+                                data: data.into_owned(),
+                            }));
+                        }
+                        _ => {}
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Topics, counts and time span of a single MCAP file opened without metadata.yaml.
+pub(crate) struct McapOverview {
+    pub topics: Vec<TopicInfo>,
+    pub message_count: Option<u64>,
+    pub start_ns: Option<i64>,
+    pub end_ns: Option<i64>,
+    /// Set when the summary was missing and the scan of the file hit damage.
+    pub damage: Option<String>,
+}
+
+fn topic_from_channel(ch: &ChannelMeta, count: Option<u64>) -> TopicInfo {
+    let offered_qos = ch.metadata.get("offered_qos_profiles").filter(|s| !s.trim().is_empty()).cloned();
+    let transient_local = offered_qos.as_deref().is_some_and(qos_is_transient_local);
+    TopicInfo {
+        name: ch.topic.clone(),
+        type_name: ch.type_name.clone(),
+        serialization_format: ch.encoding.clone(),
+        message_count: count,
+        transient_local,
+        offered_qos,
+        definition: ch.definition.clone(),
+    }
+}
+
+/// Reads the summary section (seeking to the footer); falls back to a full linear scan when
+/// the file has no usable summary (e.g. it is truncated).
+pub(crate) fn overview(path: &Path) -> Result<McapOverview, BagError> {
+    if let Some(summary) = read_summary(path)? {
+        let mut ids: Vec<_> = summary.channels.keys().copied().collect();
+        ids.sort_unstable();
+        let counts = summary.stats.as_ref().map(|s| &s.channel_message_counts);
+        let topics = ids
+            .iter()
+            .map(|id| {
+                let ch = &summary.channels[id];
+                let meta = ChannelMeta {
+                    topic: ch.topic.clone(),
+                    type_name: ch.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
+                    encoding: ch.message_encoding.clone(),
+                    metadata: ch.metadata.clone(),
+                    definition: ch.schema.as_ref().and_then(|s| String::from_utf8(s.data.to_vec()).ok()),
+                };
+                topic_from_channel(&meta, counts.map(|c| c.get(id).copied().unwrap_or(0)))
+            })
+            .collect();
+        let (count, start, end) = match &summary.stats {
+            Some(s) if s.message_count > 0 => (
+                Some(s.message_count),
+                i64::try_from(s.message_start_time).ok(),
+                i64::try_from(s.message_end_time).ok(),
+            ),
+            Some(s) => (Some(s.message_count), None, None),
+            None => (None, None, None),
+        };
+        return Ok(McapOverview { topics, message_count: count, start_ns: start, end_ns: end, damage: None });
+    }
+    // No summary: scan every record.
+    let mut stream = McapStream::open(path, false)?;
+    let mut order: Vec<u16> = Vec::new();
+    let mut counts: HashMap<u16, u64> = HashMap::new();
+    let (mut start, mut end) = (None::<u64>, None::<u64>);
+    let mut damage = None;
+    while let Some(item) = stream.next_item() {
+        match item {
+            Ok(McapItem::Channel(id)) => {
+                if !order.contains(&id) {
+                    order.push(id);
+                }
+            }
+            Ok(McapItem::Message { channel_id, log_time, .. }) => {
+                *counts.entry(channel_id).or_default() += 1;
+                start = Some(start.map_or(log_time, |s| s.min(log_time)));
+                end = Some(end.map_or(log_time, |e| e.max(log_time)));
+            }
+            Err(e) => damage = Some(e.to_string()),
+        }
+    }
+    let complete = damage.is_none();
+    let topics = order
+        .iter()
+        .filter_map(|id| {
+            let count = counts.get(id).copied().unwrap_or(0);
+            stream.channel(*id).map(|ch| topic_from_channel(ch, complete.then_some(count)))
+        })
+        .collect();
+    Ok(McapOverview {
+        topics,
+        message_count: complete.then(|| counts.values().sum()),
+        start_ns: start.and_then(|s| i64::try_from(s).ok()),
+        end_ns: end.and_then(|e| i64::try_from(e).ok()),
+        damage,
+    })
+}
+
+/// The summary section, or `None` if the file has none or it cannot be read (missing footer,
+/// bad magic, truncated file). Only an I/O error opening the file is an error.
+fn read_summary(path: &Path) -> Result<Option<mcap::Summary>, BagError> {
+    let mut file = File::open(path).map_err(|e| BagError::io(path, "cannot open MCAP file", e))?;
+    let len = file.metadata().map_err(|e| BagError::io(path, "cannot stat MCAP file", e))?.len();
+    let options = SummaryReaderOptions::default().with_file_size(len).with_record_length_limit(RECORD_LIMIT);
+    let mut reader = SummaryReader::new_with_options(options);
+    while let Some(event) = reader.next_event() {
+        let Ok(event) = event else { return Ok(None) };
+        match event {
+            SummaryReadEvent::ReadRequest(n) => match file.read(reader.insert(n.min(RECORD_LIMIT))) {
+                Ok(read) => reader.notify_read(read),
+                Err(_) => return Ok(None),
+            },
+            SummaryReadEvent::SeekRequest(to) => match file.seek(to) {
+                Ok(pos) => reader.notify_seeked(pos),
+                Err(_) => return Ok(None),
+            },
+        }
+    }
+    Ok(reader.finish())
+}
