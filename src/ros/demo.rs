@@ -21,7 +21,7 @@ use crate::scene::Scene;
 use super::dds::{make_context, DiscoveryScope};
 use super::isolation::{ensure_private_network, Isolation};
 use super::latency::LatencyStats;
-use super::node::{run_node, NodeConfig, Topics};
+use super::node::{run_node, Clock, NodeConfig, Topics};
 
 /// Options of the demo.
 #[derive(Clone, Debug)]
@@ -138,7 +138,9 @@ pub fn run_demo(opts: &DemoOptions) -> Result<(), DemoError> {
         diagnostics_rate: 1.0,
         warm_start: true,
         query_params: Default::default(),
-        use_sim_time: false,
+        // The bag's stamps are from when it was recorded: like `ros2 bag play --clock`, the
+        // player publishes the bag time on /clock and the node runs on it.
+        use_sim_time: true,
         log_level: LogLevel::Warn,
         declared_parameters: Vec::new(),
         print_status: false,
@@ -221,6 +223,10 @@ async fn play_and_watch(
     let d_topic = node
         .create_topic(&name(&topics.distances)?, MessageTypeName::new("link_distance_monitor", "PairDistanceArray"), &qos(false, 10))
         .map_err(|e| err("topic", e.to_string()))?;
+    let clock_topic = node
+        .create_topic(&name(&topics.clock)?, MessageTypeName::new("rosgraph_msgs", "Clock"), &QosProfile::subscription_default().reliability(Reliability::BestEffort).history(History::KeepLast { depth: 10 }))
+        .map_err(|e| err("topic", e.to_string()))?;
+    let clock_pub = node.create_publisher::<Clock>(&clock_topic, None).map_err(|e| err("publisher", e.to_string()))?;
     let tf_pub = node.create_publisher::<TFMessage>(&tf_topic, None).map_err(|e| err("publisher", e.to_string()))?;
     let tfs_pub = node.create_publisher::<TFMessage>(&tfs_topic, None).map_err(|e| err("publisher", e.to_string()))?;
     let d_sub = node.create_subscription::<PairDistanceArray>(&d_topic, None).map_err(|e| err("subscription", e.to_string()))?;
@@ -229,7 +235,7 @@ async fn play_and_watch(
 
     // Wait (bounded) until the node has subscribed and publishes.
     let deadline = Instant::now() + Duration::from_secs(20);
-    while tf_pub.get_subscription_count(&node) == 0 || d_sub.get_publisher_count(&node) == 0 {
+    while tf_pub.get_subscription_count(&node) == 0 || clock_pub.get_subscription_count(&node) == 0 || d_sub.get_publisher_count(&node) == 0 {
         if Instant::now() > deadline {
             return Err(err("discovery", "the node did not appear within 20 s".into()));
         }
@@ -251,6 +257,7 @@ async fn play_and_watch(
             if let Some(wait) = due.checked_sub(start.elapsed()) {
                 tokio::time::sleep(wait).await;
             }
+            let _ = clock_pub.publish(Clock { clock: crate::msgs::Time::from_nanos(m.log_time_ns) });
             if let Some(s) = tf_stamp(&tf) {
                 sent_w.lock().unwrap().insert(s, Instant::now());
             }
@@ -278,7 +285,8 @@ async fn play_and_watch(
             m = stream.next() => {
                 let Some(Ok((msg, _))) = m else { continue };
                 let stamp = msg.header.stamp.as_nanos();
-                if let Some(at) = sent.lock().unwrap().get(&stamp) {
+                // First receipt of a stamp only: the node's stale-pose watchdog may repeat an update.
+                if let Some(at) = sent.lock().unwrap().remove(&stamp) {
                     latency.record(at.elapsed());
                 }
                 for (i, p) in msg.pairs.iter().enumerate() {
