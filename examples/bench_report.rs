@@ -342,6 +342,75 @@ fn relative_position_cases() -> Vec<(String, Vec<(f64, Case)>)> {
 }
 
 /// Convex hulls of Panda collision meshes (example-robot-data) at nearby random poses.
+/// The example-robot-data folder of the venv.
+fn example_robot_data() -> Result<PathBuf, String> {
+    let py = python().ok_or("no Python venv")?;
+    let out = Command::new(&py)
+        .args(["-c", "import sysconfig,os;print(os.path.join(sysconfig.get_paths()['purelib'],'cmeel.prefix','share','example-robot-data'))"])
+        .output()
+        .map_err(|e| e.to_string())?;
+    Ok(PathBuf::from(String::from_utf8_lossy(&out.stdout).trim().to_string()))
+}
+
+type ReplayRow = (String, String, u64, u64, f64, f64);
+
+/// (bag, storage, updates, pairs per update, best warm seconds, best cold seconds) per fixture.
+fn replay_rows(quick: bool) -> Vec<Result<ReplayRow, String>> {
+    use link_distance_monitor::pipeline::MonitorSettings;
+    use link_distance_monitor::replay::run::{replay, Quiet, ReplayOptions};
+    use link_distance_monitor::scene::Scene;
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let fixtures = repo.join("tests/fixtures/bags");
+    let demo = Scene::load(Some(&repo.join("robots/demo/demo_arm.urdf")), &repo.join("config/demo_pairs.yaml")).map(std::sync::Arc::new);
+    let panda = example_robot_data().and_then(|erd| {
+        Scene::load_with(
+            Some(&erd.join("robots/panda_description/urdf/panda.urdf")),
+            &fixtures.join("panda_pairs.yaml"),
+            &[erd.parent().map(Path::to_path_buf).unwrap_or_default()],
+        )
+        .map(std::sync::Arc::new)
+        .map_err(|e| e.to_string())
+    });
+    let runs = if quick { 1 } else { 5 };
+    let mut rows = Vec::new();
+    let bags = ["demo_mcap", "demo_mcap_zstd", "demo_sqlite3", "demo_sqlite3_zstd_file", "panda_mcap", "panda_mcap_zstd", "panda_sqlite3"];
+    for name in bags {
+        let scene = if name.starts_with("demo") { demo.as_ref().map_err(|e| e.to_string()) } else { panda.as_ref().map_err(|e| e.clone()) };
+        let scene = match scene {
+            Ok(s) => s.clone(),
+            Err(e) => {
+                rows.push(Err(format!("{name}: not measured: {e}")));
+                continue;
+            }
+        };
+        let time = |warm: bool| -> Result<(f64, u64, u64), String> {
+            let opts = ReplayOptions {
+                bag: fixtures.join(name),
+                out: None,
+                tf_topic: "/tf".into(),
+                tf_static_topic: "/tf_static".into(),
+                joint_states_topic: None,
+                distances_topic: "/d".into(),
+                markers_topic: None,
+                marker_max_distance: 0.3,
+                threshold: 0.01,
+                settings: MonitorSettings { warm_start: warm, max_pose_age: 0.0, ..Default::default() },
+            };
+            let mut best = f64::INFINITY;
+            let mut counts = (0, 0);
+            for _ in 0..runs {
+                let r = replay(scene.clone(), &opts, &mut Quiet).map_err(|e| e.to_string())?;
+                best = best.min(r.wall_time.as_secs_f64());
+                counts = (r.updates, r.pair_evaluations / r.updates.max(1));
+            }
+            Ok((best, counts.0, counts.1))
+        };
+        let storage = std::fs::read_to_string(fixtures.join(name).join("fixture.json")).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok()).and_then(|v| v["storage"].as_str().map(String::from)).unwrap_or_default();
+        rows.push(time(true).and_then(|(w, u, p)| time(false).map(|(c, _, _)| (name.to_string(), storage.clone(), u, p, w, c))));
+    }
+    rows
+}
+
 fn robot_cases(quick: bool) -> Result<Vec<Case>, String> {
     let py = python().ok_or("no Python venv")?;
     let out = Command::new(&py)
@@ -884,6 +953,27 @@ fn main() {
             }
         }
         writeln!(md).unwrap();
+    }
+
+    // Replay throughput.
+    progress("replay throughput");
+    writeln!(md, "\n## 7. Replay throughput on the fixture bags\n").unwrap();
+    writeln!(md, "`link_distance replay`'s pipeline (decode CDR, TF buffer, QLDPA for every pair, summary) on the fixture bags of `tests/fixtures/bags` (written by `rosbags` with Pinocchio kinematics), in memory, no output bag; best of {} runs. Warm: each pair starts from the previous update's face pair (the node's default); cold: every query from scratch.\n", if quick { 1 } else { 5 }).unwrap();
+    writeln!(md, "| bag | storage | updates | pairs | warm: updates/s | warm: pairs/s | cold: updates/s | warm / cold |").unwrap();
+    writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|").unwrap();
+    for row in replay_rows(quick) {
+        match row {
+            Ok((name, storage, updates, pairs, warm, cold)) => writeln!(
+                md,
+                "| {name} | {storage} | {updates} | {pairs} | {:.0} | {:.0} | {:.0} | {:.2} |",
+                updates as f64 / warm,
+                (updates * pairs) as f64 / warm,
+                updates as f64 / cold,
+                cold / warm
+            )
+            .unwrap(),
+            Err(e) => writeln!(md, "| {e} | | | | | | | |").unwrap(),
+        }
     }
 
     // Targets.

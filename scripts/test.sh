@@ -3,7 +3,18 @@
 # Builds with the test profile (optimised, debug assertions on) so property tests run fast.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-echo "== Python peers (Pinocchio, example-robot-data, Coal) in .venv =="
+echo "== system tools of the DDS tests (unshare, ip: each DDS test runs in a private network namespace) =="
+if ! command -v unshare >/dev/null || ! { command -v ip >/dev/null || [ -x /usr/sbin/ip ] || [ -x /sbin/ip ]; }; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+        apt-get update -qq && apt-get install -y -qq util-linux iproute2
+    else
+        echo "missing unshare (util-linux) or ip (iproute2): install them; DDS tests never run un-isolated" >&2
+    fi
+fi
+if [ ! -e /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] && [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    apt-get update -qq && apt-get install -y -qq fonts-dejavu-core   # text of the plots
+fi
+echo "== Python peers (Pinocchio, example-robot-data, Coal, rosbags, cyclonedds) in .venv =="
 bash scripts/setup-python.sh
 echo "== cargo test (all targets) =="
 cargo test --all-targets
