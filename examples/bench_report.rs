@@ -976,6 +976,17 @@ fn main() {
         }
     }
 
+    // Node latency: measured by its own harness (DDS, a private network namespace); quoted here.
+    writeln!(md, "\n## 8. Node latency: /tf in, distances out (50 pairs at 1 kHz)\n").unwrap();
+    writeln!(md, "Measured by `cargo run --release --example node_latency -- --rate 1000 --seconds 20 --repeat 3 --out docs/node_latency.md` (the real node runtime and a publisher over loopback DDS in a private network namespace); its result section is quoted from [node_latency.md](node_latency.md):\n").unwrap();
+    match std::fs::read_to_string(docs.join("node_latency.md")) {
+        Ok(text) => {
+            let result = text.split("## Result").nth(1).and_then(|r| r.split("\n## ").next()).unwrap_or("(no result section found)");
+            writeln!(md, "{}", result.trim()).unwrap();
+        }
+        Err(e) => writeln!(md, "(docs/node_latency.md not found: {e}; run the command above)").unwrap(),
+    }
+
     // Targets.
     writeln!(md, "\n## Targets\n").unwrap();
     let get = |row: &Row, m: Method| row.per_method.get(&m).map_or(f64::NAN, |s| s.time);

@@ -12,7 +12,8 @@ pub struct LatencyStats {
 }
 
 impl LatencyStats {
-    pub const CAPACITY: usize = 100_000;
+    /// Small enough that a quantile (a sort of the ring) costs well under a millisecond.
+    pub const CAPACITY: usize = 8192;
 
     pub fn record(&mut self, d: Duration) {
         if self.samples.len() < Self::CAPACITY {

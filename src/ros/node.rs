@@ -185,6 +185,45 @@ impl Logger {
     }
 }
 
+/// At most this many waiting `/tf` messages are taken before one evaluation.
+const MAX_COALESCED: usize = 1000;
+
+/// Takes one `/tf` sample into the monitor, logging what was refused; whether any transform was
+/// accepted.
+fn take_tf(
+    m: ros2_client::ReadResult<(TFMessage, ros2_client::MessageInfo)>,
+    monitor: &mut Monitor,
+    summary: &mut NodeSummary,
+    log: &mut Logger,
+    node: &Node,
+    topic: &str,
+) -> bool {
+    summary.tf_messages += 1;
+    match m {
+        Ok((msg, _)) => {
+            let u = monitor.apply_tf(&msg, false);
+            summary.rejected_transforms += u.rejected.len() as u64;
+            for r in &u.rejected {
+                log.log_throttled(Some(node), LogLevel::Warn, &format!("tf-reject-{}", reject_kind(r)), &format!("{topic}: {r}"));
+            }
+            for f in &u.time_jumps {
+                log.log_throttled(
+                    Some(node),
+                    LogLevel::Warn,
+                    &format!("jump-{f}"),
+                    &format!("{topic}: the clock of frame {f:?} jumped back by more than 1 s; taking the new transforms"),
+                );
+            }
+            u.accepted > 0
+        }
+        Err(e) => {
+            summary.undecodable_messages += 1;
+            log.log_throttled(Some(node), LogLevel::Warn, "tf-decode", &format!("undecodable message on {topic}: {e}"));
+            false
+        }
+    }
+}
+
 /// A short name of a rejection's kind, for throttling keys.
 fn reject_kind(r: &crate::pipeline::TfRejected) -> &'static str {
     use crate::pipeline::TfRejected as R;
@@ -376,24 +415,16 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
             _ = shutdown => break,
             m = tf_stream.select_next_some() => {
                 let received = Instant::now();
-                summary.tf_messages += 1;
-                match m {
-                    Ok((msg, _)) => {
-                        let u = monitor.apply_tf(&msg, false);
-                        summary.rejected_transforms += u.rejected.len() as u64;
-                        for r in &u.rejected {
-                            log.log_throttled(Some(&node), LogLevel::Warn, &format!("tf-reject-{}", reject_kind(r)), &format!("{}: {r}", t.tf));
-                        }
-                        for f in &u.time_jumps {
-                            log.log_throttled(Some(&node), LogLevel::Warn, &format!("jump-{f}"), &format!("{}: the clock of frame {f:?} jumped back by more than 1 s; taking the new transforms", t.tf));
-                        }
-                        if u.accepted > 0 { evaluate_now = Some(received); }
-                    }
-                    Err(e) => {
-                        summary.undecodable_messages += 1;
-                        log.log_throttled(Some(&node), LogLevel::Warn, "tf-decode", &format!("undecodable message on {}: {e}", t.tf));
+                let mut accepted = take_tf(m, &mut monitor, &mut summary, &mut log, &node, &t.tf);
+                // Coalesce: take every /tf message already waiting, then evaluate once, so a
+                // burst never makes the node work through poses that are already old.
+                for _ in 0..MAX_COALESCED {
+                    match tf_stream.next().now_or_never() {
+                        Some(Some(m)) => accepted |= take_tf(m, &mut monitor, &mut summary, &mut log, &node, &t.tf),
+                        _ => break,
                     }
                 }
+                if accepted { evaluate_now = Some(received); }
             }
             m = tf_static_stream.select_next_some() => {
                 let received = Instant::now();
