@@ -1,13 +1,12 @@
 //! Shared helpers of tests/bag_storage.rs: fixture paths, the test Python (`rosbags`), scratch
-//! folders, and minimal serde structs of the ROS messages in the fixture bags (kept local so the
-//! storage tests do not depend on src/msgs; field order = the .msg order, as CDR needs).
+//! folders, and the message structs the fixture bags hold (the crate's own, whose layout
+//! tests/msg_definitions.rs checks against the Jazzy definitions).
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
-use serde::{Deserialize, Serialize};
 
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -48,51 +47,5 @@ pub fn scratch(name: &str) -> PathBuf {
     d
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Time {
-    pub sec: i32,
-    pub nanosec: u32,
-}
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Header {
-    pub stamp: Time,
-    pub frame_id: String,
-}
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Vector3 {
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-}
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Quaternion {
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-    pub w: f64,
-}
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Transform {
-    pub translation: Vector3,
-    pub rotation: Quaternion,
-}
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TransformStamped {
-    pub header: Header,
-    pub child_frame_id: String,
-    pub transform: Transform,
-}
-/// `tf2_msgs/msg/TFMessage`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TFMessage {
-    pub transforms: Vec<TransformStamped>,
-}
-/// `sensor_msgs/msg/JointState`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct JointState {
-    pub header: Header,
-    pub name: Vec<String>,
-    pub position: Vec<f64>,
-    pub velocity: Vec<f64>,
-    pub effort: Vec<f64>,
-}
+/// The message structs of the crate (checked field by field in tests/msg_definitions.rs).
+pub use link_distance_monitor::msgs::{JointState, TFMessage};
