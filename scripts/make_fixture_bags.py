@@ -25,6 +25,11 @@ WHAT IT MAKES
         unknown_type/                  /tf recorded with type my_robot_msgs/msg/LinkPoses
         frame_never_appears/           the transform forearm -> wrist is never published
     Each bag folder holds fixture.json: what it is, the robot, the rate, expected facts.
+    Each pose bag folder (demo_*, panda_*) also holds expected_poses.json: for a subsample of
+    ticks (every 5th tick, plus every tick of a dwell at a close approach) the bag time and the
+    pose of EVERY link in the root link frame straight from Pinocchio's data.oMf (xyz +
+    quaternion xyzw), and the close approaches the trajectory was designed for, so a test can
+    check distances without the project's TF buffer or kinematics.
 
 WITH WHAT
     rosbags (writer, CDR serialisation, typestore ROS2_JAZZY) and Pinocchio (PyPI `pin`, forward
@@ -205,6 +210,52 @@ def transform_msg(se3: pin.SE3, parent: str, child: str, t_ns: int):
     )
 
 
+def dwell_windows(keyframes) -> list[tuple[float, float]]:
+    """(t_from, t_to) of every pair of consecutive keyframes with the same configuration: the
+    robot holds still there, at the close approaches the trajectory was designed for."""
+    return [(ta, tb) for (ta, qa), (tb, qb) in zip(keyframes, keyframes[1:])
+            if tb > ta and all(qa[k] == qb[k] for k in qa)]
+
+
+def expected_poses(robot: Robot, keyframes, duration: float, rate: float, close_approaches, every: int = 5):
+    """Link poses at a subsample of the ticks of bag_messages (same tick times, same q): every
+    `every`-th tick plus every tick inside a dwell window. Pose = Pinocchio's oMf of the link's
+    BODY frame, i.e. the link in the root link frame (Pinocchio's universe is the root link)."""
+    windows = [w for w in dwell_windows(keyframes) if w[0] <= duration]
+    links = sorted(robot.frame)
+    samples = []
+    for i, t_ns in ticks(duration, rate):
+        t = i / rate
+        in_dwell = any(a - 1e-9 <= t <= b + 1e-9 for a, b in windows)
+        if i % every and not in_dwell:
+            continue
+        robot.transforms(smooth(keyframes, t))  # fills robot.data.oMf (and checks it)
+        poses = []
+        for name in links:
+            m = robot.data.oMf[robot.frame[name]]
+            quat = pin.Quaternion(m.rotation)
+            quat.normalize()
+            poses.append([float(v) for v in m.translation] + [float(quat.x), float(quat.y), float(quat.z), float(quat.w)])
+        samples.append(dict(tick=i, log_time_ns=t_ns, dwell=in_dwell, poses=poses))
+    return dict(
+        robot=robot.name, root_link=robot.root, rate_hz=rate, every_nth_tick=every,
+        frame="root link (" + robot.root + ") = Pinocchio universe; pose = data.oMf[link BODY frame]",
+        pose_layout=["x", "y", "z", "qx", "qy", "qz", "qw"], links=links,
+        dwell_windows_s=[list(w) for w in windows],
+        close_approaches=[dict(bodies=list(b), about_m=d, within_m=tol, when_s=list(w))
+                          for b, d, tol, w in close_approaches],
+        note="the bag's tick i has log time start_ns + round(i * 1e9 / rate_hz); the poses are computed "
+             "from the same joint values as the bag's /tf and /joint_states at that tick",
+        samples=samples,
+    )
+
+
+def write_expected_poses(folder: Path, data) -> None:
+    text = json.dumps(data, separators=(",", ":")) + "\n"
+    assert len(text) < 300_000, f"{folder.name}/expected_poses.json would be {len(text)} bytes"
+    (folder / "expected_poses.json").write_text(text)
+
+
 # ---------------------------------------------------------------- trajectories
 def smooth(keyframes: list[tuple[float, dict[str, float]]], t: float) -> dict[str, float]:
     """Piecewise quintic smoothstep between keyframes: C2, zero velocity and acceleration at
@@ -255,6 +306,15 @@ TABLE_HOVER_J2 = 0.75          # j3 = pi - j2 keeps the fingers pointing straigh
 TABLE_J2 = 0.9241686           # table | finger_left/right: 1.0 mm
 BALL_J1, BALL_J2, BALL_J3 = 0.62, 0.1, 2.0616758      # ball | finger_left: 1.0 mm
 BASE_J2, BASE_J3, BASE_J4 = 0.75, 2.563738325, -math.pi / 2  # finger_left | base_link: 3.0 mm
+# The close approaches above as (bodies, clearance designed for, how close the project's hull
+# distance must come to it, dwell window in s) -- written to expected_poses.json for the tests.
+DEMO_CLOSE = [
+    (("finger_left", "table"), 0.0010, 0.0002, (4.2, 4.7)),
+    (("finger_right", "table"), 0.0010, 0.0002, (4.2, 4.7)),
+    (("finger_left", "ball"), 0.0010, 0.0002, (8.2, 8.7)),
+    (("finger_right", "ball"), 0.0011, 0.0002, (8.2, 8.7)),
+    (("finger_left", "base_link"), 0.0030, 0.0002, (12.2, 12.7)),
+]
 
 
 def panda_keyframes() -> list[tuple[float, dict[str, float]]]:
@@ -279,6 +339,11 @@ def panda_keyframes() -> list[tuple[float, dict[str, float]]]:
 # hand within ~1.5 mm of link1 and link2.
 PANDA_TABLE = (0.0, 0.324316, 0.0, -2.0, 0.0, 2.5, 0.785, 0.03)
 PANDA_FOLD = (0.0, -1.2, 0.0, -3.0, 0.0, 1.0, 0.785, 0.01)
+PANDA_CLOSE = [
+    (("panda_rightfinger", "table"), 0.0010, 0.0002, (1.5, 1.9)),
+    (("panda_hand", "panda_link1"), 0.0015, 0.0005, (3.4, 3.8)),
+    (("panda_hand", "panda_link2"), 0.0015, 0.0005, (3.4, 3.8)),
+]
 
 
 # ---------------------------------------------------------------- writing
@@ -485,21 +550,23 @@ def main() -> int:
         "sqlite3_zstd_message": (StoragePlugin.SQLITE3, CompressionMode.MESSAGE),
     }
     plan = [
-        (demo, dk, "demo", 16.0, {"mcap": 25.0, "mcap_zstd": 25.0, "sqlite3": 10.0, "sqlite3_zstd_file": 25.0}),
-        (panda, pk, "panda", 5.0, {"mcap": 50.0, "mcap_zstd": 50.0, "sqlite3": 50.0, "sqlite3_zstd_message": 50.0}),
+        (demo, dk, "demo", 16.0, {"mcap": 25.0, "mcap_zstd": 25.0, "sqlite3": 10.0, "sqlite3_zstd_file": 25.0}, DEMO_CLOSE),
+        (panda, pk, "panda", 5.0, {"mcap": 50.0, "mcap_zstd": 50.0, "sqlite3": 50.0, "sqlite3_zstd_message": 50.0}, PANDA_CLOSE),
     ]
-    for robot, keys, prefix, duration, rates in plan:
+    for robot, keys, prefix, duration, rates, close in plan:
         for fmt, rate in rates.items():
             storage, comp = formats[fmt]
             folder = OUT / f"{prefix}_{fmt}"
             write_rosbags(folder, bag_messages(robot, keys, duration, rate), storage, comp)
             write_fixture_json(folder, **facts(robot, rate, duration, storage=fmt,
                                                reproduces=f"a {robot.name} pose bag in {fmt}"))
+            write_expected_poses(folder, expected_poses(robot, keys, duration, rate, close))
             made.append(folder)
     folder = OUT / "demo_sqlite3_humble"
     write_humble_sqlite(folder, bag_messages(demo, dk, 4.0, 10.0))
     write_fixture_json(folder, **facts(demo, 10.0, 4.0, storage="sqlite3 (Humble layout, metadata v5)",
                                        reproduces="a bag recorded by ROS 2 Humble"))
+    write_expected_poses(folder, expected_poses(demo, dk, 4.0, 10.0, []))
     made.append(folder)
 
     # Bad inputs (demo arm, short, MCAP zstd).
@@ -512,10 +579,21 @@ def main() -> int:
             back += 1
             first = i if first is None else first
         running = t if running is None else max(running, t)
+    # The same count over each topic alone (what a reader of just that topic meets), with the
+    # log time of the first message that goes back.
+    back_by_topic = {}
+    for topic in sorted({m[0] for m in msgs}):
+        n, top, first_t = 0, None, None
+        for _, t, _, _ in (m for m in msgs if m[0] == topic):
+            if top is not None and t < top:
+                n += 1
+                first_t = t if first_t is None else first_t
+            top = t if top is None else max(top, t)
+        back_by_topic[topic] = dict(out_of_order_messages=n, first_log_time_ns=first_t)
     folder = OUT / "out_of_order_stamps"
     write_rosbags(folder, msgs, *zstd)
     write_fixture_json(folder, **facts(demo, bad_rate, bad_dur, out_of_order_messages=back,
-                                       first_out_of_order_index=first,
+                                       first_out_of_order_index=first, by_topic=back_by_topic,
                                        reproduces="log times going backwards: the clock jumps back 0.3 s at tick 20"))
     made.append(folder)
     for name, kwargs, what in [

@@ -224,14 +224,6 @@ impl Monitor {
         })
     }
 
-    /// Number of monitored pairs whose two bodies have a pose now. The node and the replay
-    /// publish an update as soon as one pair can be computed: pairs still without poses are
-    /// published with their status, so a frame that never appears costs its pairs only.
-    pub fn computable_pairs(&self) -> usize {
-        let Ok(overrides) = self.current_overrides() else { return 0 };
-        self.scene.pairs().iter().filter(|p| self.body_pose(p.a, &overrides).is_ok() && self.body_pose(p.b, &overrides).is_ok()).count()
-    }
-
     /// Distances of every monitored pair at the current poses; updates the warm starts.
     pub fn evaluate(&mut self, now_ns: i64) -> Snapshot {
         let all: Vec<usize> = (0..self.scene.pairs().len()).collect();

@@ -163,6 +163,9 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
             Ok(m) => m,
             Err(e) => {
                 let ends = e.ends_file();
+                // Opening may already have seen the same damage (summary-less file): say it once.
+                let text = e.to_string();
+                warnings.retain(|w| *w != text);
                 warnings.push(if ends { format!("{e}; reading stopped there, results up to it are kept") } else { e.to_string() });
                 continue;
             }
@@ -175,14 +178,14 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
                 Ok(js) => match monitor.apply_joint_state(&js) {
                     Ok(_) => true,
                     Err(e) => {
-                        warnings.push(format!("{bag_name}: message {} ({} at {} ns): {e}", m.index, m.topic, m.log_time_ns));
+                        warnings.push(format!("{bag_name}: pose message #{} (in read order, {} at {} ns): {e}", m.index + 1, m.topic, m.log_time_ns));
                         false
                     }
                 },
                 Err(e) => {
                     decode_errors += 1;
                     if decode_errors <= LISTED_DECODE_ERRORS {
-                        warnings.push(format!("{bag_name}: message {} on {} at {} ns is undecodable: {e}; skipped", m.index, m.topic, m.log_time_ns));
+                        warnings.push(format!("{bag_name}: pose message #{} (in read order) on {} at {} ns is undecodable: {e}; skipped", m.index + 1, m.topic, m.log_time_ns));
                     }
                     false
                 }
@@ -194,7 +197,7 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
                     for r in &u.rejected {
                         rejected += 1;
                         if rejected <= LISTED_DECODE_ERRORS as u64 {
-                            warnings.push(format!("{bag_name}: message {} on {} at {} ns: {r}", m.index, m.topic, m.log_time_ns));
+                            warnings.push(format!("{bag_name}: pose message #{} (in read order) on {} at {} ns: {r}", m.index + 1, m.topic, m.log_time_ns));
                         }
                     }
                     u.accepted > 0
@@ -202,7 +205,7 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
                 Err(e) => {
                     decode_errors += 1;
                     if decode_errors <= LISTED_DECODE_ERRORS {
-                        warnings.push(format!("{bag_name}: message {} on {} at {} ns is undecodable: {e}; skipped", m.index, m.topic, m.log_time_ns));
+                        warnings.push(format!("{bag_name}: pose message #{} (in read order) on {} at {} ns is undecodable: {e}; skipped", m.index + 1, m.topic, m.log_time_ns));
                     }
                     false
                 }
@@ -210,8 +213,13 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
         };
         // A static transform alone is an update only once it completes the poses (robot_state_publisher
         // latches /tf_static before the first /tf: no half-empty array for it).
-        if updated && (!is_static || monitor.poses_complete()) && monitor.computable_pairs() > 0 {
-            let snap = monitor.evaluate(m.log_time_ns);
+        let snap = if updated && (!is_static || monitor.poses_complete()) {
+            // Same rule as the node: one evaluation, kept when a pair has a distance.
+            Some(monitor.evaluate(m.log_time_ns)).filter(|s| s.pairs.iter().any(|r| r.result().is_some()))
+        } else {
+            None
+        };
+        if let Some(snap) = snap {
             report.compute_time += t0.elapsed();
             report.updates += 1;
             report.pair_evaluations += snap.pairs.len() as u64;
@@ -239,12 +247,14 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
     let order = messages.order().clone();
     if order.out_of_order > 0 {
         let first = order.first.as_ref().map(|f| {
-            format!(" (first: message {} on {} at {} ns, after {} ns)", f.index, f.topic, f.log_time_ns, f.previous_max_ns)
+            format!(" (first: pose message #{} in read order, on {} at {} ns, after {} ns)", f.index + 1, f.topic, f.log_time_ns, f.previous_max_ns)
         });
         warnings.push(format!(
-            "{bag_name}: {} messages have log times earlier than a message before them{}; they were replayed in file order, as recorded",
+            "{bag_name}: {} pose messages have log times earlier than a message before them{}; they were replayed in file \
+             order, as recorded, and the TF buffer dropped the transforms older than the ones it held ({} in all)",
             order.out_of_order,
-            first.unwrap_or_default()
+            first.unwrap_or_default(),
+            monitor.tf_buffer().out_of_order_count()
         ));
     }
     if decode_errors > LISTED_DECODE_ERRORS {

@@ -197,10 +197,22 @@ fn take_tf(
     log: &mut Logger,
     node: &Node,
     topic: &str,
+    first_received: &mut Option<Instant>,
 ) -> bool {
     summary.tf_messages += 1;
     match m {
-        Ok((msg, _)) => {
+        Ok((msg, info)) => {
+            // Count the time the sample waited in the reader queue: from DDS reception, when
+            // the middleware stamped it.
+            if let Some(r) = info.received_timestamp() {
+                let waited = wall_now_ns() - r.to_nanos();
+                if waited > 0 {
+                    let since = Instant::now().checked_sub(Duration::from_nanos(waited as u64));
+                    if let (Some(since), Some(first)) = (since, first_received.as_mut()) {
+                        *first = (*first).min(since);
+                    }
+                }
+            }
             let u = monitor.apply_tf(&msg, false);
             summary.rejected_transforms += u.rejected.len() as u64;
             for r in &u.rejected {
@@ -246,7 +258,13 @@ fn wall_now_ns() -> i64 {
 pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output = ()>) -> Result<NodeSummary, NodeError> {
     let mut log = Logger::new(&cfg.node_name, cfg.log_level);
     let ctx = make_context(cfg.domain_id, cfg.discovery)?;
-    let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(true);
+    let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(true).parameter_validator(Box::new(
+        |name: &str, _value: &ParameterValue| -> Result<(), String> {
+            Err(format!(
+                "{name} is read when the node starts and cannot be changed while it runs: restart the node with -p {name}:=VALUE"
+            ))
+        },
+    ));
     for (n, v) in &cfg.declared_parameters {
         options = options.declare_parameter(n, v.clone());
     }
@@ -414,17 +432,17 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
         futures::select! {
             _ = shutdown => break,
             m = tf_stream.select_next_some() => {
-                let received = Instant::now();
-                let mut accepted = take_tf(m, &mut monitor, &mut summary, &mut log, &node, &t.tf);
+                let mut received = Some(Instant::now());
+                let mut accepted = take_tf(m, &mut monitor, &mut summary, &mut log, &node, &t.tf, &mut received);
                 // Coalesce: take every /tf message already waiting, then evaluate once, so a
                 // burst never makes the node work through poses that are already old.
                 for _ in 0..MAX_COALESCED {
                     match tf_stream.next().now_or_never() {
-                        Some(Some(m)) => accepted |= take_tf(m, &mut monitor, &mut summary, &mut log, &node, &t.tf),
+                        Some(Some(m)) => accepted |= take_tf(m, &mut monitor, &mut summary, &mut log, &node, &t.tf, &mut received),
                         _ => break,
                     }
                 }
-                if accepted { evaluate_now = Some(received); }
+                if accepted { evaluate_now = received; }
             }
             m = tf_static_stream.select_next_some() => {
                 let received = Instant::now();
@@ -541,13 +559,17 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
         if let Some(received) = evaluate_now {
             if cfg.publish_rate > 0.0 {
                 pending_since.get_or_insert(received);
-            } else if monitor.computable_pairs() > 0 {
+            } else {
+                // One evaluation; published as soon as one pair has a distance (the others carry
+                // their status), so a frame that never appears costs its own pairs only.
                 let snap = monitor.evaluate(now_ns(&sim_now));
-                if let Err(e) = publish(&snap, &mut summary, Some(received)) {
-                    log.log_throttled(Some(&node), LogLevel::Error, "publish", &format!("cannot publish: {e}"));
+                if snap.pairs.iter().any(|r| r.result().is_some()) {
+                    if let Err(e) = publish(&snap, &mut summary, Some(received)) {
+                        log.log_throttled(Some(&node), LogLevel::Error, "publish", &format!("cannot publish: {e}"));
+                    }
+                    last_publish = Instant::now();
+                    last_snapshot = Some(snap);
                 }
-                last_publish = Instant::now();
-                last_snapshot = Some(snap);
             }
         }
     }
