@@ -258,8 +258,14 @@ fn wall_now_ns() -> i64 {
 pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output = ()>) -> Result<NodeSummary, NodeError> {
     let mut log = Logger::new(&cfg.node_name, cfg.log_level);
     let ctx = make_context(cfg.domain_id, cfg.discovery)?;
+    // Parameters are read once, at start-up: declaring them (their start value) is accepted, a
+    // later change is refused with the reason rather than accepted and silently ignored.
+    let initial = cfg.declared_parameters.clone();
     let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(true).parameter_validator(Box::new(
-        |name: &str, _value: &ParameterValue| -> Result<(), String> {
+        move |name: &str, value: &ParameterValue| -> Result<(), String> {
+            if initial.iter().any(|(n, v)| n == name && v == value) {
+                return Ok(());
+            }
             Err(format!(
                 "{name} is read when the node starts and cannot be changed while it runs: restart the node with -p {name}:=VALUE"
             ))
