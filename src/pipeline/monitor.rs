@@ -177,6 +177,15 @@ impl Monitor {
     pub fn tf_buffer(&self) -> &TfBuffer {
         &self.tf
     }
+    /// Changes the staleness limit (seconds; 0 or less disables it).
+    pub fn set_max_pose_age(&mut self, seconds: f64) {
+        self.settings.max_pose_age = seconds;
+    }
+    /// Changes the query parameters and whether queries start from the previous face pair.
+    pub fn set_query(&mut self, params: QueryParams, warm_start: bool) {
+        self.settings.params = params;
+        self.settings.warm_start = warm_start;
+    }
     /// `(a, b)` names of every monitored pair, in [`Scene::pairs`] order.
     pub fn pair_names(&self) -> &[(String, String)] {
         &self.pair_names

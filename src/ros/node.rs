@@ -185,6 +185,110 @@ impl Logger {
     }
 }
 
+/// The node's parameter model from the declared (name, value) pairs; defaults where they fail.
+fn node_params_of(declared: &[(String, ParameterValue)]) -> super::params::NodeParams {
+    let overrides: Vec<(String, super::params::ParamValue)> =
+        declared.iter().filter_map(|(n, v)| super::params::ParamValue::try_from(v).ok().map(|v| (n.clone(), v))).collect();
+    super::params::NodeParams::from_overrides(&overrides).unwrap_or_else(|_| super::params::NodeParams::from_overrides(&[]).expect("defaults"))
+}
+
+/// The values that can change while the node runs (`ros2 param set`).
+struct Live {
+    publish_rate: f64,
+    max_pose_age: f64,
+    publish_markers: bool,
+    marker_hulls: bool,
+    marker_max_distance: f64,
+    warn_distance: f64,
+    diagnostics_rate: f64,
+    query_params: QueryParams,
+    warm_start: bool,
+}
+
+/// What a parameter change needs besides the new value.
+enum Retime {
+    Publish,
+    Watchdog,
+    Diagnostics,
+    Hulls,
+}
+
+fn period(rate_hz: f64) -> Duration {
+    if rate_hz > 0.0 { Duration::from_secs_f64(1.0 / rate_hz) } else { Duration::from_secs(3600) }
+}
+
+impl Live {
+    fn from(cfg: &NodeConfig) -> Self {
+        Live {
+            publish_rate: cfg.publish_rate,
+            max_pose_age: cfg.max_pose_age,
+            publish_markers: cfg.publish_markers,
+            marker_hulls: cfg.marker_hulls,
+            marker_max_distance: cfg.marker_max_distance,
+            warn_distance: cfg.warn_distance,
+            diagnostics_rate: cfg.diagnostics_rate,
+            query_params: cfg.query_params,
+            warm_start: cfg.warm_start,
+        }
+    }
+    fn publish_period(&self) -> Duration {
+        period(self.publish_rate)
+    }
+    fn diagnostics_period(&self) -> Duration {
+        period(self.diagnostics_rate)
+    }
+    fn watchdog_period(&self) -> Duration {
+        if self.max_pose_age > 0.0 { Duration::from_secs_f64((self.max_pose_age / 4.0).max(0.01)) } else { Duration::from_secs(3600) }
+    }
+    fn markers(&self) -> Option<f64> {
+        self.publish_markers.then_some(self.marker_max_distance)
+    }
+
+    /// Applies one validated change. Read-only parameters never get here (the validator
+    /// refuses them).
+    fn apply(&mut self, name: &str, v: &super::params::ParamValue, monitor: &mut Monitor) -> Option<Retime> {
+        use super::params::ParamValue as V;
+        let num = match v {
+            V::Double(d) => Some(*d),
+            V::Integer(i) => Some(*i as f64),
+            _ => None,
+        };
+        let flag = match v {
+            V::Bool(b) => Some(*b),
+            _ => None,
+        };
+        match (name, num, flag) {
+            ("publish_rate", Some(x), _) => {
+                self.publish_rate = x;
+                return Some(Retime::Publish);
+            }
+            ("max_pose_age", Some(x), _) => {
+                self.max_pose_age = x;
+                monitor.set_max_pose_age(x);
+                return Some(Retime::Watchdog);
+            }
+            ("diagnostics_rate", Some(x), _) => {
+                self.diagnostics_rate = x;
+                return Some(Retime::Diagnostics);
+            }
+            ("marker_max_distance", Some(x), _) => self.marker_max_distance = x,
+            ("warn_distance", Some(x), _) => self.warn_distance = x,
+            ("eps", Some(x), _) => self.query_params.eps = x,
+            ("max_descent_steps", Some(x), _) => self.query_params.max_descent_steps = x as u32,
+            ("max_swap_iterations", Some(x), _) => self.query_params.max_swap_iterations = x as u32,
+            ("publish_markers", _, Some(b)) => self.publish_markers = b,
+            ("marker_hulls", _, Some(b)) => {
+                self.marker_hulls = b;
+                return Some(Retime::Hulls);
+            }
+            ("warm_start", _, Some(b)) => self.warm_start = b,
+            _ => return None,
+        }
+        monitor.set_query(self.query_params, self.warm_start);
+        None
+    }
+}
+
 /// At most this many waiting `/tf` messages are taken before one evaluation.
 const MAX_COALESCED: usize = 1000;
 
@@ -258,19 +362,33 @@ fn wall_now_ns() -> i64 {
 pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output = ()>) -> Result<NodeSummary, NodeError> {
     let mut log = Logger::new(&cfg.node_name, cfg.log_level);
     let ctx = make_context(cfg.domain_id, cfg.discovery)?;
-    // Parameters are read once, at start-up: declaring them (their start value) is accepted, a
-    // later change is refused with the reason rather than accepted and silently ignored.
+    // Parameter changes: validated against the node's parameter model (read-only ones, types,
+    // ranges), then handed to the main loop, which applies the ones that can change live.
+    let model = std::sync::Arc::new(std::sync::Mutex::new(node_params_of(&cfg.declared_parameters)));
+    let (param_tx, param_rx) = std::sync::mpsc::channel::<(String, ParameterValue)>();
     let initial = cfg.declared_parameters.clone();
-    let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(true).parameter_validator(Box::new(
-        move |name: &str, value: &ParameterValue| -> Result<(), String> {
+    let model_v = model.clone();
+    let param_tx = std::sync::Mutex::new(param_tx);
+    let mut options = NodeOptions::new()
+        .enable_rosout(true)
+        .start_parameter_services(true)
+        .parameter_validator(Box::new(move |name: &str, value: &ParameterValue| -> Result<(), String> {
             if initial.iter().any(|(n, v)| n == name && v == value) {
-                return Ok(());
+                return Ok(()); // the declaration of its start value
             }
-            Err(format!(
-                "{name} is read when the node starts and cannot be changed while it runs: restart the node with -p {name}:=VALUE"
-            ))
-        },
-    ));
+            let v = super::params::ParamValue::try_from(value).map_err(|e| e.to_string())?;
+            let mut m = model_v.lock().map_err(|_| "parameter model poisoned".to_string())?;
+            let mut next = m.clone();
+            next.set(name, v).map_err(|e| e.to_string())?;
+            *m = next;
+            Ok(())
+        }))
+        .parameter_set_action(Box::new(move |name: &str, value: &ParameterValue| -> Result<(), String> {
+            if let Ok(tx) = param_tx.lock() {
+                let _ = tx.send((name.to_string(), value.clone()));
+            }
+            Ok(())
+        }));
     for (n, v) in &cfg.declared_parameters {
         options = options.declare_parameter(n, v.clone());
     }
@@ -402,10 +520,11 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
     let req_stream = server.receive_request_stream().fuse();
     pin_mut!(js_stream, clock_stream, req_stream);
 
-    let mut publish_timer = tokio::time::interval(if cfg.publish_rate > 0.0 { Duration::from_secs_f64(1.0 / cfg.publish_rate) } else { Duration::from_secs(3600) });
-    let watchdog_period = if cfg.max_pose_age > 0.0 { Duration::from_secs_f64((cfg.max_pose_age / 4.0).max(0.01)) } else { Duration::from_secs(3600) };
+    let mut live = Live::from(&cfg);
+    let mut publish_timer = tokio::time::interval(live.publish_period());
+    let watchdog_period = live.watchdog_period();
     let mut watchdog = tokio::time::interval(watchdog_period);
-    let mut diag_timer = tokio::time::interval(if cfg.diagnostics_rate > 0.0 { Duration::from_secs_f64(1.0 / cfg.diagnostics_rate) } else { Duration::from_secs(3600) });
+    let mut diag_timer = tokio::time::interval(live.diagnostics_period());
     let mut status_timer = tokio::time::interval(Duration::from_secs(1));
     for t in [&mut publish_timer, &mut watchdog, &mut diag_timer, &mut status_timer] {
         t.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
@@ -421,20 +540,33 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
     let mut hulls_sent = false;
 
     // Publishes one snapshot: distances, then markers.
-    let publish = |snap: &Snapshot, summary: &mut NodeSummary, received: Option<Instant>| -> Result<(), String> {
+    // Publishes one snapshot: distances, then the markers (`Some(max distance)` when enabled).
+    let publish = |snap: &Snapshot, summary: &mut NodeSummary, received: Option<Instant>, markers: Option<f64>| -> Result<(), String> {
         dist_pub.publish(snap.to_msg()).map_err(|e| format!("{e:?}"))?;
         if let Some(r) = received {
             summary.latency.record(r.elapsed());
         }
         summary.published += 1;
-        if cfg.publish_markers {
-            marker_pub.publish(witness_markers(snap, cfg.marker_max_distance, 0.005)).map_err(|e| format!("{e:?}"))?;
+        if let Some(max_distance) = markers {
+            marker_pub.publish(witness_markers(snap, max_distance, 0.005)).map_err(|e| format!("{e:?}"))?;
         }
         Ok(())
     };
 
     loop {
         let mut evaluate_now: Option<Instant> = None;
+        // Parameter changes accepted by the validator since the last turn.
+        while let Ok((param, value)) = param_rx.try_recv() {
+            let Ok(v) = super::params::ParamValue::try_from(&value) else { continue };
+            match live.apply(&param, &v, &mut monitor) {
+                Some(Retime::Publish) => publish_timer = tokio::time::interval(live.publish_period()),
+                Some(Retime::Watchdog) => watchdog = tokio::time::interval(live.watchdog_period()),
+                Some(Retime::Diagnostics) => diag_timer = tokio::time::interval(live.diagnostics_period()),
+                Some(Retime::Hulls) => hulls_sent = false,
+                None => {}
+            }
+            log.log(Some(&node), LogLevel::Info, &format!("parameter {param} set to {v:?}"));
+        }
         futures::select! {
             _ = shutdown => break,
             m = tf_stream.select_next_some() => {
@@ -503,10 +635,10 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                 }
             }
             _ = publish_timer.tick().fuse() => {
-                if cfg.publish_rate > 0.0 {
+                if live.publish_rate > 0.0 {
                     if let Some(since) = pending_since.take() {
                         let snap = monitor.evaluate(now_ns(&sim_now));
-                        if let Err(e) = publish(&snap, &mut summary, Some(since)) {
+                        if let Err(e) = publish(&snap, &mut summary, Some(since), live.markers()) {
                             log.log_throttled(Some(&node), LogLevel::Error, "publish", &format!("cannot publish: {e}"));
                         }
                         last_publish = Instant::now();
@@ -516,9 +648,9 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
             }
             _ = watchdog.tick().fuse() => {
                 // No fresh poses for max_pose_age: say so (pairs go stale), rather than stay silent.
-                if last_publish.elapsed().as_secs_f64() > cfg.max_pose_age && monitor.tf_buffer().frames().next().is_some() {
+                if live.max_pose_age > 0.0 && last_publish.elapsed().as_secs_f64() > live.max_pose_age && monitor.tf_buffer().frames().next().is_some() {
                     let snap = monitor.evaluate(now_ns(&sim_now));
-                    if let Err(e) = publish(&snap, &mut summary, None) {
+                    if let Err(e) = publish(&snap, &mut summary, None, live.markers()) {
                         log.log_throttled(Some(&node), LogLevel::Error, "publish", &format!("cannot publish: {e}"));
                     }
                     let stale: Vec<String> = snap.pairs.iter().filter_map(|r| r.outcome.reason()).take(3).collect();
@@ -530,7 +662,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                 }
             }
             _ = diag_timer.tick().fuse() => {
-                if cfg.diagnostics_rate > 0.0 {
+                if live.diagnostics_rate > 0.0 {
                     if let Some(snap) = &last_snapshot {
                         let figures = NodeFigures {
                             updates: summary.published,
@@ -541,9 +673,9 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                             out_of_order_transforms: monitor.tf_buffer().out_of_order_count(),
                             undecodable_messages: summary.undecodable_messages,
                         };
-                        let _ = diag_pub.publish(diagnostics(snap, &cfg.node_name, cfg.warn_distance, &figures, now_ns(&sim_now)));
+                        let _ = diag_pub.publish(diagnostics(snap, &cfg.node_name, live.warn_distance, &figures, now_ns(&sim_now)));
                     }
-                    if cfg.publish_markers && cfg.marker_hulls && !hulls_sent {
+                    if live.publish_markers && live.marker_hulls && !hulls_sent {
                         hulls_sent = marker_pub.publish(hull_markers(&scene, now_ns(&sim_now))).is_ok();
                     }
                 }
@@ -563,14 +695,14 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
             }
         }
         if let Some(received) = evaluate_now {
-            if cfg.publish_rate > 0.0 {
+            if live.publish_rate > 0.0 {
                 pending_since.get_or_insert(received);
             } else {
                 // One evaluation; published as soon as one pair has a distance (the others carry
                 // their status), so a frame that never appears costs its own pairs only.
                 let snap = monitor.evaluate(now_ns(&sim_now));
                 if snap.pairs.iter().any(|r| r.result().is_some()) {
-                    if let Err(e) = publish(&snap, &mut summary, Some(received)) {
+                    if let Err(e) = publish(&snap, &mut summary, Some(received), live.markers()) {
                         log.log_throttled(Some(&node), LogLevel::Error, "publish", &format!("cannot publish: {e}"));
                     }
                     last_publish = Instant::now();
