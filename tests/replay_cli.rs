@@ -340,7 +340,7 @@ fn out_of_order_stamps_are_counted_and_the_replay_goes_on() {
     assert_eq!(r.code, 0, "{}", r.ctx());
     let w = r.warnings();
     let order = w.iter().find(|l| l.contains("log times earlier")).unwrap_or_else(|| panic!("no out-of-order warning: {}", r.ctx()));
-    assert!(order.contains(&format!("{back} messages have log times earlier than a message before them")), "names the count {back}: {order}");
+    assert!(order.contains(&format!("{back} pose messages have log times earlier than a message before them")), "names the count {back}: {order}");
     assert!(order.contains(&format!("on /tf at {first} ns")), "names the first one: {order}");
     // Each transform of a backwards message is older than the one held: the TF buffer drops it,
     // listed (the first five) and counted; the updates are the other ticks.
@@ -357,7 +357,7 @@ fn out_of_order_stamps_are_counted_and_the_replay_goes_on() {
     assert_eq!(r.code, 0, "{}", r.ctx());
     let w = r.warnings();
     let n = js["out_of_order_messages"].as_u64().unwrap() + facts["by_topic"]["/tf_static"]["out_of_order_messages"].as_u64().unwrap();
-    assert!(w.iter().any(|l| l.contains(&format!("{n} messages have log times earlier"))), "names the count {n}: {}", r.ctx());
+    assert!(w.iter().any(|l| l.contains(&format!("{n} pose messages have log times earlier"))), "names the count {n}: {}", r.ctx());
     assert_eq!(r.updates(), ticks, "{}", r.ctx());
 }
 

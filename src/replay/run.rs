@@ -249,12 +249,18 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
         let first = order.first.as_ref().map(|f| {
             format!(" (first: pose message #{} in read order, on {} at {} ns, after {} ns)", f.index + 1, f.topic, f.log_time_ns, f.previous_max_ns)
         });
+        let dropped = match opts.joint_states_topic {
+            None => format!(
+                ", and the TF buffer dropped the transforms older than the ones it held ({} in all)",
+                monitor.tf_buffer().out_of_order_count()
+            ),
+            Some(_) => String::new(),
+        };
         warnings.push(format!(
             "{bag_name}: {} pose messages have log times earlier than a message before them{}; they were replayed in file \
-             order, as recorded, and the TF buffer dropped the transforms older than the ones it held ({} in all)",
+             order, as recorded{dropped}",
             order.out_of_order,
             first.unwrap_or_default(),
-            monitor.tf_buffer().out_of_order_count()
         ));
     }
     if decode_errors > LISTED_DECODE_ERRORS {
