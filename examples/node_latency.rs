@@ -984,7 +984,7 @@ fn report(args: &Args, runs: &[RunResult], config: &Path, tick: f64) -> String {
     for r in runs.iter().filter(|r| r.spec.group == "overload") {
         let answered = r.sent_window - r.unanswered_window;
         o += &format!(
-            "- **{}** ({:.0} Hz offered for {} s, {:.0} Hz achieved): no crash; {:.1} % of the /tf messages got their distances ({:.0} updates/s published), over the whole run {} were sent, {} taken by the node ({} never reached it: overwritten in the keep-last queues), {} published; end-to-end p50 {} µs, p99 {} µs, while node-internal p50 stays {} µs: the difference is the time a message waits in the node's `/tf` reader queue (keep-last 100), which the node's own latency figure does not see.\n",
+            "- **{}** ({:.0} Hz offered for {} s, {:.0} Hz achieved): no crash; {:.1} % of the /tf messages got their distances ({:.0} updates/s published), over the whole run {} were sent, {} taken by the node ({} never reached it: overwritten in the keep-last queues), {} published (the node takes every waiting /tf message and evaluates once: the rest are coalesced, not lost); end-to-end p50 {} µs, p99 {} µs; node-internal p50 {} µs.\n",
             r.spec.label,
             r.spec.rate,
             fmt_secs(r.spec.measure.as_secs_f64()),
@@ -1000,7 +1000,7 @@ fn report(args: &Args, runs: &[RunResult], config: &Path, tick: f64) -> String {
             fmt_us(r.node.latency.quantile(0.5).as_secs_f64() * 1e6),
         );
     }
-    o += "\n¹ Node-internal figures come from `NodeSummary.latency`, which records every published update of the run (priming and warm-up included; it cannot be split) from the instant the node's stream yielded the `/tf` message (after deserialisation) to just after the distances `publish()` returned (before the markers are built and published).\n\n";
+    o += "\n¹ Node-internal figures come from `NodeSummary.latency`, which records every published update of the run (priming and warm-up included; it cannot be split) from the DDS reception stamp of the `/tf` sample (or, when the middleware gives none, the instant the node's stream yielded it) to just after the distances `publish()` returned (before the markers are built and published).\n\n";
     o += "## Summary of the runs (in the order run)\n\n";
     o += "| run | /tf Hz | e2e p50 µs | e2e p99 µs | e2e p99.9 µs | e2e max µs | e2e > 1 ms | node-internal p99 µs | compute p50 µs | answered | node CPU % of a core | machine busy % (this process %) | load avg before |\n";
     o += "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n";
