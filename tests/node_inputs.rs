@@ -1,0 +1,123 @@
+//! The node's other inputs, over DDS with a Rust peer: the URDF from the latched
+//! `/robot_description` topic (no `urdf_file`), and poses from `/joint_states` through the URDF's
+//! kinematics (`use_joint_states`). Distances are checked against the exhaustive oracle at the
+//! poses forward kinematics gives; a bad URDF on the topic is refused and a good one still taken.
+//! A DDS test: it re-runs itself in a private network namespace (tests/dds_support).
+
+mod dds_support;
+
+use std::time::Duration;
+
+use dds_support::{isolated, message_type, ros_context, spinning_node, take_within, topic_name, wait_publishers, wait_subscribers, NodeProcess};
+use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus};
+use link_distance_monitor::msgs::{Header, JointState, PairDistance, PairDistanceArray, StringMsg, Time};
+use link_distance_monitor::scene::Scene;
+use ros2_client::qos::{Durability, History};
+use ros2_client::QosProfile;
+
+fn repo(p: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+#[test]
+fn urdf_from_robot_description_and_poses_from_joint_states() {
+    let Some(_iso) = isolated("urdf_from_robot_description_and_poses_from_joint_states") else { return };
+    let scene = Scene::load(Some(&repo("robots/demo/demo_arm.urdf")), &repo("config/demo_pairs.yaml")).expect("demo scene");
+    let k = scene.kinematics().expect("kinematics");
+
+    let ctx = ros_context();
+    let mut peer = spinning_node(&ctx, "inputs_peer");
+    let latched = QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: 1 });
+    let volatile = QosProfile::publisher_default().durability(Durability::Volatile).history(History::KeepLast { depth: 100 });
+    let rd_topic = peer.create_topic(&topic_name("/robot_description"), message_type("std_msgs/msg/String"), &latched).unwrap();
+    let js_topic = peer.create_topic(&topic_name("/joint_states"), message_type("sensor_msgs/msg/JointState"), &volatile).unwrap();
+    let d_topic = peer
+        .create_topic(&topic_name("/link_distance_monitor/distances"), message_type("link_distance_monitor/msg/PairDistanceArray"), &volatile)
+        .unwrap();
+    let rd_pub = peer.create_publisher::<StringMsg>(&rd_topic, None).unwrap();
+    let js_pub = peer.create_publisher::<JointState>(&js_topic, None).unwrap();
+    let d_sub = peer.create_subscription::<PairDistanceArray>(&d_topic, None).unwrap();
+
+    let mut node = NodeProcess::spawn(&[
+        "node",
+        "--ros-args",
+        "-p",
+        "config_file:=config/demo_pairs.yaml",
+        "-p",
+        "use_joint_states:=true",
+        "-p",
+        "max_pose_age:=0.0",
+    ]);
+    // A broken description first: the node must refuse it, say why, and wait for another.
+    dds_support::wait_for(Duration::from_secs(30), "the node to wait for the URDF", || {
+        node.stderr().contains("waiting for the URDF on /robot_description").then_some(())
+    });
+    wait_subscribers(&peer, &rd_pub, 1, Duration::from_secs(20), "/robot_description");
+    rd_pub.publish(StringMsg { data: "<robot name='broken'><link name='a'/><joint".into() }).unwrap();
+    dds_support::wait_for(Duration::from_secs(30), "the node to refuse the broken URDF", || {
+        node.stderr().contains("the URDF on /robot_description is unusable").then_some(())
+    });
+    assert!(node.stderr().contains("malformed XML"), "the refusal does not say why: {}", node.stderr());
+    // As robot_state_publisher sends it: mesh paths as package:// URIs (the config's
+    // package_paths hold the demo_arm package); a relative path has no file to be relative to.
+    let urdf = std::fs::read_to_string(repo("robots/demo/demo_arm.urdf")).unwrap().replace("filename=\"meshes/", "filename=\"package://demo_arm/meshes/");
+    assert!(urdf.contains("package://demo_arm/meshes/"), "the demo URDF's mesh paths changed");
+    rd_pub.publish(StringMsg { data: urdf }).unwrap();
+    let ready = node.wait_ready(Duration::from_secs(30));
+    assert!(ready.contains("robot \"demo_arm\""), "{ready}");
+    wait_subscribers(&peer, &js_pub, 1, Duration::from_secs(20), "/joint_states");
+    wait_publishers(&peer, &d_sub, 1, Duration::from_secs(20), "/link_distance_monitor/distances");
+
+    for (step, q) in [vec![0.3, -0.4, 0.9, 0.2, 0.01, 0.012], vec![-1.1, 0.7, -0.5, 1.4, 0.0, 0.02]].into_iter().enumerate() {
+        let q: Vec<f64> = q[..k.joint_names().len()].to_vec();
+        let stamp = Time { sec: 100 + step as i32, nanosec: 0 };
+        // Joint states as joint_state_publisher sends them, plus a joint of another robot
+        // (ignored) — in reverse order, since names, not positions, say which joint is which.
+        let mut names: Vec<String> = k.joint_names().to_vec();
+        let mut positions = q.clone();
+        names.reverse();
+        positions.reverse();
+        names.push("other_robot_joint".into());
+        positions.push(3.0);
+        js_pub
+            .publish(JointState { header: Header { stamp, frame_id: String::new() }, name: names, position: positions, ..Default::default() })
+            .unwrap();
+        let want_stamp = stamp.as_nanos();
+        let msg = (0..50)
+            .find_map(|_| {
+                let m = take_within(&d_sub, Duration::from_secs(10), "a distance array after /joint_states").expect("decodes");
+                (m.header.stamp.as_nanos() == want_stamp).then_some(m)
+            })
+            .unwrap_or_else(|| panic!("no distance array stamped {want_stamp} ns"));
+        let poses = k.forward(&q).unwrap();
+        assert_eq!(msg.pairs.len(), scene.pairs().len());
+        for (i, p) in msg.pairs.iter().enumerate() {
+            let sp = &scene.pairs()[i];
+            let (pa, pb) = (scene.body_pose(sp.a, &poses).unwrap(), scene.body_pose(sp.b, &poses).unwrap());
+            let o = exhaustive_distance(scene.hull(sp.a), &pa, scene.hull(sp.b), &pb);
+            assert!(p.status <= PairDistance::STATUS_CONTAINED, "step {step} pair {}/{}: status {}", p.body_a, p.body_b, p.status);
+            assert!((p.distance - o.distance).abs() <= 1e-9, "step {step} pair {}/{}: {} vs oracle {}", p.body_a, p.body_b, p.distance, o.distance);
+            if o.status == ContactStatus::Separated {
+                assert_eq!(p.status, PairDistance::STATUS_SEPARATED, "step {step} pair {}/{}", p.body_a, p.body_b);
+            }
+        }
+    }
+    node.interrupt_and_check_exit(Duration::from_secs(10));
+}
+
+#[test]
+fn urdf_latched_before_the_node_starts() {
+    let Some(_iso) = isolated("urdf_latched_before_the_node_starts") else { return };
+    let ctx = ros_context();
+    let mut peer = spinning_node(&ctx, "latched_peer");
+    let latched = QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: 1 });
+    let rd_topic = peer.create_topic(&topic_name("/robot_description"), message_type("std_msgs/msg/String"), &latched).unwrap();
+    let rd_pub = peer.create_publisher::<StringMsg>(&rd_topic, None).unwrap();
+    // robot_state_publisher has been up for a while: its description waits, latched.
+    let urdf = std::fs::read_to_string(repo("robots/demo/demo_arm.urdf")).unwrap().replace("filename=\"meshes/", "filename=\"package://demo_arm/meshes/");
+    rd_pub.publish(StringMsg { data: urdf }).unwrap();
+    let mut node = NodeProcess::spawn(&["node", "--ros-args", "-p", "config_file:=config/demo_pairs.yaml"]);
+    let ready = node.wait_ready(Duration::from_secs(30));
+    assert!(ready.contains("robot \"demo_arm\""), "{ready}");
+    node.interrupt_and_check_exit(Duration::from_secs(10));
+}
