@@ -59,17 +59,7 @@ fn qos(transient_local: bool, depth: usize) -> QosProfile {
 }
 
 fn demo_topics() -> Topics {
-    Topics {
-        tf: "/tf".into(),
-        tf_static: "/tf_static".into(),
-        joint_states: "/joint_states".into(),
-        robot_description: "/robot_description".into(),
-        clock: "/clock".into(),
-        distances: "/link_distance_monitor/distances".into(),
-        markers: "/link_distance_monitor/markers".into(),
-        diagnostics: "/diagnostics".into(),
-        query_service: "/link_distance_monitor/query_distances".into(),
-    }
+    Topics::defaults("link_distance_monitor")
 }
 
 /// The newest stamp of a TF message (what the node's output header will carry when every

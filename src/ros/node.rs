@@ -57,6 +57,23 @@ pub struct Topics {
     pub query_service: String,
 }
 
+impl Topics {
+    /// The names of a node called `node_name` in the root namespace with no remaps.
+    pub fn defaults(node_name: &str) -> Topics {
+        Topics {
+            tf: "/tf".into(),
+            tf_static: "/tf_static".into(),
+            joint_states: "/joint_states".into(),
+            robot_description: "/robot_description".into(),
+            clock: "/clock".into(),
+            distances: format!("/{node_name}/distances"),
+            markers: format!("/{node_name}/markers"),
+            diagnostics: "/diagnostics".into(),
+            query_service: format!("/{node_name}/query_distances"),
+        }
+    }
+}
+
 /// Everything the node needs to run, resolved from the command line, parameters and environment.
 #[derive(Clone, Debug)]
 pub struct NodeConfig {
