@@ -390,12 +390,15 @@ impl Monitor {
         let mut next_warm = Vec::with_capacity(pairs.len());
         let mut oldest: Option<i64> = None;
         let max_age = self.settings.max_pose_age;
+        // Each body's pose once per evaluation: a link is in many pairs.
+        let mut body_poses: HashMap<BodyId, Result<(Isometry3<f64>, Option<i64>), (String, String)>> = HashMap::new();
         for &i in pairs {
             let p = &self.scene.pairs()[i];
             let (body_a, body_b) = (self.scene.body_name(p.a), self.scene.body_name(p.b));
             let approximation_error = self.scene.approximation_error(p.a) + self.scene.approximation_error(p.b);
             let mut report = PairReport { pair: i, body_a, body_b, outcome: PairOutcome::NotComputed { reason: String::new() }, pose_age: 0.0, approximation_error };
-            let poses = (self.body_pose(p.a, o), self.body_pose(p.b, o));
+            let mut pose_of = |id: BodyId| body_poses.entry(id).or_insert_with(|| self.body_pose(id, o)).clone();
+            let poses = (pose_of(p.a), pose_of(p.b));
             let ((pa, sa), (pb, sb)) = match poses {
                 (Err((frame, reason)), _) | (_, Err((frame, reason))) => {
                     report.outcome = PairOutcome::PoseMissing { frame, reason };

@@ -205,18 +205,18 @@ impl TfBuffer {
     }
 
     /// `frame` → its tree's root, the root's name and the oldest dynamic stamp on the way.
-    fn to_root(&self, frame: &str) -> (Isometry3<f64>, String, Option<i64>) {
+    fn to_root<'a>(&'a self, frame: &'a str) -> (Isometry3<f64>, &'a str, Option<i64>) {
         let mut pose = Isometry3::identity();
         let mut stamp: Option<i64> = None;
-        let mut at = frame.to_string();
+        let mut at = frame;
         // Inserts refuse loops, so a walk ends within `edges.len()` steps.
         for _ in 0..=self.edges.len() {
-            let Some(e) = self.edges.get(&at) else { break };
+            let Some(e) = self.edges.get(at) else { break };
             pose = e.child_in_parent * pose;
             if !e.is_static {
                 stamp = Some(stamp.map_or(e.stamp_ns, |s| s.min(e.stamp_ns)));
             }
-            at = e.parent.clone();
+            at = &e.parent;
         }
         (pose, at, stamp)
     }
@@ -236,8 +236,8 @@ impl TfBuffer {
             return Err(LookupError::NotConnected {
                 frame: frame.into(),
                 fixed: self.fixed_frame.clone(),
-                frame_root,
-                fixed_root,
+                frame_root: frame_root.to_string(),
+                fixed_root: fixed_root.to_string(),
             });
         }
         let stamp_ns = match (s1, s2) {
