@@ -12,7 +12,7 @@ use link_distance_monitor::scene::export::ExportFormat;
 use link_distance_monitor::scene::hull_command::{run_hull_command, HullCommandOptions};
 
 #[derive(Parser)]
-#[command(name = "link_distance", version, about = "Exact distances between convex bodies (QLDPA)")]
+#[command(name = "link_distance", version, about = "Exact distances between robot links and obstacles (QLDPA): the ROS 2 node, its demo, bag replay, hulls and queries")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
