@@ -237,7 +237,7 @@ impl Monitor {
     pub fn evaluate(&mut self, now_ns: i64) -> Snapshot {
         let all: Vec<usize> = (0..self.scene.pairs().len()).collect();
         match self.current_overrides() {
-            Ok(o) => self.evaluate_with(&all, &o, now_ns, true),
+            Ok(o) => self.evaluate_with(&all, &o, now_ns),
             Err(reason) => self.not_computed(&all, now_ns, reason),
         }
     }
@@ -369,22 +369,21 @@ impl Monitor {
         self.frame_pose(&frame, o).map(|(p, s)| (p * origin, s)).map_err(|e| (frame, e))
     }
 
+    /// Evaluates `pairs` from the current warm starts without changing them (queries).
     fn evaluate_ro(&self, pairs: &[usize], o: &Overrides, now_ns: i64) -> Snapshot {
-        let warm = self.warm.clone();
-        self.run(pairs, o, now_ns, &warm).0
+        self.run(pairs, o, now_ns).0
     }
 
-    fn evaluate_with(&mut self, pairs: &[usize], o: &Overrides, now_ns: i64, update_warm: bool) -> Snapshot {
-        let (snap, new_warm) = self.run(pairs, o, now_ns, &self.warm);
-        if update_warm {
-            for (k, &i) in pairs.iter().enumerate() {
-                self.warm[i] = new_warm[k];
-            }
+    /// Evaluates `pairs` and keeps their results as the next warm starts (tracking).
+    fn evaluate_with(&mut self, pairs: &[usize], o: &Overrides, now_ns: i64) -> Snapshot {
+        let (snap, new_warm) = self.run(pairs, o, now_ns);
+        for (k, &i) in pairs.iter().enumerate() {
+            self.warm[i] = new_warm[k];
         }
         snap
     }
 
-    fn run(&self, pairs: &[usize], o: &Overrides, now_ns: i64, warm: &[Option<WarmStart>]) -> (Snapshot, Vec<Option<WarmStart>>) {
+    fn run(&self, pairs: &[usize], o: &Overrides, now_ns: i64) -> (Snapshot, Vec<Option<WarmStart>>) {
         let start = Instant::now();
         let mut reports = Vec::with_capacity(pairs.len());
         let mut next_warm = Vec::with_capacity(pairs.len());
@@ -423,7 +422,7 @@ impl Monitor {
                 next_warm.push(None);
                 continue;
             }
-            let w = if self.settings.warm_start { warm[i] } else { None };
+            let w = if self.settings.warm_start { self.warm[i] } else { None };
             let result = qldpa_distance(self.scene.hull(p.a), &pa, self.scene.hull(p.b), &pb, &self.settings.params, w);
             next_warm.push(Some(WarmStart::from(&result)));
             report.outcome = PairOutcome::Computed { result, warm_started: w.is_some() };

@@ -270,14 +270,8 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
         warnings.push(format!("{bag_name}: {} more rejected transforms not listed", rejected - LISTED_DECODE_ERRORS as u64));
     }
     // Frames that never appeared: name them once, with the pairs they cost.
-    let mut never: Vec<String> = Vec::new();
-    for (i, p) in summary.pairs.iter().enumerate() {
-        if p.min.is_none() {
-            let pair = &scene.pairs()[i];
-            let _ = pair;
-            never.push(format!("{} / {}", p.body_a, p.body_b));
-        }
-    }
+    let never: Vec<String> =
+        summary.pairs.iter().filter(|p| p.min.is_none()).map(|p| format!("{} / {}", p.body_a, p.body_b)).collect();
     if !never.is_empty() {
         let frames: Vec<String> = scene
             .links()

@@ -285,7 +285,6 @@ async fn play_and_watch(
                     }
                 }
                 received.insert(stamp, msg.pairs.iter().map(|p| p.distance).collect());
-                let _ = msg;
             }
             _ = tick.tick() => {
                 let rate = received.len() - last_count;
