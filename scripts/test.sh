@@ -3,6 +3,9 @@
 # Builds with the test profile (optimised, debug assertions on) so property tests run fast.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# A clean build gains nothing from incremental caches; they would cost several GB of disk.
+export CARGO_INCREMENTAL="${CARGO_INCREMENTAL:-0}"
+echo "== disk: $(df -h . | awk 'NR==2 {print $4 " free of " $2}') (a clean build and test run needs about 2 GB) =="
 echo "== system tools of the DDS tests (unshare, ip: each DDS test runs in a private network namespace) =="
 if ! command -v unshare >/dev/null || ! { command -v ip >/dev/null || [ -x /usr/sbin/ip ] || [ -x /sbin/ip ]; }; then
     if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
@@ -22,3 +25,4 @@ echo "== doc tests (README examples included) =="
 cargo test --doc
 echo "== benchmark harness, quick mode (checks it runs; no timing is asserted) =="
 cargo run --profile test --example bench_report -- --quick
+echo "== done; build output: $(du -sh target 2>/dev/null | cut -f1) in target/ =="
