@@ -190,3 +190,57 @@ fn nearly_coplanar_clouds_and_duplicates() {
     let c = check_pair(&thin, &Isometry3::identity(), &thin, &pose([0.2, 0.0, 2e-9 + 1e-9], [0.0, 0.0, 0.0]), 1e-12, "thin-thin");
     assert!((c.qldpa.distance - 1e-9).abs() < 1e-15, "{}", c.qldpa.distance);
 }
+
+/// Replays a contact-family fixture (`tests/fixtures/<name>.json`): for each case, B is brought
+/// into contact along the oracle's normal, 1e-9 past it and 1e-9 short of it, and every QLDPA
+/// variant is checked against the oracle and the certificate. Returns the oracle statuses seen.
+fn replay_contact_fixture(name: &str) -> Vec<ContactStatus> {
+    use link_distance_monitor::geometry::exhaustive_distance;
+    use nalgebra::Translation3;
+    let path = format!("{}/tests/fixtures/{name}.json", env!("CARGO_MANIFEST_DIR"));
+    let fx: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))).expect("fixture JSON");
+    let cases = fx["cases"].as_array().expect("fixture has cases");
+    assert!(!cases.is_empty());
+    let mut seen = Vec::new();
+    for (n, case) in cases.iter().enumerate() {
+        let cloud = |k: &str| -> Vec<[f64; 3]> { serde_json::from_value(case[k].clone()).expect("cloud") };
+        let placed = |k: &str| -> Isometry3<f64> {
+            let t: [f64; 3] = serde_json::from_value(case[k]["translation"].clone()).expect("translation");
+            let r: [f64; 3] = serde_json::from_value(case[k]["scaled_axis"].clone()).expect("scaled_axis");
+            pose(t, r)
+        };
+        let (a, b) = (hull(&cloud("cloud_a")), hull(&cloud("cloud_b")));
+        let (pa, pb) = (placed("pose_a"), placed("pose_b"));
+        let o = exhaustive_distance(&a, &pa, &b, &pb);
+        assert_eq!(o.status, ContactStatus::Separated, "{name} case {n}");
+        for (k, shift) in [o.distance, o.distance + 1e-9, o.distance - 1e-9].into_iter().enumerate() {
+            let moved_b = Translation3::from(-o.normal * shift) * pb;
+            let c = check_pair(&a, &pa, &b, &moved_b, 1e-12, &format!("{name} case {n} shift {k}"));
+            seen.push(c.oracle.status);
+        }
+    }
+    seen
+}
+
+/// A flat triangle moved 1e-9 past contact: overlapping by 3e-13 only, so touching to rounding
+/// (QLDPA said overlapping). See the fixture's `what`.
+#[test]
+fn bug_flat_triangle_past_contact_overlap_vs_touching() {
+    let seen = replay_contact_fixture("bug_flat_triangle_past_contact_overlap_vs_touching");
+    assert_eq!(seen[1], ContactStatus::Touching, "the first case is touching 1e-9 past contact");
+}
+
+/// Two edge pairs equally near to rounding at a 1e-10 gap: the farther pair's normal was returned
+/// unchecked and failed the certificate.
+#[test]
+fn bug_near_tie_edge_pairs_wrong_normal() {
+    let seen = replay_contact_fixture("bug_near_tie_edge_pairs_wrong_normal");
+    assert!(seen.iter().skip(1).step_by(3).all(|s| *s == ContactStatus::Separated), "1e-9 past contact these pairs slide apart: {seen:?}");
+}
+
+/// A near-tie witness pair 1.3e-13 farther than the nearest: the proven normal and b - a disagreed.
+#[test]
+fn bug_near_tie_witness_pair_off_normal() {
+    let seen = replay_contact_fixture("bug_near_tie_witness_pair_off_normal");
+    assert_eq!(seen[1], ContactStatus::Separated);
+}

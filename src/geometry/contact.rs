@@ -14,7 +14,7 @@
 use nalgebra::{Point3, Vector3};
 
 use super::pair::{classify_on_face, faces_of_feature_iter, normalize_or_zero, PairFrame};
-use super::polyhedron::{ConvexPolyhedron, FaceId, Feature};
+use super::polyhedron::{ConvexPolyhedron, FaceId, Feature, VertexId};
 use super::projection::contains_point;
 use super::result::{ContactStatus, QueryStats};
 
@@ -77,27 +77,71 @@ pub fn inside_all(
     inner.vertices().first().copied()
 }
 
-/// A separating plane normal (A frame, from A to B) through the common boundary point `p`, if one exists.
+/// A separating plane normal (A frame, from A to B) at the common boundary point `p`, if one
+/// exists to rounding: an axis `u` whose slab `min_B u·y - max_A u·x` is at least `-4 tol`, the
+/// same test the exhaustive oracle applies to every axis. See [`axis_search`] for where the
+/// candidates come from.
 fn separating_axis_at(frame: &PairFrame<'_>, p: &Point3<f64>, face_a: FaceId, face_b: FaceId, stats: &mut QueryStats) -> Option<Vector3<f64>> {
-    let axes = candidate_axes(frame, p, face_a, &frame.to_b(p), face_b, None);
-    let tol = 4.0 * frame.tol;
-    let mut best: Option<(f64, Vector3<f64>)> = None;
+    let target = -4.0 * frame.tol;
+    let search = AxisSearch { pa: p, face_a, pb_local: &frame.to_b(p), face_b, witness: None, max_tilt: f64::INFINITY, target, give_up_below: -NEAR_CONTACT * frame.tol };
+    let best = axis_search(frame, &search, None, stats)?;
+    (best.slab >= target).then_some(best.axis)
+}
+
+/// Overlap depth (in multiples of the pair tolerance) below which the separating-axis search
+/// follows the support features: beyond it the bodies overlap for sure and the search stops.
+const NEAR_CONTACT: f64 = 1.0e6;
+
+/// Rounds of the support-feature search in [`axis_search`], per radius.
+const MAX_SUPPORT_ROUNDS: usize = 8;
+
+/// The best of a set of candidate axes, with the vertices supporting each body along it.
+struct SlabAxis {
+    axis: Vector3<f64>,
+    /// `min_B u·y - max_A u·x` (A frame).
+    slab: f64,
+    /// Vertex of A maximising `u·x`.
+    support_a: VertexId,
+    /// Vertex of B minimising `u·y`.
+    support_b: VertexId,
+}
+
+fn widest_slab(frame: &PairFrame<'_>, axes: Vec<Vector3<f64>>, stats: &mut QueryStats) -> Option<SlabAxis> {
+    let mut best: Option<SlabAxis> = None;
     for u in axes {
-        let up = u.dot(&p.coords);
-        let sep_a = frame_support_a(frame, &u, stats) - up;
-        if sep_a > tol {
-            continue;
-        }
-        let sep_b = up + frame_support_b(frame, &(-u), stats);
-        if sep_b > tol {
-            continue;
-        }
-        let worst = sep_a.max(sep_b);
-        if best.map_or(true, |(w, _)| worst < w) {
-            best = Some((worst, u));
+        let (va, steps_a) = frame.a.support_vertex(&u);
+        let (vb, steps_b) = frame.b.support_vertex(&(frame.a_to_b.rotation * -u));
+        stats.walk_steps += (steps_a + steps_b) as u32;
+        let slab = u.dot(&frame.to_a(frame.b.vertex(vb)).coords) - u.dot(&frame.a.vertex(va).coords);
+        if best.as_ref().map_or(true, |b| slab > b.slab) {
+            best = Some(SlabAxis { axis: u, slab, support_a: va, support_b: vb });
         }
     }
-    best.map(|(_, u)| u)
+    best
+}
+
+/// Candidate separating normals (A frame) from vertex `va` of A and vertex `vb` of B: the face
+/// normals at each (B's negated) and the cross products of their edges (both signs).
+fn vertex_pair_axes(frame: &PairFrame<'_>, va: VertexId, vb: VertexId) -> Vec<Vector3<f64>> {
+    let (a, b) = (frame.a, frame.b);
+    let rot = frame.b_to_a.rotation;
+    let mut axes: Vec<Vector3<f64>> = a.vertex_faces(va).iter().map(|&f| a.plane(f).normal).collect();
+    axes.extend(b.vertex_faces(vb).iter().map(|&g| -(rot * b.plane(g).normal)));
+    let edges_b: Vec<Vector3<f64>> = feature_edges(b, Feature::Vertex(vb)).iter().map(|e| rot * e).collect();
+    'outer: for ea in feature_edges(a, Feature::Vertex(va)) {
+        for eb in &edges_b {
+            let c = normalize_or_zero(&ea.cross(eb));
+            if c != Vector3::zeros() {
+                axes.push(c);
+                axes.push(-c);
+            }
+            if axes.len() >= MAX_AXES {
+                break 'outer;
+            }
+        }
+    }
+    axes.retain(|u| *u != Vector3::zeros());
+    axes
 }
 
 /// The normal (A frame) that best proves the distance between witness points `pa` (on face
@@ -110,23 +154,100 @@ fn separating_axis_at(frame: &PairFrame<'_>, p: &Point3<f64>, face_a: FaceId, fa
 /// (face normals, edge cross products, the witness direction with an edge component removed);
 /// this picks, among those within `max_tilt` of the witness direction, the one whose slab
 /// `min_B u·y - max_A u·x` is largest. Two support queries per candidate.
-pub fn best_slab_normal(frame: &PairFrame<'_>, pa: &Point3<f64>, face_a: FaceId, pb: &Point3<f64>, face_b: FaceId, initial: &Vector3<f64>, max_tilt: f64, stats: &mut QueryStats) -> Vector3<f64> {
+pub fn best_slab_normal(frame: &PairFrame<'_>, pa: &Point3<f64>, face_a: FaceId, pb: &Point3<f64>, face_b: FaceId, initial: &Vector3<f64>, max_tilt: f64, stats: &mut QueryStats) -> SlabNormal {
     let u0 = normalize_or_zero(&(pb - pa));
-    let mut candidates = candidate_axes(frame, pa, face_a, &frame.to_b(pb), face_b, Some(&u0));
-    candidates.retain(|u| (u - u0).norm() <= max_tilt && (u - initial).norm() > 0.0);
-    if candidates.is_empty() {
-        // Nothing but the initial normal is compatible with the witness direction: no support
-        // queries needed.
-        return *initial;
+    // A slab this wide proves the distance to rounding: no need to look further.
+    let target = (pb - pa).norm() - 8.0 * frame.tol;
+    let search = AxisSearch { pa, face_a, pb_local: &frame.to_b(pb), face_b, witness: Some(&u0), max_tilt, target, give_up_below: f64::NEG_INFINITY };
+    match axis_search(frame, &search, Some(initial), stats) {
+        Some(best) => SlabNormal { axis: best.axis, proves: best.slab >= target, support_a: best.support_a, support_b: best.support_b },
+        None => SlabNormal { axis: *initial, proves: false, support_a: 0, support_b: 0 },
     }
-    let mut best = (slab(frame, initial, stats), *initial);
-    for u in candidates {
-        let l = slab(frame, &u, stats);
-        if l > best.0 {
-            best = (l, u);
+}
+
+/// What [`best_slab_normal`] found.
+#[derive(Clone, Copy, Debug)]
+pub struct SlabNormal {
+    /// Unit normal, A frame.
+    pub axis: Vector3<f64>,
+    /// Its slab proves the distance to rounding.
+    pub proves: bool,
+    /// Vertex of A supporting A along `axis`.
+    pub support_a: VertexId,
+    /// Vertex of B supporting B along `-axis`.
+    pub support_b: VertexId,
+}
+
+/// Where [`axis_search`] looks and what it looks for.
+struct AxisSearch<'p> {
+    /// Witness point on A (A frame) and a face of A containing it.
+    pa: &'p Point3<f64>,
+    face_a: FaceId,
+    /// Witness point on B (B frame) and a face of B containing it.
+    pb_local: &'p Point3<f64>,
+    face_b: FaceId,
+    /// The witness direction (A frame), when the bodies are apart.
+    witness: Option<&'p Vector3<f64>>,
+    /// Candidates farther than this from `witness` are not considered.
+    max_tilt: f64,
+    /// A slab at least this wide ends the search.
+    target: f64,
+    /// A best slab below this after the first look ends the search (the answer is clear).
+    give_up_below: f64,
+}
+
+/// Features are read at these multiples of the classification tolerance, widening while no
+/// candidate reaches the target: two feature pairs equally near to rounding (an edge pair
+/// 1e-14 farther than the true one, both running into one vertex 1e-10 away) put the witness a
+/// little beyond the first radius from the features whose normal proves the answer.
+const WIDENING: [f64; 4] = [1.0, 16.0, 256.0, 4096.0];
+
+/// The candidate axis with the widest slab: first the normals of the witness features (face
+/// normals, edge cross products, the witness direction with an edge component removed), then,
+/// while the slab falls short of the target, the normals at the vertices supporting the bodies
+/// along the best axis so far (at most [`MAX_SUPPORT_ROUNDS`] moves, each strictly widening),
+/// then the same at the next radius of [`WIDENING`]. Each candidate costs two support queries;
+/// every loop is bounded by the fixed radius list and round count.
+fn axis_search(frame: &PairFrame<'_>, search: &AxisSearch<'_>, initial: Option<&Vector3<f64>>, stats: &mut QueryStats) -> Option<SlabAxis> {
+    let compatible = |u: &Vector3<f64>| search.witness.map_or(true, |w| (u - w).norm() <= search.max_tilt);
+    let mut best = initial.and_then(|u| widest_slab(frame, vec![*u], stats));
+    let reached = |b: &Option<SlabAxis>| b.as_ref().is_some_and(|b| b.slab >= search.target);
+    let mut read: Vec<(Feature, Feature)> = Vec::with_capacity(WIDENING.len());
+    for k in WIDENING {
+        if reached(&best) {
+            break;
+        }
+        let r = k * frame.feature_tol;
+        let features = (classify_on_face(frame.a, search.face_a, search.pa, r), classify_on_face(frame.b, search.face_b, search.pb_local, r));
+        if read.contains(&features) {
+            continue;
+        }
+        read.push(features);
+        let axes = candidate_axes(frame, search.face_a, features.0, search.face_b, features.1, search.witness);
+        best = wider(best, widest_slab(frame, axes.into_iter().filter(|u| compatible(u)).collect(), stats));
+        for _ in 0..MAX_SUPPORT_ROUNDS {
+            let Some(b) = best.as_ref() else { break };
+            if b.slab >= search.target || b.slab < search.give_up_below {
+                break;
+            }
+            let axes = vertex_pair_axes(frame, b.support_a, b.support_b).into_iter().filter(|u| compatible(u)).collect();
+            match widest_slab(frame, axes, stats) {
+                Some(next) if next.slab > b.slab => best = Some(next),
+                _ => break,
+            }
+        }
+        if best.as_ref().is_some_and(|b| b.slab < search.give_up_below) {
+            break;
         }
     }
-    best.1
+    best
+}
+
+fn wider(x: Option<SlabAxis>, y: Option<SlabAxis>) -> Option<SlabAxis> {
+    match (x, y) {
+        (Some(x), Some(y)) => Some(if y.slab > x.slab { y } else { x }),
+        (x, y) => x.or(y),
+    }
 }
 
 /// Lower bound on the distance from the slab between the bodies along unit `u` (A frame).
@@ -134,14 +255,11 @@ pub fn slab(frame: &PairFrame<'_>, u: &Vector3<f64>, stats: &mut QueryStats) -> 
     -frame_support_b(frame, &(-u), stats) - frame_support_a(frame, u, stats)
 }
 
-/// Candidate separating normals (A frame) from the features of A at `pa` (on `face_a`, A frame)
-/// and of B at `pb_local` (on `face_b`, B frame): face normals (B's negated), cross products of
-/// edges (both signs), and, when `witness` is given, the witness direction with each edge's
-/// component removed.
-fn candidate_axes(frame: &PairFrame<'_>, pa: &Point3<f64>, face_a: FaceId, pb_local: &Point3<f64>, face_b: FaceId, witness: Option<&Vector3<f64>>) -> Vec<Vector3<f64>> {
+/// Candidate separating normals (A frame) from feature `feat_a` of A (on `face_a`) and feature
+/// `feat_b` of B (on `face_b`): face normals (B's negated), cross products of edges (both signs),
+/// and, when `witness` is given, the witness direction with each edge's component removed.
+fn candidate_axes(frame: &PairFrame<'_>, face_a: FaceId, feat_a: Feature, face_b: FaceId, feat_b: Feature, witness: Option<&Vector3<f64>>) -> Vec<Vector3<f64>> {
     let (a, b) = (frame.a, frame.b);
-    let feat_a = classify_on_face(a, face_a, pa, frame.feature_tol);
-    let feat_b = classify_on_face(b, face_b, pb_local, frame.feature_tol);
     let rot = frame.b_to_a.rotation;
     let mut axes: Vec<Vector3<f64>> = Vec::with_capacity(32);
     for f in faces_of_feature_iter(a, face_a, feat_a) {

@@ -7,7 +7,7 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::polygon::{closest_point_on_polygon, polygon_distance, PolygonDistance};
-use super::polyhedron::{BodyKind, ConvexPolyhedron, FaceId, Feature, Plane, ROUNDING_FACTOR};
+use super::polyhedron::{BodyKind, ConvexPolyhedron, FaceId, Feature, Plane, VertexId, ROUNDING_FACTOR};
 use super::result::{ContactStatus, DistanceResult, Exit, QueryStats};
 
 /// Faces of up to this many vertices are transformed into a stack buffer; larger ones use a heap
@@ -250,19 +250,67 @@ impl PairFrame<'_> {
     /// [`Self::pair_result`] with the witness features already classified (16 × tolerance).
     #[allow(clippy::too_many_arguments)]
     pub fn pair_result_with_features(&self, status: ContactStatus, pa: &Point3<f64>, pb: &Point3<f64>, normal: Option<Vector3<f64>>, (fa, feature_a): (FaceId, Feature), (fb, feature_b): (FaceId, Feature), exit: Exit, stats: QueryStats) -> DistanceResult {
-        let normal = normal.unwrap_or_else(|| {
-            let (refined, from_features) = self.refined_normal(&(pb - pa), feature_a, feature_b);
-            // Near contact the witness direction is only known to (point rounding) / distance;
-            // search the feature normals for the one that proves the distance (see
-            // `best_slab_normal`). Far away, the witness direction is exact enough as it is.
-            let tilt = self.tol / (pb - pa).norm();
-            if !from_features && tilt > 1e-12 {
-                let mut scratch = QueryStats::default();
-                super::contact::best_slab_normal(self, pa, fa, pb, fb, &refined, (1e3 * tilt).min(0.1), &mut scratch)
-            } else {
-                refined
+        let dist = (pb - pa).norm();
+        let normal = match normal {
+            Some(n) => n,
+            None => {
+                let refined = self.refined_normal(&(pb - pa), feature_a, feature_b);
+                // Near contact the witness direction is only known to (point rounding) /
+                // distance; the refined normal is checked by its slab (two support queries)
+                // and, if it falls short, the feature normals are searched for one that proves
+                // the distance (see `best_slab_normal`): two feature pairs equally near to
+                // rounding can hand over the wrong pair's normal. Far away, the witness
+                // direction is exact enough as it is.
+                let tilt = self.tol / dist;
+                if tilt <= 1e-12 {
+                    refined
+                } else {
+                    let mut scratch = QueryStats::default();
+                    let best = super::contact::best_slab_normal(self, pa, fa, pb, fb, &refined, (1e3 * tilt).min(0.1), &mut scratch);
+                    // A proven normal that the witness points do not follow (beyond their
+                    // rounding) means the pair is a near-tie, within a tolerance of the
+                    // distance but not the nearest: the nearest pair lies on the faces at the
+                    // vertices supporting the bodies along the proven normal.
+                    if status == ContactStatus::Separated && best.proves && ((pb - pa) - best.axis * dist).norm() > 16.0 * self.tol {
+                        if let Some((pd, f, g)) = self.nearest_faces_at(best.support_a, best.support_b) {
+                            let d = pd.dist_sq.sqrt();
+                            if !pd.intersecting && d < dist && d > 4.0 * self.tol {
+                                let fa2 = classify_on_face(self.a, f, &pd.point_a, 16.0 * self.tol);
+                                let fb2 = classify_on_face(self.b, g, &self.to_b(&pd.point_b), 16.0 * self.tol);
+                                let n = self.refined_normal(&(pd.point_b - pd.point_a), fa2, fb2);
+                                let again = super::contact::best_slab_normal(self, &pd.point_a, f, &pd.point_b, g, &n, (1e3 * self.tol / d).min(0.1), &mut scratch);
+                                return self.assemble(status, &pd.point_a, &pd.point_b, again.axis, (f, fa2), (g, fb2), exit, stats);
+                            }
+                        }
+                    }
+                    best.axis
+                }
             }
-        });
+        };
+        self.assemble(status, pa, pb, normal, (fa, feature_a), (fb, feature_b), exit, stats)
+    }
+
+    /// The nearest pair among the faces of A at vertex `va` and the faces of B at vertex `vb`
+    /// (A frame), with the faces.
+    fn nearest_faces_at(&self, va: VertexId, vb: VertexId) -> Option<(PolygonDistance, FaceId, FaceId)> {
+        let mut best: Option<(PolygonDistance, FaceId, FaceId)> = None;
+        let mut pts_b: Vec<Point3<f64>> = Vec::new();
+        for &g in self.b.vertex_faces(vb) {
+            pts_b.clear();
+            pts_b.extend(self.b.face_points(g).iter().map(|p| self.b_to_a * p));
+            let plane_b = self.plane_b_in_a(g);
+            for &f in self.a.vertex_faces(va) {
+                let pd = polygon_distance(self.a.face_points(f), self.a.plane(f), &pts_b, &plane_b);
+                if best.as_ref().map_or(true, |(b, _, _)| pd.dist_sq < b.dist_sq) {
+                    best = Some((pd, f, g));
+                }
+            }
+        }
+        best
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn assemble(&self, status: ContactStatus, pa: &Point3<f64>, pb: &Point3<f64>, normal: Vector3<f64>, (fa, feature_a): (FaceId, Feature), (fb, feature_b): (FaceId, Feature), exit: Exit, stats: QueryStats) -> DistanceResult {
         DistanceResult {
             distance: (pb - pa).norm(),
             point_a: self.pose_a * pa,
@@ -287,12 +335,10 @@ impl PairFrame<'_> {
     /// one edge a direction perpendicular to it. The refined normal is used only when it lies
     /// within the rounding uncertainty of `d / |d|` (a few ulps of the coordinates over the
     /// distance): a witness feature misread on a sliver face must not tilt the normal.
-    /// Returns the normal and whether it was pinned down exactly by the features (a face normal
-    /// or an edge cross product).
-    pub fn refined_normal(&self, d: &Vector3<f64>, feature_a: Feature, feature_b: Feature) -> (Vector3<f64>, bool) {
+    pub fn refined_normal(&self, d: &Vector3<f64>, feature_a: Feature, feature_b: Feature) -> Vector3<f64> {
         let u0 = normalize_or_zero(d);
         if u0 == Vector3::zeros() {
-            return (u0, false);
+            return u0;
         }
         let uncertainty = (self.tol / 16.0 / d.norm()).min(0.05);
         let agree = |u: Vector3<f64>| (u - u0).norm() <= uncertainty;
@@ -300,13 +346,13 @@ impl PairFrame<'_> {
         if let Feature::Face(f) = feature_a {
             let n = self.a.plane(f).normal;
             if agree(n) {
-                return (n, true);
+                return n;
             }
         }
         if let Feature::Face(g) = feature_b {
             let n = -(rot * self.b.plane(g).normal);
             if agree(n) {
-                return (n, true);
+                return n;
             }
         }
         let edge_a = match feature_a {
@@ -323,7 +369,7 @@ impl PairFrame<'_> {
                 let c = c.normalize();
                 let c = if c.dot(&u0) < 0.0 { -c } else { c };
                 if agree(c) {
-                    return (c, true);
+                    return c;
                 }
             }
         }
@@ -333,9 +379,9 @@ impl PairFrame<'_> {
         }
         let u = normalize_or_zero(&u);
         if agree(u) {
-            (u, false)
+            u
         } else {
-            (u0, false)
+            u0
         }
     }
 }

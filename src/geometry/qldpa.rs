@@ -101,9 +101,11 @@ impl Qldpa<'_, '_> {
         let v0_a = self.frame.to_a(b.vertex(v0));
         let proj = self.project_a(&v0_a, None);
         if proj.inside {
-            let on_boundary = a.plane(proj.face).height(&v0_a) >= -self.frame.tol;
+            // v0 may lie a hair inside A and the bodies still touch to rounding (the exit face of
+            // the containment walk is not the nearest face, so its height proves nothing): the
+            // separating-axis search decides.
             let fb = b.vertex_faces(v0)[0];
-            return Next::Done(self.common_point(&v0_a, proj.face, fb, on_boundary, Exit::CommonPoint));
+            return Next::Done(self.common_point(&v0_a, proj.face, fb, true, Exit::CommonPoint));
         }
         let r = proj.point - v0_a;
         // A0: a face containing p with r · n <= 0, i.e. facing v0 (the most facing one).
@@ -176,7 +178,7 @@ impl Qldpa<'_, '_> {
         let b_local = self.frame.to_b(&pd.point_b);
         let feat_a = classify_on_face(a, pair.fa, &pd.point_a, 16.0 * tol);
         let feat_b = classify_on_face(b, pair.fb, &b_local, 16.0 * tol);
-        let (u, _) = self.frame.refined_normal(&d, feat_a, feat_b);
+        let u = self.frame.refined_normal(&d, feat_a, feat_b);
         if !a.feature_supports(feat_a, &u, &pd.point_a, tol) {
             return None;
         }
