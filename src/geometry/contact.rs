@@ -123,25 +123,8 @@ fn widest_slab(frame: &PairFrame<'_>, axes: Vec<Vector3<f64>>, stats: &mut Query
 /// Candidate separating normals (A frame) from vertex `va` of A and vertex `vb` of B: the face
 /// normals at each (B's negated) and the cross products of their edges (both signs).
 fn vertex_pair_axes(frame: &PairFrame<'_>, va: VertexId, vb: VertexId) -> Vec<Vector3<f64>> {
-    let (a, b) = (frame.a, frame.b);
-    let rot = frame.b_to_a.rotation;
-    let mut axes: Vec<Vector3<f64>> = a.vertex_faces(va).iter().map(|&f| a.plane(f).normal).collect();
-    axes.extend(b.vertex_faces(vb).iter().map(|&g| -(rot * b.plane(g).normal)));
-    let edges_b: Vec<Vector3<f64>> = feature_edges(b, Feature::Vertex(vb)).iter().map(|e| rot * e).collect();
-    'outer: for ea in feature_edges(a, Feature::Vertex(va)) {
-        for eb in &edges_b {
-            let c = normalize_or_zero(&ea.cross(eb));
-            if c != Vector3::zeros() {
-                axes.push(c);
-                axes.push(-c);
-            }
-            if axes.len() >= MAX_AXES {
-                break 'outer;
-            }
-        }
-    }
-    axes.retain(|u| *u != Vector3::zeros());
-    axes
+    // A vertex feature's faces do not depend on the face it was read on.
+    candidate_axes(frame, 0, Feature::Vertex(va), 0, Feature::Vertex(vb), None)
 }
 
 /// The normal (A frame) that best proves the distance between witness points `pa` (on face
