@@ -244,3 +244,11 @@ fn bug_near_tie_witness_pair_off_normal() {
     let seen = replay_contact_fixture("bug_near_tie_witness_pair_off_normal");
     assert_eq!(seen[1], ContactStatus::Separated);
 }
+
+/// A needle-thin triangle crossing a flat one edge to edge at exact contact: the touching search
+/// gave up after the first radius (QLDPA said overlapping).
+#[test]
+fn bug_edge_crossing_touch_search_gave_up() {
+    let seen = replay_contact_fixture("bug_edge_crossing_touch_search_gave_up");
+    assert_eq!(seen[0], ContactStatus::Touching);
+}

@@ -175,7 +175,8 @@ struct AxisSearch<'p> {
     max_tilt: f64,
     /// A slab at least this wide ends the search.
     target: f64,
-    /// A best slab below this after the first look ends the search (the answer is clear).
+    /// Below this best slab the support-vertex moves are skipped (they are the costly part, and
+    /// a slab this short is not the near-tie they are for); the widening radii are still read.
     give_up_below: f64,
 }
 
@@ -218,9 +219,6 @@ fn axis_search(frame: &PairFrame<'_>, search: &AxisSearch<'_>, initial: Option<&
                 Some(next) if next.slab > b.slab => best = Some(next),
                 _ => break,
             }
-        }
-        if best.as_ref().is_some_and(|b| b.slab < search.give_up_below) {
-            break;
         }
     }
     best
