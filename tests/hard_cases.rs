@@ -252,3 +252,11 @@ fn bug_edge_crossing_touch_search_gave_up() {
     let seen = replay_contact_fixture("bug_edge_crossing_touch_search_gave_up");
     assert_eq!(seen[0], ContactStatus::Touching);
 }
+
+/// A needle-thin solid and a flat quad 1e-9 past contact: a pair 1.6 times farther than the
+/// nearest was returned as the global minimum.
+#[test]
+fn bug_sliver_faces_farther_pair_taken_as_minimum() {
+    let seen = replay_contact_fixture("bug_sliver_faces_farther_pair_taken_as_minimum");
+    assert_eq!(seen[1], ContactStatus::Separated);
+}

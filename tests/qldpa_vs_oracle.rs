@@ -121,6 +121,63 @@ fn random_pairs_brought_into_contact() {
     assert!(s[1] > 0 && s[2] > 0);
 }
 
+/// Clouds of the shapes robot hulls and obstacles take and generic clouds rarely do: flat
+/// (polygons), needle-thin, and snapped to a grid (exactly parallel faces and edges).
+fn degenerate_cloud(max_points: usize) -> impl Strategy<Value = Vec<[f64; 3]>> {
+    (prop::collection::vec(prop::array::uniform3(-1.0f64..1.0), 4..max_points), prop::array::uniform3(0.05f64..2.0), 0usize..4).prop_map(|(pts, s, kind)| {
+        pts.into_iter()
+            .map(|p| match kind {
+                0 => [p[0] * s[0], p[1] * s[1], 0.0],
+                1 => [p[0] * s[0], p[1] * 1e-3, p[2] * 1e-3],
+                2 => [(p[0] * 2.0).round() * 0.5 * s[0], (p[1] * 2.0).round() * 0.5 * s[1], (p[2] * 2.0).round() * 0.5 * s[2]],
+                _ => [p[0] * s[0], p[1] * s[1], p[2] * s[2]],
+            })
+            .collect()
+    })
+}
+
+/// Half of the rotations are quarter turns about z, so that grid bodies meet face to face.
+fn maybe_aligned_rotation() -> impl Strategy<Value = [f64; 3]> {
+    (prop::array::uniform3(-3.2f64..3.2), 0u8..4, prop::bool::ANY).prop_map(|(r, k, aligned)| if aligned { [0.0, 0.0, f64::from(k) * std::f64::consts::FRAC_PI_2] } else { r })
+}
+
+/// The contact family of [`random_pairs_brought_into_contact`] (plus a 1e-6 overlap) on flat,
+/// needle and grid-snapped bodies: where near-ties between feature pairs are the rule.
+#[test]
+fn random_degenerate_pairs_brought_into_contact() {
+    use link_distance_monitor::geometry::exhaustive_distance;
+    use nalgebra::{Isometry3, Translation3};
+    let mut runner = TestRunner::new(Config { cases: cases(1500), failure_persistence: None, ..Config::default() });
+    let seen = std::cell::RefCell::new([0usize; 4]);
+    let strategy = (degenerate_cloud(40), degenerate_cloud(40), prop::array::uniform3(-4.0f64..4.0), maybe_aligned_rotation(), prop::array::uniform3(-4.0f64..4.0), maybe_aligned_rotation());
+    runner
+        .run(&strategy, |(ca, cb, ta, ra, tb, rb)| {
+            let a = convex_hull(&to_points(&ca)).expect("hull");
+            let b = convex_hull(&to_points(&cb)).expect("hull");
+            let (pa, pb) = (pose(ta, ra), pose(tb, rb));
+            let o = exhaustive_distance(&a, &pa, &b, &pb);
+            if o.status != ContactStatus::Separated {
+                return Ok(());
+            }
+            for (k, shift) in [o.distance, o.distance + 1e-9, o.distance - 1e-9, o.distance + 1e-6].into_iter().enumerate() {
+                let moved: Isometry3<f64> = Translation3::from(-o.normal * shift) * pb;
+                let c = check_pair(&a, &pa, &b, &moved, 1e-12, &format!("degenerate contact shift {k}"));
+                let idx = match c.oracle.status {
+                    ContactStatus::Separated => 0,
+                    ContactStatus::Touching => 1,
+                    ContactStatus::Overlapping => 2,
+                    _ => 3,
+                };
+                seen.borrow_mut()[idx] += 1;
+            }
+            Ok(())
+        })
+        .unwrap();
+    let s = *seen.borrow();
+    eprintln!("degenerate contact family: separated {}, touching {}, overlapping {}, other {}", s[0], s[1], s[2], s[3]);
+    assert!(s[0] > 0 && s[1] > 0 && s[2] > 0, "the family must reach all three relations: {s:?}");
+}
+
 /// A small random body inside a larger one (both orders), and just poking out of it.
 #[test]
 fn random_containment() {

@@ -83,9 +83,9 @@ pub fn inside_all(
 /// candidates come from.
 fn separating_axis_at(frame: &PairFrame<'_>, p: &Point3<f64>, face_a: FaceId, face_b: FaceId, stats: &mut QueryStats) -> Option<Vector3<f64>> {
     let target = -4.0 * frame.tol;
-    let search = AxisSearch { pa: p, face_a, pb_local: &frame.to_b(p), face_b, witness: None, max_tilt: f64::INFINITY, target, give_up_below: -NEAR_CONTACT * frame.tol };
+    let search = AxisSearch { pa: p, face_a, pb_local: &frame.to_b(p), face_b, witness: None, max_tilt: f64::INFINITY, target, witness_gap: None, align_tol: 0.0, give_up_below: -NEAR_CONTACT * frame.tol };
     let best = axis_search(frame, &search, None, stats)?;
-    (best.slab >= target).then_some(best.axis)
+    best.reached.then_some(best.axis)
 }
 
 /// Overlap depth (in multiples of the pair tolerance) below which the separating-axis search
@@ -100,22 +100,23 @@ struct SlabAxis {
     axis: Vector3<f64>,
     /// `min_B u·y - max_A u·x` (A frame).
     slab: f64,
+    /// The axis meets the search's target (see [`AxisSearch`]).
+    reached: bool,
     /// Vertex of A maximising `u·x`.
     support_a: VertexId,
     /// Vertex of B minimising `u·y`.
     support_b: VertexId,
 }
 
-fn widest_slab(frame: &PairFrame<'_>, axes: Vec<Vector3<f64>>, stats: &mut QueryStats) -> Option<SlabAxis> {
+fn widest_slab(frame: &PairFrame<'_>, axes: Vec<Vector3<f64>>, reaches: &dyn Fn(&Vector3<f64>, f64) -> bool, stats: &mut QueryStats) -> Option<SlabAxis> {
     let mut best: Option<SlabAxis> = None;
     for u in axes {
         let (va, steps_a) = frame.a.support_vertex(&u);
         let (vb, steps_b) = frame.b.support_vertex(&(frame.a_to_b.rotation * -u));
         stats.walk_steps += (steps_a + steps_b) as u32;
         let slab = u.dot(&frame.to_a(frame.b.vertex(vb)).coords) - u.dot(&frame.a.vertex(va).coords);
-        if best.as_ref().map_or(true, |b| slab > b.slab) {
-            best = Some(SlabAxis { axis: u, slab, support_a: va, support_b: vb });
-        }
+        let candidate = SlabAxis { axis: u, slab, reached: reaches(&u, slab), support_a: va, support_b: vb };
+        best = wider(best, Some(candidate));
     }
     best
 }
@@ -138,12 +139,15 @@ fn vertex_pair_axes(frame: &PairFrame<'_>, va: VertexId, vb: VertexId) -> Vec<Ve
 /// this picks, among those within `max_tilt` of the witness direction, the one whose slab
 /// `min_B u·y - max_A u·x` is largest. Two support queries per candidate.
 pub fn best_slab_normal(frame: &PairFrame<'_>, pa: &Point3<f64>, face_a: FaceId, pb: &Point3<f64>, face_b: FaceId, initial: &Vector3<f64>, max_tilt: f64, stats: &mut QueryStats) -> SlabNormal {
-    let u0 = normalize_or_zero(&(pb - pa));
-    // A slab this wide proves the distance to rounding: no need to look further.
-    let target = (pb - pa).norm() - 8.0 * frame.tol;
-    let search = AxisSearch { pa, face_a, pb_local: &frame.to_b(pb), face_b, witness: Some(&u0), max_tilt, target, give_up_below: f64::NEG_INFINITY };
+    let gap = pb - pa;
+    let u0 = normalize_or_zero(&gap);
+    // A slab this wide proves the distance to rounding, and `b - a` must follow the normal to
+    // the points' rounding: a slab short by `8 tol` still admits normals tilted by
+    // `sqrt(16 tol / d)`, far more than the witness points allow.
+    let target = gap.norm() - 8.0 * frame.tol;
+    let search = AxisSearch { pa, face_a, pb_local: &frame.to_b(pb), face_b, witness: Some(&u0), max_tilt, target, witness_gap: Some(&gap), align_tol: 16.0 * frame.tol, give_up_below: f64::NEG_INFINITY };
     match axis_search(frame, &search, Some(initial), stats) {
-        Some(best) => SlabNormal { axis: best.axis, proves: best.slab >= target, support_a: best.support_a, support_b: best.support_b },
+        Some(best) => SlabNormal { axis: best.axis, proves: best.reached, support_a: best.support_a, support_b: best.support_b },
         None => SlabNormal { axis: *initial, proves: false, support_a: 0, support_b: 0 },
     }
 }
@@ -153,7 +157,7 @@ pub fn best_slab_normal(frame: &PairFrame<'_>, pa: &Point3<f64>, face_a: FaceId,
 pub struct SlabNormal {
     /// Unit normal, A frame.
     pub axis: Vector3<f64>,
-    /// Its slab proves the distance to rounding.
+    /// Its slab proves the distance to rounding and `b - a` follows it.
     pub proves: bool,
     /// Vertex of A supporting A along `axis`.
     pub support_a: VertexId,
@@ -173,8 +177,11 @@ struct AxisSearch<'p> {
     witness: Option<&'p Vector3<f64>>,
     /// Candidates farther than this from `witness` are not considered.
     max_tilt: f64,
-    /// A slab at least this wide ends the search.
+    /// A slab at least this wide ends the search, for an axis that `b - a` (A frame) follows
+    /// to `align_tol` when `witness_gap` is given.
     target: f64,
+    witness_gap: Option<&'p Vector3<f64>>,
+    align_tol: f64,
     /// Below this best slab the support-vertex moves are skipped (they are the costly part, and
     /// a slab this short is not the near-tie they are for); the widening radii are still read.
     give_up_below: f64,
@@ -194,8 +201,9 @@ const WIDENING: [f64; 4] = [1.0, 16.0, 256.0, 4096.0];
 /// every loop is bounded by the fixed radius list and round count.
 fn axis_search(frame: &PairFrame<'_>, search: &AxisSearch<'_>, initial: Option<&Vector3<f64>>, stats: &mut QueryStats) -> Option<SlabAxis> {
     let compatible = |u: &Vector3<f64>| search.witness.map_or(true, |w| (u - w).norm() <= search.max_tilt);
-    let mut best = initial.and_then(|u| widest_slab(frame, vec![*u], stats));
-    let reached = |b: &Option<SlabAxis>| b.as_ref().is_some_and(|b| b.slab >= search.target);
+    let reaches = |u: &Vector3<f64>, slab: f64| slab >= search.target && search.witness_gap.map_or(true, |g| (g - u * g.norm()).norm() <= search.align_tol);
+    let mut best = initial.and_then(|u| widest_slab(frame, vec![*u], &reaches, stats));
+    let reached = |b: &Option<SlabAxis>| b.as_ref().is_some_and(|b| b.reached);
     let mut read: Vec<(Feature, Feature)> = Vec::with_capacity(WIDENING.len());
     for k in WIDENING {
         if reached(&best) {
@@ -208,15 +216,15 @@ fn axis_search(frame: &PairFrame<'_>, search: &AxisSearch<'_>, initial: Option<&
         }
         read.push(features);
         let axes = candidate_axes(frame, search.face_a, features.0, search.face_b, features.1, search.witness);
-        best = wider(best, widest_slab(frame, axes.into_iter().filter(|u| compatible(u)).collect(), stats));
+        best = wider(best, widest_slab(frame, axes.into_iter().filter(|u| compatible(u)).collect(), &reaches, stats));
         for _ in 0..MAX_SUPPORT_ROUNDS {
             let Some(b) = best.as_ref() else { break };
-            if b.slab >= search.target || b.slab < search.give_up_below {
+            if b.reached || b.slab < search.give_up_below {
                 break;
             }
             let axes = vertex_pair_axes(frame, b.support_a, b.support_b).into_iter().filter(|u| compatible(u)).collect();
-            match widest_slab(frame, axes, stats) {
-                Some(next) if next.slab > b.slab => best = Some(next),
+            match widest_slab(frame, axes, &reaches, stats) {
+                Some(next) if (next.reached, next.slab) > (b.reached, b.slab) => best = Some(next),
                 _ => break,
             }
         }
@@ -224,9 +232,11 @@ fn axis_search(frame: &PairFrame<'_>, search: &AxisSearch<'_>, initial: Option<&
     best
 }
 
+/// The better of two axes: one that reaches the search's target over one that does not, then
+/// the wider slab.
 fn wider(x: Option<SlabAxis>, y: Option<SlabAxis>) -> Option<SlabAxis> {
     match (x, y) {
-        (Some(x), Some(y)) => Some(if y.slab > x.slab { y } else { x }),
+        (Some(x), Some(y)) => Some(if (y.reached, y.slab) > (x.reached, x.slab) { y } else { x }),
         (x, y) => x.or(y),
     }
 }

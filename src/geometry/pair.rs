@@ -14,6 +14,10 @@ use super::result::{ContactStatus, DistanceResult, Exit, QueryStats};
 /// buffer kept in the frame (allocated at most once per frame).
 const SMALL_FACE: usize = 32;
 
+/// Moves to a nearer pair when a near-contact normal cannot be proven (see
+/// [`PairFrame::pair_result_with_features`]).
+const MAX_POLISH: usize = 4;
+
 /// Ratio between the tolerance used to classify where a witness point lies (vertex, edge, face
 /// interior) and the rounding tolerance. Classifying generously only costs a few extra polygon
 /// distances (a face is scanned that need not be), while classifying too tightly could skip a
@@ -250,44 +254,44 @@ impl PairFrame<'_> {
     /// [`Self::pair_result`] with the witness features already classified (16 × tolerance).
     #[allow(clippy::too_many_arguments)]
     pub fn pair_result_with_features(&self, status: ContactStatus, pa: &Point3<f64>, pb: &Point3<f64>, normal: Option<Vector3<f64>>, (fa, feature_a): (FaceId, Feature), (fb, feature_b): (FaceId, Feature), exit: Exit, stats: QueryStats) -> DistanceResult {
-        let dist = (pb - pa).norm();
-        let normal = match normal {
-            Some(n) => n,
-            None => {
-                let refined = self.refined_normal(&(pb - pa), feature_a, feature_b);
-                // Near contact the witness direction is only known to (point rounding) /
-                // distance; the refined normal is checked by its slab (two support queries)
-                // and, if it falls short, the feature normals are searched for one that proves
-                // the distance (see `best_slab_normal`): two feature pairs equally near to
-                // rounding can hand over the wrong pair's normal. Far away, the witness
-                // direction is exact enough as it is.
-                let tilt = self.tol / dist;
-                if tilt <= 1e-12 {
-                    refined
-                } else {
-                    let mut scratch = QueryStats::default();
-                    let best = super::contact::best_slab_normal(self, pa, fa, pb, fb, &refined, (1e3 * tilt).min(0.1), &mut scratch);
-                    // A proven normal that the witness points do not follow (beyond their
-                    // rounding) means the pair is a near-tie, within a tolerance of the
-                    // distance but not the nearest: the nearest pair lies on the faces at the
-                    // vertices supporting the bodies along the proven normal.
-                    if status == ContactStatus::Separated && best.proves && ((pb - pa) - best.axis * dist).norm() > 16.0 * self.tol {
-                        if let Some((pd, f, g)) = self.nearest_faces_at(best.support_a, best.support_b) {
-                            let d = pd.dist_sq.sqrt();
-                            if !pd.intersecting && d < dist && d > 4.0 * self.tol {
-                                let fa2 = classify_on_face(self.a, f, &pd.point_a, 16.0 * self.tol);
-                                let fb2 = classify_on_face(self.b, g, &self.to_b(&pd.point_b), 16.0 * self.tol);
-                                let n = self.refined_normal(&(pd.point_b - pd.point_a), fa2, fb2);
-                                let again = super::contact::best_slab_normal(self, &pd.point_a, f, &pd.point_b, g, &n, (1e3 * self.tol / d).min(0.1), &mut scratch);
-                                return self.assemble(status, &pd.point_a, &pd.point_b, again.axis, (f, fa2), (g, fb2), exit, stats);
-                            }
-                        }
-                    }
-                    best.axis
-                }
+        if let Some(n) = normal {
+            return self.assemble(status, pa, pb, n, (fa, feature_a), (fb, feature_b), exit, stats);
+        }
+        let (mut pa, mut pb, mut fa, mut fb, mut feature_a, mut feature_b) = (*pa, *pb, fa, fb, feature_a, feature_b);
+        let mut normal = self.refined_normal(&(pb - pa), feature_a, feature_b);
+        // Near contact the witness direction is only known to (point rounding) / distance; the
+        // refined normal is checked by its slab (two support queries) and, if it falls short,
+        // the feature normals are searched for one that proves the distance and that `b - a`
+        // follows (see `best_slab_normal`). Far away, the witness direction is exact enough.
+        //
+        // When none does, the pair is a near-tie that only looked optimal to rounding (two
+        // feature pairs equally near, or faces reciprocally visible within the tolerance while a
+        // sliver face tilts away): the nearest pair then lies on the faces at the vertices
+        // supporting the bodies along the best normal found, and the search starts again there.
+        // Each move strictly shortens the distance; at most `MAX_POLISH` moves.
+        for _ in 0..=MAX_POLISH {
+            let dist = (pb - pa).norm();
+            let tilt = self.tol / dist;
+            if tilt <= 1e-12 {
+                break;
             }
-        };
-        self.assemble(status, pa, pb, normal, (fa, feature_a), (fb, feature_b), exit, stats)
+            let mut scratch = QueryStats::default();
+            let best = super::contact::best_slab_normal(self, &pa, fa, &pb, fb, &normal, (1e3 * tilt).min(0.1), &mut scratch);
+            normal = best.axis;
+            if best.proves || status != ContactStatus::Separated {
+                break;
+            }
+            let Some((pd, f, g)) = self.nearest_faces_at(best.support_a, best.support_b) else { break };
+            let d = pd.dist_sq.sqrt();
+            if pd.intersecting || d >= dist || d <= 4.0 * self.tol {
+                break;
+            }
+            (pa, pb, fa, fb) = (pd.point_a, pd.point_b, f, g);
+            feature_a = classify_on_face(self.a, f, &pa, 16.0 * self.tol);
+            feature_b = classify_on_face(self.b, g, &self.to_b(&pb), 16.0 * self.tol);
+            normal = self.refined_normal(&(pb - pa), feature_a, feature_b);
+        }
+        self.assemble(status, &pa, &pb, normal, (fa, feature_a), (fb, feature_b), exit, stats)
     }
 
     /// The nearest pair among the faces of A at vertex `va` and the faces of B at vertex `vb`
