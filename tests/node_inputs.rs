@@ -121,3 +121,45 @@ fn urdf_latched_before_the_node_starts() {
     assert!(ready.contains("robot \"demo_arm\""), "{ready}");
     node.interrupt_and_check_exit(Duration::from_secs(10));
 }
+
+/// Two descriptions latched before the node starts, the first malformed, the second good: the
+/// node refuses the first with its reason and runs on the second.
+#[test]
+fn two_urdfs_latched_before_the_node_starts() {
+    let Some(_iso) = isolated("two_urdfs_latched_before_the_node_starts") else { return };
+    let ctx = ros_context();
+    let mut peer = spinning_node(&ctx, "latched_peer");
+    let latched = QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: 2 });
+    let rd_topic = peer.create_topic(&topic_name("/robot_description"), message_type("std_msgs/msg/String"), &latched).unwrap();
+    let rd_pub = peer.create_publisher::<StringMsg>(&rd_topic, None).unwrap();
+    rd_pub.publish(StringMsg { data: "<robot name='broken'><link name='a'/><joint".into() }).unwrap();
+    // Mesh paths relative to the URDF file would resolve against the config folder once the
+    // URDF comes as a string: give them as package:// URIs, as robot_state_publisher users do.
+    let urdf = std::fs::read_to_string(repo("robots/demo/demo_arm.urdf")).unwrap().replace("filename=\"meshes/", "filename=\"package://demo_arm/meshes/");
+    rd_pub.publish(StringMsg { data: urdf }).unwrap();
+    let mut node = NodeProcess::spawn(&["node", "--ros-args", "-p", "config_file:=config/demo_pairs.yaml"]);
+    let ready = node.wait_ready(Duration::from_secs(30));
+    assert!(ready.contains("robot \"demo_arm\""), "{ready}");
+    assert!(node.stderr().contains("is unusable"), "the malformed description was not reported:\n{}", node.stderr());
+    node.interrupt_and_check_exit(Duration::from_secs(10));
+}
+
+/// Only a malformed description latched: the node reports it, keeps reminding that it waits,
+/// and still stops cleanly on SIGINT.
+#[test]
+fn only_a_malformed_urdf_latched_keeps_reminding() {
+    let Some(_iso) = isolated("only_a_malformed_urdf_latched_keeps_reminding") else { return };
+    let ctx = ros_context();
+    let mut peer = spinning_node(&ctx, "latched_peer");
+    let latched = QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: 1 });
+    let rd_topic = peer.create_topic(&topic_name("/robot_description"), message_type("std_msgs/msg/String"), &latched).unwrap();
+    let rd_pub = peer.create_publisher::<StringMsg>(&rd_topic, None).unwrap();
+    rd_pub.publish(StringMsg { data: "<robot name='broken'><link name='a'/><joint".into() }).unwrap();
+    let mut node = NodeProcess::spawn(&["node", "--ros-args", "-p", "config_file:=config/demo_pairs.yaml"]);
+    dds_support::wait_for(Duration::from_secs(12), "a reminder after the refusal", || {
+        let e = node.stderr();
+        let i = e.find("is unusable")?;
+        e[i..].contains("still waiting for the URDF").then_some(())
+    });
+    node.interrupt_and_check_exit(Duration::from_secs(10));
+}

@@ -511,7 +511,8 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                     _ = reminder.tick().fuse() => log.log(Some(&node), LogLevel::Warn, &format!("still waiting for the URDF on {}", t.robot_description)),
                     _ = shutdown => {
                         node.stop_spinner();
-                        let _ = spin_task.await;
+                        let _ = tokio::time::timeout(Duration::from_secs(2), spin_task).await;
+                        println!("link_distance_monitor stopped: no URDF had arrived on {}", t.robot_description);
                         return Ok(summary);
                     }
                 }
