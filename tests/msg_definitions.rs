@@ -219,3 +219,26 @@ fn standard_messages_match_the_jazzy_definitions_of_rosbags() {
     assert_eq!(msgs::TFMessage::dds_type_name(), "tf2_msgs::msg::dds_::TFMessage_");
     assert_eq!(msgs::PairDistanceArray::dds_type_name(), "link_distance_monitor::msg::dds_::PairDistanceArray_");
 }
+
+/// RIHS01 type hashes of every type we know (this package's included, registered from the
+/// `.msg` files) against `rosbags`' own implementation of REP 2011 hashing.
+#[test]
+fn type_hashes_match_rosbags() {
+    let script = r#"
+import json, sys, pathlib
+from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+ts = get_typestore(Stores.ROS2_JAZZY)
+root = pathlib.Path(sys.argv[1])
+for name in ["PairDistance", "PairDistanceArray"]:
+    ts.register(get_types_from_msg((root / "msg" / f"{name}.msg").read_text(), f"link_distance_monitor/msg/{name}"))
+print(json.dumps({t: ts.hash_rihs01(t) for t in sys.argv[2:]}))
+"#;
+    let types: Vec<&str> = definitions::DEFINITIONS.iter().map(|(t, _)| *t).collect();
+    let o = Command::new(python()).arg("-c").arg(script).arg(env!("CARGO_MANIFEST_DIR")).args(&types).output().expect("run python");
+    assert!(o.status.success(), "rosbags hashing failed: {}", String::from_utf8_lossy(&o.stderr));
+    let theirs: BTreeMap<String, String> = serde_json::from_slice(&o.stdout).expect("json");
+    for t in types {
+        let ours = msgs::type_hash::rihs01(t).unwrap_or_else(|| panic!("no hash for {t}"));
+        assert_eq!(Some(&ours), theirs.get(t), "{t}: RIHS01 differs from rosbags'");
+    }
+}

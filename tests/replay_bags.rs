@@ -495,8 +495,10 @@ with Reader(sys.argv[1]) as r:
     for c in r.connections:
         ts.register(get_types_from_msg(c.msgdef.data, c.msgtype))
         out["topics"][c.topic] = {"type": c.msgtype, "count": c.msgcount, "format": c.msgdef.format.name,
-                                  "serialization_format": c.ext.serialization_format}
+                                  "serialization_format": c.ext.serialization_format, "digest": c.digest}
     out["message_count"] = r.message_count
+    for c in r.connections:
+        out["topics"][c.topic]["rihs01"] = ts.hash_rihs01(c.msgtype)
     pd = ts.types["link_distance_monitor/msg/PairDistance"]
     out["constants"] = {f.name: getattr(pd, f.name) for f in dataclasses.fields(pd) if f.name.isupper()}
     for c, t, raw in r.messages():
@@ -627,6 +629,11 @@ fn check_output_bag(name: &str, robot: Robot, joint_states: bool, markers: bool)
     assert_eq!(topic["count"], updates.len(), "{ctx}: rosbags count");
     assert_eq!(topic["format"], "MSG", "{ctx}");
     assert_eq!(topic["serialization_format"], "cdr", "{ctx}");
+    // metadata.yaml's type hash, as rosbags computes it from the schema text in the file.
+    for (name, t) in theirs["topics"].as_object().expect("topics") {
+        assert!(t["rihs01"].as_str().is_some_and(|h| h.starts_with("RIHS01_")), "{ctx}: {name}: {t}");
+        assert_eq!(t["digest"], t["rihs01"], "{ctx}: {name}: type_description_hash in metadata.yaml");
+    }
     // The status constants as rosbags parsed them from the schema text.
     assert_eq!(
         theirs["constants"],

@@ -9,9 +9,9 @@
 //! (YAML text), zstd-compressed chunks, and the summary section with statistics and indexes.
 //! A `rosbag2` metadata record holds the same information as metadata.yaml, as rosbag2 writes.
 //!
-//! `type_description_hash` (RIHS01) is written empty: computing it needs the type description
-//! of every nested type, which the definition text alone does not carry in the canonical form.
-//! rosbag2 and `rosbags` accept a bag without it.
+//! Each topic's `type_description_hash` is the type's RIHS01 hash (see
+//! [`crate::msgs::type_hash`]), as Jazzy's rosbag2 writes it; a type the crate has no definition
+//! of gets an empty hash, which rosbag2 and `rosbags` accept (Humble bags have none).
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -21,6 +21,7 @@ use std::path::{Path, PathBuf};
 use serde_norway::Value;
 
 use super::error::BagError;
+use crate::msgs::type_hash::rihs01;
 use super::metadata::{
     parse_qos, BagInformation, FileInfo, MetadataFile, Nanoseconds, NanosecondsSinceEpoch, TopicMeta, TopicWithCount,
 };
@@ -229,7 +230,7 @@ impl McapBagWriter {
                             .as_deref()
                             .and_then(parse_qos)
                             .unwrap_or(Value::Sequence(Vec::new())),
-                        type_description_hash: Some(String::new()),
+                        type_description_hash: Some(rihs01(&t.type_name).unwrap_or_default()),
                     },
                     message_count: t.count,
                 })

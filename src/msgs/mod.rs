@@ -6,6 +6,7 @@
 pub mod definitions;
 pub mod interfaces;
 pub mod standard;
+pub mod type_hash;
 
 pub use interfaces::{PairDistance, PairDistanceArray, QueryDistancesRequest, QueryDistancesResponse};
 pub use standard::*;
