@@ -75,44 +75,49 @@ fn random_tiny_point_sets_match_the_oracle() {
     run("tiny", 6000, 6, 2.0);
 }
 
+/// Moves B along the oracle's normal by the oracle's distance plus each of `past` (positive:
+/// past contact, negative: short of it), checks every position against the oracle and the
+/// certificate, and counts the oracle's statuses (separated, touching, overlapping, other).
+fn bring_into_contact(ca: &[[f64; 3]], cb: &[[f64; 3]], pa: &nalgebra::Isometry3<f64>, pb: &nalgebra::Isometry3<f64>, past: &[f64], label: &str, seen: &std::cell::RefCell<[usize; 4]>) {
+    use link_distance_monitor::geometry::exhaustive_distance;
+    use nalgebra::{Isometry3, Translation3};
+    let a = convex_hull(&to_points(ca)).expect("hull");
+    let b = convex_hull(&to_points(cb)).expect("hull");
+    let o = exhaustive_distance(&a, pa, &b, pb);
+    if o.status != ContactStatus::Separated {
+        return;
+    }
+    for (k, &delta) in past.iter().enumerate() {
+        let moved: Isometry3<f64> = Translation3::from(-o.normal * (o.distance + delta)) * pb;
+        let c = check_pair(&a, pa, &b, &moved, 1e-12, &format!("{label} shift {k} ({delta:e} past contact)"));
+        if delta < 0.0 {
+            assert!((c.qldpa.distance + delta).abs() < 1e-13, "{label}: gap of {:e} measured as {:e}", -delta, c.qldpa.distance);
+            assert_eq!(c.qldpa.status, ContactStatus::Separated, "{label}");
+        } else {
+            // Moved past contact: the old witness points are now `delta` apart the other way, so
+            // the distance is at most that (often an overlap, not always: sharp features can
+            // slide past each other).
+            assert!(c.qldpa.distance <= delta + 1e-13, "{label}: moved {delta:e} past contact, distance {:e}", c.qldpa.distance);
+        }
+        let idx = match c.oracle.status {
+            ContactStatus::Separated => 0,
+            ContactStatus::Touching => 1,
+            ContactStatus::Overlapping => 2,
+            _ => 3,
+        };
+        seen.borrow_mut()[idx] += 1;
+    }
+}
+
 /// Random pairs moved along the oracle's normal until they touch, overlap by 1e-9, or leave a
 /// gap of 1e-9: the configurations where tolerance-based methods return silent zeros.
 #[test]
 fn random_pairs_brought_into_contact() {
-    use link_distance_monitor::geometry::exhaustive_distance;
-    use nalgebra::{Isometry3, Translation3};
     let mut runner = TestRunner::new(Config { cases: cases(1500), failure_persistence: None, ..Config::default() });
-    let seen = std::cell::RefCell::new([0usize; 5]);
+    let seen = std::cell::RefCell::new([0usize; 4]);
     runner
         .run(&(cloud(20), cloud(20), placement(4.0), placement(4.0)), |(ca, cb, (ta, ra), (tb, rb))| {
-            let a = convex_hull(&to_points(&ca)).expect("hull");
-            let b = convex_hull(&to_points(&cb)).expect("hull");
-            let (pa, pb) = (pose(ta, ra), pose(tb, rb));
-            let o = exhaustive_distance(&a, &pa, &b, &pb);
-            if o.status != ContactStatus::Separated {
-                return Ok(());
-            }
-            for (k, shift) in [o.distance, o.distance + 1e-9, o.distance - 1e-9].into_iter().enumerate() {
-                let moved: Isometry3<f64> = Translation3::from(-o.normal * shift) * pb;
-                let c = check_pair(&a, &pa, &b, &moved, 1e-12, &format!("contact shift {k}"));
-                if k == 2 {
-                    assert!((c.qldpa.distance - 1e-9).abs() < 1e-13, "gap of 1e-9 measured as {:e}", c.qldpa.distance);
-                    assert_eq!(c.qldpa.status, ContactStatus::Separated);
-                }
-                if k == 1 {
-                    // Moving 1e-9 past contact: the old witness points are now 1e-9 apart the
-                    // other way, so the distance is at most that (often an overlap, not always:
-                    // sharp features can slide past each other).
-                    assert!(c.qldpa.distance <= 1e-9 + 1e-13, "moved past contact, distance {:e}", c.qldpa.distance);
-                }
-                let idx = match c.oracle.status {
-                    ContactStatus::Separated => 0,
-                    ContactStatus::Touching => 1,
-                    ContactStatus::Overlapping => 2,
-                    _ => 3,
-                };
-                seen.borrow_mut()[idx] += 1;
-            }
+            bring_into_contact(&ca, &cb, &pose(ta, ra), &pose(tb, rb), &[0.0, 1e-9, -1e-9], "contact", &seen);
             Ok(())
         })
         .unwrap();
@@ -145,31 +150,12 @@ fn maybe_aligned_rotation() -> impl Strategy<Value = [f64; 3]> {
 /// needle and grid-snapped bodies: where near-ties between feature pairs are the rule.
 #[test]
 fn random_degenerate_pairs_brought_into_contact() {
-    use link_distance_monitor::geometry::exhaustive_distance;
-    use nalgebra::{Isometry3, Translation3};
     let mut runner = TestRunner::new(Config { cases: cases(1500), failure_persistence: None, ..Config::default() });
     let seen = std::cell::RefCell::new([0usize; 4]);
     let strategy = (degenerate_cloud(40), degenerate_cloud(40), prop::array::uniform3(-4.0f64..4.0), maybe_aligned_rotation(), prop::array::uniform3(-4.0f64..4.0), maybe_aligned_rotation());
     runner
         .run(&strategy, |(ca, cb, ta, ra, tb, rb)| {
-            let a = convex_hull(&to_points(&ca)).expect("hull");
-            let b = convex_hull(&to_points(&cb)).expect("hull");
-            let (pa, pb) = (pose(ta, ra), pose(tb, rb));
-            let o = exhaustive_distance(&a, &pa, &b, &pb);
-            if o.status != ContactStatus::Separated {
-                return Ok(());
-            }
-            for (k, shift) in [o.distance, o.distance + 1e-9, o.distance - 1e-9, o.distance + 1e-6].into_iter().enumerate() {
-                let moved: Isometry3<f64> = Translation3::from(-o.normal * shift) * pb;
-                let c = check_pair(&a, &pa, &b, &moved, 1e-12, &format!("degenerate contact shift {k}"));
-                let idx = match c.oracle.status {
-                    ContactStatus::Separated => 0,
-                    ContactStatus::Touching => 1,
-                    ContactStatus::Overlapping => 2,
-                    _ => 3,
-                };
-                seen.borrow_mut()[idx] += 1;
-            }
+            bring_into_contact(&ca, &cb, &pose(ta, ra), &pose(tb, rb), &[0.0, 1e-9, -1e-9, 1e-6], "degenerate contact", &seen);
             Ok(())
         })
         .unwrap();
