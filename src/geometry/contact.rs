@@ -3,12 +3,14 @@
 //! Formula (3) of the paper (distance = least face-pair distance) fails for containment, and a
 //! face pair at distance 0 does not tell touching from overlapping. Both are decided here exactly:
 //!
-//! - **Touching** means a plane through the common point `p` separates the bodies. The separating
-//!   normals at `p` form the cone `N_A(p) ∩ -N_B(p)` (normal cones of the features containing `p`).
-//!   When that cone is not empty, one of its extreme rays separates, and every extreme ray is either
-//!   a face normal at `p` (of A, or of B negated) or the cross product of an edge of A at `p` with an
-//!   edge of B at `p` (a facet of each cone). So the candidates are few, and each is checked with two
-//!   support queries (hill climbing).
+//! - **Touching** means a plane separates the bodies to rounding: some axis `u` has a slab
+//!   `min_B u·y - max_A u·x >= -4 tol` (the exhaustive oracle's test over every axis). Through a
+//!   common point `p` the separating normals form the cone `N_A(p) ∩ -N_B(p)` (normal cones of the
+//!   features containing `p`); when it is not empty one of its extreme rays separates, and every
+//!   extreme ray is a face normal at `p` (of A, or of B negated) or the cross product of an edge
+//!   of A at `p` with an edge of B at `p`. So the candidates are few, each checked with two support
+//!   queries (hill climbing). Within the rounding band the separating features can lie a little
+//!   away from `p`; `axis_search` follows them (support vertices, widening radii), bounded.
 //! - **Containment** is checked vertex by vertex (each test warm-started from the previous one).
 
 use nalgebra::{Point3, Vector3};
@@ -88,8 +90,10 @@ fn separating_axis_at(frame: &PairFrame<'_>, p: &Point3<f64>, face_a: FaceId, fa
     best.reached.then_some(best.axis)
 }
 
-/// Overlap depth (in multiples of the pair tolerance) below which the separating-axis search
-/// follows the support features: beyond it the bodies overlap for sure and the search stops.
+/// Slab shortfall (in multiples of the pair tolerance) beyond which the touching search skips
+/// the support-vertex moves, its costly part (60 µs instead of 4–7 µs on overlapping random
+/// hulls). A short slab along the first candidates is no proof of overlap, so the widening radii
+/// are still read.
 const NEAR_CONTACT: f64 = 1.0e6;
 
 /// Rounds of the support-feature search in [`axis_search`], per radius.
