@@ -105,17 +105,41 @@ fn urdf_from_robot_description_and_poses_from_joint_states() {
     node.interrupt_and_check_exit(Duration::from_secs(10));
 }
 
+/// A URDF that does not parse (XML cut short).
+const MALFORMED_URDF: &str = "<robot name='broken'><link name='a'/><joint";
+
+/// The demo URDF as it would come on `/robot_description`. Mesh paths relative to the URDF file
+/// would resolve against the config folder once the URDF is a string: they are given as
+/// package:// URIs, as robot_state_publisher users do.
+fn demo_urdf_as_published() -> String {
+    std::fs::read_to_string(repo("robots/demo/demo_arm.urdf")).unwrap().replace("filename=\"meshes/", "filename=\"package://demo_arm/meshes/")
+}
+
+/// A peer that published `descriptions` on `/robot_description` (transient local, history as
+/// long as the list), as a robot_state_publisher that has been up for a while has. They stay
+/// latched while the value lives.
+struct LatchedDescriptions {
+    _publisher: ros2_client::Publisher<StringMsg>,
+    _peer: ros2_client::Node,
+    _ctx: ros2_client::Context,
+}
+
+fn latch_descriptions(descriptions: &[&str]) -> LatchedDescriptions {
+    let ctx = ros_context();
+    let mut peer = spinning_node(&ctx, "latched_peer");
+    let latched = QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: descriptions.len() });
+    let rd_topic = peer.create_topic(&topic_name("/robot_description"), message_type("std_msgs/msg/String"), &latched).unwrap();
+    let publisher = peer.create_publisher::<StringMsg>(&rd_topic, None).unwrap();
+    for d in descriptions {
+        publisher.publish(StringMsg { data: d.to_string() }).unwrap();
+    }
+    LatchedDescriptions { _publisher: publisher, _peer: peer, _ctx: ctx }
+}
+
 #[test]
 fn urdf_latched_before_the_node_starts() {
     let Some(_iso) = isolated("urdf_latched_before_the_node_starts") else { return };
-    let ctx = ros_context();
-    let mut peer = spinning_node(&ctx, "latched_peer");
-    let latched = QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: 1 });
-    let rd_topic = peer.create_topic(&topic_name("/robot_description"), message_type("std_msgs/msg/String"), &latched).unwrap();
-    let rd_pub = peer.create_publisher::<StringMsg>(&rd_topic, None).unwrap();
-    // robot_state_publisher has been up for a while: its description waits, latched.
-    let urdf = std::fs::read_to_string(repo("robots/demo/demo_arm.urdf")).unwrap().replace("filename=\"meshes/", "filename=\"package://demo_arm/meshes/");
-    rd_pub.publish(StringMsg { data: urdf }).unwrap();
+    let _latched = latch_descriptions(&[&demo_urdf_as_published()]);
     let mut node = NodeProcess::spawn(&["node", "--ros-args", "-p", "config_file:=config/demo_pairs.yaml"]);
     let ready = node.wait_ready(Duration::from_secs(30));
     assert!(ready.contains("robot \"demo_arm\""), "{ready}");
@@ -127,16 +151,7 @@ fn urdf_latched_before_the_node_starts() {
 #[test]
 fn two_urdfs_latched_before_the_node_starts() {
     let Some(_iso) = isolated("two_urdfs_latched_before_the_node_starts") else { return };
-    let ctx = ros_context();
-    let mut peer = spinning_node(&ctx, "latched_peer");
-    let latched = QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: 2 });
-    let rd_topic = peer.create_topic(&topic_name("/robot_description"), message_type("std_msgs/msg/String"), &latched).unwrap();
-    let rd_pub = peer.create_publisher::<StringMsg>(&rd_topic, None).unwrap();
-    rd_pub.publish(StringMsg { data: "<robot name='broken'><link name='a'/><joint".into() }).unwrap();
-    // Mesh paths relative to the URDF file would resolve against the config folder once the
-    // URDF comes as a string: give them as package:// URIs, as robot_state_publisher users do.
-    let urdf = std::fs::read_to_string(repo("robots/demo/demo_arm.urdf")).unwrap().replace("filename=\"meshes/", "filename=\"package://demo_arm/meshes/");
-    rd_pub.publish(StringMsg { data: urdf }).unwrap();
+    let _latched = latch_descriptions(&[MALFORMED_URDF, &demo_urdf_as_published()]);
     let mut node = NodeProcess::spawn(&["node", "--ros-args", "-p", "config_file:=config/demo_pairs.yaml"]);
     let ready = node.wait_ready(Duration::from_secs(30));
     assert!(ready.contains("robot \"demo_arm\""), "{ready}");
@@ -149,12 +164,7 @@ fn two_urdfs_latched_before_the_node_starts() {
 #[test]
 fn only_a_malformed_urdf_latched_keeps_reminding() {
     let Some(_iso) = isolated("only_a_malformed_urdf_latched_keeps_reminding") else { return };
-    let ctx = ros_context();
-    let mut peer = spinning_node(&ctx, "latched_peer");
-    let latched = QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: 1 });
-    let rd_topic = peer.create_topic(&topic_name("/robot_description"), message_type("std_msgs/msg/String"), &latched).unwrap();
-    let rd_pub = peer.create_publisher::<StringMsg>(&rd_topic, None).unwrap();
-    rd_pub.publish(StringMsg { data: "<robot name='broken'><link name='a'/><joint".into() }).unwrap();
+    let _latched = latch_descriptions(&[MALFORMED_URDF]);
     let mut node = NodeProcess::spawn(&["node", "--ros-args", "-p", "config_file:=config/demo_pairs.yaml"]);
     dds_support::wait_for(Duration::from_secs(12), "a reminder after the refusal", || {
         let e = node.stderr();
