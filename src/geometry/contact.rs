@@ -85,8 +85,8 @@ pub fn inside_all(
 /// candidates come from.
 fn separating_axis_at(frame: &PairFrame<'_>, p: &Point3<f64>, face_a: FaceId, face_b: FaceId, stats: &mut QueryStats) -> Option<Vector3<f64>> {
     let target = -4.0 * frame.tol;
-    let search = AxisSearch { pa: p, face_a, pb_local: &frame.to_b(p), face_b, witness: None, max_tilt: f64::INFINITY, target, witness_gap: None, align_tol: 0.0, give_up_below: -NEAR_CONTACT * frame.tol };
-    let best = axis_search(frame, &search, None, stats)?;
+    let search = AxisSearch { pa: p, face_a, pb_local: &frame.to_b(p), face_b, witness_gap: None, max_tilt: f64::INFINITY, target, align_tol: 0.0, give_up_below: -NEAR_CONTACT * frame.tol };
+    let best = axis_search(frame, &search, None, stats);
     best.reached.then_some(best.axis)
 }
 
@@ -99,30 +99,36 @@ const NEAR_CONTACT: f64 = 1.0e6;
 /// Rounds of the support-feature search in [`axis_search`], per radius.
 const MAX_SUPPORT_ROUNDS: usize = 8;
 
-/// The best of a set of candidate axes, with the vertices supporting each body along it.
-struct SlabAxis {
-    axis: Vector3<f64>,
+/// A candidate axis (unit, A frame) with its slab and the vertices supporting each body along it.
+#[derive(Clone, Copy, Debug)]
+pub struct SlabAxis {
+    pub axis: Vector3<f64>,
     /// `min_B u·y - max_A u·x` (A frame).
-    slab: f64,
-    /// The axis meets the search's target (see [`AxisSearch`]).
-    reached: bool,
+    pub slab: f64,
+    /// The axis meets the search's target: for [`best_slab_normal`], its slab proves the
+    /// distance to rounding and `b - a` follows it.
+    pub reached: bool,
     /// Vertex of A maximising `u·x`.
-    support_a: VertexId,
+    pub support_a: VertexId,
     /// Vertex of B minimising `u·y`.
-    support_b: VertexId,
+    pub support_b: VertexId,
 }
 
 fn widest_slab(frame: &PairFrame<'_>, axes: Vec<Vector3<f64>>, reaches: &dyn Fn(&Vector3<f64>, f64) -> bool, stats: &mut QueryStats) -> Option<SlabAxis> {
-    let mut best: Option<SlabAxis> = None;
-    for u in axes {
-        let (va, steps_a) = frame.a.support_vertex(&u);
-        let (vb, steps_b) = frame.b.support_vertex(&(frame.a_to_b.rotation * -u));
-        stats.walk_steps += (steps_a + steps_b) as u32;
-        let slab = u.dot(&frame.to_a(frame.b.vertex(vb)).coords) - u.dot(&frame.a.vertex(va).coords);
-        let candidate = SlabAxis { axis: u, slab, reached: reaches(&u, slab), support_a: va, support_b: vb };
-        best = wider(best, Some(candidate));
-    }
-    best
+    axes.into_iter().map(|u| slab_axis(frame, u, None, reaches, stats)).fold(None, |best, c| wider(best, Some(c)))
+}
+
+/// The slab along `u`, the support climbs starting at `starts` (A's vertex, B's) or at the
+/// direction-map hints.
+fn slab_axis(frame: &PairFrame<'_>, u: Vector3<f64>, starts: Option<(VertexId, VertexId)>, reaches: &dyn Fn(&Vector3<f64>, f64) -> bool, stats: &mut QueryStats) -> SlabAxis {
+    let u_b = frame.a_to_b.rotation * -u;
+    let ((va, steps_a), (vb, steps_b)) = match starts {
+        Some((sa, sb)) => (frame.a.support_vertex_from(&u, sa), frame.b.support_vertex_from(&u_b, sb)),
+        None => (frame.a.support_vertex(&u), frame.b.support_vertex(&u_b)),
+    };
+    stats.walk_steps += (steps_a + steps_b) as u32;
+    let slab = u.dot(&frame.to_a(frame.b.vertex(vb)).coords) - u.dot(&frame.a.vertex(va).coords);
+    SlabAxis { axis: u, slab, reached: reaches(&u, slab), support_a: va, support_b: vb }
 }
 
 /// Candidate separating normals (A frame) from vertex `va` of A and vertex `vb` of B: the face
@@ -142,31 +148,14 @@ fn vertex_pair_axes(frame: &PairFrame<'_>, va: VertexId, vb: VertexId) -> Vec<Ve
 /// (face normals, edge cross products, the witness direction with an edge component removed);
 /// this picks, among those within `max_tilt` of the witness direction, the one whose slab
 /// `min_B u·y - max_A u·x` is largest. Two support queries per candidate.
-pub fn best_slab_normal(frame: &PairFrame<'_>, pa: &Point3<f64>, face_a: FaceId, pb: &Point3<f64>, face_b: FaceId, initial: &Vector3<f64>, max_tilt: f64, stats: &mut QueryStats) -> SlabNormal {
+pub fn best_slab_normal(frame: &PairFrame<'_>, pa: &Point3<f64>, face_a: FaceId, pb: &Point3<f64>, face_b: FaceId, initial: &Vector3<f64>, max_tilt: f64, stats: &mut QueryStats) -> SlabAxis {
     let gap = pb - pa;
-    let u0 = normalize_or_zero(&gap);
     // A slab this wide proves the distance to rounding, and `b - a` must follow the normal to
     // the points' rounding: a slab short by `8 tol` still admits normals tilted by
     // `sqrt(16 tol / d)`, far more than the witness points allow.
     let target = gap.norm() - 8.0 * frame.tol;
-    let search = AxisSearch { pa, face_a, pb_local: &frame.to_b(pb), face_b, witness: Some(&u0), max_tilt, target, witness_gap: Some(&gap), align_tol: 16.0 * frame.tol, give_up_below: f64::NEG_INFINITY };
-    match axis_search(frame, &search, Some(initial), stats) {
-        Some(best) => SlabNormal { axis: best.axis, proves: best.reached, support_a: best.support_a, support_b: best.support_b },
-        None => SlabNormal { axis: *initial, proves: false, support_a: 0, support_b: 0 },
-    }
-}
-
-/// What [`best_slab_normal`] found.
-#[derive(Clone, Copy, Debug)]
-pub struct SlabNormal {
-    /// Unit normal, A frame.
-    pub axis: Vector3<f64>,
-    /// Its slab proves the distance to rounding and `b - a` follows it.
-    pub proves: bool,
-    /// Vertex of A supporting A along `axis`.
-    pub support_a: VertexId,
-    /// Vertex of B supporting B along `-axis`.
-    pub support_b: VertexId,
+    let search = AxisSearch { pa, face_a, pb_local: &frame.to_b(pb), face_b, witness_gap: Some(&gap), max_tilt, target, align_tol: 16.0 * frame.tol, give_up_below: f64::NEG_INFINITY };
+    axis_search(frame, &search, Some(initial), stats)
 }
 
 /// Where [`axis_search`] looks and what it looks for.
@@ -177,14 +166,13 @@ struct AxisSearch<'p> {
     /// Witness point on B (B frame) and a face of B containing it.
     pb_local: &'p Point3<f64>,
     face_b: FaceId,
-    /// The witness direction (A frame), when the bodies are apart.
-    witness: Option<&'p Vector3<f64>>,
-    /// Candidates farther than this from `witness` are not considered.
-    max_tilt: f64,
-    /// A slab at least this wide ends the search, for an axis that `b - a` (A frame) follows
-    /// to `align_tol` when `witness_gap` is given.
-    target: f64,
+    /// `b - a` (A frame), when the bodies are apart.
     witness_gap: Option<&'p Vector3<f64>>,
+    /// Candidates farther than this from the witness direction are not considered.
+    max_tilt: f64,
+    /// A slab at least this wide ends the search, for an axis that `witness_gap` (when given)
+    /// follows to `align_tol`.
+    target: f64,
     align_tol: f64,
     /// Below this best slab the support-vertex moves are skipped (they are the costly part, and
     /// a slab this short is not the near-tie they are for); the widening radii are still read.
@@ -203,10 +191,14 @@ const WIDENING: [f64; 4] = [1.0, 16.0, 256.0, 4096.0];
 /// along the best axis so far (at most [`MAX_SUPPORT_ROUNDS`] moves, each strictly widening),
 /// then the same at the next radius of [`WIDENING`]. Each candidate costs two support queries;
 /// every loop is bounded by the fixed radius list and round count.
-fn axis_search(frame: &PairFrame<'_>, search: &AxisSearch<'_>, initial: Option<&Vector3<f64>>, stats: &mut QueryStats) -> Option<SlabAxis> {
-    let compatible = |u: &Vector3<f64>| search.witness.map_or(true, |w| (u - w).norm() <= search.max_tilt);
+fn axis_search(frame: &PairFrame<'_>, search: &AxisSearch<'_>, initial: Option<&Vector3<f64>>, stats: &mut QueryStats) -> SlabAxis {
+    let witness = search.witness_gap.map(normalize_or_zero);
+    let compatible = |u: &Vector3<f64>| witness.map_or(true, |w| (u - w).norm() <= search.max_tilt);
     let reaches = |u: &Vector3<f64>, slab: f64| slab >= search.target && search.witness_gap.map_or(true, |g| (g - u * g.norm()).norm() <= search.align_tol);
-    let mut best = initial.and_then(|u| widest_slab(frame, vec![*u], &reaches, stats));
+    // The initial axis usually proves the answer: its support climbs start at the witness
+    // faces, so then they only read those vertices' neighbours.
+    let starts = (frame.a.face(search.face_a)[0], frame.b.face(search.face_b)[0]);
+    let mut best = initial.map(|u| slab_axis(frame, *u, Some(starts), &reaches, stats));
     let reached = |b: &Option<SlabAxis>| b.as_ref().is_some_and(|b| b.reached);
     let mut read: Vec<(Feature, Feature)> = Vec::with_capacity(WIDENING.len());
     for k in WIDENING {
@@ -219,7 +211,7 @@ fn axis_search(frame: &PairFrame<'_>, search: &AxisSearch<'_>, initial: Option<&
             continue;
         }
         read.push(features);
-        let axes = candidate_axes(frame, search.face_a, features.0, search.face_b, features.1, search.witness);
+        let axes = candidate_axes(frame, search.face_a, features.0, search.face_b, features.1, witness.as_ref());
         best = wider(best, widest_slab(frame, axes.into_iter().filter(|u| compatible(u)).collect(), &reaches, stats));
         for _ in 0..MAX_SUPPORT_ROUNDS {
             let Some(b) = best.as_ref() else { break };
@@ -233,7 +225,8 @@ fn axis_search(frame: &PairFrame<'_>, search: &AxisSearch<'_>, initial: Option<&
             }
         }
     }
-    best
+    // No candidate at all (a point pair, say): the initial axis, or none, unproven.
+    best.unwrap_or(SlabAxis { axis: initial.copied().unwrap_or_else(Vector3::zeros), slab: f64::NEG_INFINITY, reached: false, support_a: starts.0, support_b: starts.1 })
 }
 
 /// The better of two axes: one that reaches the search's target over one that does not, then

@@ -278,7 +278,7 @@ impl PairFrame<'_> {
             let mut scratch = QueryStats::default();
             let best = super::contact::best_slab_normal(self, &pa, fa, &pb, fb, &normal, (1e3 * tilt).min(0.1), &mut scratch);
             normal = best.axis;
-            if best.proves || status != ContactStatus::Separated {
+            if best.reached || status != ContactStatus::Separated {
                 break;
             }
             let Some((pd, f, g)) = self.nearest_faces_at(best.support_a, best.support_b) else { break };
