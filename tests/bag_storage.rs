@@ -424,8 +424,8 @@ fn writer_round_trip_through_our_reader_and_rosbags() {
     let def = concat_definitions(SAMPLE_MSG, &[("test_msgs/Point3", POINT_MSG)]);
     assert!(def.contains(&format!("\n{}\nMSG: test_msgs/Point3\n", "=".repeat(80))));
     let mut w = McapBagWriter::create(&folder).unwrap();
-    w.add_topic("/latched", "test_msgs/msg/Sample", &def, Some(metadata::LATCHED_QOS_YAML)).unwrap();
-    w.add_topic("/samples", "test_msgs/msg/Sample", &def, Some(metadata::DEFAULT_QOS_YAML)).unwrap();
+    w.add_topic("/latched", "test_msgs/msg/Sample", &def, Some(&metadata::offered_qos_yaml(1, true))).unwrap();
+    w.add_topic("/samples", "test_msgs/msg/Sample", &def, Some(&metadata::offered_qos_yaml(100, false))).unwrap();
     let t0 = 1_700_000_000_000_000_000i64;
     w.write("/latched", t0, &cdr::encode(&sample(-1))).unwrap();
     for i in 0..50 {

@@ -134,38 +134,13 @@ pub fn qos_is_transient_local(text: &str) -> bool {
     })
 }
 
-/// QoS profile text for a latched topic (`/tf_static` as robot_state_publisher offers it):
-/// reliable, transient_local, keep last 1. Version-9 spelling (names instead of enum numbers).
-pub const LATCHED_QOS_YAML: &str = "- history: keep_last
-  depth: 1
-  reliability: reliable
-  durability: transient_local
-  deadline:
-    sec: 9223372036
-    nsec: 854775807
-  lifespan:
-    sec: 9223372036
-    nsec: 854775807
-  liveliness: automatic
-  liveliness_lease_duration:
-    sec: 9223372036
-    nsec: 854775807
-  avoid_ros_namespace_conventions: false";
-
-/// QoS profile text for an ordinary topic (`/tf`, `/joint_states`): reliable, volatile, keep
-/// last 100.
-pub const DEFAULT_QOS_YAML: &str = "- history: keep_last
-  depth: 100
-  reliability: reliable
-  durability: volatile
-  deadline:
-    sec: 9223372036
-    nsec: 854775807
-  lifespan:
-    sec: 9223372036
-    nsec: 854775807
-  liveliness: automatic
-  liveliness_lease_duration:
-    sec: 9223372036
-    nsec: 854775807
-  avoid_ros_namespace_conventions: false";
+/// Offered-QoS text of one reliable keep-last profile in the version-9 spelling (names instead
+/// of enum numbers), with rmw's "infinite" durations: `offered_qos_yaml(1, true)` is `/tf_static`
+/// as robot_state_publisher offers it, `offered_qos_yaml(100, false)` an ordinary `/tf`.
+pub fn offered_qos_yaml(depth: u32, transient_local: bool) -> String {
+    let durability = if transient_local { "transient_local" } else { "volatile" };
+    let infinite = "\n    sec: 9223372036\n    nsec: 854775807";
+    format!(
+        "- history: keep_last\n  depth: {depth}\n  reliability: reliable\n  durability: {durability}\n  deadline:{infinite}\n  lifespan:{infinite}\n  liveliness: automatic\n  liveliness_lease_duration:{infinite}\n  avoid_ros_namespace_conventions: false"
+    )
+}

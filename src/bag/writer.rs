@@ -128,7 +128,7 @@ impl McapBagWriter {
 
     /// Declares a topic. `definition` is the concatenated `ros2msg` text of `type_name` (see
     /// [`concat_definitions`]); it is stored once per type. `offered_qos` is YAML text of a list
-    /// of QoS profiles (e.g. [`super::metadata::LATCHED_QOS_YAML`] for `/tf_static`).
+    /// of QoS profiles (e.g. [`super::metadata::offered_qos_yaml`]`(1, true)` for `/tf_static`).
     pub fn add_topic(
         &mut self,
         name: &str,
