@@ -28,13 +28,13 @@ use ros2_client::log::LogLevel;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, Publisher, QosProfile, ServiceMapping, Subscription};
 
-use link_distance_monitor::geometry::QueryParams;
 use link_distance_monitor::msgs::{
     Header, PairDistanceArray, Quaternion, RosMessage, TFMessage, Time, Transform, TransformStamped, Vector3,
 };
 use link_distance_monitor::ros::dds::{make_context, DiscoveryScope};
 use link_distance_monitor::ros::isolation::{ensure_private_network, interfaces, Isolation};
 use link_distance_monitor::ros::node::{run_node, NodeConfig, NodeSummary, Topics};
+use link_distance_monitor::ros::params::NodeParams;
 use link_distance_monitor::scene::{Kinematics, Scene};
 
 const TF: &str = "/tf";
@@ -397,18 +397,7 @@ fn node_config(spec: &RunSpec, urdf: &Path, config: &Path, diagnostics_rate: f64
         },
         urdf_file: Some(urdf.to_path_buf()),
         config_file: config.to_path_buf(),
-        fixed_frame: None,
-        publish_rate: 0.0,
-        max_pose_age: 0.5,
-        use_joint_states: false,
-        publish_markers: spec.markers,
-        marker_hulls: true,
-        marker_max_distance: 0.5,
-        warn_distance: 0.05,
-        diagnostics_rate,
-        warm_start: true,
-        query_params: QueryParams::default(),
-        use_sim_time: false,
+        params: NodeParams { publish_markers: spec.markers, marker_hulls: true, warn_distance: 0.05, diagnostics_rate, ..NodeParams::default() },
         log_level: LogLevel::Info,
         declared_parameters: Vec::new(),
         print_status: false,

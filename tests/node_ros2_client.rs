@@ -24,13 +24,14 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use dds_support::*;
-use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus, DistanceResult, QueryParams};
+use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus, DistanceResult};
 use link_distance_monitor::msgs::{
     DiagnosticArray, Header, PairDistance, PairDistanceArray, Point, Pose, Quaternion, QueryDistancesRequest as Req,
     QueryDistancesResponse as Resp, TFMessage, Time, Transform, TransformStamped, Vector3,
 };
 use link_distance_monitor::ros::dds::DiscoveryScope;
 use link_distance_monitor::ros::node::{run_node, NodeConfig, NodeError, NodeSummary, Topics};
+use link_distance_monitor::ros::params::NodeParams;
 use link_distance_monitor::scene::{BodyId, LinkPoses, Scene};
 use nalgebra::{Isometry3, Point3};
 use ros2_client::log::LogLevel;
@@ -420,18 +421,7 @@ fn in_process_config(domain: u16, max_pose_age: f64, mapping: ServiceMapping, di
         },
         urdf_file: Some(repo().join(URDF)),
         config_file: repo().join(CONFIG),
-        fixed_frame: Some(FIXED.into()),
-        publish_rate: 0.0,
-        max_pose_age,
-        use_joint_states: false,
-        publish_markers: false,
-        marker_hulls: false,
-        marker_max_distance: 0.5,
-        warn_distance: 0.0,
-        diagnostics_rate,
-        warm_start: true,
-        query_params: QueryParams::default(),
-        use_sim_time: false,
+        params: NodeParams { fixed_frame: FIXED.into(), max_pose_age, publish_markers: false, diagnostics_rate, ..NodeParams::default() },
         log_level: LogLevel::Info,
         declared_parameters: vec![("max_pose_age".into(), ParameterValue::Double(max_pose_age))],
         print_status: false,

@@ -22,6 +22,7 @@ use super::dds::{make_context, DiscoveryScope};
 use super::isolation::{ensure_private_network, Isolation};
 use super::latency::LatencyStats;
 use super::node::{run_node, Clock, NodeConfig, Topics};
+use super::params::NodeParams;
 
 /// Options of the demo.
 #[derive(Clone, Debug)]
@@ -117,20 +118,14 @@ pub fn run_demo(opts: &DemoOptions) -> Result<(), DemoError> {
         topics: topics.clone(),
         urdf_file: opts.urdf.clone().or_else(|| scene_urdf(&opts.config)),
         config_file: opts.config.clone(),
-        fixed_frame: None,
-        publish_rate: 0.0,
-        max_pose_age: 0.5,
-        use_joint_states: false,
-        publish_markers: true,
-        marker_hulls: false,
-        marker_max_distance: 0.3,
-        warn_distance: 0.01,
-        diagnostics_rate: 1.0,
-        warm_start: true,
-        query_params: Default::default(),
-        // The bag's stamps are from when it was recorded: like `ros2 bag play --clock`, the
-        // player publishes the bag time on /clock and the node runs on it.
-        use_sim_time: true,
+        params: NodeParams {
+            marker_max_distance: 0.3,
+            warn_distance: 0.01,
+            // The bag's stamps are from when it was recorded: like `ros2 bag play --clock`, the
+            // player publishes the bag time on /clock and the node runs on it.
+            use_sim_time: true,
+            ..NodeParams::default()
+        },
         log_level: LogLevel::Warn,
         declared_parameters: Vec::new(),
         print_status: false,

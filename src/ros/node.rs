@@ -18,7 +18,7 @@ use ros2_client::{
     ServiceTypeName,
 };
 
-use crate::geometry::QueryParams;
+use super::params::NodeParams;
 use crate::msgs::{
     DiagnosticArray, JointState, MarkerArray, PairDistanceArray, QueryDistancesRequest, QueryDistancesResponse,
     RosMessage, StringMsg, TFMessage, Time,
@@ -87,19 +87,9 @@ pub struct NodeConfig {
     /// The URDF file; `None`: wait for `topics.robot_description`.
     pub urdf_file: Option<PathBuf>,
     pub config_file: PathBuf,
-    pub fixed_frame: Option<String>,
-    /// Hz; 0: on every complete pose update.
-    pub publish_rate: f64,
-    pub max_pose_age: f64,
-    pub use_joint_states: bool,
-    pub publish_markers: bool,
-    pub marker_hulls: bool,
-    pub marker_max_distance: f64,
-    pub warn_distance: f64,
-    pub diagnostics_rate: f64,
-    pub warm_start: bool,
-    pub query_params: QueryParams,
-    pub use_sim_time: bool,
+    /// The parameter values (validated); `urdf_file` and `config_file` above are the paths
+    /// resolved from them.
+    pub params: NodeParams,
     /// Console threshold (`/rosout` gets the same).
     pub log_level: LogLevel,
     /// Parameters to declare (so `ros2 param list/get` see them), with their values.
@@ -202,24 +192,10 @@ impl Logger {
     }
 }
 
-/// The node's parameter model from the declared (name, value) pairs; defaults where they fail.
-fn node_params_of(declared: &[(String, ParameterValue)]) -> super::params::NodeParams {
-    let overrides: Vec<(String, super::params::ParamValue)> =
-        declared.iter().filter_map(|(n, v)| super::params::ParamValue::try_from(v).ok().map(|v| (n.clone(), v))).collect();
-    super::params::NodeParams::from_overrides(&overrides).unwrap_or_else(|_| super::params::NodeParams::from_overrides(&[]).expect("defaults"))
-}
-
-/// The values that can change while the node runs (`ros2 param set`).
+/// The values that can change while the node runs (`ros2 param set`), as the main loop sees
+/// them.
 struct Live {
-    publish_rate: f64,
-    max_pose_age: f64,
-    publish_markers: bool,
-    marker_hulls: bool,
-    marker_max_distance: f64,
-    warn_distance: f64,
-    diagnostics_rate: f64,
-    query_params: QueryParams,
-    warm_start: bool,
+    params: NodeParams,
 }
 
 /// What a parameter change needs besides the new value.
@@ -236,73 +212,39 @@ fn period(rate_hz: f64) -> Duration {
 
 impl Live {
     fn from(cfg: &NodeConfig) -> Self {
-        Live {
-            publish_rate: cfg.publish_rate,
-            max_pose_age: cfg.max_pose_age,
-            publish_markers: cfg.publish_markers,
-            marker_hulls: cfg.marker_hulls,
-            marker_max_distance: cfg.marker_max_distance,
-            warn_distance: cfg.warn_distance,
-            diagnostics_rate: cfg.diagnostics_rate,
-            query_params: cfg.query_params,
-            warm_start: cfg.warm_start,
-        }
+        Live { params: cfg.params.clone() }
     }
     fn publish_period(&self) -> Duration {
-        period(self.publish_rate)
+        period(self.params.publish_rate)
     }
     fn diagnostics_period(&self) -> Duration {
-        period(self.diagnostics_rate)
+        period(self.params.diagnostics_rate)
     }
     fn watchdog_period(&self) -> Duration {
-        if self.max_pose_age > 0.0 { Duration::from_secs_f64((self.max_pose_age / 4.0).max(0.01)) } else { Duration::from_secs(3600) }
+        if self.params.max_pose_age > 0.0 { Duration::from_secs_f64((self.params.max_pose_age / 4.0).max(0.01)) } else { Duration::from_secs(3600) }
     }
     fn markers(&self) -> Option<f64> {
-        self.publish_markers.then_some(self.marker_max_distance)
+        self.params.publish_markers.then_some(self.params.marker_max_distance)
     }
 
-    /// Applies one validated change. Read-only parameters never get here (the validator
-    /// refuses them).
+    /// Applies one change the parameter validator accepted (so `set` accepts it too;
+    /// read-only parameters never get here), and says what else it needs.
     fn apply(&mut self, name: &str, v: &super::params::ParamValue, monitor: &mut Monitor) -> Option<Retime> {
-        use super::params::ParamValue as V;
-        let num = match v {
-            V::Double(d) => Some(*d),
-            V::Integer(i) => Some(*i as f64),
+        self.params.set(name, v.clone()).ok()?;
+        match name {
+            "publish_rate" => Some(Retime::Publish),
+            "max_pose_age" => {
+                monitor.set_max_pose_age(self.params.max_pose_age);
+                Some(Retime::Watchdog)
+            }
+            "diagnostics_rate" => Some(Retime::Diagnostics),
+            "marker_hulls" => Some(Retime::Hulls),
+            "eps" | "max_descent_steps" | "max_swap_iterations" | "warm_start" => {
+                monitor.set_query(self.params.query_params(), self.params.warm_start);
+                None
+            }
             _ => None,
-        };
-        let flag = match v {
-            V::Bool(b) => Some(*b),
-            _ => None,
-        };
-        match (name, num, flag) {
-            ("publish_rate", Some(x), _) => {
-                self.publish_rate = x;
-                return Some(Retime::Publish);
-            }
-            ("max_pose_age", Some(x), _) => {
-                self.max_pose_age = x;
-                monitor.set_max_pose_age(x);
-                return Some(Retime::Watchdog);
-            }
-            ("diagnostics_rate", Some(x), _) => {
-                self.diagnostics_rate = x;
-                return Some(Retime::Diagnostics);
-            }
-            ("marker_max_distance", Some(x), _) => self.marker_max_distance = x,
-            ("warn_distance", Some(x), _) => self.warn_distance = x,
-            ("eps", Some(x), _) => self.query_params.eps = x,
-            ("max_descent_steps", Some(x), _) => self.query_params.max_descent_steps = x as u32,
-            ("max_swap_iterations", Some(x), _) => self.query_params.max_swap_iterations = x as u32,
-            ("publish_markers", _, Some(b)) => self.publish_markers = b,
-            ("marker_hulls", _, Some(b)) => {
-                self.marker_hulls = b;
-                return Some(Retime::Hulls);
-            }
-            ("warm_start", _, Some(b)) => self.warm_start = b,
-            _ => return None,
         }
-        monitor.set_query(self.query_params, self.warm_start);
-        None
     }
 }
 
@@ -381,7 +323,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
     let ctx = make_context(cfg.domain_id, cfg.discovery)?;
     // Parameter changes: validated against the node's parameter model (read-only ones, types,
     // ranges), then handed to the main loop, which applies the ones that can change live.
-    let model = std::sync::Arc::new(std::sync::Mutex::new(node_params_of(&cfg.declared_parameters)));
+    let model = std::sync::Arc::new(std::sync::Mutex::new(cfg.params.clone()));
     let (param_tx, param_rx) = std::sync::mpsc::channel::<(String, ParameterValue)>();
     let initial = cfg.declared_parameters.clone();
     let model_v = model.clone();
@@ -442,7 +384,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
     let tf_sub = node.create_subscription::<TFMessage>(&tf_topic, None).map_err(|e| create_err("subscription", &t.tf)(e.to_string()))?;
     let tf_static_sub =
         node.create_subscription::<TFMessage>(&tf_static_topic, None).map_err(|e| create_err("subscription", &t.tf_static)(e.to_string()))?;
-    let js_sub = if cfg.use_joint_states {
+    let js_sub = if cfg.params.use_joint_states {
         Some(node.create_subscription::<JointState>(&js_topic, None).map_err(|e| create_err("subscription", &t.joint_states)(e.to_string()))?)
     } else {
         None
@@ -452,7 +394,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
     } else {
         None
     };
-    let clock_sub = if cfg.use_sim_time {
+    let clock_sub = if cfg.params.use_sim_time {
         Some(node.create_subscription::<Clock>(&clock_topic, None).map_err(|e| create_err("subscription", &t.clock)(e.to_string()))?)
     } else {
         None
@@ -475,11 +417,11 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
     let spin_task = tokio::spawn(spinner.spin());
 
     let settings = MonitorSettings {
-        fixed_frame: cfg.fixed_frame.clone(),
-        max_pose_age: cfg.max_pose_age,
-        params: cfg.query_params,
-        warm_start: cfg.warm_start,
-        input: if cfg.use_joint_states { PoseInput::JointStates } else { PoseInput::Tf },
+        fixed_frame: (!cfg.params.fixed_frame.is_empty()).then(|| cfg.params.fixed_frame.clone()),
+        max_pose_age: cfg.params.max_pose_age,
+        params: cfg.params.query_params(),
+        warm_start: cfg.params.warm_start,
+        input: if cfg.params.use_joint_states { PoseInput::JointStates } else { PoseInput::Tf },
     };
 
     // The scene: from the file now, or from the first robot description.
@@ -549,7 +491,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
     }
 
     let mut sim_now: Option<i64> = None;
-    let now_ns = |sim_now: &Option<i64>| if cfg.use_sim_time { sim_now.unwrap_or(0) } else { wall_now_ns() };
+    let now_ns = |sim_now: &Option<i64>| if cfg.params.use_sim_time { sim_now.unwrap_or(0) } else { wall_now_ns() };
     let mut last_snapshot: Option<Snapshot> = None;
     let mut last_publish = Instant::now();
     let mut pending_since: Option<Instant> = None;
@@ -653,7 +595,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                 }
             }
             _ = publish_timer.tick().fuse() => {
-                if live.publish_rate > 0.0 {
+                if live.params.publish_rate > 0.0 {
                     if let Some(since) = pending_since.take() {
                         let snap = monitor.evaluate(now_ns(&sim_now));
                         if let Err(e) = publish(&snap, &mut summary, Some(since), live.markers()) {
@@ -666,7 +608,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
             }
             _ = watchdog.tick().fuse() => {
                 // No fresh poses for max_pose_age: say so (pairs go stale), rather than stay silent.
-                if live.max_pose_age > 0.0 && last_publish.elapsed().as_secs_f64() > live.max_pose_age && monitor.tf_buffer().frames().next().is_some() {
+                if live.params.max_pose_age > 0.0 && last_publish.elapsed().as_secs_f64() > live.params.max_pose_age && monitor.tf_buffer().frames().next().is_some() {
                     let snap = monitor.evaluate(now_ns(&sim_now));
                     if let Err(e) = publish(&snap, &mut summary, None, live.markers()) {
                         log.log_throttled(Some(&node), LogLevel::Error, "publish", &format!("cannot publish: {e}"));
@@ -680,7 +622,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                 }
             }
             _ = diag_timer.tick().fuse() => {
-                if live.diagnostics_rate > 0.0 {
+                if live.params.diagnostics_rate > 0.0 {
                     if let Some(snap) = &last_snapshot {
                         let figures = NodeFigures {
                             updates: summary.published,
@@ -691,9 +633,9 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                             out_of_order_transforms: monitor.tf_buffer().out_of_order_count(),
                             undecodable_messages: summary.undecodable_messages,
                         };
-                        let _ = diag_pub.publish(diagnostics(snap, &cfg.node_name, live.warn_distance, &figures, now_ns(&sim_now)));
+                        let _ = diag_pub.publish(diagnostics(snap, &cfg.node_name, live.params.warn_distance, &figures, now_ns(&sim_now)));
                     }
-                    if live.publish_markers && live.marker_hulls && !hulls_sent {
+                    if live.params.publish_markers && live.params.marker_hulls && !hulls_sent {
                         hulls_sent = marker_pub.publish(hull_markers(&scene, now_ns(&sim_now))).is_ok();
                     }
                 }
@@ -713,7 +655,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
             }
         }
         if let Some(received) = evaluate_now {
-            if live.publish_rate > 0.0 {
+            if live.params.publish_rate > 0.0 {
                 pending_since.get_or_insert(received);
             } else {
                 // One evaluation; published as soon as one pair has a distance (the others carry
