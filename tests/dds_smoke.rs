@@ -171,17 +171,61 @@ fn rust_tf_to_cyclone() {
     let publisher = node.create_publisher::<TFMessage>(&t, Some(tf_qos())).expect("publisher");
     peer.wait_matched("tf", "sub", 1, MATCH_TIMEOUT);
     wait_subscribers(&node, &publisher, 1, MATCH_TIMEOUT, "the Rust /tf publisher (Cyclone reader)");
+    peer.sync_reader(&publisher, &tf_probe(), is_tf_probe, MATCH_TIMEOUT);
     let sent = [tricky_tf(), TFMessage::default(), tricky_tf()];
     for m in &sent {
         publisher.publish(m.clone()).expect("publish");
     }
-    peer.wait_samples(DATA_TIMEOUT, "3 TF samples at the Cyclone reader", |s| s.len() >= 3);
-    let got: Vec<TFMessage> = peer.samples().iter().map(|s| tf_from_peer_json(&s["data"])).collect();
+    let tests_samples = |s: &[Value]| s.iter().filter(|s| !is_tf_probe(&s["data"])).count();
+    peer.wait_samples(DATA_TIMEOUT, "3 TF samples at the Cyclone reader", |s| tests_samples(s) >= 3);
+    let got: Vec<TFMessage> =
+        peer.samples().iter().filter(|s| !is_tf_probe(&s["data"])).map(|s| tf_from_peer_json(&s["data"])).collect();
     assert_eq!(got.len(), 3, "samples read by Cyclone");
     for (g, w) in got.iter().zip(&sent) {
         assert_tf_equal(g, w);
     }
     peer.quit();
+}
+
+/// Once the Cyclone reader is in sync, a burst of 100 samples (the history depth of `/tf` at
+/// both ends, so KEEP_LAST may not drop any) written as fast as the writer takes them arrives
+/// complete and in order: RustDDS batches them, and Cyclone repairs any loss through the
+/// heartbeats. (Before sync a burst loses samples: see `CyclonePeer::sync_reader`.)
+#[test]
+fn rust_burst_to_cyclone_after_sync() {
+    let Some(_iso) = isolated("rust_burst_to_cyclone_after_sync") else { return };
+    let mut peer = CyclonePeer::spawn(&["--sub", "tf=rt/tf"]);
+    let ctx = ros_context();
+    let mut node = spinning_node(&ctx, "smoke_burst_talker");
+    let t = topic(&node, "/tf", TFMessage::TYPE_NAME, &tf_qos());
+    let publisher = node.create_publisher::<TFMessage>(&t, Some(tf_qos())).expect("publisher");
+    peer.wait_matched("tf", "sub", 1, MATCH_TIMEOUT);
+    wait_subscribers(&node, &publisher, 1, MATCH_TIMEOUT, "the Rust /tf publisher (Cyclone reader)");
+    peer.sync_reader(&publisher, &tf_probe(), is_tf_probe, MATCH_TIMEOUT);
+    let n = 100;
+    for i in 0..n {
+        let t = TransformStamped { child_frame_id: format!("burst/{i}"), ..Default::default() };
+        publisher.publish(TFMessage { transforms: vec![t] }).expect("publish");
+    }
+    let burst = |s: &[Value]| -> Vec<String> {
+        s.iter().filter(|s| !is_tf_probe(&s["data"])).map(|s| tf_from_peer_json(&s["data"]).transforms[0].child_frame_id.clone()).collect()
+    };
+    peer.wait_samples(DATA_TIMEOUT, &format!("{n} burst samples at the Cyclone reader"), |s| burst(s).len() >= n);
+    let got = burst(peer.samples());
+    let want: Vec<String> = (0..n).map(|i| format!("burst/{i}")).collect();
+    assert_eq!(got, want, "the burst as Cyclone read it");
+    peer.quit();
+}
+
+/// Child frame of the probes that bring a Cyclone reader into sync (`CyclonePeer::sync_reader`).
+const PROBE: &str = "sync_probe";
+
+fn tf_probe() -> TFMessage {
+    TFMessage { transforms: vec![TransformStamped { child_frame_id: PROBE.into(), ..Default::default() }] }
+}
+
+fn is_tf_probe(v: &Value) -> bool {
+    v["transforms"][0]["child_frame_id"] == PROBE
 }
 
 #[test]
@@ -236,11 +280,15 @@ fn rust_pair_distance_array_to_cyclone() {
     let publisher = node.create_publisher::<PairDistanceArray>(&t, Some(distances_qos())).expect("publisher");
     peer.wait_matched("distances", "sub", 1, MATCH_TIMEOUT);
     wait_subscribers(&node, &publisher, 1, MATCH_TIMEOUT, "the Rust distances publisher (Cyclone reader)");
+    let probe = PairDistanceArray { header: Header { frame_id: PROBE.into(), ..Default::default() }, ..Default::default() };
+    let is_probe = |v: &Value| v["header"]["frame_id"] == PROBE;
+    peer.sync_reader(&publisher, &probe, is_probe, MATCH_TIMEOUT);
     let want = tricky_distances();
     publisher.publish(want.clone()).expect("publish");
-    peer.wait_samples(DATA_TIMEOUT, "the PairDistanceArray at the Cyclone reader", |s| !s.is_empty());
-    let got = pair_distance_array_from_json(&peer.samples()[0]["data"]);
-    assert_pair_distance_arrays_equal(&got, &want);
+    peer.wait_samples(DATA_TIMEOUT, "the PairDistanceArray at the Cyclone reader", |s| s.iter().any(|s| !is_probe(&s["data"])));
+    let got: Vec<PairDistanceArray> =
+        peer.samples().iter().filter(|s| !is_probe(&s["data"])).map(|s| pair_distance_array_from_json(&s["data"])).collect();
+    assert_pair_distance_arrays_equal(&got[0], &want);
     peer.quit();
 }
 

@@ -660,6 +660,49 @@ impl CyclonePeer {
         self.expect("acked", timeout + Duration::from_secs(5));
     }
 
+    /// Brings the peer's reader `entity` of `publisher`'s topic into sync before a test sends the
+    /// samples it checks: publishes `probe` every 20 ms until the reader has read two probes
+    /// (`is_probe` on a sample's `data`), then returns. Tests filter probes out of `samples()`.
+    ///
+    /// Why: a volatile Cyclone reader takes the first HEARTBEAT it gets from a non-Cyclone
+    /// writer as the start of the stream and skips every sequence number up to that heartbeat's
+    /// last one (`gap_end_seq = lastseq + 1` in Cyclone's `handle_Heartbeat`; its matching code
+    /// says "the first samples written after matching the reader may be lost"). RustDDS ends
+    /// each datagram of batched DATA with a heartbeat announcing everything written so far, so
+    /// a burst written right after matching loses the samples that did not fit in the first
+    /// datagram. That was a CI failure of `rust_tf_to_cyclone` (2 of 3 samples read);
+    /// `rust_burst_to_cyclone_after_sync` shows the stream is reliable once in sync. The first
+    /// probe read proves a heartbeat came with it (RustDDS puts one after every reliable DATA);
+    /// the second, read from the same socket after it, proves that heartbeat was processed.
+    pub fn sync_reader<M: serde::Serialize + Clone + std::fmt::Debug>(
+        &mut self,
+        publisher: &Publisher<M>,
+        probe: &M,
+        is_probe: impl Fn(&Value) -> bool,
+        timeout: Duration,
+    ) {
+        let deadline = Instant::now() + timeout;
+        let mut published = 0;
+        loop {
+            publisher.publish(probe.clone()).expect("publish a sync probe");
+            published += 1;
+            let next = Instant::now() + Duration::from_millis(20);
+            while let Some(left) = next.checked_duration_since(Instant::now()) {
+                self.pump(left);
+            }
+            let read = self.samples.iter().filter(|s| is_probe(&s["data"])).count();
+            if read >= 2 {
+                return;
+            }
+            if Instant::now() > deadline {
+                panic!(
+                    "timeout ({timeout:?}) bringing the Cyclone reader into sync: {read} of {published} probe(s) read\npeer stderr:\n{}",
+                    self.stderr()
+                );
+            }
+        }
+    }
+
     /// Samples read so far (each `{"event": "sample", "entity", "topic", "data"}`).
     pub fn samples(&mut self) -> &[Value] {
         self.pump(Duration::ZERO);
