@@ -9,7 +9,7 @@ uint8 STATUS_TOUCHING=1       # boundaries meet (distance 0 to rounding); normal
 uint8 STATUS_OVERLAPPING=2    # interiors intersect; distance 0, point_a == point_b, normal zero
 uint8 STATUS_CONTAINED=3      # one hull inside the other (see a_inside_b); distance 0, normal zero
 uint8 STATUS_POSE_MISSING=4   # a body's frame has no pose (yet) in the TF buffer
-uint8 STATUS_POSE_STALE=5     # a body's pose is older than the node's max_pose_age
+uint8 STATUS_POSE_STALE=5     # a body's pose is older than max_pose_age, or stamped more than that ahead of the clock
 uint8 STATUS_NOT_COMPUTED=6   # not computed (see exit for why)
 
 string body_a                 # link name, or obstacle name when body_a_is_obstacle
@@ -26,7 +26,7 @@ geometry_msgs/Point point_a   # witness point on body_a
 geometry_msgs/Point point_b   # witness point on body_b
 geometry_msgs/Vector3 normal  # unit normal from body_a to body_b (zero when undefined)
 float64 approximation_error   # metres: hulls may reach this much beyond the true geometry (sum of both)
-float64 pose_age              # seconds from the oldest transform used to the time of evaluation
+float64 pose_age              # seconds from the oldest transform used to the time of evaluation (< 0: stale, stamped ahead)
 
 # Work done by this query.
 uint32 polygon_distances      # face-pair (polygon-polygon) distances evaluated

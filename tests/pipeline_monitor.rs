@@ -11,7 +11,7 @@ use link_distance_monitor::msgs::{
     Header, JointState, PairDistance, Pose, Quaternion, QueryDistancesRequest as Req, TFMessage, Time, Transform,
     TransformStamped, Vector3,
 };
-use link_distance_monitor::pipeline::{query, Monitor, MonitorSettings, PairOutcome, PoseInput};
+use link_distance_monitor::pipeline::{query, EvalTime, Monitor, MonitorSettings, PairOutcome, PoseInput};
 use link_distance_monitor::scene::{BodyId, LinkPoses, Scene};
 use nalgebra::Isometry3;
 use rand::{Rng, SeedableRng};
@@ -167,6 +167,83 @@ fn stale_and_missing_poses_are_reported_never_a_silent_distance() {
             assert_eq!(p.status, PairDistance::STATUS_POSE_STALE);
             assert!(p.distance.is_nan());
         }
+    }
+}
+
+/// Before: a pose stamped in the future had its age clamped to 0, so under clock skew a stopped
+/// publisher went unnoticed until the clock caught up, and a future stamp on one transform of a
+/// chain hid behind the older ones. Now a pose stamped more than max_pose_age ahead of the
+/// clock is stale with a negative age, and a smaller lead reads as age 0.
+#[test]
+fn bug_future_stamped_pose_never_went_stale() {
+    let scene = demo_scene();
+    let mut m = Monitor::new(scene.clone(), MonitorSettings { max_pose_age: 0.5, ..Default::default() });
+    let k = scene.kinematics().unwrap();
+    let poses = k.forward(&vec![0.3; k.joint_names().len()]).unwrap();
+    let (stat, dynamic) = rsp_messages(&scene, &poses, 10_000_000_000);
+    m.apply_tf(&stat, true);
+    m.apply_tf(&dynamic, false);
+    let moves = |id: BodyId| matches!(id, BodyId::Link(i) if scene.links()[i].name != "base_link");
+    let uses_tf = |r: &link_distance_monitor::pipeline::PairReport| moves(scene.pairs()[r.pair].a) || moves(scene.pairs()[r.pair].b);
+
+    // 0.2 s ahead (within max_pose_age): computed, age 0.
+    let near = m.evaluate(9_800_000_000);
+    assert!(near.pairs.iter().all(|r| r.result().is_some() && r.pose_age == 0.0), "{near:?}");
+    // 1 s ahead: every pair that uses /tf is stale, with the lead as a negative age.
+    let ahead = m.evaluate(9_000_000_000);
+    let msg = ahead.to_msg();
+    let mut stale = 0;
+    for (r, p) in ahead.pairs.iter().zip(&msg.pairs) {
+        if !uses_tf(r) {
+            assert!(r.result().is_some(), "{r:?}");
+            continue;
+        }
+        let PairOutcome::PoseStale { age, .. } = r.outcome else { panic!("not stale: {r:?}") };
+        assert!((age + 1.0).abs() < 1e-9, "{age}");
+        assert!(r.outcome.reason().unwrap().contains("ahead of the clock"), "{:?}", r.outcome.reason());
+        assert_eq!(p.status, PairDistance::STATUS_POSE_STALE);
+        assert!(p.distance.is_nan() && (p.pose_age + 1.0).abs() < 1e-9, "{p:?}");
+        stale += 1;
+    }
+    assert!(stale > 20, "{stale}");
+    // Simulated time not started: no age can be judged, nothing is stale.
+    let unstarted = m.evaluate(EvalTime::ClockNotStarted);
+    assert!(unstarted.pairs.iter().all(|r| r.result().is_some() && r.pose_age == 0.0));
+
+    // One transform of the chain stamped 10 s ahead, the others fresh: the pairs whose bodies
+    // hang below it are stale and name such a body; the others are computed.
+    let mut one = TFMessage::default();
+    let mut t = dynamic.transforms.last().unwrap().clone();
+    t.header.stamp = Time::from_nanos(20_000_000_000);
+    let moved_child = t.child_frame_id.clone();
+    one.transforms.push(t);
+    m.apply_tf(&one, false);
+    let mixed = m.evaluate(10_100_000_000);
+    let (mut computed, mut future) = (0, 0);
+    for r in &mixed.pairs {
+        match &r.outcome {
+            PairOutcome::PoseStale { frame, age } => {
+                assert!((age + 9.9).abs() < 1e-9, "{r:?}");
+                let p = &scene.pairs()[r.pair];
+                let frame_of = |b: BodyId| match b {
+                    BodyId::Link(i) => scene.links()[i].name.clone(),
+                    BodyId::Obstacle(i) => scene.obstacles()[i].frame.clone(),
+                };
+                assert!(frame_of(p.a) == *frame || frame_of(p.b) == *frame, "{r:?}");
+                future += 1;
+            }
+            PairOutcome::Computed { .. } => {
+                assert!((r.pose_age - 0.1).abs() < 1e-9 || !uses_tf(r), "{r:?}");
+                computed += 1;
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+    assert!(future > 0 && computed > 0, "future {future}, computed {computed}");
+    let p = scene.pairs().iter().position(|p| [p.a, p.b].iter().any(|&b| matches!(b, BodyId::Link(i) if scene.links()[i].name == moved_child)));
+    if let Some(i) = p {
+        let r = mixed.pairs.iter().find(|r| r.pair == i).unwrap();
+        assert!(matches!(r.outcome, PairOutcome::PoseStale { .. }), "a pair of {moved_child}: {r:?}");
     }
 }
 

@@ -10,6 +10,6 @@ pub mod query;
 pub mod tf_buffer;
 
 pub use monitor::{
-    JointStateError, Monitor, MonitorSettings, PairOutcome, PairReport, PairSelectionError, PoseInput, Snapshot,
+    EvalTime, JointStateError, Monitor, MonitorSettings, PairOutcome, PairReport, PairSelectionError, PoseInput, Snapshot,
 };
-pub use tf_buffer::{LookupError, StampedPose, TfBuffer, TfRejected, TfUpdate};
+pub use tf_buffer::{LookupError, StampRange, StampedPose, TfBuffer, TfRejected, TfUpdate};

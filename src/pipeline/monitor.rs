@@ -15,7 +15,7 @@ use crate::geometry::{qldpa_distance, ContactStatus, DistanceResult, Exit, Query
 use crate::msgs::{JointState, TFMessage};
 use crate::scene::{BodyId, BodyName, KinematicsError, Scene};
 
-use super::tf_buffer::{LookupError, TfBuffer, TfUpdate};
+use super::tf_buffer::{LookupError, StampRange, TfBuffer, TfUpdate};
 
 /// Where the monitor's current poses come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -27,13 +27,43 @@ pub enum PoseInput {
     JointStates,
 }
 
+/// The time an evaluation happens at, on the clock the poses are judged by.
+///
+/// Every evaluation function takes `impl Into<EvalTime>`, so a plain `i64` (nanoseconds) works.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EvalTime {
+    /// Nanoseconds since the epoch of the clock in use (wall time, ROS time or a bag's time).
+    At(i64),
+    /// The clock has not started: `use_sim_time` is on and no `/clock` message has arrived.
+    /// Pose ages cannot be judged then, so no pose is stale and every `pose_age` is 0; a
+    /// snapshot without poses is stamped 0, as ROS time reads before its first `/clock`.
+    ClockNotStarted,
+}
+
+impl From<i64> for EvalTime {
+    fn from(ns: i64) -> Self {
+        EvalTime::At(ns)
+    }
+}
+
+impl EvalTime {
+    /// Nanoseconds to stamp output with (0 before the clock started).
+    pub fn stamp_ns(self) -> i64 {
+        match self {
+            EvalTime::At(ns) => ns,
+            EvalTime::ClockNotStarted => 0,
+        }
+    }
+}
+
 /// Settings of a [`Monitor`].
 #[derive(Clone, Debug)]
 pub struct MonitorSettings {
     /// Frame all results are expressed in; `None`: the URDF's root link.
     pub fixed_frame: Option<String>,
-    /// A pose older than this (seconds) makes its pairs [`PairOutcome::PoseStale`]; 0 or less
-    /// disables the check.
+    /// A pose older than this (seconds) makes its pairs [`PairOutcome::PoseStale`], and so does
+    /// one stamped more than this ahead of the clock (its age cannot be told: the clocks
+    /// disagree); 0 or less disables the check.
     pub max_pose_age: f64,
     pub params: QueryParams,
     /// Start each pair's query from its previous face pair.
@@ -60,7 +90,8 @@ pub enum PairOutcome {
     Computed { result: DistanceResult, warm_started: bool },
     /// A body's frame has no pose.
     PoseMissing { frame: String, reason: String },
-    /// A body's pose is older than `max_pose_age`.
+    /// A body's pose is older than `max_pose_age` (`age` > 0), or stamped more than
+    /// `max_pose_age` ahead of the clock (`age` < 0: clock skew or a wrong stamp).
     PoseStale { frame: String, age: f64 },
     /// The poses could not be formed (e.g. joint positions the kinematics refused).
     NotComputed { reason: String },
@@ -138,7 +169,7 @@ pub struct Monitor {
 }
 
 /// Poses given in place of the buffer's (frame → pose in the fixed frame, with its stamp).
-type Overrides = HashMap<String, (Isometry3<f64>, Option<i64>)>;
+type Overrides = HashMap<String, (Isometry3<f64>, Option<StampRange>)>;
 
 impl Monitor {
     pub fn new(scene: Arc<Scene>, settings: MonitorSettings) -> Self {
@@ -234,7 +265,8 @@ impl Monitor {
     }
 
     /// Distances of every monitored pair at the current poses; updates the warm starts.
-    pub fn evaluate(&mut self, now_ns: i64) -> Snapshot {
+    pub fn evaluate(&mut self, now: impl Into<EvalTime>) -> Snapshot {
+        let now_ns = now.into();
         let all: Vec<usize> = (0..self.scene.pairs().len()).collect();
         match self.current_overrides() {
             Ok(o) => self.evaluate_with(&all, &o, now_ns),
@@ -266,7 +298,8 @@ impl Monitor {
     }
 
     /// Distances of `pairs` at the current poses (warm starts read, not updated).
-    pub fn query_current(&self, pairs: &[usize], now_ns: i64) -> Snapshot {
+    pub fn query_current(&self, pairs: &[usize], now: impl Into<EvalTime>) -> Snapshot {
+        let now_ns = now.into();
         match self.current_overrides() {
             Ok(o) => self.evaluate_ro(pairs, &o, now_ns),
             Err(reason) => self.not_computed(pairs, now_ns, reason),
@@ -275,7 +308,8 @@ impl Monitor {
 
     /// Distances of `pairs` with the given link poses (fixed frame) in place of the buffer's;
     /// frames not given come from the buffer.
-    pub fn query_link_poses(&self, pairs: &[usize], poses: &[(String, Isometry3<f64>)], now_ns: i64) -> Snapshot {
+    pub fn query_link_poses(&self, pairs: &[usize], poses: &[(String, Isometry3<f64>)], now: impl Into<EvalTime>) -> Snapshot {
+        let now_ns = now.into();
         let mut o: Overrides = match self.current_overrides() {
             Ok(o) => o,
             Err(_) => HashMap::new(),
@@ -292,8 +326,9 @@ impl Monitor {
         &self,
         pairs: &[usize],
         positions: &[(String, f64)],
-        now_ns: i64,
+        now: impl Into<EvalTime>,
     ) -> Result<Snapshot, KinematicsError> {
+        let now_ns = now.into();
         let k = self.scene.kinematics().map_err(|e| e.clone())?;
         let mut q: HashMap<String, f64> = k.joint_names().iter().map(|n| (n.clone(), 0.0)).collect();
         q.extend(self.joints.iter().map(|(n, v)| (n.clone(), *v)));
@@ -327,26 +362,28 @@ impl Monitor {
 
     fn fk_overrides(&self, q: &HashMap<String, f64>, stamp: Option<i64>) -> Result<Overrides, KinematicsError> {
         let k = self.scene.kinematics().map_err(|e| e.clone())?;
-        let root = match self.tf.lookup(&self.root_link) {
-            Ok(p) => p.pose,
-            Err(_) => Isometry3::identity(),
+        let (root, root_stamps) = match self.tf.lookup(&self.root_link) {
+            Ok(p) => (p.pose, p.stamps),
+            Err(_) => (Isometry3::identity(), None),
         };
+        // A link's pose is as old (and as new) as its joint positions and the root's transforms.
+        let stamps = StampRange::merge_opt(stamp.map(StampRange::at), root_stamps);
         let poses = k.forward_named(q.iter().map(|(n, v)| (n.as_str(), *v)))?;
         let mut o = HashMap::new();
         for (name, p) in poses.iter() {
-            o.insert(name.to_string(), (root * p, stamp));
+            o.insert(name.to_string(), (root * p, stamps));
         }
         Ok(o)
     }
 
     /// Pose of a frame: given, else from the buffer; `world` that TF does not know is the root
     /// link's frame (the scene's convention for obstacles).
-    fn frame_pose(&self, frame: &str, o: &Overrides) -> Result<(Isometry3<f64>, Option<i64>), String> {
+    fn frame_pose(&self, frame: &str, o: &Overrides) -> Result<(Isometry3<f64>, Option<StampRange>), String> {
         if let Some(p) = o.get(frame) {
             return Ok(*p);
         }
         match self.tf.lookup(frame) {
-            Ok(p) => Ok((p.pose, p.stamp_ns)),
+            Ok(p) => Ok((p.pose, p.stamps)),
             Err(LookupError::Unknown { .. }) if frame == "world" && !self.root_link.is_empty() => {
                 self.frame_pose(&self.root_link.clone(), o)
             }
@@ -364,18 +401,18 @@ impl Monitor {
         }
     }
 
-    fn body_pose(&self, id: BodyId, o: &Overrides) -> Result<(Isometry3<f64>, Option<i64>), (String, String)> {
+    fn body_pose(&self, id: BodyId, o: &Overrides) -> Result<(Isometry3<f64>, Option<StampRange>), (String, String)> {
         let (frame, origin) = self.body_frame(id);
         self.frame_pose(&frame, o).map(|(p, s)| (p * origin, s)).map_err(|e| (frame, e))
     }
 
     /// Evaluates `pairs` from the current warm starts without changing them (queries).
-    fn evaluate_ro(&self, pairs: &[usize], o: &Overrides, now_ns: i64) -> Snapshot {
+    fn evaluate_ro(&self, pairs: &[usize], o: &Overrides, now_ns: EvalTime) -> Snapshot {
         self.run(pairs, o, now_ns).0
     }
 
     /// Evaluates `pairs` and keeps their results as the next warm starts (tracking).
-    fn evaluate_with(&mut self, pairs: &[usize], o: &Overrides, now_ns: i64) -> Snapshot {
+    fn evaluate_with(&mut self, pairs: &[usize], o: &Overrides, now_ns: EvalTime) -> Snapshot {
         let (snap, new_warm) = self.run(pairs, o, now_ns);
         for (k, &i) in pairs.iter().enumerate() {
             self.warm[i] = new_warm[k];
@@ -383,14 +420,14 @@ impl Monitor {
         snap
     }
 
-    fn run(&self, pairs: &[usize], o: &Overrides, now_ns: i64) -> (Snapshot, Vec<Option<WarmStart>>) {
+    fn run(&self, pairs: &[usize], o: &Overrides, now_ns: EvalTime) -> (Snapshot, Vec<Option<WarmStart>>) {
         let start = Instant::now();
         let mut reports = Vec::with_capacity(pairs.len());
         let mut next_warm = Vec::with_capacity(pairs.len());
         let mut oldest: Option<i64> = None;
         let max_age = self.settings.max_pose_age;
         // Each body's pose once per evaluation: a link is in many pairs.
-        let mut body_poses: HashMap<BodyId, Result<(Isometry3<f64>, Option<i64>), (String, String)>> = HashMap::new();
+        let mut body_poses: HashMap<BodyId, Result<(Isometry3<f64>, Option<StampRange>), (String, String)>> = HashMap::new();
         for &i in pairs {
             let p = &self.scene.pairs()[i];
             let (body_a, body_b) = (self.scene.body_name(p.a), self.scene.body_name(p.b));
@@ -407,20 +444,31 @@ impl Monitor {
                 }
                 (Ok(a), Ok(b)) => (a, b),
             };
-            let stamp = match (sa, sb) {
-                (Some(x), Some(y)) => Some(x.min(y)),
-                (x, y) => x.or(y),
-            };
-            if let Some(s) = stamp {
-                oldest = Some(oldest.map_or(s, |o: i64| o.min(s)));
-                report.pose_age = ((now_ns - s) as f64 * 1e-9).max(0.0);
+            if let Some(s) = StampRange::merge_opt(sa, sb) {
+                oldest = Some(oldest.map_or(s.oldest, |o: i64| o.min(s.oldest)));
             }
-            if max_age > 0.0 && report.pose_age > max_age {
-                let frame = if sa == stamp { self.body_frame(p.a).0 } else { self.body_frame(p.b).0 };
-                report.outcome = PairOutcome::PoseStale { frame, age: report.pose_age };
-                reports.push(report);
-                next_warm.push(None);
-                continue;
+            if let (EvalTime::At(now), Some(both)) = (now_ns, StampRange::merge_opt(sa, sb)) {
+                let age = |s: i64| now.saturating_sub(s) as f64 * 1e-9;
+                // Seconds from the oldest transform used; a small negative age (clocks a little
+                // apart, a pose stamped just ahead of the last /clock) reads as 0.
+                report.pose_age = age(both.oldest).max(0.0);
+                // Too old, else stamped too far ahead; the frame named is the body whose
+                // transforms hold that stamp.
+                let stale = if max_age > 0.0 && age(both.oldest) > max_age {
+                    Some((age(both.oldest), if sa.is_some_and(|s| s.oldest == both.oldest) { p.a } else { p.b }))
+                } else if max_age > 0.0 && age(both.newest) < -max_age {
+                    Some((age(both.newest), if sa.is_some_and(|s| s.newest == both.newest) { p.a } else { p.b }))
+                } else {
+                    None
+                };
+                if let Some((age, body)) = stale {
+                    let frame = self.body_frame(body).0;
+                    report.pose_age = age;
+                    report.outcome = PairOutcome::PoseStale { frame, age };
+                    reports.push(report);
+                    next_warm.push(None);
+                    continue;
+                }
             }
             let w = if self.settings.warm_start { self.warm[i] } else { None };
             let result = qldpa_distance(self.scene.hull(p.a), &pa, self.scene.hull(p.b), &pb, &self.settings.params, w);
@@ -435,7 +483,7 @@ impl Monitor {
             .min_by(|x, y| x.1.total_cmp(&y.1))
             .map(|(k, _)| k);
         let snap = Snapshot {
-            stamp_ns: oldest.unwrap_or(now_ns),
+            stamp_ns: oldest.unwrap_or(now_ns.stamp_ns()),
             frame_id: self.fixed_frame.clone(),
             pairs: reports,
             closest,
@@ -444,7 +492,7 @@ impl Monitor {
         (snap, next_warm)
     }
 
-    fn not_computed(&self, pairs: &[usize], now_ns: i64, reason: String) -> Snapshot {
+    fn not_computed(&self, pairs: &[usize], now_ns: EvalTime, reason: String) -> Snapshot {
         let reports = pairs
             .iter()
             .map(|&i| {
@@ -459,7 +507,7 @@ impl Monitor {
                 }
             })
             .collect();
-        Snapshot { stamp_ns: now_ns, frame_id: self.fixed_frame.clone(), pairs: reports, closest: None, compute_time: Duration::ZERO }
+        Snapshot { stamp_ns: now_ns.stamp_ns(), frame_id: self.fixed_frame.clone(), pairs: reports, closest: None, compute_time: Duration::ZERO }
     }
 }
 

@@ -79,6 +79,10 @@ impl PairOutcome {
         match self {
             PairOutcome::Computed { .. } => None,
             PairOutcome::PoseMissing { frame, reason } => Some(format!("no pose for frame {frame:?}: {reason}")),
+            PairOutcome::PoseStale { frame, age } if *age < 0.0 => Some(format!(
+                "pose of frame {frame:?} is stamped {:.3} s ahead of the clock: its age cannot be told (clock skew or a wrong stamp)",
+                -age
+            )),
             PairOutcome::PoseStale { frame, age } => Some(format!("pose of frame {frame:?} is {age:.3} s old")),
             PairOutcome::NotComputed { reason } => Some(reason.clone()),
         }

@@ -5,7 +5,7 @@ use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
 use crate::msgs::{Pose, QueryDistancesRequest as Req, QueryDistancesResponse as Resp};
 
-use super::monitor::Monitor;
+use super::monitor::{EvalTime, Monitor};
 use super::tf_buffer::QUATERNION_NORM_TOLERANCE;
 
 fn failure(message: String) -> Resp {
@@ -32,8 +32,9 @@ pub fn pose_to_isometry(name: &str, p: &Pose) -> Result<Isometry3<f64>, String> 
     ))
 }
 
-/// Answers one request at time `now_ns`.
-pub fn answer(monitor: &Monitor, req: &Req, now_ns: i64) -> Resp {
+/// Answers one request at time `now`.
+pub fn answer(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>) -> Resp {
+    let now_ns = now.into();
     let pairs = match monitor.select_pairs(&req.pairs_a, &req.pairs_b) {
         Ok(p) => p,
         Err(e) => return failure(e.to_string()),

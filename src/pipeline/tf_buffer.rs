@@ -5,7 +5,8 @@
 //! cache would only cost memory. What tf2 guarantees and we keep: a transform whose rotation is
 //! not a unit quaternion (beyond tf2's own tolerance), or that holds NaN or infinity, is rejected
 //! and the previous one stays; a lookup's time is the oldest stamp among the dynamic transforms
-//! it used (static transforms never age).
+//! it used (static transforms never age). The newest is kept too: a transform stamped ahead of
+//! the clock must not hide behind older ones on the same chain.
 
 use std::collections::HashMap;
 
@@ -77,9 +78,35 @@ pub enum LookupError {
 pub struct StampedPose {
     /// Frame → fixed frame.
     pub pose: Isometry3<f64>,
-    /// Oldest stamp (ns) of the dynamic transforms composed; `None` when only static
-    /// transforms (or none) were needed.
-    pub stamp_ns: Option<i64>,
+    /// Stamps of the dynamic transforms composed; `None` when only static transforms (or
+    /// none) were needed.
+    pub stamps: Option<StampRange>,
+}
+
+/// Oldest and newest stamp (ns) of the dynamic transforms a pose was composed from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StampRange {
+    pub oldest: i64,
+    pub newest: i64,
+}
+
+impl StampRange {
+    pub fn at(ns: i64) -> Self {
+        StampRange { oldest: ns, newest: ns }
+    }
+
+    /// The range covering both.
+    pub fn merge(self, other: StampRange) -> Self {
+        StampRange { oldest: self.oldest.min(other.oldest), newest: self.newest.max(other.newest) }
+    }
+
+    /// The range covering both, either possibly absent.
+    pub fn merge_opt(a: Option<StampRange>, b: Option<StampRange>) -> Option<StampRange> {
+        match (a, b) {
+            (Some(a), Some(b)) => Some(a.merge(b)),
+            (a, b) => a.or(b),
+        }
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -204,17 +231,17 @@ impl TfBuffer {
         Ok(jumped)
     }
 
-    /// `frame` → its tree's root, the root's name and the oldest dynamic stamp on the way.
-    fn to_root<'a>(&'a self, frame: &'a str) -> (Isometry3<f64>, &'a str, Option<i64>) {
+    /// `frame` → its tree's root, the root's name and the dynamic stamps on the way.
+    fn to_root<'a>(&'a self, frame: &'a str) -> (Isometry3<f64>, &'a str, Option<StampRange>) {
         let mut pose = Isometry3::identity();
-        let mut stamp: Option<i64> = None;
+        let mut stamp: Option<StampRange> = None;
         let mut at = frame;
         // Inserts refuse loops, so a walk ends within `edges.len()` steps.
         for _ in 0..=self.edges.len() {
             let Some(e) = self.edges.get(at) else { break };
             pose = e.child_in_parent * pose;
             if !e.is_static {
-                stamp = Some(stamp.map_or(e.stamp_ns, |s| s.min(e.stamp_ns)));
+                stamp = StampRange::merge_opt(stamp, Some(StampRange::at(e.stamp_ns)));
             }
             at = &e.parent;
         }
@@ -225,7 +252,7 @@ impl TfBuffer {
     pub fn lookup(&self, frame: &str) -> Result<StampedPose, LookupError> {
         let frame = frame.trim_start_matches('/');
         if frame == self.fixed_frame {
-            return Ok(StampedPose { pose: Isometry3::identity(), stamp_ns: None });
+            return Ok(StampedPose { pose: Isometry3::identity(), stamps: None });
         }
         if !self.knows(frame) {
             return Err(LookupError::Unknown { frame: frame.into() });
@@ -240,11 +267,7 @@ impl TfBuffer {
                 fixed_root: fixed_root.to_string(),
             });
         }
-        let stamp_ns = match (s1, s2) {
-            (Some(a), Some(b)) => Some(a.min(b)),
-            (a, b) => a.or(b),
-        };
-        Ok(StampedPose { pose: fixed_in_root.inverse() * frame_in_root, stamp_ns })
+        Ok(StampedPose { pose: fixed_in_root.inverse() * frame_in_root, stamps: StampRange::merge_opt(s1, s2) })
     }
 }
 
@@ -266,7 +289,7 @@ mod tests {
     const ID: [f64; 4] = [0.0, 0.0, 0.0, 1.0];
 
     #[test]
-    fn composes_a_chain_and_reports_the_oldest_dynamic_stamp() {
+    fn composes_a_chain_and_reports_the_oldest_and_newest_dynamic_stamps() {
         let mut b = TfBuffer::new("world");
         b.insert(&tf("world", "base", [1.0, 0.0, 0.0], ID, 0), true).unwrap();
         let s = std::f64::consts::FRAC_1_SQRT_2;
@@ -275,8 +298,8 @@ mod tests {
         let p = b.lookup("b").unwrap();
         // b's origin: world <- base (+x) <- a (+y, yaw 90°) <- b (+x in a = +y in base).
         assert!((p.pose.translation.vector - nalgebra::Vector3::new(1.0, 2.0, 0.0)).norm() < 1e-15);
-        assert_eq!(p.stamp_ns, Some(10));
-        assert_eq!(b.lookup("base").unwrap().stamp_ns, None);
+        assert_eq!(p.stamps, Some(StampRange { oldest: 10, newest: 20 }));
+        assert_eq!(b.lookup("base").unwrap().stamps, None);
     }
 
     #[test]
@@ -286,7 +309,7 @@ mod tests {
         b.insert(&tf("world", "table", [0.0, 2.0, 0.0], ID, 7), false).unwrap();
         let p = b.lookup("table").unwrap();
         assert!((p.pose.translation.vector - nalgebra::Vector3::new(-1.0, 2.0, 0.0)).norm() < 1e-15);
-        assert_eq!(p.stamp_ns, Some(5));
+        assert_eq!(p.stamps, Some(StampRange { oldest: 5, newest: 7 }));
     }
 
     #[test]

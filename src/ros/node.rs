@@ -25,7 +25,7 @@ use crate::msgs::{
 };
 use crate::pipeline::diagnostics::{diagnostics, NodeFigures};
 use crate::pipeline::markers::{hull_markers, witness_markers};
-use crate::pipeline::{query, Monitor, MonitorSettings, PoseInput, Snapshot};
+use crate::pipeline::{query, EvalTime, Monitor, MonitorSettings, PairOutcome, PoseInput, Snapshot};
 use crate::scene::Scene;
 
 use super::dds::{make_context, DiscoveryScope};
@@ -189,6 +189,17 @@ impl Logger {
         } else {
             entry.1 += 1;
         }
+    }
+}
+
+/// Warns (throttled) when `snap` has a pose stamped more than max_pose_age ahead of the node's
+/// clock. Its pairs say stale, but the cause is outside them: the clocks of this machine and
+/// the pose publisher disagree, or `use_sim_time` differs between the two.
+fn warn_future_stamps(log: &mut Logger, node: &Node, snap: &Snapshot) {
+    let future = snap.pairs.iter().find(|r| matches!(r.outcome, PairOutcome::PoseStale { age, .. } if age < 0.0));
+    if let Some(reason) = future.and_then(|r| r.outcome.reason()) {
+        let msg = format!("{reason}; check that this machine and the pose publisher agree on the time (clock sync, use_sim_time)");
+        log.log_throttled(Some(node), LogLevel::Warn, "future-stamp", &msg);
     }
 }
 
@@ -491,7 +502,12 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
     }
 
     let mut sim_now: Option<i64> = None;
-    let now_ns = |sim_now: &Option<i64>| if cfg.params.use_sim_time { sim_now.unwrap_or(0) } else { wall_now_ns() };
+    // ROS time: wall time, or with use_sim_time the last /clock (not started before the first).
+    let now_ns = |sim_now: &Option<i64>| match (cfg.params.use_sim_time, sim_now) {
+        (false, _) => EvalTime::At(wall_now_ns()),
+        (true, Some(ns)) => EvalTime::At(*ns),
+        (true, None) => EvalTime::ClockNotStarted,
+    };
     let mut last_snapshot: Option<Snapshot> = None;
     let mut last_publish = Instant::now();
     let mut pending_since: Option<Instant> = None;
@@ -598,6 +614,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                 if live.params.publish_rate > 0.0 {
                     if let Some(since) = pending_since.take() {
                         let snap = monitor.evaluate(now_ns(&sim_now));
+                        warn_future_stamps(&mut log, &node, &snap);
                         if let Err(e) = publish(&snap, &mut summary, Some(since), live.markers()) {
                             log.log_throttled(Some(&node), LogLevel::Error, "publish", &format!("cannot publish: {e}"));
                         }
@@ -610,6 +627,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                 // No fresh poses for max_pose_age: say so (pairs go stale), rather than stay silent.
                 if live.params.max_pose_age > 0.0 && last_publish.elapsed().as_secs_f64() > live.params.max_pose_age && monitor.tf_buffer().frames().next().is_some() {
                     let snap = monitor.evaluate(now_ns(&sim_now));
+                    warn_future_stamps(&mut log, &node, &snap);
                     if let Err(e) = publish(&snap, &mut summary, None, live.markers()) {
                         log.log_throttled(Some(&node), LogLevel::Error, "publish", &format!("cannot publish: {e}"));
                     }
@@ -633,10 +651,10 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                             out_of_order_transforms: monitor.tf_buffer().out_of_order_count(),
                             undecodable_messages: summary.undecodable_messages,
                         };
-                        let _ = diag_pub.publish(diagnostics(snap, &cfg.node_name, live.params.warn_distance, &figures, now_ns(&sim_now)));
+                        let _ = diag_pub.publish(diagnostics(snap, &cfg.node_name, live.params.warn_distance, &figures, now_ns(&sim_now).stamp_ns()));
                     }
                     if live.params.publish_markers && live.params.marker_hulls && !hulls_sent {
-                        hulls_sent = marker_pub.publish(hull_markers(&scene, now_ns(&sim_now))).is_ok();
+                        hulls_sent = marker_pub.publish(hull_markers(&scene, now_ns(&sim_now).stamp_ns())).is_ok();
                     }
                 }
             }
@@ -661,6 +679,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                 // One evaluation; published as soon as one pair has a distance (the others carry
                 // their status), so a frame that never appears costs its own pairs only.
                 let snap = monitor.evaluate(now_ns(&sim_now));
+                warn_future_stamps(&mut log, &node, &snap);
                 if snap.pairs.iter().any(|r| r.result().is_some()) {
                     if let Err(e) = publish(&snap, &mut summary, Some(received), live.markers()) {
                         log.log_throttled(Some(&node), LogLevel::Error, "publish", &format!("cannot publish: {e}"));

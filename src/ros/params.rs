@@ -253,7 +253,7 @@ const SPECS: &[(&str, ParamType, bool, &str, &str)] = &[
     ("config_file", ParamType::String, true, "Path of the pairs YAML: which link pairs (and obstacles) to monitor, hull options.", "required"),
     ("fixed_frame", ParamType::String, true, "Frame all distances, points and normals are expressed in. Empty: the URDF's root link.", ""),
     ("publish_rate", ParamType::Double, false, "Rate (Hz) of the distances topic. 0: publish on every complete pose update.", ">= 0"),
-    ("max_pose_age", ParamType::Double, false, "A pair whose poses are older than this (s) is reported POSE_STALE instead of computed. 0: poses never go stale.", ">= 0"),
+    ("max_pose_age", ParamType::Double, false, "A pair whose poses are older than this (s), or stamped more than this ahead of the clock, is reported POSE_STALE instead of computed. 0: poses never go stale.", ">= 0"),
     ("use_joint_states", ParamType::Bool, true, "Take link poses from joint_states through the URDF kinematics instead of from /tf.", ""),
     ("tf_topic", ParamType::String, true, "TF topic (remaps apply on top of this name).", "a valid topic name"),
     ("tf_static_topic", ParamType::String, true, "Static TF topic (remaps apply on top of this name).", "a valid topic name"),
