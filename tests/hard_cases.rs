@@ -260,3 +260,37 @@ fn bug_sliver_faces_farther_pair_taken_as_minimum() {
     let seen = replay_contact_fixture("bug_sliver_faces_farther_pair_taken_as_minimum");
     assert_eq!(seen[1], ContactStatus::Separated);
 }
+
+/// Before: at large scale the swap algorithm's absolute step threshold (1e-10 here) was below
+/// rounding, so it ran on, and iterates that had met to rounding were reported touching with a
+/// zero normal: here two overlapping tetrahedra of size ~1e6 m (the case
+/// `random_pairs_at_every_scale` shrank to) came out touching after 117 iterations.
+#[test]
+fn bug_swap_overlap_at_large_scale_reported_touching_without_normal() {
+    use link_distance_monitor::geometry::{swap_distance, QueryParams};
+    let ca = [
+        [0.11747144828065391, -0.15927749835888833, -1.1192938618925794],
+        [-1.7020769522133838, -0.10150165789941992, -0.5970344617602543],
+        [0.3970329541976513, -0.02337475594912611, -1.028632880475791],
+        [1.456530933829593, 0.0, 0.0],
+    ];
+    let cb = [
+        [0.09317016946266388, -1.2192467758005114, 0.12454621001705385],
+        [0.13102799127309675, 0.6013730752524282, 0.29400554102406695],
+        [0.09971378976767642, -0.3582499891414619, -0.1719998647894067],
+        [0.0, 0.0, 0.0],
+    ];
+    let (ta, ra) = ([-0.41617136255057735, -0.8670518225798535, 1.0114622419094055], [2.3193155768234366, 1.8507591375282828, -0.25343841651752214]);
+    let (tb, rb) = ([-0.20707907210682894, -1.1362324067551046, 2.0272624169481666], [1.171651583709015, 2.595827328007116, -0.4292950164814473]);
+    let (unit, c) = (10f64.powf(5.64300314470059), [0.0, -4.232075545949262, -6.681384239577063]);
+    let scaled = |cl: &[[f64; 3]]| hull(&cl.iter().map(|p| p.map(|x| x * unit)).collect::<Vec<_>>());
+    let (a, b) = (scaled(&ca), scaled(&cb));
+    let at = |t: [f64; 3]| [(t[0] + c[0]) * unit, (t[1] + c[1]) * unit, (t[2] + c[2]) * unit];
+    let (pa, pb) = (pose(at(ta), ra), pose(at(tb), rb));
+    let checked = check_pair(&a, &pa, &b, &pb, 1e-12, "tetrahedra at 1e6 m");
+    assert_eq!(checked.oracle.status, ContactStatus::Overlapping);
+    let r = swap_distance(&a, &pa, &b, &pb, &QueryParams { eps: 1e-10, ..QueryParams::default() });
+    assert_eq!(r.status, ContactStatus::Overlapping, "swap result: {r:?}");
+    assert_eq!(r.distance, 0.0, "{r:?}");
+    assert!(r.stats.swap_iterations < QueryParams::default().max_swap_iterations, "ran to the iteration limit: {r:?}");
+}

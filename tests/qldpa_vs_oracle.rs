@@ -78,7 +78,9 @@ fn random_tiny_point_sets_match_the_oracle() {
 /// Moves B along the oracle's normal by the oracle's distance plus each of `past` (positive:
 /// past contact, negative: short of it), checks every position against the oracle and the
 /// certificate, and counts the oracle's statuses (separated, touching, overlapping, other).
-fn bring_into_contact(ca: &[[f64; 3]], cb: &[[f64; 3]], pa: &nalgebra::Isometry3<f64>, pb: &nalgebra::Isometry3<f64>, past: &[f64], label: &str, seen: &std::cell::RefCell<[usize; 4]>) {
+/// `unit` is the length the shifts and the 1e-13 slack are measured in (the bodies' scale).
+#[allow(clippy::too_many_arguments)]
+fn bring_into_contact(ca: &[[f64; 3]], cb: &[[f64; 3]], pa: &nalgebra::Isometry3<f64>, pb: &nalgebra::Isometry3<f64>, past: &[f64], unit: f64, label: &str, seen: &std::cell::RefCell<[usize; 4]>) {
     use link_distance_monitor::geometry::exhaustive_distance;
     use nalgebra::{Isometry3, Translation3};
     let a = convex_hull(&to_points(ca)).expect("hull");
@@ -87,17 +89,17 @@ fn bring_into_contact(ca: &[[f64; 3]], cb: &[[f64; 3]], pa: &nalgebra::Isometry3
     if o.status != ContactStatus::Separated {
         return;
     }
-    for (k, &delta) in past.iter().enumerate() {
+    for (k, delta) in past.iter().map(|d| d * unit).enumerate() {
         let moved: Isometry3<f64> = Translation3::from(-o.normal * (o.distance + delta)) * pb;
         let c = check_pair(&a, pa, &b, &moved, 1e-12, &format!("{label} shift {k} ({delta:e} past contact)"));
         if delta < 0.0 {
-            assert!((c.qldpa.distance + delta).abs() < 1e-13, "{label}: gap of {:e} measured as {:e}", -delta, c.qldpa.distance);
+            assert!((c.qldpa.distance + delta).abs() < 1e-13 * unit, "{label}: gap of {:e} measured as {:e}", -delta, c.qldpa.distance);
             assert_eq!(c.qldpa.status, ContactStatus::Separated, "{label}");
         } else {
             // Moved past contact: the old witness points are now `delta` apart the other way, so
             // the distance is at most that (often an overlap, not always: sharp features can
             // slide past each other).
-            assert!(c.qldpa.distance <= delta + 1e-13, "{label}: moved {delta:e} past contact, distance {:e}", c.qldpa.distance);
+            assert!(c.qldpa.distance <= delta + 1e-13 * unit, "{label}: moved {delta:e} past contact, distance {:e}", c.qldpa.distance);
         }
         let idx = match c.oracle.status {
             ContactStatus::Separated => 0,
@@ -117,7 +119,7 @@ fn random_pairs_brought_into_contact() {
     let seen = std::cell::RefCell::new([0usize; 4]);
     runner
         .run(&(cloud(20), cloud(20), placement(4.0), placement(4.0)), |(ca, cb, (ta, ra), (tb, rb))| {
-            bring_into_contact(&ca, &cb, &pose(ta, ra), &pose(tb, rb), &[0.0, 1e-9, -1e-9], "contact", &seen);
+            bring_into_contact(&ca, &cb, &pose(ta, ra), &pose(tb, rb), &[0.0, 1e-9, -1e-9], 1.0, "contact", &seen);
             Ok(())
         })
         .unwrap();
@@ -155,12 +157,41 @@ fn random_degenerate_pairs_brought_into_contact() {
     let strategy = (degenerate_cloud(40), degenerate_cloud(40), prop::array::uniform3(-4.0f64..4.0), maybe_aligned_rotation(), prop::array::uniform3(-4.0f64..4.0), maybe_aligned_rotation());
     runner
         .run(&strategy, |(ca, cb, ta, ra, tb, rb)| {
-            bring_into_contact(&ca, &cb, &pose(ta, ra), &pose(tb, rb), &[0.0, 1e-9, -1e-9, 1e-6], "degenerate contact", &seen);
+            bring_into_contact(&ca, &cb, &pose(ta, ra), &pose(tb, rb), &[0.0, 1e-9, -1e-9, 1e-6], 1.0, "degenerate contact", &seen);
             Ok(())
         })
         .unwrap();
     let s = *seen.borrow();
     eprintln!("degenerate contact family: separated {}, touching {}, overlapping {}, other {}", s[0], s[1], s[2], s[3]);
+    assert!(s[0] > 0 && s[1] > 0 && s[2] > 0, "the family must reach all three relations: {s:?}");
+}
+
+/// The generic and the contact families with every length scaled by 10^u, u in [-6, 6], and the
+/// pair placed up to 20 sizes from the origin: every tolerance must be relative to the bodies,
+/// from micro-parts in millimetres to buildings in micrometres.
+#[test]
+fn random_pairs_at_every_scale() {
+    let mut runner = TestRunner::new(Config { cases: cases(1500), failure_persistence: None, ..Config::default() });
+    let seen = std::cell::RefCell::new([0usize; 4]);
+    let strategy = (cloud(20), cloud(20), placement(3.0), placement(3.0), -6.0f64..6.0, prop::array::uniform3(-20.0f64..20.0));
+    runner
+        .run(&strategy, |(ca, cb, (ta, ra), (tb, rb), u, c)| {
+            let unit = 10f64.powf(u);
+            let scaled = |cl: &[[f64; 3]]| cl.iter().map(|p| p.map(|x| x * unit)).collect::<Vec<_>>();
+            let (ca, cb) = (scaled(&ca), scaled(&cb));
+            let at = |t: [f64; 3]| [(t[0] + c[0]) * unit, (t[1] + c[1]) * unit, (t[2] + c[2]) * unit];
+            let (pa, pb) = (pose(at(ta), ra), pose(at(tb), rb));
+            let label = format!("scale 1e{u:.2}");
+            let a = convex_hull(&to_points(&ca)).expect("hull of a random cloud");
+            let b = convex_hull(&to_points(&cb)).expect("hull of a random cloud");
+            let checked = check_pair(&a, &pa, &b, &pb, 1e-12, &label);
+            check_swap(&a, &pa, &b, &pb, &checked.oracle, &label);
+            bring_into_contact(&ca, &cb, &pa, &pb, &[0.0, 1e-9, -1e-9], unit, &label, &seen);
+            Ok(())
+        })
+        .unwrap();
+    let s = *seen.borrow();
+    eprintln!("contact family at every scale: separated {}, touching {}, overlapping {}, other {}", s[0], s[1], s[2], s[3]);
     assert!(s[0] > 0 && s[1] > 0 && s[2] > 0, "the family must reach all three relations: {s:?}");
 }
 

@@ -311,7 +311,7 @@ impl Qldpa<'_, '_> {
                 return Next::Descend(p);
             }
             let step = (x - ap.point).norm();
-            if step < self.params.eps {
+            if step < self.params.eps.max(self.frame.tol) {
                 return Next::Done(self.finish_separated(&best, Exit::SwapConverged));
             }
             let t = self.params.t;

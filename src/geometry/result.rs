@@ -112,8 +112,10 @@ impl DistanceResult {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct QueryParams {
     /// Convergence threshold of the swap-algorithm steps, `|a - ap| < eps` (absolute, in the
-    /// bodies' length unit). QLDPA only falls back on it after a WVD pair; its result is then
-    /// marked [`Exit::SwapConverged`].
+    /// bodies' length unit; never below the pair's rounding tolerance, since steps below that
+    /// are rounding noise and would otherwise run to the iteration limit on large bodies).
+    /// QLDPA only falls back on it after a WVD pair; its result is then marked
+    /// [`Exit::SwapConverged`].
     pub eps: f64,
     /// Relaxation parameter of the swap step `a <- t a + (1 - t) ap`; the paper found 0 best.
     pub t: f64,

@@ -54,12 +54,18 @@ pub fn swap_distance(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPo
         last = (ap.point, bp_a);
         let step = (x - ap.point).norm();
         x = Point3::from(x.coords * params.t + ap.point.coords * (1.0 - params.t));
-        if step < params.eps {
+        if step < params.eps.max(tol) {
             exit = Exit::SwapConverged;
             break;
         }
     }
     let (pa, pb) = last;
-    let status = if (pb - pa).norm() <= 4.0 * tol { ContactStatus::Touching } else { ContactStatus::Separated };
-    frame.pair_result(status, &pa, &pb, None, fa, fb, exit, stats)
+    if (pb - pa).norm() <= 4.0 * tol {
+        // The iterates met to rounding: decide touching or overlapping (and the normal) as for
+        // a common point, keeping the swap exit (the result is still not exact).
+        let mid = Point3::from((pa.coords + pb.coords) * 0.5);
+        let v = classify_common_point(&frame, &mid, fa, fb, true, &mut stats);
+        return frame.contact_result(v.status, &v.point, &v.normal, fa, fb, exit, stats);
+    }
+    frame.pair_result(ContactStatus::Separated, &pa, &pb, None, fa, fb, exit, stats)
 }

@@ -44,7 +44,7 @@ pub fn check_pair(a: &ConvexPolyhedron, pa: &Isometry3<f64>, b: &ConvexPolyhedro
     let oracle = exhaustive_distance(a, pa, b, pb);
     let scale = pair_scale(a, b) + pa.translation.vector.norm() + pb.translation.vector.norm();
     let tol = rel_tol * scale.max(1e-300);
-    assert_result_sane(&oracle, label, "oracle");
+    assert_result_sane(&oracle, scale, label, "oracle");
     let oc = certify(a, pa, b, pb, &oracle);
     assert!(oc.holds, "{label}: oracle certificate fails: {oc:?}\noracle={oracle:?}");
 
@@ -53,7 +53,7 @@ pub fn check_pair(a: &ConvexPolyhedron, pa: &Isometry3<f64>, b: &ConvexPolyhedro
     // The paper's own descent: full neighbour scans, no local slab proof.
     results.push(("qldpa-paper", qldpa_distance(a, pa, b, pb, &QueryParams::paper(), None)));
     for (name, r) in &results {
-        assert_result_sane(r, label, name);
+        assert_result_sane(r, scale, label, name);
         assert!(r.exit.is_exact(), "{label}: {name} ended inexactly ({:?}); oracle {:?}\n{r:?}", r.exit, oracle.distance);
         assert!(
             (r.distance - oracle.distance).abs() <= tol,
@@ -81,8 +81,10 @@ pub fn same_status(x: ContactStatus, y: ContactStatus) -> bool {
     x == y
 }
 
-/// No NaN, distance non-negative, |a - b| = distance for separated results, unit normal.
-pub fn assert_result_sane(r: &DistanceResult, label: &str, name: &str) {
+/// No NaN, distance non-negative, |a - b| = distance for separated results (to 1e-12 of
+/// `scale`, the pair's length scale: the witness points' coordinates carry rounding of that
+/// size), unit normal.
+pub fn assert_result_sane(r: &DistanceResult, scale: f64, label: &str, name: &str) {
     assert!(r.distance.is_finite() && r.distance >= 0.0, "{label}: {name} distance {:?}", r.distance);
     for p in [r.point_a, r.point_b] {
         assert!(p.coords.iter().all(|v| v.is_finite()), "{label}: {name} non-finite witness {p:?}");
@@ -93,7 +95,7 @@ pub fn assert_result_sane(r: &DistanceResult, label: &str, name: &str) {
             assert!(r.distance > 0.0, "{label}: {name} separated with zero distance");
             assert!((r.normal.norm() - 1.0).abs() < 1e-9, "{label}: {name} normal not unit: {:?}", r.normal);
             let d = (r.point_b - r.point_a).norm();
-            assert!((d - r.distance).abs() <= 1e-9 * (1.0 + r.distance), "{label}: {name} |a-b| {d} != distance {}", r.distance);
+            assert!((d - r.distance).abs() <= 1e-12 * scale, "{label}: {name} |a-b| {d} != distance {} (scale {scale:e})", r.distance);
         }
         ContactStatus::Overlapping | ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => {
             assert_eq!(r.distance, 0.0, "{label}: {name} positive distance for bodies that overlap");
@@ -111,8 +113,8 @@ pub fn assert_result_sane(r: &DistanceResult, label: &str, name: &str) {
 pub fn check_swap(a: &ConvexPolyhedron, pa: &Isometry3<f64>, b: &ConvexPolyhedron, pb: &Isometry3<f64>, oracle: &DistanceResult, label: &str) {
     let params = QueryParams { eps: 1e-10, ..QueryParams::default() };
     let r = swap_distance(a, pa, b, pb, &params);
-    assert_result_sane(&r, label, "sa");
     let scale = pair_scale(a, b) + pa.translation.vector.norm() + pb.translation.vector.norm();
+    assert_result_sane(&r, scale, label, "sa");
     if oracle.status == ContactStatus::Separated {
         assert!(r.distance >= oracle.distance - 1e-12 * scale, "{label}: SA below the true distance: {} < {}", r.distance, oracle.distance);
         if r.exit == Exit::SwapConverged {
