@@ -779,6 +779,26 @@ fn fault_publisher_stops_pairs_go_stale_then_fresh() {
     let (k, _) = publish_until_fresh(&mut peer, "after the poses resumed");
     let m = peer.received[k].clone();
     check_array(&robot, &m, &pairs, &poses, Expect::Computed, None, "after resuming");
+
+    // The publisher's clock runs 10 s ahead: its poses' age cannot be told, so the pairs that
+    // use /tf are stale with a negative pose_age (the lead), never computed as if fresh.
+    let future = wall_ns() + 10_000_000_000;
+    let from = peer.received.len();
+    peer.publish(robot.tf(&poses, future, false));
+    let at = peer.wait_array(from, "the array of poses stamped 10 s ahead", DATA_TIMEOUT, |m| stamp_ns(&m.header) == future);
+    let ahead = peer.received[at].clone();
+    assert_eq!(ahead.pairs.len(), pairs.len());
+    for (p, &i) in ahead.pairs.iter().zip(&pairs) {
+        let ctx = format!("poses 10 s ahead: pair {} / {}", p.body_a, p.body_b);
+        if robot.pair_moves(i) {
+            assert_eq!(p.status, PairDistance::STATUS_POSE_STALE, "{ctx}: {p:?}");
+            assert!(p.pose_age < -MAX_POSE_AGE && p.pose_age > -10.0, "{ctx}: pose_age {}", p.pose_age);
+            check_not_computed(p, &ctx);
+        } else {
+            check_computed(&robot, p, i, &poses, &ctx);
+            assert_eq!(p.pose_age, 0.0, "{ctx}: uses no /tf transform, yet pose_age {}", p.pose_age);
+        }
+    }
     peer.pump();
     let stale_arrays = peer.received.iter().filter(|m| m.pairs.iter().any(|p| p.status == PairDistance::STATUS_POSE_STALE)).count();
     let summary = node.shutdown();
