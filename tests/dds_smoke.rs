@@ -161,25 +161,42 @@ fn dds_helpers_refuse_outside_a_namespace() {
     assert!(msg.contains("call dds_support::isolated"), "{msg}");
 }
 
-#[test]
-fn rust_tf_to_cyclone() {
-    let Some(_iso) = isolated("rust_tf_to_cyclone") else { return };
+/// A Rust `/tf` publisher (node `node_name`) matched with a Cyclone reader that is in sync.
+struct TfToCyclone {
+    peer: CyclonePeer,
+    publisher: ros2_client::Publisher<TFMessage>,
+    _node: Node,
+    _ctx: ros2_client::Context,
+}
+
+fn tf_to_cyclone(node_name: &str) -> TfToCyclone {
     let mut peer = CyclonePeer::spawn(&["--sub", "tf=rt/tf"]);
     let ctx = ros_context();
-    let mut node = spinning_node(&ctx, "smoke_tf_talker");
+    let mut node = spinning_node(&ctx, node_name);
     let t = topic(&node, "/tf", TFMessage::TYPE_NAME, &tf_qos());
     let publisher = node.create_publisher::<TFMessage>(&t, Some(tf_qos())).expect("publisher");
     peer.wait_matched("tf", "sub", 1, MATCH_TIMEOUT);
     wait_subscribers(&node, &publisher, 1, MATCH_TIMEOUT, "the Rust /tf publisher (Cyclone reader)");
     peer.sync_reader(&publisher, &tf_probe(), is_tf_probe, MATCH_TIMEOUT);
+    TfToCyclone { peer, publisher, _node: node, _ctx: ctx }
+}
+
+/// The TF samples Cyclone read, sync probes left out.
+fn tf_read_by_cyclone(samples: &[Value]) -> Vec<TFMessage> {
+    samples.iter().filter(|s| !is_tf_probe(&s["data"])).map(|s| tf_from_peer_json(&s["data"])).collect()
+}
+
+#[test]
+fn rust_tf_to_cyclone() {
+    let Some(_iso) = isolated("rust_tf_to_cyclone") else { return };
+    // Binds every field: a `..` pattern would drop the node and its context here.
+    let TfToCyclone { mut peer, publisher, _node, _ctx } = tf_to_cyclone("smoke_tf_talker");
     let sent = [tricky_tf(), TFMessage::default(), tricky_tf()];
     for m in &sent {
         publisher.publish(m.clone()).expect("publish");
     }
-    let tests_samples = |s: &[Value]| s.iter().filter(|s| !is_tf_probe(&s["data"])).count();
-    peer.wait_samples(DATA_TIMEOUT, "3 TF samples at the Cyclone reader", |s| tests_samples(s) >= 3);
-    let got: Vec<TFMessage> =
-        peer.samples().iter().filter(|s| !is_tf_probe(&s["data"])).map(|s| tf_from_peer_json(&s["data"])).collect();
+    peer.wait_samples(DATA_TIMEOUT, "3 TF samples at the Cyclone reader", |s| tf_read_by_cyclone(s).len() >= 3);
+    let got = tf_read_by_cyclone(peer.samples());
     assert_eq!(got.len(), 3, "samples read by Cyclone");
     for (g, w) in got.iter().zip(&sent) {
         assert_tf_equal(g, w);
@@ -194,22 +211,14 @@ fn rust_tf_to_cyclone() {
 #[test]
 fn rust_burst_to_cyclone_after_sync() {
     let Some(_iso) = isolated("rust_burst_to_cyclone_after_sync") else { return };
-    let mut peer = CyclonePeer::spawn(&["--sub", "tf=rt/tf"]);
-    let ctx = ros_context();
-    let mut node = spinning_node(&ctx, "smoke_burst_talker");
-    let t = topic(&node, "/tf", TFMessage::TYPE_NAME, &tf_qos());
-    let publisher = node.create_publisher::<TFMessage>(&t, Some(tf_qos())).expect("publisher");
-    peer.wait_matched("tf", "sub", 1, MATCH_TIMEOUT);
-    wait_subscribers(&node, &publisher, 1, MATCH_TIMEOUT, "the Rust /tf publisher (Cyclone reader)");
-    peer.sync_reader(&publisher, &tf_probe(), is_tf_probe, MATCH_TIMEOUT);
+    // Binds every field: a `..` pattern would drop the node and its context here.
+    let TfToCyclone { mut peer, publisher, _node, _ctx } = tf_to_cyclone("smoke_burst_talker");
     let n = 100;
     for i in 0..n {
         let t = TransformStamped { child_frame_id: format!("burst/{i}"), ..Default::default() };
         publisher.publish(TFMessage { transforms: vec![t] }).expect("publish");
     }
-    let burst = |s: &[Value]| -> Vec<String> {
-        s.iter().filter(|s| !is_tf_probe(&s["data"])).map(|s| tf_from_peer_json(&s["data"]).transforms[0].child_frame_id.clone()).collect()
-    };
+    let burst = |s: &[Value]| -> Vec<String> { tf_read_by_cyclone(s).into_iter().map(|m| m.transforms[0].child_frame_id.clone()).collect() };
     peer.wait_samples(DATA_TIMEOUT, &format!("{n} burst samples at the Cyclone reader"), |s| burst(s).len() >= n);
     let got = burst(peer.samples());
     let want: Vec<String> = (0..n).map(|i| format!("burst/{i}")).collect();

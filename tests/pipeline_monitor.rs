@@ -55,6 +55,19 @@ fn rsp_messages(scene: &Scene, poses: &LinkPoses, ns: i64) -> (TFMessage, TFMess
     (stat, dynamic)
 }
 
+/// A monitor on the demo robot with every joint at `q`, its transforms taken as
+/// robot_state_publisher sends them, stamped `stamp_ns`; also the poses and the dynamic message.
+fn monitor_with_poses(max_pose_age: f64, q: f64, stamp_ns: i64) -> (Arc<Scene>, Monitor, LinkPoses, TFMessage) {
+    let scene = demo_scene();
+    let mut m = Monitor::new(scene.clone(), MonitorSettings { max_pose_age, ..Default::default() });
+    let k = scene.kinematics().unwrap();
+    let poses = k.forward(&vec![q; k.joint_names().len()]).unwrap();
+    let (stat, dynamic) = rsp_messages(&scene, &poses, stamp_ns);
+    m.apply_tf(&stat, true);
+    m.apply_tf(&dynamic, false);
+    (scene, m, poses, dynamic)
+}
+
 fn random_q(scene: &Scene, rng: &mut impl Rng) -> Vec<f64> {
     let k = scene.kinematics().unwrap();
     k.joint_limits()
@@ -176,13 +189,7 @@ fn stale_and_missing_poses_are_reported_never_a_silent_distance() {
 /// clock is stale with a negative age, and a smaller lead reads as age 0.
 #[test]
 fn bug_future_stamped_pose_never_went_stale() {
-    let scene = demo_scene();
-    let mut m = Monitor::new(scene.clone(), MonitorSettings { max_pose_age: 0.5, ..Default::default() });
-    let k = scene.kinematics().unwrap();
-    let poses = k.forward(&vec![0.3; k.joint_names().len()]).unwrap();
-    let (stat, dynamic) = rsp_messages(&scene, &poses, 10_000_000_000);
-    m.apply_tf(&stat, true);
-    m.apply_tf(&dynamic, false);
+    let (scene, mut m, _, dynamic) = monitor_with_poses(0.5, 0.3, 10_000_000_000);
     let moves = |id: BodyId| matches!(id, BodyId::Link(i) if scene.links()[i].name != "base_link");
     let uses_tf = |r: &link_distance_monitor::pipeline::PairReport| moves(scene.pairs()[r.pair].a) || moves(scene.pairs()[r.pair].b);
 
@@ -249,13 +256,7 @@ fn bug_future_stamped_pose_never_went_stale() {
 
 #[test]
 fn bad_transforms_are_rejected_and_the_last_good_pose_stays() {
-    let scene = demo_scene();
-    let mut m = Monitor::new(scene.clone(), MonitorSettings { max_pose_age: 0.0, ..Default::default() });
-    let k = scene.kinematics().unwrap();
-    let poses = k.forward(&vec![0.2; k.joint_names().len()]).unwrap();
-    let (stat, dynamic) = rsp_messages(&scene, &poses, 0);
-    m.apply_tf(&stat, true);
-    m.apply_tf(&dynamic, false);
+    let (_, mut m, _, dynamic) = monitor_with_poses(0.0, 0.2, 0);
     let good = m.evaluate(0);
     let mut bad = dynamic.clone();
     bad.transforms[0].transform.translation.x = f64::NAN;
