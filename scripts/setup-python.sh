@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Python side of the test suite: a virtual environment with rosbags, cyclonedds, Pinocchio (PyPI `pin`, the independent
+# Python side of the test suite: a virtual environment with rosbags, cyclonedds, catkin_pkg, Pinocchio (PyPI `pin`, the independent
 # forward-kinematics reference) and `example-robot-data` (real URDFs with STL/DAE/OBJ meshes:
 # Panda, UR5, ...; a data-only package whose files land in
 # site-packages/cmeel.prefix/share/example-robot-data). The scene tests (tests/scene_*.rs) find it
@@ -19,6 +19,8 @@ ERD_SPEC='example-robot-data>=6,<7'
 ROSBAGS_SPEC='rosbags>=0.11,<0.12'
 # Eclipse Cyclone DDS (the DDS behind rmw_cyclonedds): the interop peer of the node tests.
 CYCLONE_SPEC='cyclonedds>=11,<12'
+# The package.xml parser of colcon, rosdep and bloom (tests/ros_package.rs).
+CATKIN_SPEC='catkin_pkg>=1,<2'
 
 # Prints the example-robot-data folder and exits 0 when the venv is complete.
 check() {
@@ -30,7 +32,7 @@ if not pinocchio.__version__.startswith("4."):
 erd = os.path.join(sysconfig.get_paths()["purelib"], "cmeel.prefix", "share", "example-robot-data")
 if not os.path.isdir(os.path.join(erd, "robots", "panda_description")):
     sys.exit(f"example-robot-data not found at {erd}")
-import rosbags, cyclonedds  # noqa: F401  (import checks only)
+import rosbags, cyclonedds, catkin_pkg  # noqa: F401  (import checks only)
 print(f"setup-python: pinocchio {pinocchio.__version__}, example-robot-data at {erd}")
 PYEOF
 }
@@ -39,7 +41,7 @@ if [ -x "$VENV/bin/python" ] && check 2>/dev/null; then
     exit 0
 fi
 
-echo "setup-python: creating $VENV with $PIN_SPEC, $ERD_SPEC, $ROSBAGS_SPEC, $CYCLONE_SPEC"
+echo "setup-python: creating $VENV with $PIN_SPEC, $ERD_SPEC, $ROSBAGS_SPEC, $CYCLONE_SPEC, $CATKIN_SPEC"
 "$PY" -m venv "$VENV"
-"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "$PIN_SPEC" "$ERD_SPEC" "$ROSBAGS_SPEC" "$CYCLONE_SPEC"
+"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "$PIN_SPEC" "$ERD_SPEC" "$ROSBAGS_SPEC" "$CYCLONE_SPEC" "$CATKIN_SPEC"
 check

@@ -17,6 +17,13 @@ fi
 if [ ! -e /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] && [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     apt-get update -qq && apt-get install -y -qq fonts-dejavu-core   # text of the plots
 fi
+if ! command -v cmake >/dev/null; then   # tests/ros_package.rs builds and installs CMakeLists.txt
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+        apt-get update -qq && apt-get install -y -qq cmake
+    else
+        echo "missing cmake: install it (tests/ros_package.rs configures and installs CMakeLists.txt)" >&2
+    fi
+fi
 echo "== Python peers (Pinocchio, example-robot-data, Coal, rosbags, cyclonedds) in .venv =="
 bash scripts/setup-python.sh
 echo "== cargo test (all targets) =="
