@@ -2624,7 +2624,7 @@ mod tests {
 
     /// Long randomized run over many seeds: `cargo test --release soak -- --ignored`.
     #[test]
-    #[ignore]
+    #[ignore = "long soak run, opt-in: cargo test --release soak -- --ignored"]
     fn soak() {
         let seeds: u64 = std::env::var("SOAK").ok().and_then(|s| s.parse().ok()).unwrap_or(20);
         for seed in 0..seeds {
@@ -2643,7 +2643,7 @@ mod tests {
     /// with centres 2.5 apart (disjoint) or 0.6 apart (a crossing/disjoint mix); each case cycles
     /// over 256 different pairs so that branch prediction does not see a single configuration.
     #[test]
-    #[ignore]
+    #[ignore = "timing printout, no assertions (speed is not tested): run with -- --ignored --nocapture"]
     fn bench_polygon_distance() {
         use std::hint::black_box;
         let mut rng = ChaCha8Rng::seed_from_u64(1);
