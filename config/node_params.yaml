@@ -20,7 +20,8 @@
 
     # Output (changeable at run time with ros2 param set).
     publish_rate: 0.0             # Hz; 0.0 = publish on every complete pose update
-    max_pose_age: 0.5             # s; older poses (or stamped this far ahead) make a pair POSE_STALE; 0.0 = never
+    max_pose_age: 0.5             # s; older poses make a pair POSE_STALE; 0.0 = never
+    max_future_stamp: 2.0         # s; poses stamped this far ahead of the clock: POSE_STALE; 0.0 = never
     publish_markers: true         # MarkerArray lines between closest points
     marker_hulls: false           # also draw the convex hulls
     marker_max_distance: 0.5      # m; line colour goes red (0) to green (this distance)

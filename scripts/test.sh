@@ -17,14 +17,16 @@ fi
 if [ ! -e /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] && [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     apt-get update -qq && apt-get install -y -qq fonts-dejavu-core   # text of the plots
 fi
-if ! command -v cmake >/dev/null; then   # tests/ros_package.rs builds and installs CMakeLists.txt
+# tests/ros_package.rs configures, builds and installs CMakeLists.txt: cmake, make and the C and
+# C++ compilers CMake's project() checks for.
+if ! command -v cmake >/dev/null || ! command -v make >/dev/null || ! command -v c++ >/dev/null || ! command -v cc >/dev/null; then
     if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-        apt-get update -qq && apt-get install -y -qq cmake
+        apt-get update -qq && apt-get install -y -qq cmake make g++ gcc
     else
-        echo "missing cmake: install it (tests/ros_package.rs configures and installs CMakeLists.txt)" >&2
+        echo "missing cmake, make or a C/C++ compiler: install them (tests/ros_package.rs builds CMakeLists.txt)" >&2
     fi
 fi
-echo "== Python peers (Pinocchio, example-robot-data, Coal, rosbags, cyclonedds) in .venv =="
+echo "== Python peers (Pinocchio, example-robot-data, Coal, rosbags, cyclonedds, catkin_pkg) in .venv =="
 bash scripts/setup-python.sh
 echo "== cargo test (all targets) =="
 cargo test --all-targets

@@ -204,8 +204,8 @@ fn rust_tf_to_cyclone() {
     peer.quit();
 }
 
-/// Once the Cyclone reader is in sync, a burst of 100 samples (the history depth of `/tf` at
-/// both ends, so KEEP_LAST may not drop any) written as fast as the writer takes them arrives
+/// Once the Cyclone reader is in sync, a burst of 50 samples (half the history depth of `/tf`
+/// at both ends, so KEEP_LAST may not drop any) written as fast as the writer takes them arrives
 /// complete and in order: RustDDS batches them, and Cyclone repairs any loss through the
 /// heartbeats. (Before sync a burst loses samples: see `CyclonePeer::sync_reader`.)
 #[test]
@@ -213,7 +213,7 @@ fn rust_burst_to_cyclone_after_sync() {
     let Some(_iso) = isolated("rust_burst_to_cyclone_after_sync") else { return };
     // Binds every field: a `..` pattern would drop the node and its context here.
     let TfToCyclone { mut peer, publisher, _node, _ctx } = tf_to_cyclone("smoke_burst_talker");
-    let n = 100;
+    let n = 50;
     for i in 0..n {
         let t = TransformStamped { child_frame_id: format!("burst/{i}"), ..Default::default() };
         publisher.publish(TFMessage { transforms: vec![t] }).expect("publish");

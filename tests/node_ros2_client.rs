@@ -792,7 +792,8 @@ fn fault_publisher_stops_pairs_go_stale_then_fresh() {
         let ctx = format!("poses 10 s ahead: pair {} / {}", p.body_a, p.body_b);
         if robot.pair_moves(i) {
             assert_eq!(p.status, PairDistance::STATUS_POSE_STALE, "{ctx}: {p:?}");
-            assert!(p.pose_age < -MAX_POSE_AGE && p.pose_age > -10.0, "{ctx}: pose_age {}", p.pose_age);
+            // Beyond the default max_future_stamp (2 s), less than the 10 s lead at sending.
+            assert!(p.pose_age < -2.0 && p.pose_age > -10.0, "{ctx}: pose_age {}", p.pose_age);
             check_not_computed(p, &ctx);
         } else {
             check_computed(&robot, p, i, &poses, &ctx);
@@ -814,7 +815,12 @@ fn fault_big_jump_clock_jump_back_and_out_of_order() {
     let Some(iso) = isolated("fault_big_jump_clock_jump_back_and_out_of_order") else { return };
     let robot = Robot::load();
     // max_pose_age 0: no timer republish, so the one array after a message is that message's.
-    let (mut peer, node) = start_with_peer(&robot, in_process_config(iso.domain, 0.0, ServiceMapping::Enhanced, 1.0));
+    // max_future_stamp 0: the publisher's clock runs 60 s ahead, and that is what this test
+    // wants answered (poses stamped ahead go stale by default: see
+    // fault_publisher_stops_pairs_go_stale_then_fresh).
+    let mut cfg = in_process_config(iso.domain, 0.0, ServiceMapping::Enhanced, 1.0);
+    cfg.params.max_future_stamp = 0.0;
+    let (mut peer, node) = start_with_peer(&robot, cfg);
     let pairs = all_pairs(&robot);
     let configs = configurations(&robot);
     let (qa, qb, qc, qd) = (&configs[0].1, &configs[4].1, &configs[6].1, &configs[7].1);

@@ -185,11 +185,14 @@ fn stale_and_missing_poses_are_reported_never_a_silent_distance() {
 
 /// Before: a pose stamped in the future had its age clamped to 0, so under clock skew a stopped
 /// publisher went unnoticed until the clock caught up, and a future stamp on one transform of a
-/// chain hid behind the older ones. Now a pose stamped more than max_pose_age ahead of the
+/// chain hid behind the older ones. Now a pose stamped more than max_future_stamp ahead of the
 /// clock is stale with a negative age, and a smaller lead reads as age 0.
 #[test]
 fn bug_future_stamped_pose_never_went_stale() {
     let (scene, mut m, _, dynamic) = monitor_with_poses(0.5, 0.3, 10_000_000_000);
+    // The default bound (2 s) lets a post-dated transform through (AMCL: 1 s ahead by default).
+    assert!(m.evaluate(9_000_000_000).pairs.iter().all(|r| r.result().is_some() && r.pose_age == 0.0));
+    m.set_max_future_stamp(0.5);
     let moves = |id: BodyId| matches!(id, BodyId::Link(i) if scene.links()[i].name != "base_link");
     let uses_tf = |r: &link_distance_monitor::pipeline::PairReport| moves(scene.pairs()[r.pair].a) || moves(scene.pairs()[r.pair].b);
 
@@ -252,6 +255,35 @@ fn bug_future_stamped_pose_never_went_stale() {
         let r = mixed.pairs.iter().find(|r| r.pair == i).unwrap();
         assert!(matches!(r.outcome, PairOutcome::PoseStale { .. }), "a pair of {moved_child}: {r:?}");
     }
+}
+
+/// Joint-state input: each joint is as old as the message it came from. Found in review of the
+/// future-stamp check: the input kept the largest stamp ever seen, so after a clock reset (a
+/// looping bag, a restarted simulation) every pair stayed "stamped in the future" until time
+/// caught up, and a second publisher that stopped (a gripper) was never stale.
+#[test]
+fn bug_joint_states_kept_the_largest_stamp_ever_seen() {
+    let scene = demo_scene();
+    let k = scene.kinematics().unwrap();
+    let names = k.joint_names().to_vec();
+    let mut js = Monitor::new(scene.clone(), MonitorSettings { max_pose_age: 0.5, input: PoseInput::JointStates, ..Default::default() });
+    let at = |ns: i64, names: &[String]| JointState {
+        header: Header { stamp: Time::from_nanos(ns), frame_id: String::new() },
+        name: names.to_vec(),
+        position: vec![0.2; names.len()],
+        ..Default::default()
+    };
+    js.apply_joint_state(&at(60_000_000_000, &names)).unwrap();
+    assert!(js.evaluate(60_100_000_000).pairs.iter().all(|r| r.result().is_some()));
+    // The clock is reset: the newest message counts, not the largest stamp.
+    js.apply_joint_state(&at(10_000_000, &names)).unwrap();
+    let after_reset = js.evaluate(20_000_000);
+    assert!(after_reset.pairs.iter().all(|r| r.result().is_some()), "{after_reset:?}");
+    // The arm keeps publishing, the last joint (a gripper) stopped at 0.01 s: stale at 1 s.
+    let (arm, gripper) = names.split_at(names.len() - 1);
+    js.apply_joint_state(&at(1_000_000_000, arm)).unwrap();
+    let stopped = js.evaluate(1_000_000_000);
+    assert!(stopped.pairs.iter().any(|r| matches!(r.outcome, PairOutcome::PoseStale { age, .. } if (age - 0.99).abs() < 1e-9)), "gripper {gripper:?} stopped: {stopped:?}");
 }
 
 #[test]

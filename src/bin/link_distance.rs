@@ -99,6 +99,10 @@ enum Command {
         /// A pose older than this (seconds, bag time) makes its pairs stale; 0 disables.
         #[arg(long, default_value_t = 0.5)]
         max_pose_age: f64,
+        /// A pose stamped more than this (seconds) ahead of its message's bag time makes its
+        /// pairs stale (a recorder whose clock disagreed with the publisher's); 0 disables.
+        #[arg(long, default_value_t = 2.0)]
+        max_future_stamp: f64,
         /// Start every query cold (no warm start from the previous update).
         #[arg(long)]
         no_warm_start: bool,
@@ -176,7 +180,7 @@ fn main() -> ExitCode {
         }
         Command::Replay {
             bag, config, urdf, package_paths, out, markers, csv, summary_json, plot, plot_pairs, threshold, tf_topic,
-            tf_static_topic, joint_states, fixed_frame, max_pose_age, no_warm_start, quiet,
+            tf_static_topic, joint_states, fixed_frame, max_pose_age, max_future_stamp, no_warm_start, quiet,
         } => {
             use link_distance_monitor::pipeline::MonitorSettings;
             use link_distance_monitor::replay::command::{run_replay_command, ReplayCommand};
@@ -195,7 +199,7 @@ fn main() -> ExitCode {
                     markers_topic: markers.then(|| "/link_distance_monitor/markers".to_string()),
                     marker_max_distance: 0.3,
                     threshold,
-                    settings: MonitorSettings { fixed_frame, max_pose_age, warm_start: !no_warm_start, ..Default::default() },
+                    settings: MonitorSettings { fixed_frame, max_pose_age, max_future_stamp, warm_start: !no_warm_start, ..Default::default() },
                 },
                 csv,
                 summary_json,

@@ -61,10 +61,15 @@ impl EvalTime {
 pub struct MonitorSettings {
     /// Frame all results are expressed in; `None`: the URDF's root link.
     pub fixed_frame: Option<String>,
-    /// A pose older than this (seconds) makes its pairs [`PairOutcome::PoseStale`], and so does
-    /// one stamped more than this ahead of the clock (its age cannot be told: the clocks
-    /// disagree); 0 or less disables the check.
+    /// A pose older than this (seconds) makes its pairs [`PairOutcome::PoseStale`]; 0 or less
+    /// disables the check.
     pub max_pose_age: f64,
+    /// A pose stamped more than this (seconds) ahead of the clock makes its pairs
+    /// [`PairOutcome::PoseStale`] with a negative age: the clocks disagree, so its age cannot be
+    /// told. Post-dated transforms are normal in ROS (Nav2 AMCL stamps map -> odom its
+    /// `transform_tolerance`, 1 s by default, ahead), hence a separate, larger bound; 0 or less
+    /// disables the check.
+    pub max_future_stamp: f64,
     pub params: QueryParams,
     /// Start each pair's query from its previous face pair.
     pub warm_start: bool,
@@ -76,6 +81,7 @@ impl Default for MonitorSettings {
         MonitorSettings {
             fixed_frame: None,
             max_pose_age: 0.5,
+            max_future_stamp: 2.0,
             params: QueryParams::default(),
             warm_start: true,
             input: PoseInput::Tf,
@@ -91,7 +97,7 @@ pub enum PairOutcome {
     /// A body's frame has no pose.
     PoseMissing { frame: String, reason: String },
     /// A body's pose is older than `max_pose_age` (`age` > 0), or stamped more than
-    /// `max_pose_age` ahead of the clock (`age` < 0: clock skew or a wrong stamp).
+    /// `max_future_stamp` ahead of the clock (`age` < 0: clock skew or a wrong stamp).
     PoseStale { frame: String, age: f64 },
     /// The poses could not be formed (e.g. joint positions the kinematics refused).
     NotComputed { reason: String },
@@ -163,7 +169,9 @@ pub struct Monitor {
     root_link: String,
     /// Last good position of each independent joint (joint-state input).
     joints: HashMap<String, f64>,
-    joint_stamp_ns: Option<i64>,
+    /// Stamp of the message each joint's position came from (a joint's age is its own: an arm
+    /// and a gripper may publish apart, and one of them may stop).
+    joint_stamps: HashMap<String, i64>,
     warm: Vec<Option<WarmStart>>,
     pair_names: Vec<(String, String)>,
 }
@@ -191,7 +199,7 @@ impl Monitor {
             fixed_frame,
             root_link,
             joints: HashMap::new(),
-            joint_stamp_ns: None,
+            joint_stamps: HashMap::new(),
             pair_names,
         }
     }
@@ -211,6 +219,10 @@ impl Monitor {
     /// Changes the staleness limit (seconds; 0 or less disables it).
     pub fn set_max_pose_age(&mut self, seconds: f64) {
         self.settings.max_pose_age = seconds;
+    }
+    /// Changes [`MonitorSettings::max_future_stamp`].
+    pub fn set_max_future_stamp(&mut self, seconds: f64) {
+        self.settings.max_future_stamp = seconds;
     }
     /// Changes the query parameters and whether queries start from the previous face pair.
     pub fn set_query(&mut self, params: QueryParams, warm_start: bool) {
@@ -240,15 +252,17 @@ impl Monitor {
             return Err(JointStateError::NotFinite { joint: msg.name[i].clone(), value: msg.position[i] });
         }
         let mut ignored = 0;
+        let stamp = msg.header.stamp.as_nanos();
         for (n, &v) in msg.name.iter().zip(&msg.position) {
             if k.joint_names().iter().any(|j| j == n) {
+                // The newest message wins, whatever its stamp (as before for the position): a
+                // clock reset or a looping bag must not leave a stamp from the future behind.
                 self.joints.insert(n.clone(), v);
+                self.joint_stamps.insert(n.clone(), stamp);
             } else {
                 ignored += 1;
             }
         }
-        let stamp = msg.header.stamp.as_nanos();
-        self.joint_stamp_ns = Some(self.joint_stamp_ns.map_or(stamp, |s| s.max(stamp)));
         Ok(ignored)
     }
 
@@ -355,19 +369,21 @@ impl Monitor {
                 if let Some(missing) = k.joint_names().iter().find(|n| !self.joints.contains_key(*n)) {
                     return Err(format!("no /joint_states position received yet for joint {missing:?}"));
                 }
-                self.fk_overrides(&self.joints, self.joint_stamp_ns).map_err(|e| e.to_string())
+                let stamps = k.joint_names().iter().filter_map(|n| self.joint_stamps.get(n)).fold(None, |r, &s| StampRange::merge_opt(r, Some(StampRange::at(s))));
+                self.fk_overrides(&self.joints, stamps).map_err(|e| e.to_string())
             }
         }
     }
 
-    fn fk_overrides(&self, q: &HashMap<String, f64>, stamp: Option<i64>) -> Result<Overrides, KinematicsError> {
+    /// Link poses from joint positions `q` whose stamps are `stamps` (`None`: given, not measured).
+    fn fk_overrides(&self, q: &HashMap<String, f64>, stamps: Option<StampRange>) -> Result<Overrides, KinematicsError> {
         let k = self.scene.kinematics().map_err(|e| e.clone())?;
         let (root, root_stamps) = match self.tf.lookup(&self.root_link) {
             Ok(p) => (p.pose, p.stamps),
             Err(_) => (Isometry3::identity(), None),
         };
         // A link's pose is as old (and as new) as its joint positions and the root's transforms.
-        let stamps = StampRange::merge_opt(stamp.map(StampRange::at), root_stamps);
+        let stamps = StampRange::merge_opt(stamps, root_stamps);
         let poses = k.forward_named(q.iter().map(|(n, v)| (n.as_str(), *v)))?;
         let mut o = HashMap::new();
         for (name, p) in poses.iter() {
@@ -425,7 +441,7 @@ impl Monitor {
         let mut reports = Vec::with_capacity(pairs.len());
         let mut next_warm = Vec::with_capacity(pairs.len());
         let mut oldest: Option<i64> = None;
-        let max_age = self.settings.max_pose_age;
+        let (max_age, max_ahead) = (self.settings.max_pose_age, self.settings.max_future_stamp);
         // Each body's pose once per evaluation: a link is in many pairs.
         let mut body_poses: HashMap<BodyId, Result<(Isometry3<f64>, Option<StampRange>), (String, String)>> = HashMap::new();
         for &i in pairs {
@@ -456,7 +472,7 @@ impl Monitor {
                 // transforms hold that stamp.
                 let stale = if max_age > 0.0 && age(both.oldest) > max_age {
                     Some((age(both.oldest), if sa.is_some_and(|s| s.oldest == both.oldest) { p.a } else { p.b }))
-                } else if max_age > 0.0 && age(both.newest) < -max_age {
+                } else if max_ahead > 0.0 && age(both.newest) < -max_ahead {
                     Some((age(both.newest), if sa.is_some_and(|s| s.newest == both.newest) { p.a } else { p.b }))
                 } else {
                     None

@@ -231,21 +231,31 @@ impl TfBuffer {
         Ok(jumped)
     }
 
-    /// `frame` → its tree's root, the root's name and the dynamic stamps on the way.
-    fn to_root<'a>(&'a self, frame: &'a str) -> (Isometry3<f64>, &'a str, Option<StampRange>) {
-        let mut pose = Isometry3::identity();
-        let mut stamp: Option<StampRange> = None;
+    /// The frames from `frame` up to its tree's root, `frame` first, the root last.
+    fn ancestry<'a>(&'a self, frame: &'a str) -> Vec<&'a str> {
+        let mut chain = vec![frame];
         let mut at = frame;
         // Inserts refuse loops, so a walk ends within `edges.len()` steps.
         for _ in 0..=self.edges.len() {
             let Some(e) = self.edges.get(at) else { break };
+            at = &e.parent;
+            chain.push(at);
+        }
+        chain
+    }
+
+    /// `chain[0]` in `chain[n]`'s frame, and the dynamic stamps of the `n` edges on the way.
+    fn compose(&self, chain: &[&str], n: usize) -> (Isometry3<f64>, Option<StampRange>) {
+        let mut pose = Isometry3::identity();
+        let mut stamp: Option<StampRange> = None;
+        for child in &chain[..n] {
+            let e = &self.edges[*child];
             pose = e.child_in_parent * pose;
             if !e.is_static {
                 stamp = StampRange::merge_opt(stamp, Some(StampRange::at(e.stamp_ns)));
             }
-            at = &e.parent;
         }
-        (pose, at, stamp)
+        (pose, stamp)
     }
 
     /// Pose of `frame` in the fixed frame, composed through the frames' common root.
@@ -257,17 +267,22 @@ impl TfBuffer {
         if !self.knows(frame) {
             return Err(LookupError::Unknown { frame: frame.into() });
         }
-        let (frame_in_root, frame_root, s1) = self.to_root(frame);
-        let (fixed_in_root, fixed_root, s2) = self.to_root(&self.fixed_frame);
-        if frame_root != fixed_root {
+        // Composed through the lowest common ancestor only: the transforms above it cancel out,
+        // so neither their values nor their stamps (a post-dated map -> odom, a localizer that
+        // stopped) belong to this pose.
+        let up_frame = self.ancestry(frame);
+        let up_fixed = self.ancestry(&self.fixed_frame);
+        let Some((i, j)) = up_frame.iter().enumerate().find_map(|(i, f)| up_fixed.iter().position(|g| g == f).map(|j| (i, j))) else {
             return Err(LookupError::NotConnected {
                 frame: frame.into(),
                 fixed: self.fixed_frame.clone(),
-                frame_root: frame_root.to_string(),
-                fixed_root: fixed_root.to_string(),
+                frame_root: up_frame.last().unwrap().to_string(),
+                fixed_root: up_fixed.last().unwrap().to_string(),
             });
-        }
-        Ok(StampedPose { pose: fixed_in_root.inverse() * frame_in_root, stamps: StampRange::merge_opt(s1, s2) })
+        };
+        let (frame_in_lca, s1) = self.compose(&up_frame, i);
+        let (fixed_in_lca, s2) = self.compose(&up_fixed, j);
+        Ok(StampedPose { pose: fixed_in_lca.inverse() * frame_in_lca, stamps: StampRange::merge_opt(s1, s2) })
     }
 }
 
@@ -300,6 +315,23 @@ mod tests {
         assert!((p.pose.translation.vector - nalgebra::Vector3::new(1.0, 2.0, 0.0)).norm() < 1e-15);
         assert_eq!(p.stamps, Some(StampRange { oldest: 10, newest: 20 }));
         assert_eq!(b.lookup("base").unwrap().stamps, None);
+    }
+
+    #[test]
+    fn stamps_above_the_common_ancestor_do_not_count() {
+        // map -> odom post-dated 1 s (as AMCL does), odom -> base fresh, base -> arm fresh: the
+        // arm in base's frame uses only base -> arm.
+        let mut b = TfBuffer::new("base");
+        b.insert(&tf("map", "odom", [1.0, 0.0, 0.0], ID, 2_000), false).unwrap();
+        b.insert(&tf("odom", "base", [0.0, 1.0, 0.0], ID, 1_000), false).unwrap();
+        b.insert(&tf("base", "arm", [0.0, 0.0, 1.0], ID, 900), false).unwrap();
+        let p = b.lookup("arm").unwrap();
+        assert!((p.pose.translation.vector - nalgebra::Vector3::new(0.0, 0.0, 1.0)).norm() < 1e-15);
+        assert_eq!(p.stamps, Some(StampRange { oldest: 900, newest: 900 }));
+        // An obstacle in map: through map, so both sides' transforms count.
+        let m = b.lookup("map").unwrap();
+        assert!((m.pose.translation.vector - nalgebra::Vector3::new(-1.0, -1.0, 0.0)).norm() < 1e-15);
+        assert_eq!(m.stamps, Some(StampRange { oldest: 1_000, newest: 2_000 }));
     }
 
     #[test]

@@ -192,13 +192,17 @@ impl Logger {
     }
 }
 
-/// Warns (throttled) when `snap` has a pose stamped more than max_pose_age ahead of the node's
-/// clock. Its pairs say stale, but the cause is outside them: the clocks of this machine and
-/// the pose publisher disagree, or `use_sim_time` differs between the two.
+/// Warns (throttled) when `snap` has a pose stamped more than max_future_stamp ahead of the
+/// node's clock. Its pairs say stale, but the cause is outside them: the clocks of this machine
+/// and the pose publisher disagree, `use_sim_time` differs between the two, or a transform is
+/// post-dated by more than max_future_stamp.
 fn warn_future_stamps(log: &mut Logger, node: &Node, snap: &Snapshot) {
     let future = snap.pairs.iter().find(|r| matches!(r.outcome, PairOutcome::PoseStale { age, .. } if age < 0.0));
     if let Some(reason) = future.and_then(|r| r.outcome.reason()) {
-        let msg = format!("{reason}; check that this machine and the pose publisher agree on the time (clock sync, use_sim_time)");
+        let msg = format!(
+            "{reason}; check that this machine and the pose publisher agree on the time (clock sync, use_sim_time), \
+             or raise max_future_stamp if the transform is post-dated on purpose"
+        );
         log.log_throttled(Some(node), LogLevel::Warn, "future-stamp", &msg);
     }
 }
@@ -247,6 +251,10 @@ impl Live {
             "max_pose_age" => {
                 monitor.set_max_pose_age(self.params.max_pose_age);
                 Some(Retime::Watchdog)
+            }
+            "max_future_stamp" => {
+                monitor.set_max_future_stamp(self.params.max_future_stamp);
+                None
             }
             "diagnostics_rate" => Some(Retime::Diagnostics),
             "marker_hulls" => Some(Retime::Hulls),
@@ -430,6 +438,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
     let settings = MonitorSettings {
         fixed_frame: (!cfg.params.fixed_frame.is_empty()).then(|| cfg.params.fixed_frame.clone()),
         max_pose_age: cfg.params.max_pose_age,
+        max_future_stamp: cfg.params.max_future_stamp,
         params: cfg.params.query_params(),
         warm_start: cfg.params.warm_start,
         input: if cfg.params.use_joint_states { PoseInput::JointStates } else { PoseInput::Tf },

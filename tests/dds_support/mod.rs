@@ -660,9 +660,10 @@ impl CyclonePeer {
         self.expect("acked", timeout + Duration::from_secs(5));
     }
 
-    /// Brings the peer's reader `entity` of `publisher`'s topic into sync before a test sends the
-    /// samples it checks: publishes `probe` every 20 ms until the reader has read two probes
-    /// (`is_probe` on a sample's `data`), then returns. Tests filter probes out of `samples()`.
+    /// Brings the peer's reader of `publisher`'s topic into sync before a test sends the samples
+    /// it checks: publishes `probe` every 20 ms until the peer has read two probes (`is_probe`
+    /// on a sample's `data`, whichever reader read it: give the peer one reader of the topic),
+    /// then returns. Tests filter probes out of `samples()`.
     ///
     /// Why: a volatile Cyclone reader takes the first HEARTBEAT it gets from a non-Cyclone
     /// writer as the start of the stream and skips every sequence number up to that heartbeat's
