@@ -394,7 +394,7 @@ fn replay_rows(quick: bool) -> Vec<Result<ReplayRow, String>> {
                 markers_topic: None,
                 marker_max_distance: 0.3,
                 threshold: 0.01,
-                settings: MonitorSettings { warm_start: warm, max_pose_age: 0.0, ..Default::default() },
+                settings: MonitorSettings { warm_start: warm, max_pose_age: 0.0, max_future_stamp: 0.0, ..Default::default() },
             };
             let mut best = f64::INFINITY;
             let mut counts = (0, 0);

@@ -5,6 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 # A clean build gains nothing from incremental caches; they would cost several GB of disk.
 export CARGO_INCREMENTAL="${CARGO_INCREMENTAL:-0}"
+export DEBIAN_FRONTEND=noninteractive   # the apt-get installs below never prompt
 echo "== disk: $(df -h . | awk 'NR==2 {print $4 " free of " $2}') (a clean build and test run needs about 2 GB) =="
 echo "== system tools of the DDS tests (unshare, ip: each DDS test runs in a private network namespace) =="
 if ! command -v unshare >/dev/null || ! { command -v ip >/dev/null || [ -x /usr/sbin/ip ] || [ -x /sbin/ip ]; }; then

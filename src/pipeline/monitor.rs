@@ -169,9 +169,10 @@ pub struct Monitor {
     root_link: String,
     /// Last good position of each independent joint (joint-state input).
     joints: HashMap<String, f64>,
-    /// Stamp of the message each joint's position came from (a joint's age is its own: an arm
-    /// and a gripper may publish apart, and one of them may stop).
-    joint_stamps: HashMap<String, i64>,
+    /// Stamp of the newest `/joint_states` message (whatever its value: a clock reset or a
+    /// looping bag must not leave a stamp from the future behind). One stamp for all joints:
+    /// per-joint ages would need each link's own joints, see the closing note of session 4.
+    joint_stamp_ns: Option<i64>,
     warm: Vec<Option<WarmStart>>,
     pair_names: Vec<(String, String)>,
 }
@@ -199,7 +200,7 @@ impl Monitor {
             fixed_frame,
             root_link,
             joints: HashMap::new(),
-            joint_stamps: HashMap::new(),
+            joint_stamp_ns: None,
             pair_names,
         }
     }
@@ -252,17 +253,15 @@ impl Monitor {
             return Err(JointStateError::NotFinite { joint: msg.name[i].clone(), value: msg.position[i] });
         }
         let mut ignored = 0;
-        let stamp = msg.header.stamp.as_nanos();
         for (n, &v) in msg.name.iter().zip(&msg.position) {
             if k.joint_names().iter().any(|j| j == n) {
-                // The newest message wins, whatever its stamp (as before for the position): a
-                // clock reset or a looping bag must not leave a stamp from the future behind.
                 self.joints.insert(n.clone(), v);
-                self.joint_stamps.insert(n.clone(), stamp);
             } else {
                 ignored += 1;
             }
         }
+        // The newest message wins, as for the positions.
+        self.joint_stamp_ns = Some(msg.header.stamp.as_nanos());
         Ok(ignored)
     }
 
@@ -369,8 +368,7 @@ impl Monitor {
                 if let Some(missing) = k.joint_names().iter().find(|n| !self.joints.contains_key(*n)) {
                     return Err(format!("no /joint_states position received yet for joint {missing:?}"));
                 }
-                let stamps = k.joint_names().iter().filter_map(|n| self.joint_stamps.get(n)).fold(None, |r, &s| StampRange::merge_opt(r, Some(StampRange::at(s))));
-                self.fk_overrides(&self.joints, stamps).map_err(|e| e.to_string())
+                self.fk_overrides(&self.joints, self.joint_stamp_ns.map(StampRange::at)).map_err(|e| e.to_string())
             }
         }
     }

@@ -258,7 +258,7 @@ impl TfBuffer {
         (pose, stamp)
     }
 
-    /// Pose of `frame` in the fixed frame, composed through the frames' common root.
+    /// Pose of `frame` in the fixed frame, composed through the frames' lowest common ancestor.
     pub fn lookup(&self, frame: &str) -> Result<StampedPose, LookupError> {
         let frame = frame.trim_start_matches('/');
         if frame == self.fixed_frame {

@@ -255,7 +255,7 @@ const SPECS: &[(&str, ParamType, bool, &str, &str)] = &[
     ("config_file", ParamType::String, true, "Path of the pairs YAML: which link pairs (and obstacles) to monitor, hull options.", "required"),
     ("fixed_frame", ParamType::String, true, "Frame all distances, points and normals are expressed in. Empty: the URDF's root link.", ""),
     ("publish_rate", ParamType::Double, false, "Rate (Hz) of the distances topic. 0: publish on every complete pose update.", ">= 0"),
-    ("max_pose_age", ParamType::Double, false, "A pair whose poses are older than this (s) is reported POSE_STALE instead of computed. 0: poses never go stale.", ">= 0"),
+    ("max_pose_age", ParamType::Double, false, "A pair whose poses are older than this (s) is reported POSE_STALE instead of computed. 0: no age limit (see max_future_stamp).", ">= 0"),
     ("max_future_stamp", ParamType::Double, false, "A pair whose poses are stamped more than this (s) ahead of the node's clock is reported POSE_STALE: the clocks disagree, so the poses' age cannot be told. Keep it above any post-dating of transforms (Nav2 AMCL stamps map->odom transform_tolerance ahead, 1 s by default). 0: never.", ">= 0"),
     ("use_joint_states", ParamType::Bool, true, "Take link poses from joint_states through the URDF kinematics instead of from /tf.", ""),
     ("tf_topic", ParamType::String, true, "TF topic (remaps apply on top of this name).", "a valid topic name"),
