@@ -458,10 +458,11 @@ impl Monitor {
                 }
                 (Ok(a), Ok(b)) => (a, b),
             };
-            if let Some(s) = StampRange::merge_opt(sa, sb) {
+            let stamps = StampRange::merge_opt(sa, sb);
+            if let Some(s) = stamps {
                 oldest = Some(oldest.map_or(s.oldest, |o: i64| o.min(s.oldest)));
             }
-            if let (EvalTime::At(now), Some(both)) = (now_ns, StampRange::merge_opt(sa, sb)) {
+            if let (EvalTime::At(now), Some(both)) = (now_ns, stamps) {
                 let age = |s: i64| now.saturating_sub(s) as f64 * 1e-9;
                 // Seconds from the oldest transform used; a small negative age (clocks a little
                 // apart, a pose stamped just ahead of the last /clock) reads as 0.

@@ -231,31 +231,31 @@ impl TfBuffer {
         Ok(jumped)
     }
 
-    /// The frames from `frame` up to its tree's root, `frame` first, the root last.
-    fn ancestry<'a>(&'a self, frame: &'a str) -> Vec<&'a str> {
-        let mut chain = vec![frame];
-        let mut at = frame;
+    /// Number of transforms from `frame` up to its tree's root.
+    fn depth(&self, frame: &str) -> usize {
+        let (mut at, mut n) = (frame, 0);
         // Inserts refuse loops, so a walk ends within `edges.len()` steps.
         for _ in 0..=self.edges.len() {
             let Some(e) = self.edges.get(at) else { break };
             at = &e.parent;
-            chain.push(at);
+            n += 1;
         }
-        chain
+        n
     }
 
-    /// `chain[0]` in `chain[n]`'s frame, and the dynamic stamps of the `n` edges on the way.
-    fn compose(&self, chain: &[&str], n: usize) -> (Isometry3<f64>, Option<StampRange>) {
-        let mut pose = Isometry3::identity();
-        let mut stamp: Option<StampRange> = None;
-        for child in &chain[..n] {
-            let e = &self.edges[*child];
-            pose = e.child_in_parent * pose;
-            if !e.is_static {
-                stamp = StampRange::merge_opt(stamp, Some(StampRange::at(e.stamp_ns)));
-            }
+    fn walk_from<'a>(&'a self, frame: &'a str) -> Walk<'a> {
+        Walk { at: frame, depth: self.depth(frame), pose: Isometry3::identity(), stamps: None }
+    }
+
+    /// One transform up: the walk's frame moves to its parent.
+    fn up<'a>(&'a self, w: &mut Walk<'a>) {
+        let e = &self.edges[w.at];
+        w.pose = e.child_in_parent * w.pose;
+        if !e.is_static {
+            w.stamps = StampRange::merge_opt(w.stamps, Some(StampRange::at(e.stamp_ns)));
         }
-        (pose, stamp)
+        w.at = &e.parent;
+        w.depth -= 1;
     }
 
     /// Pose of `frame` in the fixed frame, composed through the frames' lowest common ancestor.
@@ -269,21 +269,38 @@ impl TfBuffer {
         }
         // Composed through the lowest common ancestor only: the transforms above it cancel out,
         // so neither their values nor their stamps (a post-dated map -> odom, a localizer that
-        // stopped) belong to this pose.
-        let up_frame = self.ancestry(frame);
-        let up_fixed = self.ancestry(&self.fixed_frame);
-        let Some((i, j)) = up_frame.iter().enumerate().find_map(|(i, f)| up_fixed.iter().position(|g| g == f).map(|j| (i, j))) else {
-            return Err(LookupError::NotConnected {
-                frame: frame.into(),
-                fixed: self.fixed_frame.clone(),
-                frame_root: up_frame.last().unwrap().to_string(),
-                fixed_root: up_fixed.last().unwrap().to_string(),
-            });
-        };
-        let (frame_in_lca, s1) = self.compose(&up_frame, i);
-        let (fixed_in_lca, s2) = self.compose(&up_fixed, j);
-        Ok(StampedPose { pose: fixed_in_lca.inverse() * frame_in_lca, stamps: StampRange::merge_opt(s1, s2) })
+        // stopped) belong to this pose. Both walks climb to equal depth, then together until
+        // they meet; meeting nowhere means two trees.
+        let (mut a, mut b) = (self.walk_from(frame), self.walk_from(&self.fixed_frame));
+        while a.depth > b.depth {
+            self.up(&mut a);
+        }
+        while b.depth > a.depth {
+            self.up(&mut b);
+        }
+        while a.at != b.at {
+            if a.depth == 0 {
+                return Err(LookupError::NotConnected {
+                    frame: frame.into(),
+                    fixed: self.fixed_frame.clone(),
+                    frame_root: a.at.to_string(),
+                    fixed_root: b.at.to_string(),
+                });
+            }
+            self.up(&mut a);
+            self.up(&mut b);
+        }
+        Ok(StampedPose { pose: b.pose.inverse() * a.pose, stamps: StampRange::merge_opt(a.stamps, b.stamps) })
     }
+}
+
+/// A climb from a frame towards its root: where it is, how many transforms remain above, the
+/// start frame's pose in the current one, and the stamps on the way.
+struct Walk<'a> {
+    at: &'a str,
+    depth: usize,
+    pose: Isometry3<f64>,
+    stamps: Option<StampRange>,
 }
 
 #[cfg(test)]
