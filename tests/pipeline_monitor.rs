@@ -250,11 +250,13 @@ fn bug_future_stamped_pose_never_went_stale() {
         }
     }
     assert!(future > 0 && computed > 0, "future {future}, computed {computed}");
-    let p = scene.pairs().iter().position(|p| [p.a, p.b].iter().any(|&b| matches!(b, BodyId::Link(i) if scene.links()[i].name == moved_child)));
-    if let Some(i) = p {
-        let r = mixed.pairs.iter().find(|r| r.pair == i).unwrap();
-        assert!(matches!(r.outcome, PairOutcome::PoseStale { .. }), "a pair of {moved_child}: {r:?}");
-    }
+    let i = scene
+        .pairs()
+        .iter()
+        .position(|p| [p.a, p.b].iter().any(|&b| matches!(b, BodyId::Link(i) if scene.links()[i].name == moved_child)))
+        .unwrap_or_else(|| panic!("no monitored pair has the link {moved_child:?}"));
+    let r = mixed.pairs.iter().find(|r| r.pair == i).unwrap();
+    assert!(matches!(r.outcome, PairOutcome::PoseStale { .. }), "a pair of {moved_child}: {r:?}");
 }
 
 /// Joint-state input: the poses are as old as the newest message. Found in review of the

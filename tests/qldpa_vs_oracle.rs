@@ -5,7 +5,7 @@
 mod common;
 
 use common::{cases, check_pair, check_swap, pose};
-use link_distance_monitor::geometry::{convex_hull, ContactStatus};
+use link_distance_monitor::geometry::{convex_hull, ContactStatus, ConvexPolyhedron};
 use nalgebra::Point3;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
@@ -26,8 +26,7 @@ fn run(name: &str, n: u32, max_points: usize, spread: f64) -> [usize; 5] {
     let counts = std::cell::RefCell::new([0usize; 5]);
     runner
         .run(&(cloud(max_points), cloud(max_points), placement(spread), placement(spread)), |(ca, cb, (ta, ra), (tb, rb))| {
-            let a = convex_hull(&to_points(&ca)).expect("hull of a random cloud");
-            let b = convex_hull(&to_points(&cb)).expect("hull of a random cloud");
+            let (a, b) = (hull_of(&ca), hull_of(&cb));
             let (pa, pb) = (pose(ta, ra), pose(tb, rb));
             let checked = check_pair(&a, &pa, &b, &pb, 1e-12, name);
             check_swap(&a, &pa, &b, &pb, &checked.oracle, name);
@@ -80,18 +79,16 @@ fn random_tiny_point_sets_match_the_oracle() {
 /// certificate, and counts the oracle's statuses (separated, touching, overlapping, other).
 /// `unit` is the length the shifts and the 1e-13 slack are measured in (the bodies' scale).
 #[allow(clippy::too_many_arguments)]
-fn bring_into_contact(ca: &[[f64; 3]], cb: &[[f64; 3]], pa: &nalgebra::Isometry3<f64>, pb: &nalgebra::Isometry3<f64>, past: &[f64], unit: f64, label: &str, seen: &std::cell::RefCell<[usize; 4]>) {
+fn bring_into_contact(a: &ConvexPolyhedron, b: &ConvexPolyhedron, pa: &nalgebra::Isometry3<f64>, pb: &nalgebra::Isometry3<f64>, past: &[f64], unit: f64, label: &str, seen: &std::cell::RefCell<[usize; 4]>) {
     use link_distance_monitor::geometry::exhaustive_distance;
     use nalgebra::{Isometry3, Translation3};
-    let a = convex_hull(&to_points(ca)).expect("hull");
-    let b = convex_hull(&to_points(cb)).expect("hull");
-    let o = exhaustive_distance(&a, pa, &b, pb);
+    let o = exhaustive_distance(a, pa, b, pb);
     if o.status != ContactStatus::Separated {
         return;
     }
     for (k, delta) in past.iter().map(|d| d * unit).enumerate() {
         let moved: Isometry3<f64> = Translation3::from(-o.normal * (o.distance + delta)) * pb;
-        let c = check_pair(&a, pa, &b, &moved, 1e-12, &format!("{label} shift {k} ({delta:e} past contact)"));
+        let c = check_pair(a, pa, b, &moved, 1e-12, &format!("{label} shift {k} ({delta:e} past contact)"));
         if delta < 0.0 {
             assert!((c.qldpa.distance + delta).abs() < 1e-13 * unit, "{label}: gap of {:e} measured as {:e}", -delta, c.qldpa.distance);
             assert_eq!(c.qldpa.status, ContactStatus::Separated, "{label}");
@@ -111,6 +108,17 @@ fn bring_into_contact(ca: &[[f64; 3]], cb: &[[f64; 3]], pa: &nalgebra::Isometry3
     }
 }
 
+/// Prints what a contact family reached (the oracle's statuses) and returns the counts.
+fn contact_family_report(name: &str, seen: &std::cell::RefCell<[usize; 4]>) -> [usize; 4] {
+    let s = *seen.borrow();
+    eprintln!("{name}: separated {}, touching {}, overlapping {}, other {}", s[0], s[1], s[2], s[3]);
+    s
+}
+
+fn hull_of(cloud: &[[f64; 3]]) -> ConvexPolyhedron {
+    convex_hull(&to_points(cloud)).expect("hull of a random cloud")
+}
+
 /// Random pairs moved along the oracle's normal until they touch, overlap by 1e-9, or leave a
 /// gap of 1e-9: the configurations where tolerance-based methods return silent zeros.
 #[test]
@@ -119,12 +127,11 @@ fn random_pairs_brought_into_contact() {
     let seen = std::cell::RefCell::new([0usize; 4]);
     runner
         .run(&(cloud(20), cloud(20), placement(4.0), placement(4.0)), |(ca, cb, (ta, ra), (tb, rb))| {
-            bring_into_contact(&ca, &cb, &pose(ta, ra), &pose(tb, rb), &[0.0, 1e-9, -1e-9], 1.0, "contact", &seen);
+            bring_into_contact(&hull_of(&ca), &hull_of(&cb), &pose(ta, ra), &pose(tb, rb), &[0.0, 1e-9, -1e-9], 1.0, "contact", &seen);
             Ok(())
         })
         .unwrap();
-    let s = *seen.borrow();
-    eprintln!("contact family: separated {}, touching {}, overlapping {}, other {}", s[0], s[1], s[2], s[3]);
+    let s = contact_family_report("contact family", &seen);
     assert!(s[1] > 0 && s[2] > 0);
 }
 
@@ -157,12 +164,11 @@ fn random_degenerate_pairs_brought_into_contact() {
     let strategy = (degenerate_cloud(40), degenerate_cloud(40), prop::array::uniform3(-4.0f64..4.0), maybe_aligned_rotation(), prop::array::uniform3(-4.0f64..4.0), maybe_aligned_rotation());
     runner
         .run(&strategy, |(ca, cb, ta, ra, tb, rb)| {
-            bring_into_contact(&ca, &cb, &pose(ta, ra), &pose(tb, rb), &[0.0, 1e-9, -1e-9, 1e-6], 1.0, "degenerate contact", &seen);
+            bring_into_contact(&hull_of(&ca), &hull_of(&cb), &pose(ta, ra), &pose(tb, rb), &[0.0, 1e-9, -1e-9, 1e-6], 1.0, "degenerate contact", &seen);
             Ok(())
         })
         .unwrap();
-    let s = *seen.borrow();
-    eprintln!("degenerate contact family: separated {}, touching {}, overlapping {}, other {}", s[0], s[1], s[2], s[3]);
+    let s = contact_family_report("degenerate contact family", &seen);
     assert!(s[0] > 0 && s[1] > 0 && s[2] > 0, "the family must reach all three relations: {s:?}");
 }
 
@@ -182,16 +188,14 @@ fn random_pairs_at_every_scale() {
             let at = |t: [f64; 3]| [(t[0] + c[0]) * unit, (t[1] + c[1]) * unit, (t[2] + c[2]) * unit];
             let (pa, pb) = (pose(at(ta), ra), pose(at(tb), rb));
             let label = format!("scale 1e{u:.2}");
-            let a = convex_hull(&to_points(&ca)).expect("hull of a random cloud");
-            let b = convex_hull(&to_points(&cb)).expect("hull of a random cloud");
+            let (a, b) = (hull_of(&ca), hull_of(&cb));
             let checked = check_pair(&a, &pa, &b, &pb, 1e-12, &label);
             check_swap(&a, &pa, &b, &pb, &checked.oracle, &label);
-            bring_into_contact(&ca, &cb, &pa, &pb, &[0.0, 1e-9, -1e-9], unit, &label, &seen);
+            bring_into_contact(&a, &b, &pa, &pb, &[0.0, 1e-9, -1e-9], unit, &label, &seen);
             Ok(())
         })
         .unwrap();
-    let s = *seen.borrow();
-    eprintln!("contact family at every scale: separated {}, touching {}, overlapping {}, other {}", s[0], s[1], s[2], s[3]);
+    let s = contact_family_report("contact family at every scale", &seen);
     assert!(s[0] > 0 && s[1] > 0 && s[2] > 0, "the family must reach all three relations: {s:?}");
 }
 
