@@ -279,11 +279,11 @@ impl Monitor {
 
     /// Distances of every monitored pair at the current poses; updates the warm starts.
     pub fn evaluate(&mut self, now: impl Into<EvalTime>) -> Snapshot {
-        let now_ns = now.into();
+        let at: EvalTime = now.into();
         let all: Vec<usize> = (0..self.scene.pairs().len()).collect();
         match self.current_overrides() {
-            Ok(o) => self.evaluate_with(&all, &o, now_ns),
-            Err(reason) => self.not_computed(&all, now_ns, reason),
+            Ok(o) => self.evaluate_with(&all, &o, at),
+            Err(reason) => self.not_computed(&all, at, reason),
         }
     }
 
@@ -312,17 +312,17 @@ impl Monitor {
 
     /// Distances of `pairs` at the current poses (warm starts read, not updated).
     pub fn query_current(&self, pairs: &[usize], now: impl Into<EvalTime>) -> Snapshot {
-        let now_ns = now.into();
+        let at: EvalTime = now.into();
         match self.current_overrides() {
-            Ok(o) => self.evaluate_ro(pairs, &o, now_ns),
-            Err(reason) => self.not_computed(pairs, now_ns, reason),
+            Ok(o) => self.evaluate_ro(pairs, &o, at),
+            Err(reason) => self.not_computed(pairs, at, reason),
         }
     }
 
     /// Distances of `pairs` with the given link poses (fixed frame) in place of the buffer's;
     /// frames not given come from the buffer.
     pub fn query_link_poses(&self, pairs: &[usize], poses: &[(String, Isometry3<f64>)], now: impl Into<EvalTime>) -> Snapshot {
-        let now_ns = now.into();
+        let at: EvalTime = now.into();
         let mut o: Overrides = match self.current_overrides() {
             Ok(o) => o,
             Err(_) => HashMap::new(),
@@ -330,7 +330,7 @@ impl Monitor {
         for (n, p) in poses {
             o.insert(n.clone(), (*p, None));
         }
-        self.evaluate_ro(pairs, &o, now_ns)
+        self.evaluate_ro(pairs, &o, at)
     }
 
     /// Distances of `pairs` with the given joint positions; joints not given keep their last
@@ -341,7 +341,7 @@ impl Monitor {
         positions: &[(String, f64)],
         now: impl Into<EvalTime>,
     ) -> Result<Snapshot, KinematicsError> {
-        let now_ns = now.into();
+        let at: EvalTime = now.into();
         let k = self.scene.kinematics().map_err(|e| e.clone())?;
         let mut q: HashMap<String, f64> = k.joint_names().iter().map(|n| (n.clone(), 0.0)).collect();
         q.extend(self.joints.iter().map(|(n, v)| (n.clone(), *v)));
@@ -353,7 +353,7 @@ impl Monitor {
             q.insert(n.clone(), *v);
         }
         let o = self.fk_overrides(&q, None)?;
-        Ok(self.evaluate_ro(pairs, &o, now_ns))
+        Ok(self.evaluate_ro(pairs, &o, at))
     }
 
     // ---- internals ----
@@ -421,20 +421,20 @@ impl Monitor {
     }
 
     /// Evaluates `pairs` from the current warm starts without changing them (queries).
-    fn evaluate_ro(&self, pairs: &[usize], o: &Overrides, now_ns: EvalTime) -> Snapshot {
-        self.run(pairs, o, now_ns).0
+    fn evaluate_ro(&self, pairs: &[usize], o: &Overrides, at: EvalTime) -> Snapshot {
+        self.run(pairs, o, at).0
     }
 
     /// Evaluates `pairs` and keeps their results as the next warm starts (tracking).
-    fn evaluate_with(&mut self, pairs: &[usize], o: &Overrides, now_ns: EvalTime) -> Snapshot {
-        let (snap, new_warm) = self.run(pairs, o, now_ns);
+    fn evaluate_with(&mut self, pairs: &[usize], o: &Overrides, at: EvalTime) -> Snapshot {
+        let (snap, new_warm) = self.run(pairs, o, at);
         for (k, &i) in pairs.iter().enumerate() {
             self.warm[i] = new_warm[k];
         }
         snap
     }
 
-    fn run(&self, pairs: &[usize], o: &Overrides, now_ns: EvalTime) -> (Snapshot, Vec<Option<WarmStart>>) {
+    fn run(&self, pairs: &[usize], o: &Overrides, at: EvalTime) -> (Snapshot, Vec<Option<WarmStart>>) {
         let start = Instant::now();
         let mut reports = Vec::with_capacity(pairs.len());
         let mut next_warm = Vec::with_capacity(pairs.len());
@@ -462,7 +462,7 @@ impl Monitor {
             if let Some(s) = stamps {
                 oldest = Some(oldest.map_or(s.oldest, |o: i64| o.min(s.oldest)));
             }
-            if let (EvalTime::At(now), Some(both)) = (now_ns, stamps) {
+            if let (EvalTime::At(now), Some(both)) = (at, stamps) {
                 let age = |s: i64| now.saturating_sub(s) as f64 * 1e-9;
                 // Seconds from the oldest transform used; a small negative age (clocks a little
                 // apart, a pose stamped just ahead of the last /clock) reads as 0.
@@ -498,7 +498,7 @@ impl Monitor {
             .min_by(|x, y| x.1.total_cmp(&y.1))
             .map(|(k, _)| k);
         let snap = Snapshot {
-            stamp_ns: oldest.unwrap_or(now_ns.stamp_ns()),
+            stamp_ns: oldest.unwrap_or(at.stamp_ns()),
             frame_id: self.fixed_frame.clone(),
             pairs: reports,
             closest,
@@ -507,7 +507,7 @@ impl Monitor {
         (snap, next_warm)
     }
 
-    fn not_computed(&self, pairs: &[usize], now_ns: EvalTime, reason: String) -> Snapshot {
+    fn not_computed(&self, pairs: &[usize], at: EvalTime, reason: String) -> Snapshot {
         let reports = pairs
             .iter()
             .map(|&i| {
@@ -522,7 +522,7 @@ impl Monitor {
                 }
             })
             .collect();
-        Snapshot { stamp_ns: now_ns.stamp_ns(), frame_id: self.fixed_frame.clone(), pairs: reports, closest: None, compute_time: Duration::ZERO }
+        Snapshot { stamp_ns: at.stamp_ns(), frame_id: self.fixed_frame.clone(), pairs: reports, closest: None, compute_time: Duration::ZERO }
     }
 }
 

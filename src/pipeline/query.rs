@@ -34,13 +34,13 @@ pub fn pose_to_isometry(name: &str, p: &Pose) -> Result<Isometry3<f64>, String> 
 
 /// Answers one request at time `now`.
 pub fn answer(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>) -> Resp {
-    let now_ns = now.into();
+    let at: EvalTime = now.into();
     let pairs = match monitor.select_pairs(&req.pairs_a, &req.pairs_b) {
         Ok(p) => p,
         Err(e) => return failure(e.to_string()),
     };
     let snapshot = match req.source {
-        Req::SOURCE_CURRENT => monitor.query_current(&pairs, now_ns),
+        Req::SOURCE_CURRENT => monitor.query_current(&pairs, at),
         Req::SOURCE_LINK_POSES => {
             if req.link_names.len() != req.link_poses.len() {
                 return failure(format!(
@@ -56,7 +56,7 @@ pub fn answer(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>) -> Resp {
                     Err(e) => return failure(e),
                 }
             }
-            monitor.query_link_poses(&pairs, &poses, now_ns)
+            monitor.query_link_poses(&pairs, &poses, at)
         }
         Req::SOURCE_JOINT_POSITIONS => {
             if req.joint_names.len() != req.joint_positions.len() {
@@ -67,7 +67,7 @@ pub fn answer(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>) -> Resp {
                 ));
             }
             let q: Vec<(String, f64)> = req.joint_names.iter().cloned().zip(req.joint_positions.iter().copied()).collect();
-            match monitor.query_joint_positions(&pairs, &q, now_ns) {
+            match monitor.query_joint_positions(&pairs, &q, at) {
                 Ok(s) => s,
                 Err(e) => return failure(format!("joint_positions: {e}")),
             }
