@@ -7,6 +7,8 @@
 
 pub mod bag;
 pub mod geometry;
+pub mod input_file;
+pub mod limits;
 pub mod msgs;
 pub mod pipeline;
 pub mod ros;

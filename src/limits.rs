@@ -1,0 +1,66 @@
+//! Limits on what a user, a file or the network can hand the monitor, where more than one module
+//! enforces the same bound. Each limit is listed, with what happens beyond it, in
+//! `docs/reliability.md`.
+//!
+//! Why a coordinate range at all: a pose is composed from transforms (TF chains, URDF joint
+//! origins, obstacle poses), and each composition rounds to the magnitude of the translations
+//! involved. At 1e14 m one unit in the last place is 1.6 cm, so a gap of 1 cm cannot even be
+//! represented, while the geometry core, which only sees the finished poses, would call its answer
+//! exact. Within [`MAX_COORDINATE_M`] the rounding of a composed pose stays near 1e-10 m, far
+//! below any clearance a robot cares about; beyond it an input is refused where it enters, never
+//! turned into a status.
+
+/// Largest accepted magnitude of a coordinate, in metres: of a translation (TF, joint origin,
+/// obstacle or query pose), of a mesh vertex after scaling, of a primitive's dimension.
+///
+/// 1 000 km: a unit in the last place there is 1.2e-10 m. Frames far from the origin (a UTM
+/// `map`, an `earth` frame) do not count against it unless the scene needs them: only the
+/// transforms below the common ancestor of a body's frame and the fixed frame are used.
+pub const MAX_COORDINATE_M: f64 = 1.0e6;
+
+/// Why a coordinate was refused.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum CoordinateError {
+    /// NaN or infinite.
+    #[error("{value} is not a finite number")]
+    NotFinite { value: f64 },
+    /// Finite but beyond [`MAX_COORDINATE_M`].
+    #[error("{value:e} m is beyond the accepted coordinate range of ±{limit:e} m (docs/reliability.md)")]
+    OutOfRange { value: f64, limit: f64 },
+}
+
+/// Checks one coordinate (a translation component, a vertex coordinate, a length) against the
+/// accepted range.
+pub fn check_coordinate(value: f64) -> Result<f64, CoordinateError> {
+    if !value.is_finite() {
+        Err(CoordinateError::NotFinite { value })
+    } else if value.abs() > MAX_COORDINATE_M {
+        Err(CoordinateError::OutOfRange { value, limit: MAX_COORDINATE_M })
+    } else {
+        Ok(value)
+    }
+}
+
+/// Checks the three components of a point or translation (`[x, y, z]`).
+pub fn check_coordinates(values: [f64; 3]) -> Result<[f64; 3], CoordinateError> {
+    for v in values {
+        check_coordinate(v)?;
+    }
+    Ok(values)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn range_edges() {
+        assert_eq!(check_coordinate(0.0), Ok(0.0));
+        assert_eq!(check_coordinate(-MAX_COORDINATE_M), Ok(-MAX_COORDINATE_M));
+        assert!(matches!(check_coordinate(MAX_COORDINATE_M * (1.0 + f64::EPSILON)), Err(CoordinateError::OutOfRange { .. })));
+        assert!(matches!(check_coordinate(1e308), Err(CoordinateError::OutOfRange { .. })));
+        assert!(matches!(check_coordinate(f64::NAN), Err(CoordinateError::NotFinite { .. })));
+        assert!(matches!(check_coordinate(f64::NEG_INFINITY), Err(CoordinateError::NotFinite { .. })));
+        assert!(matches!(check_coordinates([0.0, f64::NAN, 0.0]), Err(CoordinateError::NotFinite { .. })));
+    }
+}
