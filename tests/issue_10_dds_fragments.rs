@@ -1,0 +1,136 @@
+//! Issue 10, item 12, first question: does a message larger than one datagram (RustDDS sends
+//! it as DATA_FRAG submessages) reach an independent DDS implementation intact, in both
+//! directions? `PairDistanceArray`s of 10, 100, 1 000 and 5 000 pairs (about 1.7 kB to 850 kB of
+//! CDR) go from a RustDDS writer (ros2-client, what the node uses) to the Cyclone DDS reader of
+//! `tests/peers/cyclone_peer.py` (the DDS behind rmw_cyclonedds), and from a Cyclone writer to a
+//! RustDDS reader; every field of every pair is compared bitwise with what was sent.
+//!
+//! Every test runs in its own network namespace (tests/dds_support, docs/testing_dds.md).
+
+mod dds_support;
+
+use std::time::Duration;
+
+use dds_support::*;
+use link_distance_monitor::msgs::{Header, PairDistance, PairDistanceArray, Point, RosMessage, Time, Vector3};
+use ros2_client::qos::{Durability, History};
+use ros2_client::{Node, QosProfile};
+use serde_json::Value;
+
+const MATCH_TIMEOUT: Duration = Duration::from_secs(20);
+/// Generous: a large sample crosses loopback in milliseconds; the Python reader converts every
+/// field of it to JSON.
+const DATA_TIMEOUT: Duration = Duration::from_secs(60);
+const DISTANCES: &str = "/link_distance_monitor/distances";
+/// The sizes sent (pairs): one datagram's worth is about 8 (~1 400 bytes); 5 000 pairs are ~880 kB,
+/// ~3 400 DATA_FRAG fragments of RustDDS's 256 bytes. `LDM_FRAG_BYTES=16000000,...` sends arrays of
+/// about those sizes (bytes of CDR) instead, from Rust to Cyclone (an experiment on demand).
+const SIZES: [usize; 4] = [10, 100, 1000, 5000];
+const PROBE: &str = "sync_probe";
+
+fn distances_qos() -> QosProfile {
+    QosProfile::publisher_default().durability(Durability::Volatile).history(History::KeepLast { depth: 10 })
+}
+
+fn distances_topic(node: &Node) -> rustdds::Topic {
+    node.create_topic(&topic_name(DISTANCES), message_type(PairDistanceArray::TYPE_NAME), &distances_qos()).expect("create topic")
+}
+
+/// An array of `n` distinct pairs: every float different (no two fragments carry the same
+/// bytes, so a fragment put in the wrong place cannot go unnoticed), names of varying length.
+fn big_array(n: usize, tag: &str) -> PairDistanceArray {
+    let pairs = (0..n)
+        .map(|i| {
+            let f = i as f64;
+            PairDistance {
+                body_a: format!("{tag}_link_{i}"),
+                body_b: format!("obstacle_{}", "x".repeat(i % 17)),
+                body_a_is_obstacle: false,
+                body_b_is_obstacle: i % 2 == 0,
+                status: (i % 4) as u8,
+                a_inside_b: false,
+                exact: i % 3 != 0,
+                exit: "global_minimum".into(),
+                distance: 0.001 * f + 1.0 / 3.0,
+                point_a: Point { x: f, y: -f / 7.0, z: f * 1e-3 },
+                point_b: Point { x: f + 0.5, y: f / 11.0, z: -f * 1e-4 },
+                normal: Vector3 { x: 0.6, y: 0.0, z: -0.8 },
+                approximation_error: 1e-6 * f,
+                pose_age: 0.01 * f,
+                polygon_distances: i as u32,
+                projections: (i * 3) as u32,
+                swap_iterations: (i % 5) as u32,
+                descent_steps: (i % 7) as u32,
+                warm_started: i % 2 == 1,
+            }
+        })
+        .collect();
+    PairDistanceArray {
+        header: Header { stamp: Time { sec: 1_700_000_000, nanosec: n as u32 }, frame_id: format!("base_link_{tag}_{n}") },
+        pairs,
+        closest_index: 0,
+        compute_time: 1e-5 * n as f64,
+    }
+}
+
+fn is_probe(v: &Value) -> bool {
+    v["header"]["frame_id"] == PROBE
+}
+
+/// RustDDS writer -> Cyclone reader: every size arrives, whole and bitwise equal.
+#[test]
+fn fragmented_distances_rust_to_cyclone() {
+    let Some(_iso) = isolated("fragmented_distances_rust_to_cyclone") else { return };
+    let mut peer = CyclonePeer::spawn(&["--sub", "distances=rt/link_distance_monitor/distances"]);
+    let ctx = ros_context();
+    let mut node = spinning_node(&ctx, "frag_talker");
+    let t = distances_topic(&node);
+    let publisher = node.create_publisher::<PairDistanceArray>(&t, Some(distances_qos())).expect("publisher");
+    peer.wait_matched("distances", "sub", 1, MATCH_TIMEOUT);
+    wait_subscribers(&node, &publisher, 1, MATCH_TIMEOUT, "the Rust distances publisher (Cyclone reader)");
+    let probe = PairDistanceArray { header: Header { frame_id: PROBE.into(), ..Default::default() }, ..Default::default() };
+    peer.sync_reader(&publisher, &probe, is_probe, MATCH_TIMEOUT);
+    let per_pair = link_distance_monitor::bag::cdr::encode(&big_array(1000, "rust")).len() as f64 / 1000.0;
+    let sizes: Vec<usize> = match std::env::var("LDM_FRAG_BYTES") {
+        Ok(v) => v.split(',').map(|b| (b.parse::<f64>().unwrap() / per_pair) as usize).collect(),
+        Err(_) => SIZES.to_vec(),
+    };
+    for (k, &n) in sizes.iter().enumerate() {
+        let want = big_array(n, "rust");
+        let bytes = link_distance_monitor::bag::cdr::encode(&want).len();
+        eprintln!("sending {n} pairs, {bytes} bytes of CDR, {} fragments of 256 bytes", bytes.div_ceil(256));
+        publisher.publish(want.clone()).expect("publish");
+        let what = format!("the {n}-pair PairDistanceArray at the Cyclone reader");
+        peer.wait_samples(DATA_TIMEOUT, &what, |s| s.iter().filter(|s| !is_probe(&s["data"])).count() > k);
+        let got: Vec<PairDistanceArray> =
+            peer.samples().iter().filter(|s| !is_probe(&s["data"])).map(|s| pair_distance_array_from_json(&s["data"])).collect();
+        assert_eq!(got.len(), k + 1, "arrays read by Cyclone after the {n}-pair one");
+        assert_pair_distance_arrays_equal(&got[k], &want);
+        eprintln!("fragmented_distances_rust_to_cyclone: {n} pairs arrived intact");
+    }
+    let stderr = peer.stderr();
+    assert!(!stderr.contains("malformed"), "the Cyclone peer reported malformed packets:\n{stderr}");
+    peer.quit();
+}
+
+/// Cyclone writer -> RustDDS reader: every size arrives, whole and bitwise equal.
+#[test]
+fn fragmented_distances_cyclone_to_rust() {
+    let Some(_iso) = isolated("fragmented_distances_cyclone_to_rust") else { return };
+    let ctx = ros_context();
+    let mut node = spinning_node(&ctx, "frag_listener");
+    let t = distances_topic(&node);
+    let sub = node.create_subscription::<PairDistanceArray>(&t, Some(distances_qos())).expect("subscription");
+    let mut peer = CyclonePeer::spawn(&["--pub", "distances=rt/link_distance_monitor/distances"]);
+    peer.wait_matched("distances", "pub", 1, MATCH_TIMEOUT);
+    wait_publishers(&node, &sub, 1, MATCH_TIMEOUT, "the Rust distances subscription (Cyclone writer)");
+    for &n in &SIZES {
+        let want = big_array(n, "cyclone");
+        peer.publish("distances", vec![pair_distance_array_to_json(&want)], Duration::ZERO);
+        let got = take_within(&sub, DATA_TIMEOUT, &format!("the {n}-pair PairDistanceArray from Cyclone"))
+            .unwrap_or_else(|e| panic!("the {n}-pair PairDistanceArray from Cyclone did not decode: {e}"));
+        assert_pair_distance_arrays_equal(&got, &want);
+        eprintln!("fragmented_distances_cyclone_to_rust: {n} pairs arrived intact");
+    }
+    peer.quit();
+}
