@@ -1,5 +1,13 @@
 //! The query service's logic: a `QueryDistances` request in, a response out, every bad request
 //! answered with `success: false` and a message naming what is wrong.
+//!
+//! Requests and replies are bounded ([`MAX_QUERY_PAIRS`], [`MAX_QUERY_NAME_BYTES`],
+//! [`MAX_QUERY_ENTRIES`], [`MAX_QUERY_REQUEST_BYTES`], [`MAX_REPLY_BYTES`],
+//! [`MAX_MESSAGE_BYTES`]): the node answers requests on the loop that also turns `/tf` into
+//! distances, so one request must cost a bounded time, and a reply must stay a size that every
+//! DDS reader takes in one piece. Issue 10, item 12: a request for 1e5 pairs was computed and
+//! answered with a ~19 MB reply that never reached the client (which then got no reply again),
+//! and a 1 MB pair name came back whole in the error message and in the log.
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
@@ -8,8 +16,94 @@ use crate::msgs::{Pose, QueryDistancesRequest as Req, QueryDistancesResponse as 
 use super::monitor::{EvalTime, Monitor};
 use super::tf_buffer::QUATERNION_NORM_TOLERANCE;
 
+/// Most pairs one request may name (`pairs_a`, `pairs_b`), and most pairs one reply may hold
+/// (an empty request on a scene with more monitored pairs is refused too: ask for a subset).
+/// 1 000 pairs are about 200 kB of reply and a few milliseconds of work.
+pub const MAX_QUERY_PAIRS: usize = 1000;
+/// Most entries of `link_names` / `link_poses` and of `joint_names` / `joint_positions`.
+pub const MAX_QUERY_ENTRIES: usize = 1000;
+/// Longest name (bytes of UTF-8) in any list of a request: ROS names are far shorter.
+pub const MAX_QUERY_NAME_BYTES: usize = 256;
+/// Largest request: the bytes of every name plus 56 bytes a pose and 8 a joint position (its
+/// CDR size, give or take the length prefixes).
+pub const MAX_QUERY_REQUEST_BYTES: usize = 256 * 1024;
+/// Largest reply (CDR bytes); beyond it the reply is an error naming the size.
+pub const MAX_REPLY_BYTES: usize = 1024 * 1024;
+/// Longest `message` of a reply, and of what the node logs about a request: longer ones are
+/// cut, saying how many bytes were left out.
+pub const MAX_MESSAGE_BYTES: usize = 2048;
+/// How much of an oversized name an error message shows.
+const NAME_PREVIEW_BYTES: usize = 64;
+
+/// Why a request was refused before any work: the limit it exceeds, with the sizes.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum RequestLimitError {
+    #[error("the request names {count} pairs; at most {MAX_QUERY_PAIRS} pairs per request")]
+    TooManyPairs { count: usize },
+    #[error("the request asks for every monitored pair, {count} pairs; at most {MAX_QUERY_PAIRS} pairs per request: name a subset in pairs_a / pairs_b")]
+    TooManyMonitoredPairs { count: usize },
+    #[error("{field} has {count} entries; at most {MAX_QUERY_ENTRIES}")]
+    TooManyEntries { field: &'static str, count: usize },
+    #[error("{field}[{index}] is {bytes} bytes long ({preview}); names are at most {MAX_QUERY_NAME_BYTES} bytes")]
+    NameTooLong { field: &'static str, index: usize, bytes: usize, preview: String },
+    #[error("the request is {bytes} bytes; at most {MAX_QUERY_REQUEST_BYTES} bytes")]
+    RequestTooLarge { bytes: usize },
+    #[error("the reply would be {bytes} bytes; at most {MAX_REPLY_BYTES} bytes: ask for fewer pairs")]
+    ReplyTooLarge { bytes: usize },
+}
+
+/// `text` whole if it has at most `max` bytes, else its first bytes (up to `max`, cut at a
+/// character boundary) followed by how many bytes were left out: so no input of any size is
+/// echoed whole into a reply or a log line.
+pub fn truncate_text(text: &str, max: usize) -> String {
+    if text.len() <= max {
+        return text.to_string();
+    }
+    let mut end = max;
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}... ({} bytes left out)", &text[..end], text.len() - end)
+}
+
+/// The name lists of a request, with the field names the errors give.
+fn name_lists(req: &Req) -> [(&'static str, &[String]); 4] {
+    [("pairs_a", &req.pairs_a), ("pairs_b", &req.pairs_b), ("link_names", &req.link_names), ("joint_names", &req.joint_names)]
+}
+
+/// Checks `req` against the request limits, before anything else looks at it.
+pub fn check_request_limits(req: &Req) -> Result<(), RequestLimitError> {
+    let count = req.pairs_a.len().max(req.pairs_b.len());
+    if count > MAX_QUERY_PAIRS {
+        return Err(RequestLimitError::TooManyPairs { count });
+    }
+    let entries = [
+        ("link_names", req.link_names.len()),
+        ("link_poses", req.link_poses.len()),
+        ("joint_names", req.joint_names.len()),
+        ("joint_positions", req.joint_positions.len()),
+    ];
+    if let Some((field, count)) = entries.into_iter().find(|(_, n)| *n > MAX_QUERY_ENTRIES) {
+        return Err(RequestLimitError::TooManyEntries { field, count });
+    }
+    let mut bytes = 56 * req.link_poses.len() + 8 * req.joint_positions.len();
+    for (field, names) in name_lists(req) {
+        for (index, name) in names.iter().enumerate() {
+            if name.len() > MAX_QUERY_NAME_BYTES {
+                let preview = format!("{:?}", truncate_text(name, NAME_PREVIEW_BYTES));
+                return Err(RequestLimitError::NameTooLong { field, index, bytes: name.len(), preview });
+            }
+            bytes += 4 + name.len();
+        }
+    }
+    if bytes > MAX_QUERY_REQUEST_BYTES {
+        return Err(RequestLimitError::RequestTooLarge { bytes });
+    }
+    Ok(())
+}
+
 fn failure(message: String) -> Resp {
-    Resp { success: false, message, ..Default::default() }
+    Resp { success: false, message: truncate_text(&message, MAX_MESSAGE_BYTES), ..Default::default() }
 }
 
 /// A pose of the request as an isometry, or why it is unusable.
@@ -32,13 +126,30 @@ pub fn pose_to_isometry(name: &str, p: &Pose) -> Result<Isometry3<f64>, String> 
     ))
 }
 
-/// Answers one request at time `now`.
+/// Answers one request at time `now`: within the limits above, or with an error naming the
+/// limit exceeded.
 pub fn answer(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>) -> Resp {
+    if let Err(e) = check_request_limits(req) {
+        return failure(e.to_string());
+    }
+    let resp = answer_bounded(monitor, req, now);
+    match crate::bag::cdr::try_encode(&resp) {
+        Ok(bytes) if bytes.len() > MAX_REPLY_BYTES => failure(RequestLimitError::ReplyTooLarge { bytes: bytes.len() }.to_string()),
+        Ok(_) => resp,
+        Err(e) => failure(format!("internal error: the reply cannot be encoded: {e}")),
+    }
+}
+
+/// Answers a request that is within the request limits.
+fn answer_bounded(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>) -> Resp {
     let at: EvalTime = now.into();
     let pairs = match monitor.select_pairs(&req.pairs_a, &req.pairs_b) {
         Ok(p) => p,
         Err(e) => return failure(e.to_string()),
     };
+    if pairs.len() > MAX_QUERY_PAIRS {
+        return failure(RequestLimitError::TooManyMonitoredPairs { count: pairs.len() }.to_string());
+    }
     let snapshot = match req.source {
         Req::SOURCE_CURRENT => monitor.query_current(&pairs, at),
         Req::SOURCE_LINK_POSES => {
@@ -82,7 +193,46 @@ pub fn answer(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>) -> Resp {
     let message = if missing.is_empty() {
         String::new()
     } else {
-        format!("{} of {} pairs without a distance: {}", missing.len(), snapshot.pairs.len(), missing.join("; "))
+        let text = format!("{} of {} pairs without a distance: {}", missing.len(), snapshot.pairs.len(), missing.join("; "));
+        truncate_text(&text, MAX_MESSAGE_BYTES)
     };
     Resp { success: true, message, distances: snapshot.to_msg() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pairs(n: usize, name: &str) -> Req {
+        Req { pairs_a: vec![name.to_string(); n], pairs_b: vec!["b".to_string(); n], ..Default::default() }
+    }
+
+    #[test]
+    fn truncate_text_keeps_short_text_and_counts_what_it_leaves_out() {
+        assert_eq!(truncate_text("abc", 3), "abc");
+        assert_eq!(truncate_text("abcdef", 2), "ab... (4 bytes left out)");
+        // 'é' is two bytes: the cut moves back to a character boundary.
+        assert_eq!(truncate_text("aéb", 2), "a... (3 bytes left out)");
+    }
+
+    #[test]
+    fn request_limits_name_the_limit() {
+        assert_eq!(check_request_limits(&pairs(MAX_QUERY_PAIRS, "a")), Ok(()));
+        let e = check_request_limits(&pairs(100_000, "a")).unwrap_err();
+        assert_eq!(e, RequestLimitError::TooManyPairs { count: 100_000 });
+        assert!(e.to_string().contains("at most 1000 pairs"), "{e}");
+
+        let huge = "n".repeat(1 << 20);
+        let e = check_request_limits(&pairs(1, &huge)).unwrap_err().to_string();
+        assert!(e.contains("pairs_a[0] is 1048576 bytes") && e.contains("at most 256 bytes") && e.contains("left out"), "{e}");
+        assert!(e.len() < 300, "{} bytes of error", e.len());
+
+        let req = Req { joint_names: vec!["j".into(); 1001], joint_positions: vec![0.0; 1001], ..Default::default() };
+        assert_eq!(check_request_limits(&req), Err(RequestLimitError::TooManyEntries { field: "joint_names", count: 1001 }));
+
+        // Within every count and length limit, but too large in total.
+        let name = "x".repeat(MAX_QUERY_NAME_BYTES);
+        let req = Req { pairs_a: vec![name.clone(); 1000], pairs_b: vec![name; 1000], ..Default::default() };
+        assert!(matches!(check_request_limits(&req), Err(RequestLimitError::RequestTooLarge { bytes }) if bytes > MAX_QUERY_REQUEST_BYTES));
+    }
 }
