@@ -1,9 +1,14 @@
 //! Issue 10, item 12, first question: does a message larger than one datagram (RustDDS sends
 //! it as DATA_FRAG submessages) reach an independent DDS implementation intact, in both
-//! directions? `PairDistanceArray`s of 10, 100, 1 000 and 5 000 pairs (about 1.7 kB to 850 kB of
+//! directions? `PairDistanceArray`s of 10, 100, 1 000 and 6 000 pairs (about 1.9 kB to 1.1 MB of
 //! CDR) go from a RustDDS writer (ros2-client, what the node uses) to the Cyclone DDS reader of
-//! `tests/peers/cyclone_peer.py` (the DDS behind rmw_cyclonedds), and from a Cyclone writer to a
-//! RustDDS reader; every field of every pair is compared bitwise with what was sent.
+//! `tests/peers/cyclone_peer.py` (the DDS behind rmw_cyclonedds), from a Cyclone writer to a
+//! RustDDS reader, and from RustDDS to RustDDS; every field of every pair is compared bitwise
+//! with what was sent. They do (and so did 11 MB to Cyclone). What does not work is a sample
+//! larger than the reader's socket receive buffer (~8 MB here) from a RustDDS writer: the
+//! fragments lost in the burst are repaired at about 200 kB/s, so a 12 MB sample takes minutes
+//! and the writer's later samples to that reader wait behind it (docs/upstream/
+//! rustdds_fragmentation.md). The service's reply limit keeps every reply far below that.
 //!
 //! Every test runs in its own network namespace (tests/dds_support, docs/testing_dds.md).
 
@@ -22,10 +27,12 @@ const MATCH_TIMEOUT: Duration = Duration::from_secs(20);
 /// field of it to JSON.
 const DATA_TIMEOUT: Duration = Duration::from_secs(60);
 const DISTANCES: &str = "/link_distance_monitor/distances";
-/// The sizes sent (pairs): one datagram's worth is about 8 (~1 400 bytes); 5 000 pairs are ~880 kB,
-/// ~3 400 DATA_FRAG fragments of RustDDS's 256 bytes. `LDM_FRAG_BYTES=16000000,...` sends arrays of
-/// about those sizes (bytes of CDR) instead, from Rust to Cyclone (an experiment on demand).
-const SIZES: [usize; 4] = [10, 100, 1000, 5000];
+/// The sizes sent (pairs, ~186 bytes of CDR each): one datagram's worth is about 8 (~1 400
+/// bytes); 6 000 pairs are ~1.1 MB, ~4 400 DATA_FRAG fragments of RustDDS's 256 bytes, just
+/// above the query service's reply limit (`query::MAX_REPLY_BYTES`, 1 MiB). `LDM_FRAG_BYTES=
+/// 8000000,12000000` sends arrays of about those sizes (bytes of CDR) instead (an experiment on
+/// demand: see docs/upstream/rustdds_fragmentation.md for what happens beyond ~8 MB).
+const SIZES: [usize; 4] = [10, 100, 1000, 6000];
 const PROBE: &str = "sync_probe";
 
 fn distances_qos() -> QosProfile {
@@ -133,4 +140,37 @@ fn fragmented_distances_cyclone_to_rust() {
         eprintln!("fragmented_distances_cyclone_to_rust: {n} pairs arrived intact");
     }
     peer.quit();
+}
+
+/// RustDDS writer -> RustDDS reader (two participants, as the node and a ros2-client peer):
+/// every size arrives, whole and bitwise equal.
+#[test]
+fn fragmented_distances_rust_to_rust() {
+    let Some(_iso) = isolated("fragmented_distances_rust_to_rust") else { return };
+    let ctx_w = ros_context();
+    let ctx_r = ros_context();
+    let mut talker = spinning_node(&ctx_w, "frag_rust_talker");
+    let mut listener = spinning_node(&ctx_r, "frag_rust_listener");
+    let tw = distances_topic(&talker);
+    let tr = distances_topic(&listener);
+    let publisher = talker.create_publisher::<PairDistanceArray>(&tw, Some(distances_qos())).expect("publisher");
+    let sub = listener.create_subscription::<PairDistanceArray>(&tr, Some(distances_qos())).expect("subscription");
+    wait_subscribers(&talker, &publisher, 1, MATCH_TIMEOUT, "the Rust distances publisher (Rust reader)");
+    wait_publishers(&listener, &sub, 1, MATCH_TIMEOUT, "the Rust distances subscription (Rust writer)");
+    let per_pair = link_distance_monitor::bag::cdr::encode(&big_array(1000, "r2r")).len() as f64 / 1000.0;
+    let sizes: Vec<usize> = match std::env::var("LDM_FRAG_BYTES") {
+        Ok(v) => v.split(',').map(|b| (b.parse::<f64>().unwrap() / per_pair) as usize).collect(),
+        Err(_) => SIZES.to_vec(),
+    };
+    for &n in &sizes {
+        let want = big_array(n, "r2r");
+        let bytes = link_distance_monitor::bag::cdr::encode(&want).len();
+        eprintln!("sending {n} pairs, {bytes} bytes of CDR, {} fragments of 256 bytes", bytes.div_ceil(256));
+        let t0 = std::time::Instant::now();
+        publisher.publish(want.clone()).expect("publish");
+        let got = take_within(&sub, DATA_TIMEOUT, &format!("the {n}-pair PairDistanceArray at the Rust reader"))
+            .unwrap_or_else(|e| panic!("the {n}-pair PairDistanceArray did not decode: {e}"));
+        assert_pair_distance_arrays_equal(&got, &want);
+        eprintln!("fragmented_distances_rust_to_rust: {n} pairs arrived intact after {:?}", t0.elapsed());
+    }
 }
