@@ -148,7 +148,11 @@ fn fragmented_distances_cyclone_to_rust() {
 fn fragmented_distances_rust_to_rust() {
     let Some(_iso) = isolated("fragmented_distances_rust_to_rust") else { return };
     let ctx_w = ros_context();
-    let ctx_r = ros_context();
+    // LDM_FRAG_RCVBUF: the reader's requested SO_RCVBUF in bytes (experiment on demand).
+    let ctx_r = match std::env::var("LDM_FRAG_RCVBUF") {
+        Ok(b) => ros_context_with_receive_buffer(b.parse().expect("LDM_FRAG_RCVBUF is a byte count")),
+        Err(_) => ros_context(),
+    };
     let mut talker = spinning_node(&ctx_w, "frag_rust_talker");
     let mut listener = spinning_node(&ctx_r, "frag_rust_listener");
     let tw = distances_topic(&talker);

@@ -929,3 +929,17 @@ pub fn assert_pair_distance_arrays_equal(got: &PairDistanceArray, want: &PairDis
         assert_eq!(g2, w2, "pair {i}: non-float fields");
     }
 }
+
+/// As [`ros_context`], with the participant's requested `SO_RCVBUF` set to `bytes` (RustDDS
+/// asks for 8 MiB by default; the kernel clamps it to `net.core.rmem_max`, doubled): for the
+/// experiments on samples larger than the receive buffer (tests/issue_10_dds_fragments.rs).
+pub fn ros_context_with_receive_buffer(bytes: usize) -> Context {
+    assert_isolated("a RustDDS participant");
+    let domain: u16 = std::env::var("ROS_DOMAIN_ID").expect("ROS_DOMAIN_ID").parse().expect("ROS_DOMAIN_ID");
+    let dp = DomainParticipantBuilder::new(domain)
+        .with_only_networks([IpAddr::from([127, 0, 0, 1])])
+        .socket_receive_buffer_size(bytes)
+        .build()
+        .expect("create the loopback-only DomainParticipant");
+    Context::from_domain_participant(dp).expect("ros2-client context")
+}
