@@ -26,6 +26,9 @@ struct Blob {
 }
 
 fn main() {
+    // RUSTDDS_REPRO_RSI=1: write every sample with a related_sample_identity (what a service
+    // reply of ros2-client carries), which RustDDS sends as inline QoS of every DATA/DATA_FRAG.
+    let with_rsi = std::env::var_os("RUSTDDS_REPRO_RSI").is_some();
     let args: Vec<usize> = std::env::args().skip(1).map(|a| a.parse().expect("byte counts")).collect();
     let (rcvbuf, sizes) = args.split_first().expect("usage: rustdds_large_sample RCVBUF SIZE...");
     let lo = [IpAddr::from([127, 0, 0, 1])];
@@ -53,11 +56,20 @@ fn main() {
     for (seq, &size) in sizes.iter().enumerate() {
         let seq = seq as u32;
         let sent = Instant::now();
-        writer.write(Blob { seq, data: vec![(seq % 251) as u8; size] }, None).expect("write");
+        let big = Blob { seq, data: vec![(seq % 251) as u8; size] };
+        if with_rsi {
+            let rsi = rustdds::SampleIdentity {
+                writer_guid: rustdds::GUID::GUID_UNKNOWN,
+                sequence_number: rustdds::SequenceNumber::new(i64::from(seq) + 1),
+            };
+            writer.write_with_options(big, rustdds::WriteOptionsBuilder::new().related_sample_identity(rsi).build()).expect("write");
+        } else {
+            writer.write(big, None).expect("write");
+        }
         // A small sample right behind it: it cannot be delivered before the big one.
         writer.write(Blob { seq: 1000 + seq, data: vec![1; 10] }, None).expect("write");
         let mut got = Vec::new();
-        while got.len() < 2 && sent.elapsed() < Duration::from_secs(120) {
+        while !(got.contains(&seq) && got.contains(&(1000 + seq))) && sent.elapsed() < Duration::from_secs(120) {
             match reader.take_next_sample() {
                 Ok(Some(s)) => {
                     let b = s.into_value();
@@ -68,6 +80,12 @@ fn main() {
                 Err(e) => panic!("read error: {e:?}"),
             }
         }
-        println!("{size} bytes ({} fragments of 256 bytes), reader SO_RCVBUF {rcvbuf}: {} of 2 samples within {:?}", size.div_ceil(256), got.len(), sent.elapsed());
+        let both = got.contains(&seq) && got.contains(&(1000 + seq));
+        println!(
+            "{size} bytes ({} fragments of 256 bytes), reader SO_RCVBUF {rcvbuf}, related_sample_identity {with_rsi}: {} within {:?}",
+            size.div_ceil(256),
+            if both { "both samples" } else { "NOT both samples" },
+            sent.elapsed()
+        );
     }
 }
