@@ -114,6 +114,12 @@ fn bug_oversized_query_never_answered_and_client_stuck() {
     assert!(r.message.contains("100000 pairs") && r.message.contains("at most"), "1e5 pairs: {}", r.message);
     assert!(r.distances.pairs.is_empty());
 
+    // 1000 valid pairs: within the request limits, but the reply (~190 kB) is more than one
+    // loopback datagram, which RustDDS would fragment and never deliver: refused, naming it.
+    let r = call(&rt, &c, one_pair(&a, &b, 1000), "a request for 1000 pairs");
+    assert!(!r.success, "a 1000-pair reply was sent ({} pairs)", r.distances.pairs.len());
+    assert!(r.message.contains("the reply would be") && r.message.contains("at most 60000 bytes"), "1000 pairs: {}", r.message);
+
     // A 1 MB name: refused, the name cut short with the count of bytes left out.
     let huge = "n".repeat(1 << 20);
     let r = call(&rt, &c, one_pair(&huge, &b, 1), "a request with a 1 MB pair name");
@@ -182,8 +188,8 @@ fn quantile_ms(v: &mut [f64], q: f64) -> f64 {
 
 /// The query service runs on the node's main loop, the one that turns `/tf` into distances.
 /// This measures (prints, asserts no time) the /tf -> distances latency seen by a subscriber
-/// without and with a flood of the largest requests the limits allow (1 000 pairs at given
-/// joint positions, back to back from a second client), and checks that `/tf` keeps being
+/// without and with a flood of the largest requests the limits answer on loopback (300 pairs at
+/// given joint positions, back to back from a second client), and checks that `/tf` keeps being
 /// answered and every request gets its reply during the flood.
 #[test]
 fn query_flood_keeps_tf_answered() {
@@ -220,7 +226,8 @@ fn query_flood_keeps_tf_answered() {
     let c = client(&mut peer, &rt);
     let all = first_call(&rt, &c, Req { source: Req::SOURCE_CURRENT, ..Default::default() });
     let (a, b) = (all.distances.pairs[0].body_a.clone(), all.distances.pairs[0].body_b.clone());
-    let n_pairs: usize = std::env::var("LDM_FLOOD_PAIRS").map_or(1000, |v| v.parse().expect("LDM_FLOOD_PAIRS"));
+    // 300 pairs: the largest request whose reply (~53 kB) fits one loopback datagram.
+    let n_pairs: usize = std::env::var("LDM_FLOOD_PAIRS").map_or(300, |v| v.parse().expect("LDM_FLOOD_PAIRS"));
     let flood_req = Req {
         pairs_a: vec![a; n_pairs],
         pairs_b: vec![b; n_pairs],
@@ -307,4 +314,36 @@ fn query_flood_keeps_tf_answered() {
     node.interrupt_and_check_exit(Duration::from_secs(10));
     let stopped = node.stdout();
     eprintln!("query_flood_keeps_tf_answered: {}", stopped.lines().find(|l| l.starts_with(STOPPED_PREFIX)).unwrap_or(""));
+}
+
+/// With an Ethernet-sized MTU (1500) on the test's loopback, every reply larger than ~1.4 kB
+/// (RustDDS's datagram budget for that path) is fragmented, and RustDDS 0.15 never delivers a
+/// fragmented service reply (docs/upstream/rustdds_fragmentation.md): the all-pairs query of
+/// the demo (26 pairs, ~4.7 kB) got no reply at all, and the client none afterwards. Now the
+/// node keeps replies within one datagram of its smallest path MTU and says so.
+#[test]
+fn bug_fragmented_service_reply_never_arrived() {
+    let Some(_iso) = isolated("bug_fragmented_service_reply_never_arrived") else { return };
+    let st = std::process::Command::new("ip").args(["link", "set", "lo", "mtu", "1500"]).status().expect("run ip");
+    assert!(st.success(), "ip link set lo mtu 1500 (in the test's own network namespace)");
+    let mut node = NodeProcess::spawn_with_env(
+        &["node", "--ros-args", "-p", "urdf_file:=robots/demo/demo_arm.urdf", "-p", "config_file:=config/demo_pairs.yaml"],
+        &rmw_env(),
+    );
+    node.wait_ready(Duration::from_secs(120));
+    let ctx = ros_context();
+    let mut peer = spinning_node(&ctx, "issue10_mtu_client");
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().expect("client runtime");
+    let c = client(&mut peer, &rt);
+    // A pair both ends know (from the demo config), in one small reply.
+    let small = first_call(&rt, &c, one_pair("base_link", "upper_arm", 1));
+    assert!(small.success && small.distances.pairs.len() == 1, "one pair: {} {}", small.success, small.message);
+
+    let r = call(&rt, &c, Req { source: Req::SOURCE_CURRENT, ..Default::default() }, "every monitored pair at MTU 1500");
+    assert!(!r.success, "a reply larger than one datagram was sent");
+    assert!(r.message.contains("the reply would be") && r.message.contains("at most 1200 bytes"), "{}", r.message);
+    let r = call(&rt, &c, one_pair("upper_arm", "base_link", 3), "three pairs after the refusal");
+    assert!(r.success && r.distances.pairs.len() == 3, "three pairs: {} {}", r.success, r.message);
+    assert!(node.stderr().contains("replies of at most 1200 bytes (path MTU 1500)"), "{}", node.stderr());
+    node.interrupt_and_check_exit(Duration::from_secs(10));
 }

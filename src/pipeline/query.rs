@@ -2,12 +2,14 @@
 //! answered with `success: false` and a message naming what is wrong.
 //!
 //! Requests and replies are bounded ([`MAX_QUERY_PAIRS`], [`MAX_QUERY_NAME_BYTES`],
-//! [`MAX_QUERY_ENTRIES`], [`MAX_QUERY_REQUEST_BYTES`], [`MAX_REPLY_BYTES`],
-//! [`MAX_MESSAGE_BYTES`]): the node answers requests on the loop that also turns `/tf` into
-//! distances, so one request must cost a bounded time, and a reply must stay a size that every
-//! DDS reader takes in one piece. Issue 10, item 12: a request for 1e5 pairs was computed and
-//! answered with a ~19 MB reply that never reached the client (which then got no reply again),
-//! and a 1 MB pair name came back whole in the error message and in the log.
+//! [`MAX_QUERY_ENTRIES`], [`MAX_QUERY_REQUEST_BYTES`], [`MAX_MESSAGE_BYTES`], and a reply
+//! limit the caller gives, at most [`MAX_REPLY_BYTES`]): the node answers requests on the loop
+//! that also turns `/tf` into distances, so one request must cost a bounded time; and RustDDS
+//! 0.15 never delivers a service reply it has to fragment (one larger than a datagram of the
+//! path: ~65 kB on loopback, ~1.4 kB on Ethernet; docs/upstream/rustdds_fragmentation.md), and
+//! the client then gets no later reply either, so a reply must fit one datagram. Issue 10,
+//! item 12: a request for 1e5 pairs was answered with a ~19 MB reply that never reached the
+//! client, and a 1 MB pair name came back whole in the error message and in the log.
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
@@ -27,8 +29,23 @@ pub const MAX_QUERY_NAME_BYTES: usize = 256;
 /// Largest request: the bytes of every name plus 56 bytes a pose and 8 a joint position (its
 /// CDR size, give or take the length prefixes).
 pub const MAX_QUERY_REQUEST_BYTES: usize = 256 * 1024;
-/// Largest reply (CDR bytes); beyond it the reply is an error naming the size.
-pub const MAX_REPLY_BYTES: usize = 1024 * 1024;
+/// Largest reply (CDR bytes) whatever the network: a loopback datagram (64 KiB) less RustDDS's
+/// headers, heartbeat reserve and the reply's inline QoS. The node's limit is the smaller
+/// [`reply_limit_for_mtu`] of its interfaces; beyond it the reply is an error naming the size.
+pub const MAX_REPLY_BYTES: usize = 60_000;
+/// Smallest reply limit, for a path MTU too small to say anything useful.
+pub const MIN_REPLY_BYTES: usize = 1_000;
+/// What a datagram spends besides the reply's CDR, rounded up: IPv4 + UDP + RTPS headers (48),
+/// INFO_TS and INFO_DST (28), the DATA submessage (48), the reply's related-sample-identity
+/// inline QoS (60) and the heartbeat RustDDS reserves behind it (28).
+const DATAGRAM_OVERHEAD_BYTES: usize = 300;
+
+/// The largest reply RustDDS sends unfragmented over a path of `mtu` bytes, clamped to
+/// [`MIN_REPLY_BYTES`]..=[`MAX_REPLY_BYTES`] (MTU 1500: 1 200 bytes, about 6 pairs; loopback:
+/// 60 000 bytes, about 300 pairs).
+pub fn reply_limit_for_mtu(mtu: usize) -> usize {
+    mtu.saturating_sub(DATAGRAM_OVERHEAD_BYTES).clamp(MIN_REPLY_BYTES, MAX_REPLY_BYTES)
+}
 /// Longest `message` of a reply, and of what the node logs about a request: longer ones are
 /// cut, saying how many bytes were left out.
 pub const MAX_MESSAGE_BYTES: usize = 2048;
@@ -48,8 +65,11 @@ pub enum RequestLimitError {
     NameTooLong { field: &'static str, index: usize, bytes: usize, preview: String },
     #[error("the request is {bytes} bytes; at most {MAX_QUERY_REQUEST_BYTES} bytes")]
     RequestTooLarge { bytes: usize },
-    #[error("the reply would be {bytes} bytes; at most {MAX_REPLY_BYTES} bytes: ask for fewer pairs")]
-    ReplyTooLarge { bytes: usize },
+    #[error(
+        "the reply would be {bytes} bytes; at most {limit} bytes, one datagram of this network (RustDDS 0.15 \
+         delivers no fragmented service reply): ask for fewer pairs"
+    )]
+    ReplyTooLarge { bytes: usize, limit: usize },
 }
 
 /// `text` whole if it has at most `max` bytes, else its first bytes (up to `max`, cut at a
@@ -126,15 +146,23 @@ pub fn pose_to_isometry(name: &str, p: &Pose) -> Result<Isometry3<f64>, String> 
     ))
 }
 
-/// Answers one request at time `now`: within the limits above, or with an error naming the
-/// limit exceeded.
+/// Answers one request at time `now` with a reply of at most [`MAX_REPLY_BYTES`]: see
+/// [`answer_within`].
 pub fn answer(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>) -> Resp {
+    answer_within(monitor, req, now, MAX_REPLY_BYTES)
+}
+
+/// Answers one request at time `now`: within the limits above and a reply of at most
+/// `reply_limit` bytes of CDR (itself at most [`MAX_REPLY_BYTES`]), or with an error naming
+/// the limit exceeded.
+pub fn answer_within(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>, reply_limit: usize) -> Resp {
     if let Err(e) = check_request_limits(req) {
         return failure(e.to_string());
     }
+    let limit = reply_limit.min(MAX_REPLY_BYTES);
     let resp = answer_bounded(monitor, req, now);
     match crate::bag::cdr::try_encode(&resp) {
-        Ok(bytes) if bytes.len() > MAX_REPLY_BYTES => failure(RequestLimitError::ReplyTooLarge { bytes: bytes.len() }.to_string()),
+        Ok(bytes) if bytes.len() > limit => failure(RequestLimitError::ReplyTooLarge { bytes: bytes.len(), limit }.to_string()),
         Ok(_) => resp,
         Err(e) => failure(format!("internal error: the reply cannot be encoded: {e}")),
     }
@@ -213,6 +241,13 @@ mod tests {
         assert_eq!(truncate_text("abcdef", 2), "ab... (4 bytes left out)");
         // 'é' is two bytes: the cut moves back to a character boundary.
         assert_eq!(truncate_text("aéb", 2), "a... (3 bytes left out)");
+    }
+
+    #[test]
+    fn reply_limit_follows_the_mtu() {
+        assert_eq!(reply_limit_for_mtu(1500), 1200);
+        assert_eq!(reply_limit_for_mtu(65536), MAX_REPLY_BYTES);
+        assert_eq!(reply_limit_for_mtu(576), MIN_REPLY_BYTES);
     }
 
     #[test]

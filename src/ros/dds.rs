@@ -31,3 +31,31 @@ pub fn make_context(domain: u16, scope: DiscoveryScope) -> Result<Context, DdsEr
     let dp = b.build().map_err(|e| DdsError::Participant { domain, message: e.to_string() })?;
     Context::from_domain_participant(dp).map_err(|e| DdsError::Participant { domain, message: e.to_string() })
 }
+
+/// MTU of every network interface that is up (`/sys/class/net/*/mtu`, `operstate` not
+/// `down`), by name.
+fn interface_mtus() -> Vec<(String, usize)> {
+    let Ok(dir) = std::fs::read_dir("/sys/class/net") else { return Vec::new() };
+    dir.filter_map(Result::ok)
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let state = std::fs::read_to_string(e.path().join("operstate")).unwrap_or_default();
+            if state.trim() == "down" {
+                return None;
+            }
+            let mtu = std::fs::read_to_string(e.path().join("mtu")).ok()?.trim().parse().ok()?;
+            Some((name, mtu))
+        })
+        .collect()
+}
+
+/// The smallest path MTU the node's DDS traffic may take: loopback's for
+/// [`DiscoveryScope::Localhost`], else the smallest of the interfaces that are up (1500, the
+/// Ethernet MTU, when none can be read). RustDDS packs a datagram to its peer's path MTU and
+/// fragments beyond it; the query service keeps its replies within one such datagram
+/// (`pipeline::query::reply_limit_for_mtu`).
+pub fn smallest_path_mtu(scope: DiscoveryScope) -> usize {
+    let mtus = interface_mtus();
+    let relevant = mtus.iter().filter(|(name, _)| (scope == DiscoveryScope::Localhost) == (name == "lo"));
+    relevant.map(|(_, mtu)| *mtu).min().unwrap_or(1500)
+}

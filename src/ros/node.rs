@@ -498,6 +498,10 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
     let js_stream = futures::stream::iter(js_sub.iter()).flat_map(|s| s.async_stream()).fuse();
     let clock_stream = futures::stream::iter(clock_sub.iter()).flat_map(|s| s.async_stream()).fuse();
     let req_stream = server.receive_request_stream().fuse();
+    // RustDDS 0.15 never delivers a fragmented service reply: keep replies within a datagram.
+    let path_mtu = super::dds::smallest_path_mtu(cfg.discovery);
+    let reply_limit = query::reply_limit_for_mtu(path_mtu);
+    log.log(Some(&node), LogLevel::Info, &format!("{}: replies of at most {reply_limit} bytes (path MTU {path_mtu})", t.query_service));
     pin_mut!(js_stream, clock_stream, req_stream);
 
     let mut live = Live::from(&cfg);
@@ -605,7 +609,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                 match r {
                     Ok((id, req)) => {
                         summary.requests += 1;
-                        let resp = query::answer(&monitor, &req, now_ns(&sim_now));
+                        let resp = query::answer_within(&monitor, &req, now_ns(&sim_now), reply_limit);
                         if !resp.success {
                             log.log(Some(&node), LogLevel::Warn, &format!("{}: request refused: {}", t.query_service, resp.message));
                         }
