@@ -178,3 +178,62 @@ fn fragmented_distances_rust_to_rust() {
         eprintln!("fragmented_distances_rust_to_rust: {n} pairs arrived intact after {:?}", t0.elapsed());
     }
 }
+
+/// A fragmented sample written with a `related_sample_identity` (as ros2-client writes every
+/// service reply) from a plain RustDDS writer to the Cyclone reader. Fails with RustDDS 0.15.1:
+/// `DataFrag::write_to` writes the inline QoS as a speedy `Option`, with a stray presence byte
+/// before the parameter list, so Cyclone logs "malformed packet received from vendor 1.18 ...
+/// parse:shortmsg" for every DATA_FRAG (the lines issue 10 saw) and never gets the sample; a
+/// RustDDS reader drops it too (docs/upstream/rustdds_fragmentation.md, report 1). The node
+/// works around it by keeping replies within one datagram. Run it on demand
+/// (`-- --ignored`) to check a new RustDDS: when it passes, that limit can go.
+#[test]
+#[ignore = "fails on RustDDS 0.15.1 (upstream bug, docs/upstream/rustdds_fragmentation.md report 1); run with --ignored to check a newer RustDDS"]
+fn fragmented_sample_with_related_sample_identity_rust_to_cyclone() {
+    let Some(_iso) = isolated("fragmented_sample_with_related_sample_identity_rust_to_cyclone") else { return };
+    use rustdds::policy::{Durability as DdsDurability, History as DdsHistory, Reliability};
+    let mut peer = CyclonePeer::spawn(&["--sub", "distances=rt/link_distance_monitor/distances"]);
+    assert_isolated("a RustDDS participant");
+    let domain: u16 = std::env::var("ROS_DOMAIN_ID").expect("ROS_DOMAIN_ID").parse().expect("ROS_DOMAIN_ID");
+    let dp = rustdds::DomainParticipantBuilder::new(domain)
+        .with_only_networks([std::net::IpAddr::from([127, 0, 0, 1])])
+        .build()
+        .expect("participant");
+    let qos = rustdds::QosPolicyBuilder::new()
+        .reliability(Reliability::Reliable { max_blocking_time: rustdds::Duration::from_secs(1) })
+        .durability(DdsDurability::Volatile)
+        .history(DdsHistory::KeepLast { depth: 10 })
+        .build();
+    let topic = dp
+        .create_topic(
+            "rt/link_distance_monitor/distances".into(),
+            "link_distance_monitor::msg::dds_::PairDistanceArray_".into(),
+            &qos,
+            rustdds::TopicKind::NoKey,
+        )
+        .expect("topic");
+    let writer = dp.create_publisher(&qos).unwrap().create_datawriter_no_key_cdr::<PairDistanceArray>(&topic, None).expect("writer");
+    peer.wait_matched("distances", "sub", 1, MATCH_TIMEOUT);
+    // Sync the volatile Cyclone reader (see CyclonePeer::sync_reader) with small probes.
+    let probe = PairDistanceArray { header: Header { frame_id: PROBE.into(), ..Default::default() }, ..Default::default() };
+    wait_for(MATCH_TIMEOUT, "two probes at the Cyclone reader", || {
+        writer.write(probe.clone(), None).expect("write probe");
+        peer.pump(Duration::from_millis(20));
+        (peer.samples().iter().filter(|s| is_probe(&s["data"])).count() >= 2).then_some(())
+    });
+    let rsi = rustdds::SampleIdentity { writer_guid: rustdds::GUID::GUID_UNKNOWN, sequence_number: rustdds::SequenceNumber::new(1) };
+    let options = || rustdds::WriteOptionsBuilder::new().related_sample_identity(rsi).build();
+    for n in [10, 6000] {
+        let want = big_array(n, "rsi");
+        writer.write_with_options(want.clone(), options()).expect("write with related_sample_identity");
+        let what = format!("the {n}-pair array written with a related_sample_identity at the Cyclone reader");
+        let frame = want.header.frame_id.clone();
+        peer.wait_samples(Duration::from_secs(20), &what, |s| s.iter().any(|s| s["data"]["header"]["frame_id"] == frame.as_str()));
+        let got = peer.samples().iter().find(|s| s["data"]["header"]["frame_id"] == frame.as_str()).map(|s| pair_distance_array_from_json(&s["data"])).unwrap();
+        assert_pair_distance_arrays_equal(&got, &want);
+        eprintln!("fragmented_sample_with_related_sample_identity_rust_to_cyclone: {n} pairs arrived intact");
+    }
+    let stderr = peer.stderr();
+    assert!(!stderr.contains("malformed"), "the Cyclone peer reported malformed packets:\n{}", &stderr[..stderr.len().min(2000)]);
+    peer.quit();
+}
