@@ -8,7 +8,10 @@
 //! larger than the reader's socket receive buffer (~8 MB here) from a RustDDS writer: the
 //! fragments lost in the burst are repaired at about 200 kB/s, so a 12 MB sample takes minutes
 //! and the writer's later samples to that reader wait behind it (docs/upstream/
-//! rustdds_fragmentation.md). The service's reply limit keeps every reply far below that.
+//! rustdds_fragmentation.md, report 2). And a fragmented sample that carries inline QoS (a
+//! `related_sample_identity`, as every service reply does) is malformed on the wire (report 1;
+//! the ignored `fragmented_sample_with_related_sample_identity_rust_to_cyclone` shows it): the
+//! service keeps every reply within one datagram.
 //!
 //! Every test runs in its own network namespace (tests/dds_support, docs/testing_dds.md).
 
