@@ -53,15 +53,26 @@ fn text(b: &[u8]) -> Result<&str, Outcome> {
 }
 
 /// `Wrong` unless every computed distance is finite and not negative, and every point finite.
+/// The message's first line names the class of the failure (failures are grouped by it), the
+/// second the numbers.
 fn check_results<'a>(what: &str, results: impl IntoIterator<Item = &'a DistanceResult>) -> Outcome {
     for (i, r) in results.into_iter().enumerate() {
         let pts = [r.point_a.x, r.point_a.y, r.point_a.z, r.point_b.x, r.point_b.y, r.point_b.z];
-        if !r.distance.is_finite() || r.distance < 0.0 || pts.iter().any(|v| !v.is_finite()) {
-            return Outcome::Wrong(format!(
-                "{what}: pair {i} was computed from an accepted input with distance {} (status {:?}, exit {:?}, points {pts:?})",
-                r.distance, r.status, r.exit
-            ));
-        }
+        let class = if r.distance.is_nan() {
+            "NaN distance"
+        } else if r.distance.is_infinite() {
+            "infinite distance"
+        } else if r.distance < 0.0 {
+            "negative distance"
+        } else if pts.iter().any(|v| !v.is_finite()) {
+            "non-finite witness point"
+        } else {
+            continue;
+        };
+        return Outcome::Wrong(format!(
+            "{what}: an accepted input gave a {class} with status {:?}, exit {:?}\npair {i}: distance {}, points {pts:?}",
+            r.status, r.exit, r.distance
+        ));
     }
     Outcome::Accepted
 }
@@ -150,6 +161,9 @@ fn check_query(b: &[u8]) -> Outcome {
         };
         if let Some(e) = v.get("error") {
             match e.as_str() {
+                // Issue 10 item 2: a bad input must be refused at the input, not found out as an
+                // internal error after the computation.
+                Some(s) if s.contains("internal error") => return Outcome::Wrong(format!("an internal error instead of a refusal: {s}")),
                 Some(s) if !s.trim().is_empty() => first_error.get_or_insert_with(|| s.chars().take(300).collect::<String>()),
                 _ => return Outcome::Wrong(format!("an error answer without a message: {l}")),
             };
@@ -644,7 +658,10 @@ fn check_cdr(b: &[u8]) -> Outcome {
                 } else {
                     for p in &resp.distances.pairs {
                         if p.has_distance() && !(p.distance.is_finite() && p.distance >= 0.0) {
-                            return Ok(Outcome::Wrong(format!("the query answered {}/{} with distance {} status {}", p.body_a, p.body_b, p.distance, p.status)));
+                            return Ok(Outcome::Wrong(format!(
+                                "the query answered a pair with a non-finite or negative distance\n{}/{}: distance {} status {}",
+                                p.body_a, p.body_b, p.distance, p.status
+                            )));
                         }
                     }
                     Outcome::Accepted

@@ -77,7 +77,7 @@ const STATS_LINE: &str = "FUZZ-STATS ";
 const DEFAULT_SEED: u64 = 0x1d10_2026;
 /// A target stops after this many distinct failures, or this many child restarts.
 const MAX_DISTINCT_FAILURES: usize = 12;
-const MAX_CHILDREN: usize = 8;
+const MAX_CHILDREN: usize = 40;
 
 fn env_f64(name: &str) -> Option<f64> {
     std::env::var(name).ok().and_then(|v| v.parse().ok())
@@ -169,7 +169,7 @@ impl Failure {
     /// What makes two failures the same (kind and the message's first line, numbers masked).
     fn key(&self) -> String {
         let first = self.message.lines().next().unwrap_or("");
-        let masked: String = first.chars().map(|c| if c.is_ascii_digit() { '#' } else { c }).take(160).collect();
+        let masked: String = first.chars().map(|c| if c.is_ascii_digit() { '#' } else { c }).take(200).collect();
         format!("{}: {masked}", self.kind)
     }
 }
@@ -307,21 +307,21 @@ fn parent_main(name: &str) {
         };
         let stderr = err_thread.join().unwrap_or_default();
         let finished = child_stats.as_ref().is_some_and(|s| s.finished);
-        match child_stats {
-            Some(s) => {
-                stats.merge(&s);
-                start = s.next_case;
-            }
-            None => {
-                // Died on a case (a signal: stack overflow, abort): the in-flight file holds it.
-                let case = read_in_flight_case(name).unwrap_or(start);
-                let bytes = std::fs::read(&in_flight).unwrap_or_default();
-                let tail: Vec<&str> = stderr.lines().rev().take(6).collect::<Vec<_>>().into_iter().rev().collect();
-                let f = failure(name, "crash", seed, case, &bytes, format!("the process died ({status}) on this case: {}", tail.join(" | ")));
-                record(&mut failures, f);
-                stats.cases += 1;
-                start = case + 1;
-            }
+        if let Some(s) = &child_stats {
+            stats.merge(s);
+            start = s.next_case;
+        }
+        if in_flight.exists() {
+            // Died on a case (a signal: stack overflow, abort): the in-flight file holds it.
+            let case = read_in_flight_case(name).unwrap_or(start);
+            let bytes = std::fs::read(&in_flight).unwrap_or_default();
+            let tail: Vec<&str> = stderr.lines().rev().take(6).collect::<Vec<_>>().into_iter().rev().collect();
+            let f = failure(name, "crash", seed, case, &bytes, format!("the process died ({status}) on this case: {}", tail.join(" | ")));
+            record(&mut failures, f);
+            stats.cases += 1;
+            start = case + 1;
+        } else if child_stats.is_none() {
+            panic!("fuzz target {name}: the child ended ({status}) without a report or an in-flight case\nstderr:\n{stderr}");
         }
         let done_cases = cases.is_some_and(|c| start >= c);
         if done_cases || Instant::now() >= deadline || finished || failures.len() >= MAX_DISTINCT_FAILURES || children >= MAX_CHILDREN {
@@ -434,6 +434,7 @@ fn child_main(t: Target) {
     let (jobs, done) = spawn_worker(t.check.clone());
     let mut stats = Stats { next_case: start, ..Default::default() };
     let mut case = start;
+    let mut next_progress = Instant::now();
     while case < end && (Instant::now() < deadline || case < t.seeds.len() as u64) {
         let bytes = match &replay {
             Some(p) => std::fs::read(p).unwrap_or_else(|e| panic!("LDM_FUZZ_REPLAY {}: {e}", p.display())),
@@ -502,6 +503,11 @@ fn child_main(t: Target) {
         }
         case += 1;
         stats.next_case = case;
+        if Instant::now() >= next_progress {
+            // The parent keeps the last of these: what a crash on a later case must not lose.
+            next_progress = Instant::now() + Duration::from_secs(1);
+            println!("{STATS_LINE}{}", serde_json::to_string(&stats).expect("stats as JSON"));
+        }
     }
     let _ = std::fs::remove_file(dir.join("in-flight.bin"));
     let _ = std::fs::remove_file(dir.join("in-flight.txt"));
@@ -514,6 +520,7 @@ fn child_main(t: Target) {
 fn stop_child(t: &Target, seed: u64, case: u64, bytes: &[u8], kind: &str, msg: String, stats: &Stats) -> ! {
     emit_failure(&failure(t.name, kind, seed, case, bytes, msg));
     let _ = std::fs::remove_file(work_dir(t.name).join("in-flight.bin"));
+    let _ = std::fs::remove_file(work_dir(t.name).join("in-flight.txt"));
     let mut s = stats.clone();
     s.cases += 1;
     s.next_case = case + 1;
