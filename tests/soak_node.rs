@@ -37,8 +37,11 @@ const RSS_MARGIN_MIB: f64 = 8.0;
 const MATCH_TIMEOUT: Duration = Duration::from_secs(30);
 /// Period of the /tf flood (each message one kind of the mix, in turn).
 const TF_PERIOD: Duration = Duration::from_millis(5);
-/// Fresh frame names in each "unknown frames" message.
-const FRESH_FRAMES_PER_MESSAGE: usize = 20;
+/// Fresh frame names in each "unknown frames" message (`LDM_SOAK_FRESH_FRAMES`, default 20; 0
+/// leaves out the frame-name flood, to tell its growth from the rest).
+fn fresh_frames_per_message() -> usize {
+    std::env::var("LDM_SOAK_FRESH_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(20)
+}
 
 fn soak_seconds() -> f64 {
     std::env::var("LDM_SOAK_SECONDS").ok().and_then(|v| v.parse().ok()).unwrap_or(120.0)
@@ -101,19 +104,18 @@ fn tf_message(robot: &Robot, n: u64, t: f64) -> TFMessage {
     let now = wall_ns();
     let q = robot.q(t);
     let mut m = robot.tf(&q, now);
-    let first = |m: &mut TFMessage| -> &mut TransformStamped { &mut m.transforms[0] };
     match n % TF_KINDS as u64 {
         0 | 1 => {}
-        2 => first(&mut m).transform.translation.x = f64::NAN,
-        3 => first(&mut m).transform.translation.y = 1e308,
-        4 => first(&mut m).transform.rotation = Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 },
+        2 => m.transforms[0].transform.translation.x = f64::NAN,
+        3 => m.transforms[0].transform.translation.y = 1e308,
+        4 => m.transforms[0].transform.rotation = Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 },
         // Out of order (a second old), then 0.4 s in the future, then stamped 0.
         5 => m.transforms.iter_mut().for_each(|x| x.header.stamp = Time::from_nanos(now - 1_000_000_000)),
         6 => m = robot.tf(&q, now + 400_000_000),
         _ => {
             m.transforms.iter_mut().for_each(|x| x.header.stamp = Time { sec: 0, nanosec: 0 });
             // Frames nobody needs, with names never seen before.
-            for k in 0..FRESH_FRAMES_PER_MESSAGE {
+            for k in 0..fresh_frames_per_message() {
                 let iso = Isometry3::translation(0.1, 0.0, k as f64 * 0.01);
                 m.transforms.push(transform(&format!("soak_parent_{n}_{k}"), &format!("soak_frame_{n}_{k}"), &iso, now));
             }
@@ -330,7 +332,11 @@ fn soak_node_rss_flat_under_mixed_flood() {
             std::thread::sleep(wait);
         }
     }
-    println!("soak: {seconds:.0} s of flood: {n_tf} /tf messages, {n_js} /joint_states, {n_req} rounds of service requests");
+    println!(
+        "soak: {seconds:.0} s of flood: {n_tf} /tf messages ({} fresh frame names each eighth), {n_js} /joint_states, {n_req} rounds of \
+         service requests",
+        fresh_frames_per_message()
+    );
 
     // Distances and replies kept coming; RSS flat after the warm-up.
     let warm = (seconds / 6.0).max(10.0).min(seconds / 2.0);
@@ -343,7 +349,11 @@ fn soak_node_rss_flat_under_mixed_flood() {
         let max_in = |lo: f64, hi: f64| f.rss.iter().filter(|(t, _)| *t >= lo && *t < hi).map(|&(_, k)| k).max().unwrap_or(0);
         let (first, last) = (max_in(a, b), max_in(c, seconds + 1.0));
         let bound = first as f64 * (1.0 + RSS_MARGIN_FRACTION) + RSS_MARGIN_MIB * 1024.0;
-        let series: Vec<String> = f.rss.iter().step_by(((f.rss.len() / 24).max(1)) as usize).map(|(t, k)| format!("{t:.0}s:{:.1}", *k as f64 / 1024.0)).collect();
+        // The series in 5 s windows (largest sample of each).
+        let series: Vec<String> = (0..(seconds / 5.0).ceil() as usize)
+            .map(|w| (w as f64 * 5.0, max_in(w as f64 * 5.0, w as f64 * 5.0 + 5.0)))
+            .map(|(t, k)| format!("{t:.0}s:{:.1}", k as f64 / 1024.0))
+            .collect();
         println!(
             "soak {}: RSS MiB {} | max first third {:.1} MiB, last third {:.1} MiB (bound {:.1}); distance arrays per third {arrays:?}; \
              service replies per third {replies:?}",

@@ -30,6 +30,80 @@ pub const READ_BLOCK: usize = 1 << 20;
 /// Largest non-chunk record accepted (a larger length field is treated as damage).
 pub const RECORD_LIMIT: usize = 1 << 30;
 
+/// Records the reader parses: Schema, Channel, Message (every other record is skipped unparsed).
+const PARSED_OPCODES: [u8; 3] = [0x03, 0x04, 0x05];
+
+/// Checks that every length-prefixed field of a Schema or Channel record fits in the record.
+///
+/// Why: the `mcap` crate (0.26) allocates a string's declared length (a u32 read from the file)
+/// before it reads the string, so a damaged or hostile 85 kB file made it ask for 1.6 GB and
+/// then 1.7 GB for one Channel record (found by tests/fuzz_inputs.rs `fuzz_bag_files`); on a
+/// machine with less memory that allocation fails and aborts the process. Checked here against
+/// the record's own length, the same record is reported as damage instead.
+fn check_field_lengths(opcode: u8, data: &[u8]) -> Result<(), String> {
+    let mut r = FieldReader { data, at: 0 };
+    match opcode {
+        0x03 => {
+            r.skip(2, "schema id")?;
+            r.string("schema name")?;
+            r.string("schema encoding")?;
+            r.bytes_u32("schema data")?;
+        }
+        0x04 => {
+            r.skip(4, "channel and schema ids")?;
+            r.string("topic")?;
+            r.string("message encoding")?;
+            let map_len = r.u32("metadata map length")? as usize;
+            let end = r.at.checked_add(map_len).filter(|&e| e <= data.len()).ok_or_else(|| {
+                format!("the metadata map's length {map_len} exceeds the {} bytes left in the record", data.len() - r.at)
+            })?;
+            while r.at < end {
+                r.string("metadata key")?;
+                r.string("metadata value")?;
+            }
+            if r.at != end {
+                return Err("the metadata map's entries overrun its length".into());
+            }
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
+/// A cursor over a record's bytes for [`check_field_lengths`].
+struct FieldReader<'a> {
+    data: &'a [u8],
+    at: usize,
+}
+
+impl FieldReader<'_> {
+    fn skip(&mut self, n: usize, what: &str) -> Result<(), String> {
+        if self.data.len() - self.at < n {
+            return Err(format!("the record ends inside its {what}"));
+        }
+        self.at += n;
+        Ok(())
+    }
+    fn u32(&mut self, what: &str) -> Result<u32, String> {
+        let b = self.data.get(self.at..self.at + 4).ok_or_else(|| format!("the record ends inside its {what}"))?;
+        self.at += 4;
+        Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    }
+    /// A u32 length then that many bytes.
+    fn bytes_u32(&mut self, what: &str) -> Result<(), String> {
+        let n = self.u32(what)? as usize;
+        let left = self.data.len() - self.at;
+        if n > left {
+            return Err(format!("its {what} is {n} bytes long but only {left} bytes are left in the record"));
+        }
+        self.at += n;
+        Ok(())
+    }
+    fn string(&mut self, what: &str) -> Result<(), String> {
+        self.bytes_u32(what)
+    }
+}
+
 /// One MCAP channel as needed to label messages.
 #[derive(Debug, Clone)]
 pub(crate) struct ChannelMeta {
@@ -153,6 +227,13 @@ impl McapStream {
                     }
                 }
                 LinearReadEvent::Record { opcode, data } => {
+                    if !PARSED_OPCODES.contains(&opcode) {
+                        // Indexes, statistics, attachments, metadata: not needed, not parsed.
+                        continue;
+                    }
+                    if let Err(reason) = check_field_lengths(opcode, data) {
+                        return Some(Err(self.damaged(format!("unparsable record (opcode {opcode:#04x}): {reason}"))));
+                    }
                     let record = match mcap::parse_record(opcode, data) {
                         Ok(r) => r,
                         Err(e) => {

@@ -207,7 +207,12 @@ impl Stats {
 }
 
 fn write_reproducer(target: &str, seed: u64, case: u64, bytes: &[u8]) -> PathBuf {
-    let p = work_dir(target).join(format!("fail-{seed:x}-{case}.bin"));
+    let name = match std::env::var_os("LDM_FUZZ_REPLAY") {
+        // Replaying a file: it is its own reproducer; do not pass it off as case 0 of a run.
+        Some(p) => return PathBuf::from(p),
+        None => format!("fail-{seed:x}-{case}.bin"),
+    };
+    let p = work_dir(target).join(name);
     std::fs::write(&p, bytes).unwrap_or_else(|e| panic!("write reproducer {}: {e}", p.display()));
     p
 }
@@ -462,7 +467,7 @@ fn child_main(t: Target) {
                 stop_child(&t, seed, case, &bytes, "memory", msg, &stats);
             }
             if alloc::in_use().saturating_sub(base) > cap {
-                let msg = format!("memory: the bytes in use grew more than {} MiB during the case (other threads)", cap >> 20);
+                let msg = format!("memory: the bytes in use grew more than {} MiB above the baseline during the case", cap >> 20);
                 stop_child(&t, seed, case, &bytes, "memory", msg, &stats);
             }
             if t0.elapsed() > timeout {
@@ -519,6 +524,11 @@ fn child_main(t: Target) {
 /// (the parent starts a new one at the next case).
 fn stop_child(t: &Target, seed: u64, case: u64, bytes: &[u8], kind: &str, msg: String, stats: &Stats) -> ! {
     emit_failure(&failure(t.name, kind, seed, case, bytes, msg));
+    if let Some(s) = env_f64("LDM_FUZZ_HOLD_SECONDS") {
+        // For a debugger: the worker stays where it hung or parked (e.g. `gdb -p PID`).
+        eprintln!("fuzz: holding the stopped case for {s} s (LDM_FUZZ_HOLD_SECONDS), pid {}", std::process::id());
+        std::thread::sleep(Duration::from_secs_f64(s));
+    }
     let _ = std::fs::remove_file(work_dir(t.name).join("in-flight.bin"));
     let _ = std::fs::remove_file(work_dir(t.name).join("in-flight.txt"));
     let mut s = stats.clone();

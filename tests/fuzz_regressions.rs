@@ -1,0 +1,70 @@
+//! Regression tests of failures the fuzz targets (tests/fuzz_inputs.rs) found in files no issue-10
+//! item covers, each named after its bug. The counting allocator measures what a case allocates.
+
+mod fuzz_support;
+
+use link_distance_monitor::bag::Bag;
+
+#[global_allocator]
+static ALLOC: fuzz_support::alloc::CountingAlloc = fuzz_support::alloc::CountingAlloc;
+
+/// An MCAP record: opcode, u64 length, body.
+fn record(opcode: u8, body: &[u8]) -> Vec<u8> {
+    let mut v = vec![opcode];
+    v.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    v.extend_from_slice(body);
+    v
+}
+
+fn mcap_string(s: &str) -> Vec<u8> {
+    let mut v = (s.len() as u32).to_le_bytes().to_vec();
+    v.extend_from_slice(s.as_bytes());
+    v
+}
+
+/// A 60-byte MCAP file whose one Channel record declares a topic of `topic_len` bytes (the
+/// record holds 6). `fuzz_bag_files` found this shape in a mutated demo bag: the `mcap` crate
+/// allocated the declared length before reading, 1.6 GB then 1.7 GB for one record of an 85 kB
+/// file.
+fn mcap_with_channel_topic_length(topic_len: u32) -> Vec<u8> {
+    let mut f = b"\x89MCAP0\r\n".to_vec();
+    let mut header = mcap_string("ros2");
+    header.extend(mcap_string("fuzz"));
+    f.extend(record(0x01, &header));
+    let mut channel = Vec::new();
+    channel.extend_from_slice(&1u16.to_le_bytes());
+    channel.extend_from_slice(&0u16.to_le_bytes());
+    channel.extend_from_slice(&topic_len.to_le_bytes());
+    channel.extend_from_slice(b"/tf\0\0\0");
+    f.extend(record(0x04, &channel));
+    f
+}
+
+#[test]
+fn bug_mcap_channel_string_length_allocated_gigabytes() {
+    let dir = fuzz_support::work_dir("regressions");
+    let path = dir.join("channel_topic_length.mcap");
+    std::fs::write(&path, mcap_with_channel_topic_length(0xffff_ff00)).expect("write the test bag");
+    let base = fuzz_support::alloc::arm(usize::MAX / 2);
+    let opened = Bag::open(&path);
+    let messages: Vec<_> = match &opened {
+        Ok(bag) => bag.messages(&link_distance_monitor::bag::TopicFilter::all()).collect(),
+        Err(_) => Vec::new(),
+    };
+    let peak = fuzz_support::alloc::disarm() - base;
+    assert!(peak < 64 << 20, "opening a 60-byte MCAP file allocated {:.1} MiB at the peak", peak as f64 / (1 << 20) as f64);
+    // And the damage is reported, naming the record, not passed over.
+    let reported = match &opened {
+        Err(e) => e.to_string(),
+        Ok(bag) => {
+            let mut s = bag.open_warning().unwrap_or("").to_string();
+            for m in &messages {
+                if let Err(e) = m {
+                    s.push_str(&e.to_string());
+                }
+            }
+            s
+        }
+    };
+    assert!(reported.contains("topic") && reported.contains("opcode 0x04"), "the damage is not reported clearly: {reported:?}");
+}
