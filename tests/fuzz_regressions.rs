@@ -68,3 +68,34 @@ fn bug_mcap_channel_string_length_allocated_gigabytes() {
     };
     assert!(reported.contains("topic") && reported.contains("opcode 0x04"), "the damage is not reported clearly: {reported:?}");
 }
+
+/// The same Channel record in the summary section of an otherwise valid file (the demo bag):
+/// the `mcap` crate's summary reader parsed it with the same up-front allocation (found by
+/// `fuzz_bag_files`, case 411 of the default run: 15 kB file).
+#[test]
+fn bug_mcap_summary_channel_string_length_allocated_gigabytes() {
+    let mut f = b"\x89MCAP0\r\n".to_vec();
+    let mut header = mcap_string("ros2");
+    header.extend(mcap_string("fuzz"));
+    f.extend(record(0x01, &header));
+    f.extend(record(0x0f, &[0u8; 4])); // DataEnd
+    let summary_start = f.len() as u64;
+    let mut channel = Vec::new();
+    channel.extend_from_slice(&1u16.to_le_bytes());
+    channel.extend_from_slice(&0u16.to_le_bytes());
+    channel.extend_from_slice(&0xffff_ff00u32.to_le_bytes());
+    channel.extend_from_slice(b"/tf\0\0\0");
+    f.extend(record(0x04, &channel));
+    let mut footer = summary_start.to_le_bytes().to_vec();
+    footer.extend_from_slice(&0u64.to_le_bytes());
+    footer.extend_from_slice(&0u32.to_le_bytes());
+    f.extend(record(0x02, &footer));
+    f.extend_from_slice(b"\x89MCAP0\r\n");
+    let path = fuzz_support::work_dir("regressions").join("summary_channel_topic_length.mcap");
+    std::fs::write(&path, &f).expect("write the test bag");
+    let base = fuzz_support::alloc::arm(usize::MAX / 2);
+    let opened = Bag::open(&path);
+    let peak = fuzz_support::alloc::disarm() - base;
+    assert!(peak < 64 << 20, "opening a {}-byte MCAP file allocated {:.1} MiB at the peak", f.len(), peak as f64 / (1 << 20) as f64);
+    let _ = opened;
+}

@@ -374,11 +374,60 @@ pub(crate) fn overview(path: &Path) -> Result<McapOverview, BagError> {
     })
 }
 
+/// Walks the summary section's records (from the footer's `summary_start` to the footer) and
+/// checks the Schema and Channel records with [`check_field_lengths`]: the `mcap` crate's
+/// summary reader parses them with the same up-front allocation of declared string lengths.
+/// False if a record does not fit or a field is too long; true also when there is no summary
+/// (nothing to check: the reader finds that out itself).
+fn summary_fields_fit(file: &mut File, len: u64) -> bool {
+    use std::io::SeekFrom;
+    // Footer record (opcode, u64 length 20, summary_start, summary_offset_start, crc) + magic.
+    const FOOTER: u64 = 1 + 8 + 20 + 8;
+    if len < FOOTER + 8 {
+        return true;
+    }
+    let mut footer = [0u8; FOOTER as usize];
+    if file.seek(SeekFrom::Start(len - FOOTER)).is_err() || file.read_exact(&mut footer).is_err() || footer[0] != 0x02 {
+        return true;
+    }
+    let summary_start = u64::from_le_bytes(footer[9..17].try_into().expect("8 bytes"));
+    let footer_at = len - FOOTER;
+    if summary_start == 0 {
+        return true;
+    }
+    let mut at = summary_start;
+    while at < footer_at {
+        let mut head = [0u8; 9];
+        if file.seek(SeekFrom::Start(at)).is_err() || file.read_exact(&mut head).is_err() {
+            return false;
+        }
+        let opcode = head[0];
+        let body_len = u64::from_le_bytes(head[1..9].try_into().expect("8 bytes"));
+        let Some(end) = (at + 9).checked_add(body_len).filter(|&e| e <= footer_at) else { return false };
+        if PARSED_OPCODES[..2].contains(&opcode) {
+            if body_len > RECORD_LIMIT as u64 {
+                return false;
+            }
+            let mut body = vec![0u8; body_len as usize];
+            if file.read_exact(&mut body).is_err() || check_field_lengths(opcode, &body).is_err() {
+                return false;
+            }
+        }
+        at = end;
+    }
+    let _ = file.seek(SeekFrom::Start(0));
+    true
+}
+
 /// The summary section, or `None` if the file has none or it cannot be read (missing footer,
 /// bad magic, truncated file). Only an I/O error opening the file is an error.
 fn read_summary(path: &Path) -> Result<Option<mcap::Summary>, BagError> {
     let mut file = File::open(path).map_err(|e| BagError::io(path, "cannot open MCAP file", e))?;
     let len = file.metadata().map_err(|e| BagError::io(path, "cannot stat MCAP file", e))?.len();
+    if !summary_fields_fit(&mut file, len) {
+        // Unusable summary: the linear scan reads the file and reports its damage.
+        return Ok(None);
+    }
     let options = SummaryReaderOptions::default().with_file_size(len).with_record_length_limit(RECORD_LIMIT);
     let mut reader = SummaryReader::new_with_options(options);
     while let Some(event) = reader.next_event() {

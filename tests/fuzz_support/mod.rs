@@ -169,7 +169,14 @@ impl Failure {
     /// What makes two failures the same (kind and the message's first line, numbers masked).
     fn key(&self) -> String {
         let first = self.message.lines().next().unwrap_or("");
-        let masked: String = first.chars().map(|c| if c.is_ascii_digit() { '#' } else { c }).take(200).collect();
+        // Numbers masked (a run of digits, dots and exponents is one `#`).
+        let mut masked = String::new();
+        for c in first.chars().take(200) {
+            let c = if c.is_ascii_digit() { '#' } else { c };
+            if !(masked.ends_with('#') && (c == '#' || c == '.' || c == 'e')) {
+                masked.push(c);
+            }
+        }
         format!("{}: {masked}", self.kind)
     }
 }
