@@ -77,6 +77,14 @@ fn check_results<'a>(what: &str, results: impl IntoIterator<Item = &'a DistanceR
     Outcome::Accepted
 }
 
+/// Adds `note` to a `Wrong` outcome's details.
+fn with_note(o: Outcome, note: &str) -> Outcome {
+    match o {
+        Outcome::Wrong(m) => Outcome::Wrong(format!("{m}; {note}")),
+        o => o,
+    }
+}
+
 fn check_snapshot(what: &str, s: &Snapshot) -> Outcome {
     check_results(what, s.pairs.iter().filter_map(|p| p.result()))
 }
@@ -623,7 +631,8 @@ fn check_cdr(b: &[u8]) -> Outcome {
                 let up = m.apply_tf(&msg, tag == TAG_TF_STATIC);
                 let _ = up;
                 let now = first_stamp_ns(&msg).max(now);
-                check_snapshot("/tf", &m.evaluate(now))
+                let largest = msg.transforms.iter().map(|t| t.transform.translation).flat_map(|v| [v.x, v.y, v.z]).fold(0.0f64, |a, v| a.max(v.abs()));
+                with_note(check_snapshot("/tf", &m.evaluate(now)), &format!("largest translation in the message: {largest:e} m"))
             }
             TAG_JOINT_STATE => {
                 let msg: JointState = decode(body)?;
@@ -649,6 +658,8 @@ fn check_cdr(b: &[u8]) -> Outcome {
                 let req: QueryDistancesRequest = decode(body)?;
                 let (m, now) = fed_monitor(PoseInput::Tf);
                 let resp = query::answer(&m, &req, now);
+                let largest = req.link_poses.iter().flat_map(|p| [p.position.x, p.position.y, p.position.z]).fold(0.0f64, |a, v| a.max(v.abs()));
+                let note = format!("largest link_poses coordinate in the request: {largest:e} m; joint positions {:?}", req.joint_positions);
                 if !resp.success {
                     if resp.message.trim().is_empty() {
                         Outcome::Wrong("a failed query without a message".into())
@@ -659,7 +670,7 @@ fn check_cdr(b: &[u8]) -> Outcome {
                     for p in &resp.distances.pairs {
                         if p.has_distance() && !(p.distance.is_finite() && p.distance >= 0.0) {
                             return Ok(Outcome::Wrong(format!(
-                                "the query answered a pair with a non-finite or negative distance\n{}/{}: distance {} status {}",
+                                "the query answered a pair with a non-finite or negative distance\n{}/{}: distance {} status {}; {note}",
                                 p.body_a, p.body_b, p.distance, p.status
                             )));
                         }
