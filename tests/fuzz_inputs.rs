@@ -382,8 +382,9 @@ fn fuzz_mesh_bytes() {
 
 // ---------------------------------------------------------------- bags
 
-/// A bag case: one tag byte, then the bag file (`m` .mcap, `q` .db3, `z` .db3.zstd with its
-/// metadata), or for `M` (a bag folder) a 4-byte little-endian length, metadata.yaml, the .mcap.
+/// A bag case: one tag byte, then the bag file (`m` .mcap, `q` .db3), or for `M` (a bag folder)
+/// a 4-byte little-endian length, metadata.yaml, the .mcap. (File-compressed bags are left out:
+/// the reader decompresses them to a temporary file outside target/.)
 fn bag_seeds() -> Vec<Vec<u8>> {
     let b = "tests/fixtures/bags";
     let folder = |meta: &str, file: &str| {
