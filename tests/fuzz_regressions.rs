@@ -99,3 +99,44 @@ fn bug_mcap_summary_channel_string_length_allocated_gigabytes() {
     assert!(peak < 64 << 20, "opening a {}-byte MCAP file allocated {:.1} MiB at the peak", f.len(), peak as f64 / (1 << 20) as f64);
     let _ = opened;
 }
+
+/// An uncompressed chunk whose first record is longer than the chunk (the file goes on after
+/// it). mcap 0.26's linear reader subtracted the record's length from what was left of the
+/// chunk and panicked on the overflow in tests and debug builds (found by `fuzz_bag_files`,
+/// `LDM_FUZZ_SECONDS=90`). It must be reported as damage.
+#[test]
+fn bug_mcap_record_longer_than_its_chunk_panicked() {
+    let mut f = b"\x89MCAP0\r\n".to_vec();
+    let mut header = mcap_string("ros2");
+    header.extend(mcap_string("fuzz"));
+    f.extend(record(0x01, &header));
+    // The record inside the chunk: a DataEnd-like record claiming 64 bytes; the chunk holds its
+    // 9-byte opcode and length only.
+    let mut inner = vec![0x0fu8];
+    inner.extend_from_slice(&64u64.to_le_bytes());
+    let mut chunk = Vec::new();
+    chunk.extend_from_slice(&0u64.to_le_bytes()); // message_start_time
+    chunk.extend_from_slice(&0u64.to_le_bytes()); // message_end_time
+    chunk.extend_from_slice(&(inner.len() as u64).to_le_bytes()); // uncompressed_size
+    chunk.extend_from_slice(&0u32.to_le_bytes()); // uncompressed_crc (0: not checked)
+    chunk.extend(mcap_string("")); // compression: none
+    chunk.extend_from_slice(&(inner.len() as u64).to_le_bytes()); // records length
+    chunk.extend_from_slice(&inner);
+    f.extend(record(0x06, &chunk));
+    f.extend_from_slice(&[0u8; 128]);
+    let path = fuzz_support::work_dir("regressions").join("record_longer_than_chunk.mcap");
+    std::fs::write(&path, &f).expect("write the test bag");
+    let reported = match Bag::open(&path) {
+        Err(e) => e.to_string(),
+        Ok(bag) => {
+            let mut s = bag.open_warning().unwrap_or("").to_string();
+            for m in bag.messages(&link_distance_monitor::bag::TopicFilter::all()) {
+                if let Err(e) = m {
+                    s.push_str(&e.to_string());
+                }
+            }
+            s
+        }
+    };
+    assert!(reported.contains("damaged") || reported.contains("MCAP"), "no damage reported: {reported:?}");
+}

@@ -192,7 +192,19 @@ impl McapStream {
             return None;
         }
         loop {
-            let event = match self.reader.next_event() {
+            // mcap 0.26's linear reader subtracts a record's length from what is left of its
+            // (uncompressed) chunk without checking that it fits: with overflow checks (tests,
+            // debug builds) that panics (found by tests/fuzz_inputs.rs `fuzz_bag_files`). A bag
+            // is untrusted input: a panic there is damage of this file, not the end of the run.
+            let reader = &mut self.reader;
+            let next = std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || {
+                let reader = reader; // moved in: the closure is FnOnce, so the event may borrow it
+                reader.next_event()
+            }));
+            let Ok(next) = next else {
+                return Some(Err(self.damaged("the MCAP reader failed on this file's record layout (it panicked)".into())));
+            };
+            let event = match next {
                 None => {
                     self.done = true;
                     return None;
