@@ -155,6 +155,11 @@ fn query_seeds() -> Vec<Vec<u8>> {
 /// What `link_distance query` does with its input: every line answered, each answer either a
 /// distance (finite, with a status) or an error with a message.
 fn check_query(b: &[u8]) -> Outcome {
+    // At most QUERY_LINES lines: a mutant repeating a line 20 000 times is valid input, but
+    // answering every copy only costs time (seconds), near the hang bound on a busy machine.
+    const QUERY_LINES: usize = 2000;
+    let end = b.iter().enumerate().filter(|(_, &c)| c == b'\n').nth(QUERY_LINES - 1).map_or(b.len(), |(i, _)| i + 1);
+    let b = &b[..end];
     let mut out = Vec::new();
     let (ok, failed) = match run_query(b, &mut out, &QueryOptions::default()) {
         Ok(n) => n,

@@ -454,8 +454,9 @@ fn child_main(t: Target) {
         };
         std::fs::write(dir.join("in-flight.txt"), case.to_string()).expect("write in-flight.txt");
         std::fs::write(dir.join("in-flight.bin"), &bytes).expect("write in-flight.bin");
+        let job = (case, bytes.clone());
         let base = alloc::arm(cap);
-        jobs.send((case, bytes.clone())).expect("the fuzz worker takes a case");
+        jobs.send(job).expect("the fuzz worker takes a case");
         let t0 = Instant::now();
         let result = loop {
             match done.recv_timeout(Duration::from_millis(5)) {

@@ -25,6 +25,15 @@ const U32S: &[u32] = &[0, 1, 2, 3, 4, 7, 8, 0x7f, 0x80, 0xff, 0x100, 0xffff, 0x1
 
 const F64S: &[f64] = &[f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e308, -1e308, 1e-310, -0.0, 1e14, -1.0, f64::MAX, f64::MIN_POSITIVE];
 
+/// Largest mutant (bytes): repetitions are cut to stay below it, so that generating a case
+/// never costs more memory than the cases themselves may use.
+pub const MAX_CASE_BYTES: usize = 8 << 20;
+
+/// How many times `unit` bytes may be repeated within [`MAX_CASE_BYTES`].
+fn max_times(unit: usize, wanted: usize) -> usize {
+    wanted.min(MAX_CASE_BYTES / unit.max(1)).max(1)
+}
+
 /// How a target's text nests (for the deep-nesting mutation).
 #[derive(Clone, Copy)]
 pub struct Nesting {
@@ -63,6 +72,7 @@ pub fn mutate_bytes(rng: &mut ChaCha8Rng, input: &[u8], others: &[Vec<u8>]) -> V
     let mut b = input.to_vec();
     for _ in 0..rng.random_range(1..=4) {
         byte_op(rng, &mut b, others);
+        b.truncate(MAX_CASE_BYTES);
     }
     b
 }
@@ -106,7 +116,7 @@ fn byte_op(rng: &mut ChaCha8Rng, b: &mut Vec<u8>, others: &[Vec<u8>]) {
             let (a, e) = span(rng, len);
             let chunk = b[a..e].to_vec();
             let at = pos(rng, b.len());
-            let times = *pick(rng, &[1usize, 2, 16, 256]);
+            let times = max_times(chunk.len(), *pick(rng, &[1usize, 2, 16, 256]));
             let rep: Vec<u8> = chunk.iter().copied().cycle().take(chunk.len() * times).collect();
             b.splice(at..at, rep);
         }
@@ -182,6 +192,13 @@ pub fn mutate_text(rng: &mut ChaCha8Rng, input: &[u8], others: &[Vec<u8>], nesti
     let mut text = String::from_utf8_lossy(input).into_owned();
     for _ in 0..rng.random_range(1..=3) {
         text = text_op(rng, &text, others, nesting);
+        if text.len() > MAX_CASE_BYTES {
+            let mut cut = MAX_CASE_BYTES;
+            while !text.is_char_boundary(cut) {
+                cut -= 1;
+            }
+            text.truncate(cut);
+        }
     }
     text.into_bytes()
 }
@@ -227,8 +244,8 @@ fn text_op(rng: &mut ChaCha8Rng, s: &str, others: &[Vec<u8>], nesting: &[Nesting
         4 => {
             // Repeat a line: a few times, or thousands (expansion).
             let r = line_span(rng, s);
-            let times = *pick(rng, &[1usize, 2, 10, 1_000, 20_000]);
             let line = s[r.clone()].to_string();
+            let times = max_times(line.len() + 1, *pick(rng, &[1usize, 2, 10, 1_000, 20_000]));
             let mut line = line;
             if !line.ends_with('\n') {
                 line.push('\n');
