@@ -74,24 +74,41 @@ fn bug_mcap_channel_string_length_allocated_gigabytes() {
 /// `fuzz_bag_files`, case 411 of the default run: 15 kB file).
 #[test]
 fn bug_mcap_summary_channel_string_length_allocated_gigabytes() {
+    let mut channel = Vec::new();
+    channel.extend_from_slice(&1u16.to_le_bytes());
+    channel.extend_from_slice(&0u16.to_le_bytes());
+    channel.extend_from_slice(&0xffff_ff00u32.to_le_bytes());
+    channel.extend_from_slice(b"/tf\0\0\0");
+    check_summary_record_is_refused_cheaply("summary_channel_topic_length", 0x04, &channel);
+}
+
+/// The same declared length in the `compression` string of a ChunkIndex of the summary.
+#[test]
+fn bug_mcap_summary_chunk_index_string_length_allocated_gigabytes() {
+    let mut index = vec![0u8; 32];
+    index.extend_from_slice(&0u32.to_le_bytes()); // message index offsets: empty map
+    index.extend_from_slice(&0u64.to_le_bytes()); // message index length
+    index.extend_from_slice(&0xffff_ff00u32.to_le_bytes()); // compression: 4 GiB declared
+    index.extend_from_slice(b"zstd");
+    check_summary_record_is_refused_cheaply("summary_chunk_index_compression_length", 0x08, &index);
+}
+
+/// A file with an empty data section and `summary` (one record of `opcode`) as its summary;
+/// opening it must stay far below the declared lengths.
+fn check_summary_record_is_refused_cheaply(name: &str, opcode: u8, summary: &[u8]) {
     let mut f = b"\x89MCAP0\r\n".to_vec();
     let mut header = mcap_string("ros2");
     header.extend(mcap_string("fuzz"));
     f.extend(record(0x01, &header));
     f.extend(record(0x0f, &[0u8; 4])); // DataEnd
     let summary_start = f.len() as u64;
-    let mut channel = Vec::new();
-    channel.extend_from_slice(&1u16.to_le_bytes());
-    channel.extend_from_slice(&0u16.to_le_bytes());
-    channel.extend_from_slice(&0xffff_ff00u32.to_le_bytes());
-    channel.extend_from_slice(b"/tf\0\0\0");
-    f.extend(record(0x04, &channel));
+    f.extend(record(opcode, summary));
     let mut footer = summary_start.to_le_bytes().to_vec();
     footer.extend_from_slice(&0u64.to_le_bytes());
     footer.extend_from_slice(&0u32.to_le_bytes());
     f.extend(record(0x02, &footer));
     f.extend_from_slice(b"\x89MCAP0\r\n");
-    let path = fuzz_support::work_dir("regressions").join("summary_channel_topic_length.mcap");
+    let path = fuzz_support::work_dir("regressions").join(format!("{name}.mcap"));
     std::fs::write(&path, &f).expect("write the test bag");
     let base = fuzz_support::alloc::arm(usize::MAX / 2);
     let opened = Bag::open(&path);

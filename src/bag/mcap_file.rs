@@ -65,10 +65,31 @@ fn check_field_lengths(opcode: u8, data: &[u8]) -> Result<(), String> {
                 return Err("the metadata map's entries overrun its length".into());
             }
         }
+        // Summary records the summary reader parses (the linear scan skips them).
+        0x08 => {
+            r.skip(32, "chunk index times and offsets")?;
+            r.bytes_u32("message index offsets")?;
+            r.skip(8, "message index length")?;
+            r.string("compression")?;
+        }
+        0x0a => {
+            r.skip(40, "attachment index offsets, times and size")?;
+            r.string("attachment name")?;
+            r.string("attachment media type")?;
+        }
+        0x0d => {
+            r.skip(16, "metadata index offset and length")?;
+            r.string("metadata name")?;
+        }
         _ => {}
     }
     Ok(())
 }
+
+/// Opcodes of the summary section whose string fields [`check_field_lengths`] checks before
+/// the `mcap` crate's summary reader parses them: Schema, Channel, ChunkIndex, AttachmentIndex,
+/// MetadataIndex. (Statistics has a map of integers only.)
+const SUMMARY_CHECKED_OPCODES: [u8; 5] = [0x03, 0x04, 0x08, 0x0a, 0x0d];
 
 /// A cursor over a record's bytes for [`check_field_lengths`].
 struct FieldReader<'a> {
@@ -387,8 +408,9 @@ pub(crate) fn overview(path: &Path) -> Result<McapOverview, BagError> {
 }
 
 /// Walks the summary section's records (from the footer's `summary_start` to the footer) and
-/// checks the Schema and Channel records with [`check_field_lengths`]: the `mcap` crate's
-/// summary reader parses them with the same up-front allocation of declared string lengths.
+/// checks those with strings ([`SUMMARY_CHECKED_OPCODES`]) with [`check_field_lengths`]: the
+/// `mcap` crate's summary reader parses them with the same up-front allocation of declared
+/// string lengths.
 /// False if a record does not fit or a field is too long; true also when there is no summary
 /// (nothing to check: the reader finds that out itself).
 fn summary_fields_fit(file: &mut File, len: u64) -> bool {
@@ -416,7 +438,7 @@ fn summary_fields_fit(file: &mut File, len: u64) -> bool {
         let opcode = head[0];
         let body_len = u64::from_le_bytes(head[1..9].try_into().expect("8 bytes"));
         let Some(end) = (at + 9).checked_add(body_len).filter(|&e| e <= footer_at) else { return false };
-        if PARSED_OPCODES[..2].contains(&opcode) {
+        if SUMMARY_CHECKED_OPCODES.contains(&opcode) {
             if body_len > RECORD_LIMIT as u64 {
                 return false;
             }
