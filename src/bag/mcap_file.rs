@@ -30,6 +30,101 @@ pub const READ_BLOCK: usize = 1 << 20;
 /// Largest non-chunk record accepted (a larger length field is treated as damage).
 pub const RECORD_LIMIT: usize = 1 << 30;
 
+/// Records the reader parses: Schema, Channel, Message (every other record is skipped unparsed).
+const PARSED_OPCODES: [u8; 3] = [0x03, 0x04, 0x05];
+
+/// Checks that every length-prefixed field of a Schema or Channel record fits in the record.
+///
+/// Why: the `mcap` crate (0.26) allocates a string's declared length (a u32 read from the file)
+/// before it reads the string, so a damaged or hostile 85 kB file made it ask for 1.6 GB and
+/// then 1.7 GB for one Channel record (found by tests/fuzz_inputs.rs `fuzz_bag_files`); on a
+/// machine with less memory that allocation fails and aborts the process. Checked here against
+/// the record's own length, the same record is reported as damage instead.
+fn check_field_lengths(opcode: u8, data: &[u8]) -> Result<(), String> {
+    let mut r = FieldReader { data, at: 0 };
+    match opcode {
+        0x03 => {
+            r.skip(2, "schema id")?;
+            r.string("schema name")?;
+            r.string("schema encoding")?;
+            r.bytes_u32("schema data")?;
+        }
+        0x04 => {
+            r.skip(4, "channel and schema ids")?;
+            r.string("topic")?;
+            r.string("message encoding")?;
+            let map_len = r.u32("metadata map length")? as usize;
+            let end = r.at.checked_add(map_len).filter(|&e| e <= data.len()).ok_or_else(|| {
+                format!("the metadata map's length {map_len} exceeds the {} bytes left in the record", data.len() - r.at)
+            })?;
+            while r.at < end {
+                r.string("metadata key")?;
+                r.string("metadata value")?;
+            }
+            if r.at != end {
+                return Err("the metadata map's entries overrun its length".into());
+            }
+        }
+        // Summary records the summary reader parses (the linear scan skips them).
+        0x08 => {
+            r.skip(32, "chunk index times and offsets")?;
+            r.bytes_u32("message index offsets")?;
+            r.skip(8, "message index length")?;
+            r.string("compression")?;
+        }
+        0x0a => {
+            r.skip(40, "attachment index offsets, times and size")?;
+            r.string("attachment name")?;
+            r.string("attachment media type")?;
+        }
+        0x0d => {
+            r.skip(16, "metadata index offset and length")?;
+            r.string("metadata name")?;
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
+/// Opcodes of the summary section whose string fields [`check_field_lengths`] checks before
+/// the `mcap` crate's summary reader parses them: Schema, Channel, ChunkIndex, AttachmentIndex,
+/// MetadataIndex. (Statistics has a map of integers only.)
+const SUMMARY_CHECKED_OPCODES: [u8; 5] = [0x03, 0x04, 0x08, 0x0a, 0x0d];
+
+/// A cursor over a record's bytes for [`check_field_lengths`].
+struct FieldReader<'a> {
+    data: &'a [u8],
+    at: usize,
+}
+
+impl FieldReader<'_> {
+    fn skip(&mut self, n: usize, what: &str) -> Result<(), String> {
+        if self.data.len() - self.at < n {
+            return Err(format!("the record ends inside its {what}"));
+        }
+        self.at += n;
+        Ok(())
+    }
+    fn u32(&mut self, what: &str) -> Result<u32, String> {
+        let b = self.data.get(self.at..self.at + 4).ok_or_else(|| format!("the record ends inside its {what}"))?;
+        self.at += 4;
+        Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    }
+    /// A u32 length then that many bytes.
+    fn bytes_u32(&mut self, what: &str) -> Result<(), String> {
+        let n = self.u32(what)? as usize;
+        let left = self.data.len() - self.at;
+        if n > left {
+            return Err(format!("its {what} is {n} bytes long but only {left} bytes are left in the record"));
+        }
+        self.at += n;
+        Ok(())
+    }
+    fn string(&mut self, what: &str) -> Result<(), String> {
+        self.bytes_u32(what)
+    }
+}
+
 /// One MCAP channel as needed to label messages.
 #[derive(Debug, Clone)]
 pub(crate) struct ChannelMeta {
@@ -118,7 +213,19 @@ impl McapStream {
             return None;
         }
         loop {
-            let event = match self.reader.next_event() {
+            // mcap 0.26's linear reader subtracts a record's length from what is left of its
+            // (uncompressed) chunk without checking that it fits: with overflow checks (tests,
+            // debug builds) that panics (found by tests/fuzz_inputs.rs `fuzz_bag_files`). A bag
+            // is untrusted input: a panic there is damage of this file, not the end of the run.
+            let reader = &mut self.reader;
+            let next = std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || {
+                let reader = reader; // moved in: the closure is FnOnce, so the event may borrow it
+                reader.next_event()
+            }));
+            let Ok(next) = next else {
+                return Some(Err(self.damaged("the MCAP reader failed on this file's record layout (it panicked)".into())));
+            };
+            let event = match next {
                 None => {
                     self.done = true;
                     return None;
@@ -153,6 +260,13 @@ impl McapStream {
                     }
                 }
                 LinearReadEvent::Record { opcode, data } => {
+                    if !PARSED_OPCODES.contains(&opcode) {
+                        // Indexes, statistics, attachments, metadata: not needed, not parsed.
+                        continue;
+                    }
+                    if let Err(reason) = check_field_lengths(opcode, data) {
+                        return Some(Err(self.damaged(format!("unparsable record (opcode {opcode:#04x}): {reason}"))));
+                    }
                     let record = match mcap::parse_record(opcode, data) {
                         Ok(r) => r,
                         Err(e) => {
@@ -293,11 +407,61 @@ pub(crate) fn overview(path: &Path) -> Result<McapOverview, BagError> {
     })
 }
 
+/// Walks the summary section's records (from the footer's `summary_start` to the footer) and
+/// checks those with strings ([`SUMMARY_CHECKED_OPCODES`]) with [`check_field_lengths`]: the
+/// `mcap` crate's summary reader parses them with the same up-front allocation of declared
+/// string lengths.
+/// False if a record does not fit or a field is too long; true also when there is no summary
+/// (nothing to check: the reader finds that out itself).
+fn summary_fields_fit(file: &mut File, len: u64) -> bool {
+    use std::io::SeekFrom;
+    // Footer record (opcode, u64 length 20, summary_start, summary_offset_start, crc) + magic.
+    const FOOTER: u64 = 1 + 8 + 20 + 8;
+    if len < FOOTER + 8 {
+        return true;
+    }
+    let mut footer = [0u8; FOOTER as usize];
+    if file.seek(SeekFrom::Start(len - FOOTER)).is_err() || file.read_exact(&mut footer).is_err() || footer[0] != 0x02 {
+        return true;
+    }
+    let summary_start = u64::from_le_bytes(footer[9..17].try_into().expect("8 bytes"));
+    let footer_at = len - FOOTER;
+    if summary_start == 0 {
+        return true;
+    }
+    let mut at = summary_start;
+    while at < footer_at {
+        let mut head = [0u8; 9];
+        if file.seek(SeekFrom::Start(at)).is_err() || file.read_exact(&mut head).is_err() {
+            return false;
+        }
+        let opcode = head[0];
+        let body_len = u64::from_le_bytes(head[1..9].try_into().expect("8 bytes"));
+        let Some(end) = (at + 9).checked_add(body_len).filter(|&e| e <= footer_at) else { return false };
+        if SUMMARY_CHECKED_OPCODES.contains(&opcode) {
+            if body_len > RECORD_LIMIT as u64 {
+                return false;
+            }
+            let mut body = vec![0u8; body_len as usize];
+            if file.read_exact(&mut body).is_err() || check_field_lengths(opcode, &body).is_err() {
+                return false;
+            }
+        }
+        at = end;
+    }
+    let _ = file.seek(SeekFrom::Start(0));
+    true
+}
+
 /// The summary section, or `None` if the file has none or it cannot be read (missing footer,
 /// bad magic, truncated file). Only an I/O error opening the file is an error.
 fn read_summary(path: &Path) -> Result<Option<mcap::Summary>, BagError> {
     let mut file = File::open(path).map_err(|e| BagError::io(path, "cannot open MCAP file", e))?;
     let len = file.metadata().map_err(|e| BagError::io(path, "cannot stat MCAP file", e))?.len();
+    if !summary_fields_fit(&mut file, len) {
+        // Unusable summary: the linear scan reads the file and reports its damage.
+        return Ok(None);
+    }
     let options = SummaryReaderOptions::default().with_file_size(len).with_record_length_limit(RECORD_LIMIT);
     let mut reader = SummaryReader::new_with_options(options);
     while let Some(event) = reader.next_event() {
