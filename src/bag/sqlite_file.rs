@@ -55,6 +55,7 @@ fn sql_err(path: &Path, e: impl std::fmt::Display) -> BagError {
 }
 
 fn decompress_to_temp(path: &Path) -> Result<TempFile, BagError> {
+    use std::io::Read;
     use std::sync::atomic::{AtomicU64, Ordering};
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
@@ -62,10 +63,35 @@ fn decompress_to_temp(path: &Path) -> Result<TempFile, BagError> {
     let input = std::fs::File::open(path).map_err(|e| BagError::io(path, "cannot open compressed database", e))?;
     let mut out = std::fs::File::create(&temp).map_err(|e| BagError::io(&temp, "cannot create temporary file", e))?;
     let guard = TempFile(temp);
-    let mut decoder = zstd::stream::read::Decoder::new(input)
+    let compressed = input.metadata().map_err(|e| BagError::io(path, "cannot read the size of", e))?.len();
+    let limit = decompressed_limit(compressed);
+    let decoder = zstd::stream::read::Decoder::new(input)
         .map_err(|e| BagError::io(path, "cannot start zstd decompression", e))?;
-    std::io::copy(&mut decoder, &mut out).map_err(|e| BagError::io(path, "zstd decompression failed", e))?;
+    // One byte past the limit tells a database at the limit from one beyond it.
+    let written = std::io::copy(&mut decoder.take(limit + 1), &mut out)
+        .map_err(|e| BagError::io(path, "zstd decompression failed", e))?;
+    if written > limit {
+        return Err(sql_err(
+            path,
+            format!(
+                "the compressed database expands beyond {limit} bytes ({MAX_EXPANSION_RATIO} times its {compressed} bytes, \
+                 at most {MAX_DECOMPRESSED_DB_BYTES}): refused as a possible decompression bomb; decompress it yourself \
+                 (`zstd -d`) if it is genuine"
+            ),
+        ));
+    }
     Ok(guard)
+}
+
+/// A `.db3.zstd` file is decompressed into the temporary folder before SQLite can open it. Real
+/// rosbag2 databases shrink 3 to 30 times; a crafted file can expand a millionfold and fill the
+/// disk. So the expansion is bounded by a ratio and by an absolute size.
+const MAX_EXPANSION_RATIO: u64 = 256;
+/// Absolute bound on a decompressed database (16 GiB).
+const MAX_DECOMPRESSED_DB_BYTES: u64 = 16 << 30;
+
+fn decompressed_limit(compressed: u64) -> u64 {
+    compressed.saturating_mul(MAX_EXPANSION_RATIO).clamp(1 << 20, MAX_DECOMPRESSED_DB_BYTES)
 }
 
 impl SqliteDb {
@@ -166,5 +192,41 @@ impl SqliteDb {
             .prepare_cached("SELECT id, topic_id, timestamp, data FROM messages WHERE id > ?1 ORDER BY id LIMIT ?2")?;
         let rows = stmt.query_map([after, PAGE], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)))?;
         rows.collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 64 MiB of zeros compress to a few kB: before the bound, opening such a file wrote all of it
+    /// into the temporary folder (and a crafted one can be made to write terabytes).
+    #[test]
+    fn bug_db3_zstd_decompression_bomb_filled_the_disk() {
+        let dir = std::env::temp_dir().join(format!("ldm_zstd_bomb_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("bomb.db3.zstd");
+        let zeros = vec![0u8; 64 << 20];
+        std::fs::write(&path, zstd::encode_all(&zeros[..], 19).unwrap()).unwrap();
+        let compressed = std::fs::metadata(&path).unwrap().len();
+        assert!(compressed < 64 << 10, "the bomb is small: {compressed} bytes");
+        let err = SqliteDb::open(&path, true).err().expect("a decompression bomb is refused");
+        let text = err.to_string();
+        assert!(text.contains("decompression bomb") && text.contains(&decompressed_limit(compressed).to_string()), "{text}");
+        // Nothing is left behind in the temporary folder.
+        let leftover = std::fs::read_dir(std::env::temp_dir())
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().starts_with(&format!("ldm-bag-{}-", std::process::id())))
+            .count();
+        assert_eq!(leftover, 0);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn decompressed_limit_is_a_ratio_between_bounds() {
+        assert_eq!(decompressed_limit(0), 1 << 20);
+        assert_eq!(decompressed_limit(1 << 20), 256 << 20);
+        assert_eq!(decompressed_limit(u64::MAX), MAX_DECOMPRESSED_DB_BYTES);
     }
 }
