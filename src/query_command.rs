@@ -7,9 +7,11 @@
 //! quaternion in ROS order x, y, z, w; poses default to identity, method to qldpa).
 //!
 //! Output line: `{"id", "distance", "point_a", "point_b", "normal", "status", "polygon_distances",
-//! "projections", "time_ns", ...}` or `{"id", "error"}`. A bad line never stops the run.
+//! "projections", "time_ns", ...}` or `{"id", "error"}`. A bad line never stops the run; input
+//! that cannot be read at all (a directory, a failing device) or a line longer than
+//! [`MAX_QUERY_LINE_BYTES`] stops it with [`QueryInputError`], since no later line could be found.
 
-use std::io::{BufRead, Write};
+use std::io::{BufRead, Read, Write};
 use std::time::Instant;
 
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
@@ -17,6 +19,28 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use crate::geometry::{self, certify, convex_hull, ConvexPolyhedron, DistanceResult, Method, QueryParams};
+use crate::limits::check_coordinate;
+
+/// Longest accepted input line, in bytes (16 MiB: about a million vertices).
+///
+/// Why: a line is held whole while it is parsed, so without a bound an input with no newline
+/// (`/dev/zero`, a runaway producer) grows memory until the machine gives out.
+pub const MAX_QUERY_LINE_BYTES: usize = 16 * 1024 * 1024;
+
+/// Why the query input stopped being read. Each bad *line* is answered with an error line and
+/// the run goes on; these end it, because the input cannot be split into further lines.
+#[derive(Debug, thiserror::Error)]
+pub enum QueryInputError {
+    /// Reading failed (e.g. the input is a directory): retrying would fail the same way forever.
+    #[error("line {line}: cannot read the input: {source}")]
+    Read { line: usize, source: std::io::Error },
+    /// A line without its newline within [`MAX_QUERY_LINE_BYTES`].
+    #[error("line {line}: longer than the limit of {limit} bytes (docs/reliability.md); is the input JSON Lines?")]
+    LineTooLong { line: usize, limit: usize },
+    /// Writing the answers failed (e.g. a closed pipe).
+    #[error("cannot write the answers: {0}")]
+    Write(#[from] std::io::Error),
+}
 
 /// Options of the `query` command.
 #[derive(Clone, Debug)]
@@ -98,7 +122,7 @@ pub fn answer_line(line: &str, line_no: usize, opts: &QueryOptions) -> Result<Ca
         None | Some("qldpa") => Method::Qldpa,
         Some("sa") => Method::Sa,
         Some("exhaustive") => Method::Exhaustive,
-        Some(other) => return Err(err(format!("unknown method {other:?} (expected \"qldpa\", \"sa\" or \"exhaustive\")"))),
+        Some(other) => return Err(err(format!("unknown method {:?} (expected \"qldpa\", \"sa\" or \"exhaustive\")", clip(other)))),
     };
     let body_a = build_body(&case.a, "a").map_err(&err)?;
     let body_b = build_body(&case.b, "b").map_err(&err)?;
@@ -149,7 +173,21 @@ pub fn answer_line(line: &str, line_no: usize, opts: &QueryOptions) -> Result<Ca
     })
 }
 
+/// At most 80 characters of a user's string, for an error message (a method name can be a
+/// megabyte long; the message must not be).
+fn clip(s: &str) -> String {
+    match s.char_indices().nth(80) {
+        Some((at, _)) => format!("{}... ({} bytes)", &s[..at], s.len()),
+        None => s.to_string(),
+    }
+}
+
 fn build_body(body: &BodyIn, name: &str) -> Result<ConvexPolyhedron, String> {
+    for (i, v) in body.vertices.iter().enumerate() {
+        for (k, c) in v.iter().enumerate() {
+            check_coordinate(*c).map_err(|e| format!("{name}.vertices[{i}][{k}]: {e}"))?;
+        }
+    }
     let pts: Vec<Point3<f64>> = body.vertices.iter().map(|v| Point3::new(v[0], v[1], v[2])).collect();
     convex_hull(&pts).map_err(|e| format!("body {name:?}: {e}"))
 }
@@ -164,6 +202,9 @@ pub fn parse_pose(pose: Option<&[f64]>, name: &str) -> Result<Isometry3<f64>, St
     if let Some(i) = p.iter().position(|v| !v.is_finite()) {
         return Err(format!("{name}[{i}] is not a finite number"));
     }
+    for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+        check_coordinate(p[i]).map_err(|e| format!("{name}[{i}] (translation {axis}): {e}"))?;
+    }
     let q = Quaternion::new(p[6], p[3], p[4], p[5]);
     let norm = q.norm();
     if (norm - 1.0).abs() > 1e-3 {
@@ -173,23 +214,19 @@ pub fn parse_pose(pose: Option<&[f64]>, name: &str) -> Result<Isometry3<f64>, St
 }
 
 /// Runs the command over `input`, writing one line per non-empty input line to `out`.
-/// Returns (answered, failed).
-pub fn run_query<R: BufRead, W: Write>(input: R, mut out: W, opts: &QueryOptions) -> std::io::Result<(usize, usize)> {
+/// Returns (answered, failed), or why the input could not be read to its end.
+pub fn run_query<R: BufRead, W: Write>(mut input: R, mut out: W, opts: &QueryOptions) -> Result<(usize, usize), QueryInputError> {
     let (mut ok, mut failed) = (0usize, 0usize);
-    for (i, line) in input.lines().enumerate() {
-        let line = match line {
-            Ok(l) => l,
-            Err(e) => {
-                failed += 1;
-                let msg = CaseError { id: Value::Null, error: format!("line {}: unreadable input: {e}", i + 1) };
-                writeln!(out, "{}", serde_json::to_string(&msg).unwrap_or_default())?;
-                continue;
-            }
+    let mut buf = Vec::new();
+    let mut line_no = 0usize;
+    while let Some(bytes) = next_line(&mut input, &mut buf, line_no + 1)? {
+        line_no += 1;
+        let answer = match std::str::from_utf8(bytes) {
+            Ok(line) if line.trim().is_empty() => continue,
+            Ok(line) => answer_line(line, line_no, opts),
+            Err(e) => Err(CaseError { id: Value::Null, error: format!("line {line_no}: not UTF-8 text (invalid byte at offset {})", e.valid_up_to()) }),
         };
-        if line.trim().is_empty() {
-            continue;
-        }
-        let text = match answer_line(&line, i + 1, opts) {
+        let text = match answer {
             Ok(r) => {
                 ok += 1;
                 serde_json::to_string(&r)
@@ -203,4 +240,25 @@ pub fn run_query<R: BufRead, W: Write>(input: R, mut out: W, opts: &QueryOptions
     }
     out.flush()?;
     Ok((ok, failed))
+}
+
+/// Reads the next line (without its `\n` / `\r\n`) into `buf`; `None` at the end of the input.
+/// A read error or a line beyond [`MAX_QUERY_LINE_BYTES`] ends the input: the same error would
+/// come back on every retry (a directory answers every read with EISDIR), so it is never retried.
+fn next_line<'b, R: BufRead>(input: &mut R, buf: &'b mut Vec<u8>, line: usize) -> Result<Option<&'b [u8]>, QueryInputError> {
+    buf.clear();
+    let limit = MAX_QUERY_LINE_BYTES as u64 + 1;
+    let n = input.by_ref().take(limit).read_until(b'\n', buf).map_err(|source| QueryInputError::Read { line, source })?;
+    if n == 0 {
+        return Ok(None);
+    }
+    if buf.last() == Some(&b'\n') {
+        buf.pop();
+        if buf.last() == Some(&b'\r') {
+            buf.pop();
+        }
+    } else if n as u64 == limit {
+        return Err(QueryInputError::LineTooLong { line, limit: MAX_QUERY_LINE_BYTES });
+    }
+    Ok(Some(buf))
 }

@@ -2,11 +2,12 @@
 
 use std::fs::File;
 use std::io::{self, BufReader};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use link_distance_monitor::geometry::QueryParams;
+use link_distance_monitor::input_file::{check_regular, InputFileError, SpecialFile};
 use link_distance_monitor::query_command::{run_query, QueryOptions};
 use link_distance_monitor::scene::export::ExportFormat;
 use link_distance_monitor::scene::hull_command::{run_hull_command, HullCommandOptions};
@@ -153,6 +154,17 @@ enum Command {
     },
 }
 
+/// Opens the `query` input. A directory is refused by name (reading one fails on every line);
+/// FIFOs and devices are accepted, since the command streams (`query <(producer)`), and the
+/// line limit bounds what they can make it hold.
+fn open_query_input(path: &Path) -> Result<File, InputFileError> {
+    match check_regular(path, "query input") {
+        Err(e @ (InputFileError::NotFound { .. } | InputFileError::NotRegular { kind: SpecialFile::Directory, .. })) => return Err(e),
+        _ => {}
+    }
+    File::open(path).map_err(|source| InputFileError::Io { what: "query input", path: path.to_path_buf(), source })
+}
+
 fn main() -> ExitCode {
     // `node` takes the ROS command line as launch_ros builds it, which clap cannot parse.
     let mut raw = std::env::args_os();
@@ -241,10 +253,10 @@ fn main() -> ExitCode {
             let result = match input.as_deref() {
                 None => run_query(io::stdin().lock(), stdout, &opts),
                 Some(p) if p.as_os_str() == "-" => run_query(io::stdin().lock(), stdout, &opts),
-                Some(p) => match File::open(p) {
+                Some(p) => match open_query_input(p) {
                     Ok(f) => run_query(BufReader::new(f), stdout, &opts),
                     Err(e) => {
-                        eprintln!("error: cannot open {}: {e}", p.display());
+                        eprintln!("error: {e}");
                         return ExitCode::from(2);
                     }
                 },

@@ -29,6 +29,7 @@ pub mod resolve;
 pub mod simplify;
 pub mod srdf;
 pub mod urdf;
+pub mod xml_limits;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

@@ -1,6 +1,12 @@
 //! The part of a MoveIt SRDF the scene uses: `<disable_collisions link1=".." link2=".." reason=".."/>`.
+//! The text is held to [`SRDF_LIMITS`] (size, nodes, depth, no DTD entities) before it is parsed.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+use crate::input_file::{read_bounded_text, InputFileError};
+
+use super::urdf::{clip, clip_to};
+use super::xml_limits::{LineCursor, XmlLimitError, SRDF_LIMITS};
 
 /// One `<disable_collisions>` entry.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -16,38 +22,42 @@ pub struct DisabledPair {
 /// Why an SRDF could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum SrdfError {
-    #[error("cannot read SRDF file {path}: {source}")]
-    Read { path: PathBuf, source: std::io::Error },
+    #[error("cannot read {source}")]
+    Read { source: InputFileError },
+    /// Beyond [`SRDF_LIMITS`]: refused before it is parsed.
+    #[error("{origin}: refused: {source}")]
+    Limit { origin: String, source: XmlLimitError },
     #[error("{origin}:{line}:{column}: malformed XML: {message}")]
     Xml { origin: String, line: u32, column: u32, message: String },
     #[error("{origin}:{line}: <disable_collisions> needs both link1 and link2")]
     Entry { origin: String, line: u32 },
-    #[error("{origin}: the root element is <{root}>, expected <robot>")]
+    #[error("{origin}: the root element is <{}>, expected <robot>", clip(root))]
     Root { origin: String, root: String },
 }
 
 /// The disabled pairs of an SRDF file.
 pub fn read_srdf_file(path: &Path) -> Result<Vec<DisabledPair>, SrdfError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SrdfError::Read { path: path.to_path_buf(), source })?;
+    let text = read_bounded_text(path, SRDF_LIMITS.max_bytes, "SRDF").map_err(|source| SrdfError::Read { source })?;
     parse_srdf(&text, &path.display().to_string())
 }
 
 /// The disabled pairs of SRDF text (`origin` names it in messages).
 pub fn parse_srdf(text: &str, origin: &str) -> Result<Vec<DisabledPair>, SrdfError> {
-    let opts = roxmltree::ParsingOptions { allow_dtd: true, ..Default::default() };
-    let doc = roxmltree::Document::parse_with_options(text, opts).map_err(|e| SrdfError::Xml {
+    let parsed = SRDF_LIMITS.parse(text).map_err(|source| SrdfError::Limit { origin: origin.to_string(), source })?;
+    let doc = parsed.map_err(|e| SrdfError::Xml {
         origin: origin.to_string(),
         line: e.pos().row,
         column: e.pos().col,
-        message: e.to_string(),
+        message: clip_to(&e.to_string(), 300),
     })?;
     let root = doc.root_element();
     if root.tag_name().name() != "robot" {
         return Err(SrdfError::Root { origin: origin.to_string(), root: root.tag_name().name().to_string() });
     }
     let mut out = Vec::new();
+    let mut lines = LineCursor::new(text);
     for node in root.children().filter(|n| n.has_tag_name("disable_collisions")) {
-        let line = doc.text_pos_at(node.range().start).row;
+        let line = lines.line_of(node.range().start);
         match (node.attribute("link1"), node.attribute("link2")) {
             (Some(a), Some(b)) => out.push(DisabledPair {
                 link1: a.to_string(),

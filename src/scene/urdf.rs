@@ -6,9 +6,16 @@
 //! is **not** expanded here, run `xacro file.urdf.xacro > file.urdf` first). urdf-rs then reads the
 //! structure, and the link/joint graph is checked (unique names, joints naming existing links, one
 //! parent per link, a single root, no cycles).
+//!
+//! Before any of this the text is held to [`URDF_LIMITS`] (size, nodes, depth, no DTD entities):
+//! a description can come from any DDS peer, and the parsers behind urdf-rs recurse per level.
 
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
+
+use crate::input_file::{read_bounded_text, InputFileError};
+
+use super::xml_limits::{XmlLimitError, URDF_LIMITS};
 
 /// Where a robot description came from: used in every error and report.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -32,8 +39,11 @@ impl std::fmt::Display for UrdfSource {
 /// Why a robot description could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum UrdfError {
-    #[error("cannot read URDF file {path}: {source}")]
-    Read { path: PathBuf, source: std::io::Error },
+    #[error("cannot read {source}")]
+    Read { source: InputFileError },
+    /// Beyond [`URDF_LIMITS`]: refused before it is parsed.
+    #[error("{origin}: refused: {source}")]
+    Limit { origin: String, source: XmlLimitError },
     #[error("{origin}:{line}:{column}: malformed XML: {message}")]
     Xml { origin: String, line: u32, column: u32, message: String },
     #[error(
@@ -43,18 +53,42 @@ pub enum UrdfError {
     Xacro { origin: String, line: u32, what: String },
     #[error("{origin}: not a URDF robot description: {message}")]
     Structure { origin: String, message: String },
-    #[error("{origin}: link name {name:?} is used by {count} <link> elements")]
+    #[error("{origin}: link name {:?} is used by {count} <link> elements", clip(name))]
     DuplicateLink { origin: String, name: String, count: usize },
-    #[error("{origin}: joint {name:?} is defined {count} times")]
+    #[error("{origin}: joint {:?} is defined {count} times", clip(name))]
     DuplicateJoint { origin: String, name: String, count: usize },
-    #[error("{origin}: joint {joint:?} names {role} link {link:?}, which is not a <link> of the robot")]
+    #[error("{origin}: joint {:?} names {role} link {:?}, which is not a <link> of the robot", clip(joint), clip(link))]
     JointLink { origin: String, joint: String, role: &'static str, link: String },
-    #[error("{origin}: link {link:?} is the child of several joints ({joints:?}); a URDF is a tree")]
+    #[error("{origin}: link {:?} is the child of several joints ({}); a URDF is a tree", clip(link), clip_list(joints))]
     MultipleParents { origin: String, link: String, joints: Vec<String> },
-    #[error("{origin}: the robot has {count} root links ({roots:?}); a URDF tree has exactly one")]
+    #[error("{origin}: the robot has {count} root links ({}); a URDF tree has exactly one", clip_list(roots))]
     Roots { origin: String, count: usize, roots: Vec<String> },
-    #[error("{origin}: the joints form a cycle through link {link:?}")]
+    #[error("{origin}: the joints form a cycle through link {:?}", clip(link))]
     Cycle { origin: String, link: String },
+}
+
+/// At most 80 characters of a name, for a message: a description from the network can hold a
+/// megabyte-long name, and the message goes to the log.
+pub(crate) fn clip(name: &str) -> String {
+    clip_to(name, 80)
+}
+
+/// At most `chars` characters of `text`, saying how long it was when cut.
+pub(crate) fn clip_to(text: &str, chars: usize) -> String {
+    let name = text;
+    match name.char_indices().nth(chars) {
+        Some((at, _)) => format!("{}... ({} bytes)", &name[..at], name.len()),
+        None => name.to_string(),
+    }
+}
+
+/// The first 10 names of a list (each clipped), and how many more there are.
+pub(crate) fn clip_list(names: &[String]) -> String {
+    let mut out: Vec<String> = names.iter().take(10).map(|n| format!("{:?}", clip(n))).collect();
+    if names.len() > 10 {
+        out.push(format!("and {} more", names.len() - 10));
+    }
+    out.join(", ")
 }
 
 /// A parsed and checked URDF.
@@ -71,12 +105,13 @@ impl RobotModel {
     /// Reads and checks a URDF file. Relative mesh paths resolve against the file's folder.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, UrdfError> {
         let path = path.as_ref();
-        let xml = std::fs::read_to_string(path).map_err(|source| UrdfError::Read { path: path.to_path_buf(), source })?;
+        let xml = read_bounded_text(path, URDF_LIMITS.max_bytes, "URDF").map_err(|source| UrdfError::Read { source })?;
         Self::parse(&xml, UrdfSource::File(path.to_path_buf()))
     }
 
     /// Reads and checks a URDF given as a string. `base_dir` (optional) is where paths relative
-    /// to the URDF resolve; without it, a relative mesh path is an error.
+    /// to the URDF resolve; without it, a relative mesh path is an error. The text is held to
+    /// [`URDF_LIMITS`] like a file.
     pub fn from_xml(xml: &str, base_dir: Option<&Path>) -> Result<Self, UrdfError> {
         Self::parse(xml, UrdfSource::String { base_dir: base_dir.map(Path::to_path_buf) })
     }
@@ -94,7 +129,7 @@ impl RobotModel {
         }
         stripped.push_str(&xml[at..]);
         let robot = urdf_rs::read_from_string(&stripped)
-            .map_err(|e| UrdfError::Structure { origin: origin.clone(), message: e.to_string() })?;
+            .map_err(|e| UrdfError::Structure { origin: origin.clone(), message: clip_to(&e.to_string(), 300) })?;
         let root = check_graph(&robot, &origin)?;
         Ok(RobotModel { robot, source, root })
     }
@@ -143,8 +178,8 @@ impl RobotModel {
 /// Well-formedness (with line and column) and the xacro check; returns the byte ranges of the
 /// `<visual>` elements of links and the top-level `<material>` elements, in order.
 fn check_xml(xml: &str, origin: &str) -> Result<Vec<std::ops::Range<usize>>, UrdfError> {
-    let opts = roxmltree::ParsingOptions { allow_dtd: true, ..Default::default() };
-    let doc = match roxmltree::Document::parse_with_options(xml, opts) {
+    let parsed = URDF_LIMITS.parse(xml).map_err(|source| UrdfError::Limit { origin: origin.to_string(), source })?;
+    let doc = match parsed {
         Ok(d) => d,
         Err(e) => {
             let pos = e.pos();
@@ -157,18 +192,20 @@ fn check_xml(xml: &str, origin: &str) -> Result<Vec<std::ops::Range<usize>>, Urd
                     });
                 }
             }
-            return Err(UrdfError::Xml { origin: origin.to_string(), line: pos.row, column: pos.col, message: e.to_string() });
+            return Err(UrdfError::Xml { origin: origin.to_string(), line: pos.row, column: pos.col, message: clip_to(&e.to_string(), 300) });
         }
     };
+    // The line is looked up only for the error: `text_pos_at` scans from the start of the text,
+    // and doing it for every element made reading a large description quadratic.
+    let line_of = |node: roxmltree::Node<'_, '_>| doc.text_pos_at(node.range().start).row;
     for node in doc.descendants().filter(|n| n.is_element()) {
-        let line = doc.text_pos_at(node.range().start).row;
         let tag = node.tag_name();
         let is_xacro_ns = tag.namespace().is_some_and(|ns| ns.contains("xacro"));
         if is_xacro_ns {
             return Err(UrdfError::Xacro {
                 origin: origin.to_string(),
-                line,
-                what: format!("a <xacro:{}> element", tag.name()),
+                line: line_of(node),
+                what: format!("a <xacro:{}> element", clip(tag.name())),
             });
         }
         for attr in node.attributes() {
@@ -176,8 +213,8 @@ fn check_xml(xml: &str, origin: &str) -> Result<Vec<std::ops::Range<usize>>, Urd
             if v.contains("${") || v.contains("$(") {
                 return Err(UrdfError::Xacro {
                     origin: origin.to_string(),
-                    line,
-                    what: format!("the substitution {}=\"{}\" on <{}>", attr.name(), v, tag.name()),
+                    line: line_of(node),
+                    what: format!("the substitution {}=\"{}\" on <{}>", clip(attr.name()), clip(v), clip(tag.name())),
                 });
             }
         }
@@ -186,7 +223,7 @@ fn check_xml(xml: &str, origin: &str) -> Result<Vec<std::ops::Range<usize>>, Urd
     if root.tag_name().name() != "robot" {
         return Err(UrdfError::Structure {
             origin: origin.to_string(),
-            message: format!("the root element is <{}>, expected <robot>", root.tag_name().name()),
+            message: format!("the root element is <{}>, expected <robot>", clip(root.tag_name().name())),
         });
     }
     let mut cut = Vec::new();
