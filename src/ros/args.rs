@@ -65,6 +65,10 @@ pub struct NodeIdentity {
     pub fqn: String,
 }
 
+/// Largest `--params-file`, in bytes (4 MiB; the parameters of a whole launch are a few kB).
+/// Beyond it the file is refused unread; a directory, FIFO or device is refused by name.
+pub const MAX_PARAMS_FILE_BYTES: u64 = 4 * 1024 * 1024;
+
 /// What went wrong on the command line. `position` is the 0-based index in the argument list
 /// given to [`RosArgs::parse`].
 #[derive(Debug, Error)]
@@ -79,8 +83,8 @@ pub enum RosArgsError {
     InvalidLogLevel { flag: String, value: String, position: usize },
     #[error("argument {position}: unknown ROS argument '{arg}' inside --ros-args (known: -r/--remap, -p/--param, --params-file, --log-level, --log-config-file, -e/--enclave, --enable-/--disable-{{stdout,rosout,external-lib}}-logs; end the ROS section with '--' to pass arguments to the program)")]
     UnknownRosArg { arg: String, position: usize },
-    #[error("argument {position}: parameters file '{}' cannot be read: {source}", path.display())]
-    ParamsFileUnreadable { path: PathBuf, position: usize, source: std::io::Error },
+    #[error("argument {position}: cannot be read: {source}")]
+    ParamsFileUnreadable { path: PathBuf, position: usize, source: crate::input_file::InputFileError },
     #[error("argument {position}: parameters file '{}', line {line}: {message}", path.display())]
     ParamsFileInvalid { path: PathBuf, position: usize, line: usize, message: String },
     #[error("argument {position} is not valid UTF-8: {lossy}")]
@@ -226,7 +230,7 @@ impl RosArgs {
     }
 
     fn add_params_file(&mut self, path: PathBuf, position: usize) -> Result<(), RosArgsError> {
-        let text = std::fs::read_to_string(&path)
+        let text = crate::input_file::read_bounded_text(&path, MAX_PARAMS_FILE_BYTES, "parameters file")
             .map_err(|source| RosArgsError::ParamsFileUnreadable { path: path.clone(), position, source })?;
         let origin = path.display().to_string();
         self.params.add_file_text(&text, &origin).map_err(|e| RosArgsError::ParamsFileInvalid {

@@ -241,11 +241,15 @@ fn world() -> String {
     "world".into()
 }
 
+/// Largest pairs config, in bytes (1 MiB; a config naming a thousand pairs is about 50 kB).
+/// Beyond it the file is refused unread (`/dev/zero` once grew the process to gigabytes).
+pub const MAX_CONFIG_BYTES: u64 = 1024 * 1024;
+
 /// Why a config could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    #[error("cannot read config file {path}: {source}")]
-    Read { path: PathBuf, source: std::io::Error },
+    #[error("cannot read {source}")]
+    Read { source: crate::input_file::InputFileError },
     /// serde_norway's message carries the line and column.
     #[error("{origin}: {message}")]
     Yaml { origin: String, message: String, line: Option<usize>, column: Option<usize> },
@@ -267,7 +271,7 @@ impl SceneConfig {
     /// Reads a config file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.to_path_buf(), source })?;
+        let text = crate::input_file::read_bounded_text(path, MAX_CONFIG_BYTES, "config file").map_err(|source| ConfigError::Read { source })?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
         Self::from_yaml(&text, Some(&base), &path.display().to_string())
     }
