@@ -45,7 +45,7 @@ pub use kinematics::{JointKind, Kinematics, KinematicsError, LinkPoses};
 pub use mesh::{MeshError, MeshFileInfo, MeshFormat, MeshLimits};
 pub use pairs::{GroupReport, PairOrigin, PairsReport};
 pub use primitives::PrimitiveError;
-pub use resolve::{PackageSearch, ResolveError};
+pub use resolve::{PackageSearch, RelativePaths, ResolveError};
 pub use simplify::{SimplifyReport, SimplifyTarget};
 pub use srdf::{DisabledPair, SrdfError};
 pub use urdf::{RobotModel, UrdfError, UrdfSource};
@@ -77,7 +77,7 @@ pub enum SceneError {
     Srdf(#[from] SrdfError),
     #[error("no URDF given: pass --urdf or set `urdf:` in the config {config}")]
     NoUrdf { config: String },
-    #[error("{body}: collision {element}: mesh {uri:?} not found: {reason}")]
+    #[error("{body}: collision {element}: mesh {uri:?}: {reason}")]
     MeshNotFound { body: BodyName, element: usize, uri: String, tried: Vec<PathBuf>, reason: ResolveError },
     #[error("{body}: collision {element}: mesh {uri:?} ({}): {source}", path.display())]
     Mesh { body: BodyName, element: usize, uri: String, path: PathBuf, source: MeshError },
@@ -290,6 +290,8 @@ pub struct MeshContext<'a> {
     pub search: &'a PackageSearch,
     /// Folder of the file that names the mesh (URDF or config).
     pub base_dir: Option<&'a Path>,
+    /// Whether relative paths may leave `base_dir` (only for files the local user wrote).
+    pub relative: RelativePaths,
     pub cache: &'a MeshCache,
 }
 
@@ -326,7 +328,7 @@ fn geometry_points(
             if !scale.iter().all(|s| s.is_finite() && *s != 0.0) {
                 return Err(SceneError::Scale { body: body.clone(), element, uri: filename.clone(), scale });
             }
-            let path = ctx.search.resolve(filename, ctx.base_dir).map_err(|reason| SceneError::MeshNotFound {
+            let path = ctx.search.resolve_with(filename, ctx.base_dir, ctx.relative).map_err(|reason| SceneError::MeshNotFound {
                 body: body.clone(),
                 element,
                 uri: filename.clone(),
@@ -388,7 +390,12 @@ pub fn link_collision_points(
         })
     })?;
     let base = model.base_dir();
-    let ctx = MeshContext { search, base_dir: base.as_deref(), cache };
+    // A URDF string may come from the network: its relative paths stay below its base folder.
+    let relative = match model.source {
+        UrdfSource::File(_) => RelativePaths::MayLeaveBase,
+        UrdfSource::String { .. } => RelativePaths::Confined,
+    };
+    let ctx = MeshContext { search, base_dir: base.as_deref(), relative, cache };
     let mut points = Vec::new();
     let mut sources = Vec::new();
     let mut error: f64 = 0.0;
@@ -478,7 +485,8 @@ fn build_obstacle(
 ) -> Result<ObstacleBody, SceneError> {
     let start = Instant::now();
     let body = BodyName::Obstacle(o.name.clone());
-    let ctx = MeshContext { search, base_dir: cfg.base_dir.as_deref(), cache };
+    // The config is the local user's file: its obstacle meshes may be anywhere `..` leads.
+    let ctx = MeshContext { search, base_dir: cfg.base_dir.as_deref(), relative: RelativePaths::MayLeaveBase, cache };
     let (points, geometry, error) = geometry_points(&body, 0, &shape_to_geometry(&o.geometry), &ctx, opts)?;
     let source = CollisionSource { element: 0, name: None, origin: Isometry3::identity(), geometry, points: points.len(), error };
     let pts = BodyPoints { points, sources: vec![source], error };

@@ -8,9 +8,39 @@
 //! 2. every folder of `ROS_PACKAGE_PATH` (same two forms);
 //! 3. every prefix `P` of `AMENT_PREFIX_PATH`: `P/share/pkg/rest`.
 //!
-//! The first existing file wins. When none exists, the error lists every path that was tried.
+//! The first existing file wins. When none exists, the error lists every path that was tried;
+//! when the first that exists is not a regular file (a directory, a FIFO, a device, a symbolic
+//! link to one), the error says which it is.
+//!
+//! Confinement (a URDF can come from any DDS peer on `/robot_description`):
+//! - `package://pkg/rest` stays inside the package: `pkg` must be one plain folder name (not
+//!   `..`), `rest` must not be absolute (`package://pkg//etc/x`) and its `..` may not climb above
+//!   the package folder. `..` that stays inside is resolved before the path is used, so a
+//!   symbolic link inside the package cannot turn it into a way out.
+//! - A relative path is confined the same way to its base folder when [`RelativePaths::Confined`]
+//!   (a URDF given as a string: its base folder is the config's, which the sender did not choose).
+//!   A URDF file or the config, written by the local user, may reach `../meshes` (a common layout).
+//! - `file://` and absolute paths are taken as they are: xacro writes them
+//!   (`file://$(find pkg)/...`) into descriptions that robot_state_publisher sends. They can name
+//!   only regular files, which must then parse as meshes within the mesh limits.
+//! Symbolic links inside a package are followed (a `colcon build --symlink-install` share folder
+//! is made of them).
 
-use std::path::{Path, PathBuf};
+use std::path::{Component, Path, PathBuf};
+
+use crate::input_file::{check_regular, read_bounded_text, InputFileError};
+
+/// How far a path relative to its base folder may reach.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RelativePaths {
+    /// Only files below the base folder (`..` may not climb above it; no absolute part).
+    Confined,
+    /// Anywhere `..` leads (a local file's own layout, e.g. `../meshes/x.stl`).
+    MayLeaveBase,
+}
+
+/// Largest `package.xml` read to learn a folder's package name (1 MiB; real ones are a few kB).
+pub const MAX_PACKAGE_XML_BYTES: u64 = 1024 * 1024;
 
 /// Where to look for `package://` URIs.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -24,10 +54,16 @@ pub struct PackageSearch {
 }
 
 /// Why a mesh URI could not be turned into an existing file.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum ResolveError {
-    #[error("no such file; tried: {}", list(tried))]
+    #[error("not found; tried: {}", list(tried))]
     NotFound { tried: Vec<PathBuf> },
+    /// The first candidate that exists is not a regular file (or cannot be examined).
+    #[error("{0}")]
+    NotRegular(InputFileError),
+    /// A `package://` or confined relative path that would leave its root.
+    #[error("{uri:?} would leave {root}: {reason} (docs/reliability.md)")]
+    Escapes { uri: String, root: String, reason: &'static str },
     #[error("package {package:?} not found: no search path is configured (set package_paths in the config, ROS_PACKAGE_PATH or AMENT_PREFIX_PATH)")]
     NoSearchPath { package: String },
     #[error("the path is relative but the URDF came from a string with no base folder")]
@@ -100,20 +136,34 @@ impl PackageSearch {
         self.search_paths.is_empty() && self.ros_package_path.is_empty() && self.ament_prefix_path.is_empty()
     }
 
-    /// Resolves a URDF mesh `filename` to an existing file. `base_dir` is the URDF's folder
-    /// (None for a URDF string without one).
+    /// Resolves a URDF mesh `filename` to an existing regular file. `base_dir` is the URDF's
+    /// folder (None for a URDF string without one); relative paths are confined to it.
     pub fn resolve(&self, uri: &str, base_dir: Option<&Path>) -> Result<PathBuf, ResolveError> {
-        let candidates = self.candidates(uri, base_dir)?;
+        self.resolve_with(uri, base_dir, RelativePaths::Confined)
+    }
+
+    /// As [`Self::resolve`], with how far relative paths may reach.
+    pub fn resolve_with(&self, uri: &str, base_dir: Option<&Path>, relative: RelativePaths) -> Result<PathBuf, ResolveError> {
+        let candidates = self.candidates_with(uri, base_dir, relative)?;
         for c in &candidates {
-            if c.is_file() {
-                return Ok(c.clone());
+            match check_regular(c, "mesh") {
+                Ok(_) => return Ok(c.clone()),
+                Err(InputFileError::NotFound { .. }) => {}
+                // A file where a folder was expected (`part.stl/x`): nothing there either.
+                Err(InputFileError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotADirectory => {}
+                Err(e) => return Err(ResolveError::NotRegular(e)),
             }
         }
         Err(ResolveError::NotFound { tried: candidates })
     }
 
-    /// Every path `uri` may stand for, in the order they are tried.
+    /// Every path `uri` may stand for, in the order they are tried (relative paths confined).
     pub fn candidates(&self, uri: &str, base_dir: Option<&Path>) -> Result<Vec<PathBuf>, ResolveError> {
+        self.candidates_with(uri, base_dir, RelativePaths::Confined)
+    }
+
+    /// As [`Self::candidates`], with how far relative paths may reach.
+    pub fn candidates_with(&self, uri: &str, base_dir: Option<&Path>, relative: RelativePaths) -> Result<Vec<PathBuf>, ResolveError> {
         let uri = uri.trim();
         if let Some(rest) = uri.strip_prefix("package://") {
             // Some descriptions write `package:///pkg/...`; read it as `package://pkg/...`.
@@ -122,10 +172,15 @@ impl PackageSearch {
             if package.is_empty() || rest.is_empty() {
                 return Err(ResolveError::Malformed(format!("{uri:?}: empty package name or path")));
             }
+            if !matches!(Path::new(package).components().collect::<Vec<_>>()[..], [Component::Normal(_)]) {
+                let root = "the package search folders".to_string();
+                return Err(ResolveError::Escapes { uri: uri.to_string(), root, reason: "the package name is not a plain folder name" });
+            }
+            let rest = confined(rest).map_err(|reason| ResolveError::Escapes { uri: uri.to_string(), root: format!("package {package:?}"), reason })?;
             if self.is_empty() {
                 return Err(ResolveError::NoSearchPath { package: package.to_string() });
             }
-            return Ok(self.package_candidates(package, rest));
+            return Ok(self.package_candidates(package, &rest.to_string_lossy()));
         }
         if let Some(rest) = uri.strip_prefix("file://") {
             // file:///abs/path (empty host) or file://localhost/abs/path.
@@ -135,7 +190,7 @@ impl PackageSearch {
                 return Ok(vec![PathBuf::from(path)]);
             }
             // file://relative/path is not standard; accept it as relative to the URDF.
-            return relative(base_dir, &path);
+            return relative_to(base_dir, uri, &path, relative);
         }
         if let Some((scheme, _)) = uri.split_once("://") {
             return Err(ResolveError::Scheme { scheme: scheme.to_string() });
@@ -146,15 +201,43 @@ impl PackageSearch {
         if Path::new(uri).is_absolute() {
             return Ok(vec![PathBuf::from(uri)]);
         }
-        relative(base_dir, uri)
+        relative_to(base_dir, uri, uri, relative)
     }
 }
 
-fn relative(base_dir: Option<&Path>, path: &str) -> Result<Vec<PathBuf>, ResolveError> {
-    match base_dir {
-        Some(b) => Ok(vec![b.join(path)]),
-        None => Err(ResolveError::NoBaseDir),
+fn relative_to(base_dir: Option<&Path>, uri: &str, path: &str, relative: RelativePaths) -> Result<Vec<PathBuf>, ResolveError> {
+    let Some(base) = base_dir else { return Err(ResolveError::NoBaseDir) };
+    match relative {
+        RelativePaths::MayLeaveBase => Ok(vec![base.join(path)]),
+        RelativePaths::Confined => {
+            let root = format!("its base folder {}", base.display());
+            let inside = confined(path).map_err(|reason| ResolveError::Escapes { uri: uri.to_string(), root, reason })?;
+            Ok(vec![base.join(inside)])
+        }
     }
+}
+
+/// `path` with its `.` and `..` resolved lexically, or why it would leave the folder it is
+/// relative to. What comes back has only plain components, so the operating system never sees a
+/// `..` (which it would take after following a symbolic link, out of the folder).
+fn confined(path: &str) -> Result<PathBuf, &'static str> {
+    let mut parts: Vec<&std::ffi::OsStr> = Vec::new();
+    for c in Path::new(path).components() {
+        match c {
+            Component::Normal(p) => parts.push(p),
+            Component::CurDir => {}
+            Component::ParentDir => {
+                if parts.pop().is_none() {
+                    return Err("'..' climbs above it");
+                }
+            }
+            Component::RootDir | Component::Prefix(_) => return Err("the path is absolute (e.g. '//' after the package name)"),
+        }
+    }
+    if parts.is_empty() {
+        return Err("the path names no file inside it");
+    }
+    Ok(parts.iter().collect())
 }
 
 /// `D` is package `pkg` itself: named `pkg`, or its `package.xml` names it.
@@ -162,7 +245,8 @@ fn is_package_dir(dir: &Path, package: &str) -> bool {
     if dir.file_name().is_some_and(|n| n == package) {
         return true;
     }
-    match std::fs::read_to_string(dir.join("package.xml")) {
+    // Bounded and regular-only: a FIFO named package.xml in a search folder must not block.
+    match read_bounded_text(&dir.join("package.xml"), MAX_PACKAGE_XML_BYTES, "package.xml") {
         Ok(xml) => roxmltree::Document::parse(&xml)
             .ok()
             .and_then(|d| {
@@ -223,5 +307,18 @@ mod tests {
         assert_eq!(s.candidates("m/a.stl", Some(Path::new("/u"))).unwrap(), vec![PathBuf::from("/u/m/a.stl")]);
         assert!(matches!(s.candidates("m/a.stl", None), Err(ResolveError::NoBaseDir)));
         assert!(matches!(s.candidates("http://h/a.stl", None), Err(ResolveError::Scheme { .. })));
+    }
+
+    #[test]
+    fn paths_stay_inside_their_roots() {
+        let s = PackageSearch::new(vec!["/x".into()]);
+        assert_eq!(s.candidates("package://pkg/urdf/../meshes/./a.stl", None).unwrap(), vec![PathBuf::from("/x/pkg/meshes/a.stl")]);
+        for uri in ["package://pkg/../../outside/a.stl", "package://../outside/a.stl", "package://pkg//abs/a.stl", "package://pkg/m/..", "package://./m/a.stl"] {
+            assert!(matches!(s.candidates(uri, None), Err(ResolveError::Escapes { .. })), "{uri}");
+        }
+        let base = Some(Path::new("/u"));
+        assert!(matches!(s.candidates("../a.stl", base), Err(ResolveError::Escapes { .. })));
+        assert_eq!(s.candidates("m/../a.stl", base).unwrap(), vec![PathBuf::from("/u/a.stl")]);
+        assert_eq!(s.candidates_with("../a.stl", base, RelativePaths::MayLeaveBase).unwrap(), vec![PathBuf::from("/u/../a.stl")]);
     }
 }
