@@ -49,18 +49,15 @@ fn run_bounded(args: &[&str], stdin: Option<&str>, limit: Duration) -> Output {
     if let Some(text) = stdin {
         child.stdin.take().unwrap().write_all(text.as_bytes()).unwrap();
     }
-    // Drain the pipes on threads so a chatty child cannot block on a full pipe.
-    let mut out = child.stdout.take().unwrap();
-    let mut err = child.stderr.take().unwrap();
-    let out_t = std::thread::spawn(move || {
-        let mut v = Vec::new();
-        let _ = out.by_ref().take(1 << 20).read_to_end(&mut v);
-        v
+    // Drain the pipes on threads so a chatty child can neither block on a full pipe nor be
+    // stopped by a closed one; the first MiB of each is kept.
+    let out_t = std::thread::spawn({
+        let out = child.stdout.take().unwrap();
+        move || keep_first_mib(out)
     });
-    let err_t = std::thread::spawn(move || {
-        let mut v = Vec::new();
-        let _ = err.by_ref().take(1 << 20).read_to_end(&mut v);
-        v
+    let err_t = std::thread::spawn({
+        let err = child.stderr.take().unwrap();
+        move || keep_first_mib(err)
     });
     let start = Instant::now();
     let status = loop {
@@ -75,6 +72,13 @@ fn run_bounded(args: &[&str], stdin: Option<&str>, limit: Duration) -> Output {
         std::thread::sleep(Duration::from_millis(20));
     };
     Output { status, stdout: out_t.join().unwrap(), stderr: err_t.join().unwrap() }
+}
+
+fn keep_first_mib(mut from: impl Read) -> Vec<u8> {
+    let mut kept = Vec::new();
+    let _ = from.by_ref().take(1 << 20).read_to_end(&mut kept);
+    let _ = std::io::copy(&mut from, &mut std::io::sink());
+    kept
 }
 
 fn stderr_of(o: &Output) -> String {
