@@ -469,3 +469,15 @@ fn scene_error_names_the_special_mesh() {
     assert!(e.contains("link \"a\": collision 0: mesh \"meshes/pipe.stl\"") && e.contains("is a FIFO"), "{e}");
     assert!(!e.contains("not found"), "{e}");
 }
+
+#[test]
+fn bug_config_errors_listed_every_link_of_a_huge_description() {
+    let links: String =
+        (0..5000).map(|i| format!("<link name=\"l{i}\"><collision><geometry><box size=\"1 1 1\"/></geometry></collision></link>")).collect();
+    let joints: String = (1..5000).map(|i| format!("<joint name=\"j{i}\" type=\"fixed\"><parent link=\"l0\"/><child link=\"l{i}\"/></joint>")).collect();
+    let model = RobotModel::from_xml(&format!("<robot name=\"star\">{links}{joints}</robot>"), None).expect("a star of 5000 links");
+    let cfg = SceneConfig::from_yaml("pairs: [[l0, nope]]\n", None, "pairs.yaml").unwrap();
+    let e = link_distance_monitor::scene::Scene::build(&model, &cfg, &PackageSearch::default()).unwrap_err().to_string();
+    assert!(e.contains("unknown link \"nope\"") && e.contains("and 4960 more"), "{}", &e[..300.min(e.len())]);
+    assert!(e.len() < 2000, "{} bytes", e.len());
+}

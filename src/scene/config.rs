@@ -253,18 +253,28 @@ pub enum ConfigError {
     /// serde_norway's message carries the line and column.
     #[error("{origin}: {message}")]
     Yaml { origin: String, message: String, line: Option<usize>, column: Option<usize> },
-    #[error("{origin}: {field}: unknown link {name:?}; the URDF's links are: {}", valid.join(", "))]
+    #[error("{origin}: {field}: unknown link {name:?}; the URDF's links are: {}", name_list(valid))]
     UnknownLink { origin: String, field: String, name: String, valid: Vec<String> },
-    #[error("{origin}: {field}: link {name:?} has no <collision> geometry, so it is not a body; links with collision geometry: {}", valid.join(", "))]
+    #[error("{origin}: {field}: link {name:?} has no <collision> geometry, so it is not a body; links with collision geometry: {}", name_list(valid))]
     NoCollision { origin: String, field: String, name: String, valid: Vec<String> },
     #[error("{origin}: {field}: a link cannot be paired with itself ({name:?})")]
     SelfPair { origin: String, field: String, name: String },
-    #[error("{origin}: {field}: unknown frame {name:?}; use `world` or one of the URDF's links: {}", valid.join(", "))]
+    #[error("{origin}: {field}: unknown frame {name:?}; use `world` or one of the URDF's links: {}", name_list(valid))]
     UnknownFrame { origin: String, field: String, name: String, valid: Vec<String> },
     #[error("{origin}: {field}: {message}")]
     Invalid { origin: String, field: String, message: String },
     #[error("{origin}: nothing to monitor: give `pairs`, `groups` or `obstacles`")]
     NothingToMonitor { origin: String },
+}
+
+/// The first 40 names of a list, each cut at 80 characters, and how many more there are: a
+/// description from the network can have 100 000 links, and the message goes to the log.
+fn name_list(names: &[String]) -> String {
+    let mut out: Vec<String> = names.iter().take(40).map(|n| super::urdf::clip(n)).collect();
+    if names.len() > 40 {
+        out.push(format!("and {} more", names.len() - 40));
+    }
+    out.join(", ")
 }
 
 impl SceneConfig {
