@@ -286,12 +286,12 @@ fn bug_params_file_from_dev_zero_or_a_fifo_grew_or_blocked() {
 fn oversized_input_files_are_refused_with_their_limit() {
     let dir = temp_dir("oversized");
     let big_urdf = dir.join("big.urdf");
-    // A valid document just over 8 MiB: a comment pads it.
-    std::fs::write(&big_urdf, format!("{}<!--{}-->", two_box_urdf(""), " ".repeat(8 << 20))).unwrap();
+    // A valid document just over 4 MiB: a comment pads it.
+    std::fs::write(&big_urdf, format!("{}<!--{}-->", two_box_urdf(""), " ".repeat(4 << 20))).unwrap();
     let e = RobotModel::from_file(&big_urdf).unwrap_err().to_string();
-    assert!(e.contains("more than the limit of 8388608 bytes"), "{e}");
-    let e = RobotModel::from_xml(&format!("{}<!--{}-->", two_box_urdf(""), " ".repeat(8 << 20)), None).unwrap_err().to_string();
-    assert!(e.contains("more than the limit of 8388608 bytes"), "{e}");
+    assert!(e.contains("more than the limit of 4194304 bytes"), "{e}");
+    let e = RobotModel::from_xml(&format!("{}<!--{}-->", two_box_urdf(""), " ".repeat(4 << 20)), None).unwrap_err().to_string();
+    assert!(e.contains("more than the limit of 4194304 bytes"), "{e}");
     let big_cfg = dir.join("big.yaml");
     std::fs::write(&big_cfg, format!("pairs: [[a, b]]\n#{}\n", " ".repeat(1 << 20))).unwrap();
     let e = SceneConfig::from_file(&big_cfg).unwrap_err().to_string();
@@ -343,19 +343,21 @@ fn bug_urdf_entity_used_10000_times_took_a_gigabyte() {
 
 #[test]
 fn urdf_with_too_many_nodes_is_refused() {
-    let many: String = "<x/>".repeat(300_000);
+    let many: String = "<x/>".repeat(120_000);
     let e = RobotModel::from_xml(&two_box_urdf(&many), None).unwrap_err().to_string();
-    assert!(e.contains("more than 250000 XML nodes"), "{e}");
+    assert!(e.contains("more than 100000 XML nodes"), "{e}");
 }
 
-/// 200 000 elements (800 kB, under every limit): the well-formedness pass looked up the line of
-/// every element from the start of the text, which took minutes; now it is one pass.
+/// 90 000 elements after a 3 MB comment (under every limit): the well-formedness pass looked up
+/// the line of every element by scanning from the start of the text (80 000 elements alone took
+/// 25 s, this document would take hours); now the lines are counted once, for an error.
 #[test]
-fn bug_urdf_of_200000_elements_was_read_in_quadratic_time() {
+fn bug_urdf_of_many_elements_was_read_in_quadratic_time() {
     let dir = temp_dir("wide");
     let cfg = pair_config(&dir);
     let urdf = dir.join("wide.urdf");
-    std::fs::write(&urdf, two_box_urdf(&format!("<gazebo>{}</gazebo>", "<x/>".repeat(200_000)))).unwrap();
+    let padded = format!("<!--{}--><gazebo>{}</gazebo>", " ".repeat(3_000_000), "<x/>".repeat(90_000));
+    std::fs::write(&urdf, two_box_urdf(&padded)).unwrap();
     let o = run_bounded(&["hull", "--urdf", urdf.to_str().unwrap(), "--config", cfg.to_str().unwrap()], None, ONE_MINUTE);
     assert_eq!(o.status.code(), Some(0), "{}", stderr_of(&o));
 }

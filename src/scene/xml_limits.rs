@@ -22,9 +22,11 @@ pub struct XmlLimits {
     pub max_depth: usize,
 }
 
-/// Limits of a URDF: 8 MiB, 250 000 nodes, 64 levels. The largest robot descriptions in use
-/// (humanoids with Gazebo plugins) are a few MB, a few ten thousand nodes and about 10 levels deep.
-pub const URDF_LIMITS: XmlLimits = XmlLimits { max_bytes: 8 * 1024 * 1024, max_nodes: 250_000, max_depth: 64 };
+/// Limits of a URDF: 4 MiB, 100 000 nodes, 64 levels. The 107 URDFs and SRDFs of
+/// example-robot-data (humanoids, quadrupeds, dual arms) are at most 211 kB, 3 851 elements and
+/// 7 levels deep. At the limits reading takes about 1 s and 150 MB (urdf-rs keeps a tree of
+/// every element with its attributes); it is the node count that bounds the memory.
+pub const URDF_LIMITS: XmlLimits = XmlLimits { max_bytes: 4 * 1024 * 1024, max_nodes: 100_000, max_depth: 64 };
 
 /// Limits of an SRDF: as a URDF (a MoveIt SRDF of a 200-link robot has ~20 000 entries).
 pub const SRDF_LIMITS: XmlLimits = URDF_LIMITS;
