@@ -20,6 +20,7 @@ use serde_json::Value;
 
 use crate::geometry::{self, certify, convex_hull, ConvexPolyhedron, DistanceResult, Method, QueryParams};
 use crate::limits::check_coordinate;
+use crate::scene::urdf::clip;
 
 /// Longest accepted input line, in bytes (16 MiB: about a million vertices).
 ///
@@ -171,15 +172,6 @@ pub fn answer_line(line: &str, line_no: usize, opts: &QueryOptions) -> Result<Ca
         time_ns,
         certificate,
     })
-}
-
-/// At most 80 characters of a user's string, for an error message (a method name can be a
-/// megabyte long; the message must not be).
-fn clip(s: &str) -> String {
-    match s.char_indices().nth(80) {
-        Some((at, _)) => format!("{}... ({} bytes)", &s[..at], s.len()),
-        None => s.to_string(),
-    }
 }
 
 fn build_body(body: &BodyIn, name: &str) -> Result<ConvexPolyhedron, String> {

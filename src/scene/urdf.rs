@@ -75,10 +75,9 @@ pub(crate) fn clip(name: &str) -> String {
 
 /// At most `chars` characters of `text`, saying how long it was when cut.
 pub(crate) fn clip_to(text: &str, chars: usize) -> String {
-    let name = text;
-    match name.char_indices().nth(chars) {
-        Some((at, _)) => format!("{}... ({} bytes)", &name[..at], name.len()),
-        None => name.to_string(),
+    match text.char_indices().nth(chars) {
+        Some((at, _)) => format!("{}... ({} bytes)", &text[..at], text.len()),
+        None => text.to_string(),
     }
 }
 
