@@ -19,12 +19,27 @@ fn repo(p: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
 }
 
-/// A fresh folder for one test.
-fn temp_dir(name: &str) -> PathBuf {
+/// A fresh folder for one test, removed when the test ends (FIFOs and symbolic links included).
+struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = PathBuf;
+    fn deref(&self) -> &PathBuf {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn temp_dir(name: &str) -> Scratch {
     let d = std::env::temp_dir().join(format!("ldm_issue10_files_{name}_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    d
+    Scratch(d)
 }
 
 fn mkfifo(path: &Path) {
@@ -376,14 +391,15 @@ fn long_names_are_clipped_in_urdf_errors() {
 // ---- item 13: mesh paths confined to their roots; special files named ----
 
 /// A package root `pkgs/kuka` and a mesh outside it, `outside/x.stl`.
-fn package_tree(name: &str) -> (PathBuf, PathBuf) {
+fn package_tree(name: &str) -> (Scratch, PathBuf) {
     let dir = temp_dir(name);
     std::fs::create_dir_all(dir.join("pkgs/kuka/meshes")).unwrap();
     std::fs::create_dir_all(dir.join("outside")).unwrap();
     let stl = repo("robots/demo/meshes/post.stl");
     std::fs::copy(&stl, dir.join("outside/x.stl")).unwrap();
     std::fs::copy(&stl, dir.join("pkgs/kuka/meshes/in.stl")).unwrap();
-    (dir.clone(), dir.join("outside/x.stl"))
+    let outside = dir.join("outside/x.stl");
+    (dir, outside)
 }
 
 #[test]
