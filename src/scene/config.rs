@@ -241,21 +241,25 @@ fn world() -> String {
     "world".into()
 }
 
+/// Largest pairs config, in bytes (1 MiB; a config naming a thousand pairs is about 50 kB).
+/// Beyond it the file is refused unread (`/dev/zero` once grew the process to gigabytes).
+pub const MAX_CONFIG_BYTES: u64 = 1024 * 1024;
+
 /// Why a config could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    #[error("cannot read config file {path}: {source}")]
-    Read { path: PathBuf, source: std::io::Error },
+    #[error("cannot read {source}")]
+    Read { source: crate::input_file::InputFileError },
     /// serde_norway's message carries the line and column.
     #[error("{origin}: {message}")]
     Yaml { origin: String, message: String, line: Option<usize>, column: Option<usize> },
-    #[error("{origin}: {field}: unknown link {name:?}; the URDF's links are: {}", valid.join(", "))]
+    #[error("{origin}: {field}: unknown link {name:?}; the URDF's links are: {}", name_list(valid))]
     UnknownLink { origin: String, field: String, name: String, valid: Vec<String> },
-    #[error("{origin}: {field}: link {name:?} has no <collision> geometry, so it is not a body; links with collision geometry: {}", valid.join(", "))]
+    #[error("{origin}: {field}: link {name:?} has no <collision> geometry, so it is not a body; links with collision geometry: {}", name_list(valid))]
     NoCollision { origin: String, field: String, name: String, valid: Vec<String> },
     #[error("{origin}: {field}: a link cannot be paired with itself ({name:?})")]
     SelfPair { origin: String, field: String, name: String },
-    #[error("{origin}: {field}: unknown frame {name:?}; use `world` or one of the URDF's links: {}", valid.join(", "))]
+    #[error("{origin}: {field}: unknown frame {name:?}; use `world` or one of the URDF's links: {}", name_list(valid))]
     UnknownFrame { origin: String, field: String, name: String, valid: Vec<String> },
     #[error("{origin}: {field}: {message}")]
     Invalid { origin: String, field: String, message: String },
@@ -263,11 +267,21 @@ pub enum ConfigError {
     NothingToMonitor { origin: String },
 }
 
+/// The first 40 names of a list, each cut at 80 characters, and how many more there are: a
+/// description from the network can have 100 000 links, and the message goes to the log.
+fn name_list(names: &[String]) -> String {
+    let mut out: Vec<String> = names.iter().take(40).map(|n| super::urdf::clip(n)).collect();
+    if names.len() > 40 {
+        out.push(format!("and {} more", names.len() - 40));
+    }
+    out.join(", ")
+}
+
 impl SceneConfig {
     /// Reads a config file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.to_path_buf(), source })?;
+        let text = crate::input_file::read_bounded_text(path, MAX_CONFIG_BYTES, "config file").map_err(|source| ConfigError::Read { source })?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
         Self::from_yaml(&text, Some(&base), &path.display().to_string())
     }
