@@ -161,13 +161,15 @@ fn check_xml(xml: &str, origin: &str) -> Result<Vec<std::ops::Range<usize>>, Urd
         }
     };
     for node in doc.descendants().filter(|n| n.is_element()) {
-        let line = doc.text_pos_at(node.range().start).row;
+        // The line only when there is an error: `text_pos_at` scans from the start of the text,
+        // so computing it for every element made reading a URDF quadratic in its size.
+        let line = || doc.text_pos_at(node.range().start).row;
         let tag = node.tag_name();
         let is_xacro_ns = tag.namespace().is_some_and(|ns| ns.contains("xacro"));
         if is_xacro_ns {
             return Err(UrdfError::Xacro {
                 origin: origin.to_string(),
-                line,
+                line: line(),
                 what: format!("a <xacro:{}> element", tag.name()),
             });
         }
@@ -176,7 +178,7 @@ fn check_xml(xml: &str, origin: &str) -> Result<Vec<std::ops::Range<usize>>, Urd
             if v.contains("${") || v.contains("$(") {
                 return Err(UrdfError::Xacro {
                     origin: origin.to_string(),
-                    line,
+                    line: line(),
                     what: format!("the substitution {}=\"{}\" on <{}>", attr.name(), v, tag.name()),
                 });
             }
