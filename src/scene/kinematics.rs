@@ -8,6 +8,13 @@
 //! translation of `q` metres along `axis` (prismatic); `axis` is normalised. A mimic joint takes
 //! `multiplier · q_source + offset` (multiplier 1 and offset 0 by default; chains of mimics are
 //! followed). The root link is at `root_pose` (identity unless given).
+//!
+//! Every number of a joint that places a link (origin `xyz` and `rpy`, `axis`, mimic `multiplier`
+//! and `offset`, the limits of a moving joint) is checked when the tree is built, against the one
+//! coordinate range of [`crate::limits`]: a NaN, an infinity or `xyz="1e308"` is refused naming
+//! the joint and the attribute, and so is a link that a configuration would place beyond the
+//! range. Beyond it the rounding of the composed poses is larger than the gaps we report, while
+//! the distance would still be called exact.
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -15,6 +22,7 @@ use std::sync::Arc;
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use super::urdf::RobotModel;
+use crate::limits::{check_coordinate, CoordinateError, MAX_COORDINATE_M};
 
 /// The joint types forward kinematics handles.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -49,6 +57,132 @@ pub enum KinematicsError {
     MimicSet { joint: String, target: String },
     #[error("no position given for joints {missing:?}")]
     Missing { missing: Vec<String> },
+    #[error("joint {joint:?}: {attribute} = {value} is not a finite number")]
+    ValueNotFinite { joint: String, attribute: &'static str, value: f64 },
+    #[error(
+        "joint {joint:?}: {attribute} = {value:e} {unit} is beyond the accepted range of ±{limit:e} {unit} \
+         (docs/reliability.md: beyond it rounding exceeds the distances reported)"
+    )]
+    ValueOutOfRange { joint: String, attribute: &'static str, value: f64, limit: f64, unit: &'static str },
+    #[error(
+        "link {link:?} would be placed at ({x:e}, {y:e}, {z:e}) m, beyond the accepted coordinate range of \
+         ±{limit:e} m (docs/reliability.md)"
+    )]
+    PoseOutOfRange { link: String, x: f64, y: f64, z: f64, limit: f64 },
+}
+
+impl KinematicsError {
+    /// Whether the URDF itself holds a number that cannot be used (NaN, infinite, out of range):
+    /// a broken robot description, refused when the scene is built, unlike an unsupported joint
+    /// type, which only makes forward kinematics unavailable (TF still places the links).
+    pub fn is_invalid_value(&self) -> bool {
+        matches!(self, KinematicsError::ValueNotFinite { .. } | KinematicsError::ValueOutOfRange { .. })
+    }
+}
+
+/// Checks one number of joint `joint` against the coordinate range (`unit` for the message).
+fn check_joint_value(joint: &str, attribute: &'static str, unit: &'static str, value: f64) -> Result<(), KinematicsError> {
+    match check_coordinate(value) {
+        Ok(_) => Ok(()),
+        Err(CoordinateError::NotFinite { value }) => {
+            Err(KinematicsError::ValueNotFinite { joint: joint.to_string(), attribute, value })
+        }
+        Err(CoordinateError::OutOfRange { value, limit }) => {
+            Err(KinematicsError::ValueOutOfRange { joint: joint.to_string(), attribute, value, limit, unit })
+        }
+    }
+}
+
+/// Every number of a joint that places its child link. The unit of a prismatic joint's limits
+/// and mimic offset is the metre, of a revolute joint's the radian.
+fn check_joint_values(j: &urdf_rs::Joint) -> Result<(), KinematicsError> {
+    let name = j.name.as_str();
+    for v in j.origin.xyz.0 {
+        check_joint_value(name, "origin xyz", "m", v)?;
+    }
+    for v in j.origin.rpy.0 {
+        check_joint_value(name, "origin rpy", "rad", v)?;
+    }
+    let prismatic = matches!(j.joint_type, urdf_rs::JointType::Prismatic);
+    let position_unit = if prismatic { "m" } else { "rad" };
+    if !matches!(j.joint_type, urdf_rs::JointType::Fixed) {
+        for v in j.axis.xyz.0 {
+            check_joint_value(name, "axis xyz", "", v)?;
+        }
+    }
+    if matches!(j.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic) {
+        check_joint_value(name, "limit lower", position_unit, j.limit.lower)?;
+        check_joint_value(name, "limit upper", position_unit, j.limit.upper)?;
+    }
+    if let Some(m) = &j.mimic {
+        if let Some(v) = m.multiplier {
+            check_joint_value(name, "mimic multiplier", "", v)?;
+        }
+        if let Some(v) = m.offset {
+            check_joint_value(name, "mimic offset", position_unit, v)?;
+        }
+    }
+    Ok(())
+}
+
+/// Position source of every joint (URDF order): `None` for a fixed joint, else the independent
+/// variable and `(multiplier, offset)` it follows. Each mimic chain is walked once (the joints on
+/// it remember their result), so a chain of N mimic joints costs N steps, not N²/2.
+fn resolve_sources(
+    robot: &urdf_rs::Robot,
+    kinds: &[JointKind],
+    var_of_joint: &HashMap<usize, usize>,
+    joint_index: &HashMap<&str, usize>,
+) -> Result<Vec<Option<(usize, f64, f64)>>, KinematicsError> {
+    #[derive(Clone, Copy)]
+    enum State {
+        Unknown,
+        OnPath,
+        Done(Option<(usize, f64, f64)>),
+    }
+    let mut state = vec![State::Unknown; robot.joints.len()];
+    for start in 0..robot.joints.len() {
+        let mut path = Vec::new();
+        let mut cur = start;
+        let mut resolved = loop {
+            match state[cur] {
+                State::Done(r) => break r,
+                State::OnPath => return Err(KinematicsError::MimicCycle { joint: robot.joints[start].name.clone() }),
+                State::Unknown => {}
+            }
+            if kinds[cur] == JointKind::Fixed {
+                break None;
+            }
+            if let Some(&v) = var_of_joint.get(&cur) {
+                break Some((v, 1.0, 0.0));
+            }
+            let mimic = robot.joints[cur].mimic.as_ref().expect("a moving joint without a variable is a mimic");
+            let Some(&target) = joint_index.get(mimic.joint.as_str()) else {
+                return Err(KinematicsError::MimicTarget { joint: robot.joints[cur].name.clone(), target: mimic.joint.clone() });
+            };
+            if kinds[target] == JointKind::Fixed {
+                return Err(KinematicsError::MimicFixed { joint: robot.joints[cur].name.clone(), target: mimic.joint.clone() });
+            }
+            state[cur] = State::OnPath;
+            path.push(cur);
+            cur = target;
+        };
+        state[cur] = State::Done(resolved);
+        // Back along the path: q_j = mult · q_target + off, and q_target = m q + o.
+        for &j in path.iter().rev() {
+            let mimic = robot.joints[j].mimic.as_ref().expect("only mimic joints are on a path");
+            let (mult, off) = (mimic.multiplier.unwrap_or(1.0), mimic.offset.unwrap_or(0.0));
+            resolved = resolved.map(|(v, m, o)| (v, mult * m, mult * o + off));
+            state[j] = State::Done(resolved);
+        }
+    }
+    Ok(state
+        .into_iter()
+        .map(|s| match s {
+            State::Done(r) => r,
+            _ => unreachable!("every joint is resolved"),
+        })
+        .collect())
 }
 
 #[derive(Clone, Debug)]
@@ -72,8 +206,12 @@ pub struct Kinematics {
     root: usize,
     /// Joints in topological order (a joint's parent link is placed before it is used).
     joints: Vec<KJoint>,
+    /// Index in `joints` by name (lookups by name stay O(1) on robots with many joints).
+    joint_by_name: HashMap<String, usize>,
     /// Independent joints (not fixed, not mimic), in URDF order: the layout of `q`.
     variables: Vec<String>,
+    /// Index in `variables` by name.
+    variable_index: HashMap<String, usize>,
     variable_limits: Vec<(f64, f64)>,
 }
 
@@ -119,6 +257,9 @@ impl Kinematics {
     /// Builds the tree of a checked URDF.
     pub fn new(model: &RobotModel) -> Result<Self, KinematicsError> {
         let robot = &model.robot;
+        for j in &robot.joints {
+            check_joint_values(j)?;
+        }
         let links: Vec<String> = robot.links.iter().map(|l| l.name.clone()).collect();
         let link_index: HashMap<String, usize> = links.iter().enumerate().map(|(i, n)| (n.clone(), i)).collect();
         let root = link_index[model.root_link()];
@@ -155,31 +296,7 @@ impl Kinematics {
             }
         }
         // Resolve each moving joint to (variable, multiplier, offset), following mimic chains.
-        let resolve = |start: usize| -> Result<Option<(usize, f64, f64)>, KinematicsError> {
-            if kinds[start] == JointKind::Fixed {
-                return Ok(None);
-            }
-            let (mut m, mut o) = (1.0, 0.0);
-            let mut cur = start;
-            for _ in 0..=robot.joints.len() {
-                if let Some(&v) = var_of_joint.get(&cur) {
-                    return Ok(Some((v, m, o)));
-                }
-                let mimic = robot.joints[cur].mimic.as_ref().expect("a moving joint without a variable is a mimic");
-                let Some(&target) = joint_index.get(mimic.joint.as_str()) else {
-                    return Err(KinematicsError::MimicTarget { joint: robot.joints[cur].name.clone(), target: mimic.joint.clone() });
-                };
-                if kinds[target] == JointKind::Fixed {
-                    return Err(KinematicsError::MimicFixed { joint: robot.joints[cur].name.clone(), target: mimic.joint.clone() });
-                }
-                // q_cur = mult · q_target + off, and q_target = m' q + o' recursively.
-                let (mult, off) = (mimic.multiplier.unwrap_or(1.0), mimic.offset.unwrap_or(0.0));
-                o += m * off;
-                m *= mult;
-                cur = target;
-            }
-            Err(KinematicsError::MimicCycle { joint: robot.joints[start].name.clone() })
-        };
+        let sources = resolve_sources(robot, &kinds, &var_of_joint, &joint_index)?;
 
         // Topological order: breadth-first from the root.
         let mut by_parent: HashMap<usize, Vec<usize>> = HashMap::new();
@@ -215,11 +332,22 @@ impl Kinematics {
                 child: link_index[&j.child.link],
                 origin: pose_from_urdf(&j.origin),
                 axis,
-                source: resolve(ji)?,
+                source: sources[ji],
                 limits: (j.limit.lower, j.limit.upper),
             });
         }
-        Ok(Kinematics { links: links.into(), link_index: Arc::new(link_index), root, joints, variables, variable_limits })
+        let joint_by_name = joints.iter().enumerate().map(|(i, j)| (j.name.clone(), i)).collect();
+        let variable_index = variables.iter().enumerate().map(|(i, n)| (n.clone(), i)).collect();
+        Ok(Kinematics {
+            links: links.into(),
+            link_index: Arc::new(link_index),
+            root,
+            joints,
+            joint_by_name,
+            variables,
+            variable_index,
+            variable_limits,
+        })
     }
 
     /// Names of the independent joints (revolute, continuous, prismatic, not mimic), in URDF
@@ -245,7 +373,7 @@ impl Kinematics {
     /// Kind of joint `name` and, for a moving joint, the independent joint it follows with
     /// multiplier and offset (itself with 1 and 0 unless it is a mimic joint).
     pub fn joint(&self, name: &str) -> Option<(JointKind, Option<(&str, f64, f64)>)> {
-        let j = self.joints.iter().find(|j| j.name == name)?;
+        let j = &self.joints[*self.joint_by_name.get(name)?];
         Some((j.kind, j.source.map(|(v, m, o)| (self.variables[v].as_str(), m, o))))
     }
 
@@ -265,8 +393,13 @@ impl Kinematics {
         }
         let mut poses = vec![Isometry3::identity(); self.links.len()];
         poses[self.root] = *root_pose;
+        check_placement(&self.links[self.root], root_pose)?;
         for j in &self.joints {
             let value = j.source.map(|(v, m, o)| m * q[v] + o).unwrap_or(0.0);
+            // A mimic joint's position can overflow even from a finite source position.
+            if !value.is_finite() {
+                return Err(KinematicsError::NonFinite { joint: j.name.clone(), value });
+            }
             let motion = match j.kind {
                 JointKind::Fixed => Isometry3::identity(),
                 JointKind::Revolute | JointKind::Continuous => {
@@ -275,6 +408,7 @@ impl Kinematics {
                 JointKind::Prismatic => Isometry3::from_parts(Translation3::from(j.axis.into_inner() * value), UnitQuaternion::identity()),
             };
             poses[j.child] = poses[j.parent] * j.origin * motion;
+            check_placement(&self.links[j.child], &poses[j.child])?;
         }
         Ok(LinkPoses { poses, links: self.links.clone(), link_index: self.link_index.clone() })
     }
@@ -283,10 +417,10 @@ impl Kinematics {
     pub fn forward_named<'a>(&self, positions: impl IntoIterator<Item = (&'a str, f64)>) -> Result<LinkPoses, KinematicsError> {
         let mut q = vec![f64::NAN; self.variables.len()];
         for (name, value) in positions {
-            match self.variables.iter().position(|v| v == name) {
-                Some(i) => q[i] = value,
+            match self.variable_index.get(name) {
+                Some(&i) => q[i] = value,
                 None => {
-                    if let Some(j) = self.joints.iter().find(|j| j.name == name && j.source.is_some()) {
+                    if let Some(j) = self.joint_by_name.get(name).map(|&i| &self.joints[i]).filter(|j| j.source.is_some()) {
                         let target = &self.variables[j.source.unwrap().0];
                         return Err(KinematicsError::MimicSet { joint: name.to_string(), target: target.clone() });
                     }
@@ -303,6 +437,15 @@ impl Kinematics {
 
     /// Limits of joint `name` as written in the URDF (0, 0 when absent).
     pub fn urdf_limits(&self, name: &str) -> Option<(f64, f64)> {
-        self.joints.iter().find(|j| j.name == name).map(|j| j.limits)
+        self.joint_by_name.get(name).map(|&i| self.joints[i].limits)
     }
+}
+
+/// Refuses a link pose whose translation is beyond the coordinate range (or not finite).
+fn check_placement(link: &str, pose: &Isometry3<f64>) -> Result<(), KinematicsError> {
+    let t = pose.translation.vector;
+    if t.iter().all(|c| c.abs() <= MAX_COORDINATE_M) {
+        return Ok(());
+    }
+    Err(KinematicsError::PoseOutOfRange { link: link.to_string(), x: t.x, y: t.y, z: t.z, limit: MAX_COORDINATE_M })
 }

@@ -6,10 +6,14 @@
 //! transforms are applied by mesh-loader; `up_axis` is not, as in RViz). Materials, normals and
 //! textures are ignored (an OBJ's `.mtl` is never read).
 //!
-//! Bounds: a file larger than [`MeshLimits::max_file_bytes`] is refused before it is read, and a
-//! mesh with more than [`MeshLimits::max_vertices`] triangle corners is refused after parsing, so
-//! time and memory stay proportional to the limits (about 5 bytes of memory per byte of binary STL
-//! while parsing).
+//! Bounds: a file larger than [`MeshLimits::max_file_bytes`] is refused before it is read (it is
+//! read with [`crate::input_file::read_bounded`]: regular files only, never more than the limit),
+//! and a mesh with more than [`MeshLimits::max_vertices`] triangle corners is refused, before
+//! parsing when the format states the count (binary STL), else after parsing, so time and memory
+//! stay proportional to the limits (about 5 bytes of memory per byte of binary STL while parsing).
+//! What the hull is then built from is bounded by [`MeshLimits::max_hull_points`] (checked by the
+//! scene after the interior cull): the hull's time and memory grow faster than its input, and
+//! points on a sphere are all hull vertices.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -52,11 +56,14 @@ pub struct MeshLimits {
     pub max_file_bytes: u64,
     /// Largest number of triangle corners (vertices before de-duplication; default 20 million).
     pub max_vertices: usize,
+    /// Largest number of distinct points (after the interior cull) one body's hull is built from
+    /// (default 300 000: about 8 s and 330 MB for points that are all on the hull).
+    pub max_hull_points: usize,
 }
 
 impl Default for MeshLimits {
     fn default() -> Self {
-        MeshLimits { max_file_bytes: 256 << 20, max_vertices: 20_000_000 }
+        MeshLimits { max_file_bytes: 256 << 20, max_vertices: 20_000_000, max_hull_points: 300_000 }
     }
 }
 
@@ -69,8 +76,8 @@ pub enum MeshError {
     TooLarge { bytes: u64, limit: u64 },
     #[error("the mesh has {count} vertices, over the limit of {limit} (limits.max_vertices)")]
     TooManyVertices { count: usize, limit: usize },
-    #[error("cannot read the file: {0}")]
-    Read(#[source] std::io::Error),
+    #[error("{0}")]
+    File(#[source] crate::input_file::InputFileError),
     #[error("cannot parse it as {format}: {message}")]
     Parse { format: &'static str, message: String },
     #[error("the mesh has no triangles (no vertices to build a hull from)")]
@@ -100,11 +107,10 @@ pub fn load_mesh_points(path: &Path, limits: &MeshLimits) -> Result<MeshPoints, 
     let format = MeshFormat::from_path(path).ok_or_else(|| MeshError::Unsupported {
         extension: path.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_else(|| "(none)".into()),
     })?;
-    let file_bytes = std::fs::metadata(path).map_err(MeshError::Read)?.len();
-    if file_bytes > limits.max_file_bytes {
-        return Err(MeshError::TooLarge { bytes: file_bytes, limit: limits.max_file_bytes });
-    }
-    let bytes = std::fs::read(path).map_err(MeshError::Read)?;
+    let bytes = crate::input_file::read_bounded(path, limits.max_file_bytes, "mesh").map_err(|e| match e {
+        crate::input_file::InputFileError::TooLarge { bytes, limit, .. } => MeshError::TooLarge { bytes, limit },
+        other => MeshError::File(other),
+    })?;
     mesh_points_from_bytes(&bytes, path, format, limits, start)
 }
 
@@ -120,7 +126,13 @@ pub fn mesh_points_from_bytes(
         return Err(MeshError::TooLarge { bytes: bytes.len() as u64, limit: limits.max_file_bytes });
     }
     if format == MeshFormat::Stl {
-        check_stl_size(bytes)?;
+        if let Some(triangles) = check_stl_size(bytes)? {
+            // The header states the count: refuse before parsing (and allocating for) it.
+            let corners = triangles.saturating_mul(3);
+            if corners > limits.max_vertices as u64 {
+                return Err(MeshError::TooManyVertices { count: corners as usize, limit: limits.max_vertices });
+            }
+        }
     }
     // Materials are irrelevant: never read an OBJ's .mtl (a broken one must not fail the mesh).
     let loader = mesh_loader::Loader::default().custom_reader(|_| Ok(Vec::new()));
@@ -171,12 +183,13 @@ pub fn mesh_points_from_bytes(
 }
 
 /// A binary STL's size must match its triangle count (mesh-loader reads what is there of a
-/// truncated file); a file that is not binary-sized must be ASCII (`solid ...`).
-fn check_stl_size(bytes: &[u8]) -> Result<(), MeshError> {
+/// truncated file); a file that is not binary-sized must be ASCII (`solid ...`). Returns the
+/// triangle count of a binary STL.
+fn check_stl_size(bytes: &[u8]) -> Result<Option<u64>, MeshError> {
     if bytes.len() >= 84 {
         let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as u64;
         if 84 + 50 * n == bytes.len() as u64 {
-            return Ok(());
+            return Ok(Some(n));
         }
         let head = &bytes[..bytes.len().min(512)];
         let ascii = bytes.starts_with(b"solid") && head.iter().all(|b| b.is_ascii());
@@ -191,7 +204,7 @@ fn check_stl_size(bytes: &[u8]) -> Result<(), MeshError> {
             });
         }
     }
-    Ok(())
+    Ok(None)
 }
 
 /// A mesh file that was read for a link: what the report shows.

@@ -38,6 +38,7 @@ use std::time::{Duration, Instant};
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::geometry::{convex_hull, qldpa_distance, BodyKind, ConvexPolyhedron, DistanceResult, QueryParams, WarmStart};
+use crate::limits::{check_coordinate, CoordinateError};
 
 pub use config::{ConfigError, GroupConfig, LinkSet, ObstacleConfig, OriginConfig, SceneConfig, ShapeConfig, SimplifyConfig};
 pub use kinematics::{JointKind, Kinematics, KinematicsError, LinkPoses};
@@ -86,6 +87,20 @@ pub enum SceneError {
     Primitive { body: BodyName, element: usize, source: PrimitiveError },
     #[error("{body}: collision {element}: origin is not finite: xyz {xyz:?} rpy {rpy:?}")]
     Origin { body: BodyName, element: usize, xyz: [f64; 3], rpy: [f64; 3] },
+    #[error("{body}: collision {element}: origin {attribute}: {source}")]
+    OriginRange { body: BodyName, element: usize, attribute: &'static str, source: CoordinateError },
+    #[error("{body}: collision {element}: mesh {uri:?} scaled by {scale:?} has vertex {vertex:?}: {source}")]
+    MeshRange { body: BodyName, element: usize, uri: String, scale: [f64; 3], vertex: [f64; 3], source: CoordinateError },
+    #[error("{body}: origin {attribute} in frame {frame:?}: {source}")]
+    PlacementRange { body: BodyName, frame: String, attribute: &'static str, source: CoordinateError },
+    #[error("the URDF's joints cannot place the links: {0}")]
+    Kinematics(KinematicsError),
+    #[error(
+        "{body}: {points} distinct collision points remain after the interior cull, over the limit of {limit} \
+         points a hull is built from (limits.max_hull_points, docs/reliability.md): decimate the mesh, or \
+         raise the limit knowing that the hull's time and memory grow faster than its points"
+    )]
+    TooManyHullPoints { body: BodyName, points: usize, limit: usize },
     #[error("{body}: the convex hull of its {points} collision points failed: {message}")]
     Hull { body: BodyName, points: usize, message: String },
     #[error(
@@ -340,11 +355,14 @@ fn geometry_points(
                 source,
             })?;
             let s = Vector3::from(scale);
-            let points = m
-                .points
-                .iter()
-                .map(|p| Point3::new(p[0] as f64 * s.x, p[1] as f64 * s.y, p[2] as f64 * s.z))
-                .collect();
+            let mut points = Vec::with_capacity(m.points.len());
+            for p in &m.points {
+                let v = [p[0] as f64 * s.x, p[1] as f64 * s.y, p[2] as f64 * s.z];
+                if let Some(source) = v.iter().find_map(|&c| check_coordinate(c).err()) {
+                    return Err(SceneError::MeshRange { body: body.clone(), element, uri: filename.clone(), scale, vertex: v, source });
+                }
+                points.push(Point3::from(v));
+            }
             let file = MeshFileInfo {
                 uri: filename.clone(),
                 path,
@@ -359,12 +377,29 @@ fn geometry_points(
     })
 }
 
+/// A collision element's origin: finite, and its translation within the coordinate range (an
+/// element placed at 1e14 m would put the body's points where rounding exceeds the distances).
 fn check_origin(body: &BodyName, element: usize, o: &urdf_rs::Pose) -> Result<Isometry3<f64>, SceneError> {
-    if o.xyz.iter().chain(o.rpy.iter()).all(|v| v.is_finite()) {
-        Ok(kinematics::pose_from_urdf(o))
-    } else {
-        Err(SceneError::Origin { body: body.clone(), element, xyz: o.xyz.0, rpy: o.rpy.0 })
+    if !o.xyz.iter().chain(o.rpy.iter()).all(|v| v.is_finite()) {
+        return Err(SceneError::Origin { body: body.clone(), element, xyz: o.xyz.0, rpy: o.rpy.0 });
     }
+    for (attribute, values) in [("xyz", o.xyz.0), ("rpy", o.rpy.0)] {
+        if let Some(source) = values.iter().find_map(|&v| check_coordinate(v).err()) {
+            return Err(SceneError::OriginRange { body: body.clone(), element, attribute, source });
+        }
+    }
+    Ok(kinematics::pose_from_urdf(o))
+}
+
+/// An obstacle's placement in its frame (the config checks it is finite): within the coordinate
+/// range, like every other translation that places a body.
+fn check_placement(body: &BodyName, frame: &str, xyz: [f64; 3], rpy: [f64; 3]) -> Result<Isometry3<f64>, SceneError> {
+    for (attribute, values) in [("xyz", xyz), ("rpy", rpy)] {
+        if let Some(source) = values.iter().find_map(|&v| check_coordinate(v).err()) {
+            return Err(SceneError::PlacementRange { body: body.clone(), frame: frame.to_string(), attribute, source });
+        }
+    }
+    Ok(kinematics::pose_from_xyz_rpy(xyz, rpy))
 }
 
 /// All collision points of `link` in the link frame: every `<collision>` element at its `origin`,
@@ -411,6 +446,9 @@ fn hull_of(
     let points = std::mem::take(&mut pts.points);
     let culled = cloud::cull_interior(points);
     let input = culled.len();
+    if input > opts.limits.max_hull_points {
+        return Err(SceneError::TooManyHullPoints { body: body.clone(), points: input, limit: opts.limits.max_hull_points });
+    }
     let hull = convex_hull(&culled).map_err(|e| SceneError::Hull { body: body.clone(), points: input, message: e.to_string() })?;
     drop(culled);
     if hull.kind() != BodyKind::Solid && !opts.allow_degenerate {
@@ -477,6 +515,7 @@ fn build_obstacle(
 ) -> Result<ObstacleBody, SceneError> {
     let start = Instant::now();
     let body = BodyName::Obstacle(o.name.clone());
+    let origin = check_placement(&body, &o.frame, o.origin.xyz, o.origin.rpy)?;
     let ctx = MeshContext { search, base_dir: cfg.base_dir.as_deref(), cache };
     let (points, geometry, error) = geometry_points(&body, 0, &shape_to_geometry(&o.geometry), &ctx, opts)?;
     let source = CollisionSource { element: 0, name: None, origin: Isometry3::identity(), geometry, points: points.len(), error };
@@ -486,7 +525,7 @@ fn build_obstacle(
     Ok(ObstacleBody {
         name: o.name.clone(),
         frame: o.frame.clone(),
-        origin: kinematics::pose_from_xyz_rpy(o.origin.xyz, o.origin.rpy),
+        origin,
         hull,
         source: pts.sources.remove(0),
         approximation_error,
@@ -581,22 +620,30 @@ impl Scene {
         let start = Instant::now();
         let named = pairs::resolve_pairs(model, cfg, disabled)?;
         let opts = BuildOptions::from_config(cfg);
+        // A joint number that cannot place a link (NaN, infinite, beyond the coordinate range) is
+        // a broken description: refused. An unsupported joint type only leaves forward kinematics
+        // unavailable (TF places the links).
+        let kinematics = Kinematics::new(model);
+        if let Err(e) = &kinematics {
+            if e.is_invalid_value() {
+                return Err(SceneError::Kinematics(e.clone()));
+            }
+        }
 
         // Only what the pairs need, in URDF order.
         let mut needed_links: Vec<String> = Vec::new();
-        let mut needed_obstacles: Vec<String> = Vec::new();
+        let mut needed_obstacles: std::collections::HashSet<&str> = std::collections::HashSet::new();
+        let mut link_seen: std::collections::HashSet<&str> = std::collections::HashSet::new();
         for (a, b, _) in &named.pairs {
             for n in [a, b] {
                 match n {
                     pairs::NamedBody::Link(l) => {
-                        if !needed_links.contains(l) {
+                        if link_seen.insert(l.as_str()) {
                             needed_links.push(l.clone())
                         }
                     }
                     pairs::NamedBody::Obstacle(o) => {
-                        if !needed_obstacles.contains(o) {
-                            needed_obstacles.push(o.clone())
-                        }
+                        needed_obstacles.insert(o.as_str());
                     }
                 }
             }
@@ -604,14 +651,14 @@ impl Scene {
         let order: HashMap<&str, usize> = model.link_names().into_iter().enumerate().map(|(i, n)| (n, i)).collect();
         needed_links.sort_by_key(|l| order[l.as_str()]);
         let skipped_links: Vec<String> =
-            model.collision_links().into_iter().filter(|l| !needed_links.iter().any(|n| n == l)).map(String::from).collect();
+            model.collision_links().into_iter().filter(|l| !link_seen.contains(l)).map(String::from).collect();
 
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(8);
         let cache = MeshCache::default();
         let hull_start = Instant::now();
         let link_results = parallel_map(&needed_links, threads, |l| build_link_body(model, l, search, &opts, &cache));
         let obstacle_cfgs: Vec<&ObstacleConfig> =
-            cfg.obstacles.iter().filter(|o| needed_obstacles.contains(&o.name)).collect();
+            cfg.obstacles.iter().filter(|o| needed_obstacles.contains(o.name.as_str())).collect();
         let obstacle_results = parallel_map(&obstacle_cfgs, threads, |o| build_obstacle(o, cfg, search, &opts, &cache));
         let hull_time = hull_start.elapsed();
         let links = link_results.into_iter().collect::<Result<Vec<_>, _>>()?;
@@ -630,7 +677,7 @@ impl Scene {
             links,
             obstacles,
             pairs,
-            kinematics: Kinematics::new(model),
+            kinematics,
             report: BuildReport {
                 total_time: start.elapsed(),
                 hull_time,

@@ -12,16 +12,34 @@
 //! So every polyhedron `P` satisfies `shape ⊆ P ⊆ shape ⊕ B(error)` with `error <= tolerance`:
 //! a distance computed between such polyhedra is never larger than the true clearance between the
 //! shapes, and at most the sum of the two errors smaller.
+//!
+//! Bounds: every dimension is a coordinate ([`crate::limits::check_coordinate`]), and a primitive
+//! whose tolerance would need more than [`MAX_PRIMITIVE_POINTS`] points is refused *before* any
+//! point is made, with the count it would need and a tolerance that fits. Without that bound a
+//! `tolerance: 1e-9` sphere refined its grid with no end in sight while memory grew.
 
 use nalgebra::{Point3, Vector3};
 
 use crate::geometry::convex_hull;
+use crate::limits::{check_coordinate, CoordinateError};
+
+/// Most points a sphere, cylinder or capsule polyhedron may have (a capsule counts both of its
+/// half-spheres' point sets). A sphere of radius 1 m fits within 0.1 mm; the hull of this many
+/// points on a sphere takes well under a second.
+pub const MAX_PRIMITIVE_POINTS: usize = 50_000;
 
 /// Why a primitive could not be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PrimitiveError {
     #[error("{shape} {field} must be a finite number >= 0, got {value}")]
     Negative { shape: &'static str, field: &'static str, value: f64 },
+    #[error("{shape} {field}: {source}")]
+    Coordinate { shape: &'static str, field: &'static str, source: CoordinateError },
+    #[error(
+        "a {shape} of radius {radius} m within the tolerance {tolerance:e} m needs {needed} points, over the \
+         limit of {limit} (MAX_PRIMITIVE_POINTS, docs/reliability.md); a tolerance of {fits:.1e} m or more fits"
+    )]
+    TooManyPoints { shape: &'static str, radius: f64, tolerance: f64, needed: u64, limit: usize, fits: f64 },
     #[error("{shape} radius must be > 0, got {value}")]
     ZeroRadius { shape: &'static str, value: f64 },
     #[error("the approximation tolerance must be a finite number > 0, got {0}")]
@@ -40,11 +58,11 @@ pub struct PrimitivePoints {
 }
 
 fn check_dim(shape: &'static str, field: &'static str, v: f64) -> Result<(), PrimitiveError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(PrimitiveError::Negative { shape, field, value: v })
+    if !(v.is_finite() && v >= 0.0) {
+        return Err(PrimitiveError::Negative { shape, field, value: v });
     }
+    check_coordinate(v).map_err(|source| PrimitiveError::Coordinate { shape, field, source })?;
+    Ok(())
 }
 
 fn check_radius(shape: &'static str, r: f64) -> Result<(), PrimitiveError> {
@@ -82,11 +100,26 @@ pub fn box_points(size: [f64; 3]) -> Result<PrimitivePoints, PrimitiveError> {
     Ok(PrimitivePoints { points, error: 0.0 })
 }
 
-/// Number of sides of the circumscribed regular polygon that keeps `r/cos(π/n) - r <= tol`.
-pub fn cylinder_sides(radius: f64, tol: f64) -> usize {
-    let c = radius / (radius + tol);
-    let n = (std::f64::consts::PI / c.acos()).ceil();
-    (n as usize).clamp(3, 1 << 16)
+/// Number of sides of the circumscribed regular polygon that keeps `r/cos(π/n) - r <= tol`
+/// (at least 3; saturating at `u64::MAX` for a tolerance too small to meet).
+pub fn cylinder_sides(radius: f64, tol: f64) -> u64 {
+    // cos(π/n) >= r/(r+tol)  <=>  π/n <= acos(1/(1+ρ)) = atan(sqrt(ρ(2+ρ))), ρ = tol/r: the atan
+    // form keeps its precision when ρ is tiny (where 1/(1+ρ) rounds to 1 and acos gives 0).
+    let rel = tol / radius;
+    let half_angle = (rel * (2.0 + rel)).sqrt().atan();
+    // No tolerance left (0, negative or NaN): no polygon meets it.
+    if !(half_angle > 0.0) {
+        return u64::MAX;
+    }
+    let n = (std::f64::consts::PI / half_angle).ceil();
+    // `as` saturates.
+    (n as u64).max(3)
+}
+
+/// Smallest tolerance (about) that `points` points of a shape of `radius` can meet, for the
+/// refusal message: `ρ ≈ angle² / 2` with the given angular step per point count.
+fn fitting_tolerance(radius: f64, half_angle: f64) -> f64 {
+    radius * (1.0 / half_angle.cos() - 1.0) * 1.01
 }
 
 /// Safety factor against rounding: coordinates are pushed out by this relative amount.
@@ -97,7 +130,21 @@ pub fn cylinder_points(radius: f64, length: f64, tol: f64) -> Result<PrimitivePo
     check_radius("cylinder", radius)?;
     check_dim("cylinder", "length", length)?;
     check_tol(tol)?;
-    let n = cylinder_sides(radius, tol);
+    // The sides meet what is left of the tolerance after the outward push (up to
+    // `(OUTWARD - 1) · 2r` for the polygon's `big_r <= 2r`); nothing left: refused just below.
+    let n = cylinder_sides(radius, tol - 2.0 * (OUTWARD - 1.0) * radius);
+    if n.saturating_mul(2) > MAX_PRIMITIVE_POINTS as u64 {
+        let max_sides = (MAX_PRIMITIVE_POINTS / 2) as f64;
+        return Err(PrimitiveError::TooManyPoints {
+            shape: "cylinder",
+            radius,
+            tolerance: tol,
+            needed: n.saturating_mul(2),
+            limit: MAX_PRIMITIVE_POINTS,
+            fits: fitting_tolerance(radius, std::f64::consts::PI / max_sides),
+        });
+    }
+    let n = n as usize;
     let big_r = radius / (std::f64::consts::PI / n as f64).cos() * OUTWARD;
     let mut points = Vec::with_capacity(2 * n);
     for z in [-0.5 * length, 0.5 * length] {
@@ -147,26 +194,61 @@ fn unit_sphere_grid(n: usize) -> Result<(Vec<Point3<f64>>, f64), PrimitiveError>
 pub fn sphere_points(radius: f64, tol: f64) -> Result<PrimitivePoints, PrimitiveError> {
     check_radius("sphere", radius)?;
     check_tol(tol)?;
-    sphere_points_unchecked(radius, tol)
+    sphere_points_unchecked("sphere", radius, tol, 1)
 }
 
-fn sphere_points_unchecked(radius: f64, tol: f64) -> Result<PrimitivePoints, PrimitiveError> {
+/// Points of the cube-sphere grid `n` (after the shared cube edges are merged).
+fn sphere_grid_points(n: u64) -> u64 {
+    n.saturating_mul(n).saturating_mul(6).saturating_add(2)
+}
+
+/// Largest grid whose point set (times `copies`: 2 for a capsule) stays within the limit.
+fn largest_sphere_grid(copies: u64) -> u64 {
+    let mut n = 1;
+    while sphere_grid_points(n + 1) * copies <= MAX_PRIMITIVE_POINTS as u64 {
+        n += 1;
+    }
+    n
+}
+
+/// Refuses grid `n` when its points (times `copies`) are over [`MAX_PRIMITIVE_POINTS`].
+fn check_sphere_grid(shape: &'static str, radius: f64, tol: f64, n: u64, copies: u64) -> Result<(), PrimitiveError> {
+    let needed = sphere_grid_points(n).saturating_mul(copies);
+    if needed <= MAX_PRIMITIVE_POINTS as u64 {
+        return Ok(());
+    }
+    let largest = largest_sphere_grid(copies);
+    Err(PrimitiveError::TooManyPoints {
+        shape,
+        radius,
+        tolerance: tol,
+        needed,
+        limit: MAX_PRIMITIVE_POINTS,
+        fits: fitting_tolerance(radius, 1.11 / largest as f64),
+    })
+}
+
+/// The sphere polyhedron; `copies` is how many times the caller will use its points (the
+/// bound applies to the total).
+fn sphere_points_unchecked(shape: &'static str, radius: f64, tol: f64, copies: u64) -> Result<PrimitivePoints, PrimitiveError> {
     // Relative error of the unit grid: 1/h - 1 ≈ θ²/2, θ ≈ 1.11 / n the cells' half-diagonal.
     let rel = tol / radius;
     let theta = (2.0 * rel).sqrt().min(1.0);
-    let mut n = ((1.11 / theta).ceil() as usize).clamp(1, 512);
+    // `as` saturates: a tolerance far too small gives u64::MAX, refused just below.
+    let mut n = ((1.11 / theta).ceil() as u64).max(1);
     loop {
-        let (pts, h) = unit_sphere_grid(n)?;
+        check_sphere_grid(shape, radius, tol, n, copies)?;
+        let (pts, h) = unit_sphere_grid(n as usize)?;
         // Scale so the nearest face plane is at `radius`: the ball is inside. The farthest points
         // are the vertices, at `scale` (unit vectors, up to rounding).
         let scale = radius / h * OUTWARD;
         let max_norm = pts.iter().map(|p| p.coords.norm()).fold(0.0, f64::max);
         let error = scale * max_norm - radius;
-        if error <= tol || n >= 512 {
+        if error <= tol {
             let points = pts.into_iter().map(|p| Point3::from(p.coords * scale)).collect();
             return Ok(PrimitivePoints { points, error });
         }
-        n = (n as f64 * 1.25).ceil() as usize;
+        n = (n as f64 * 1.25).ceil() as u64;
     }
 }
 
@@ -175,7 +257,7 @@ pub fn capsule_points(radius: f64, length: f64, tol: f64) -> Result<PrimitivePoi
     check_radius("capsule", radius)?;
     check_dim("capsule", "length", length)?;
     check_tol(tol)?;
-    let s = sphere_points_unchecked(radius, tol)?;
+    let s = sphere_points_unchecked("capsule", radius, tol, 2)?;
     let mut points = Vec::with_capacity(2 * s.points.len());
     for z in [-0.5 * length, 0.5 * length] {
         points.extend(s.points.iter().map(|p| p + Vector3::new(0.0, 0.0, z)));
@@ -192,6 +274,7 @@ mod tests {
         for (r, tol) in [(0.05, 1e-3), (1.0, 1e-4), (0.01, 1e-2)] {
             let n = cylinder_sides(r, tol);
             let err = r / (std::f64::consts::PI / n as f64).cos() - r;
+            let n = n as usize;
             assert!(err <= tol * (1.0 + 1e-9), "r {r} tol {tol} n {n} err {err}");
             if n > 3 {
                 let err_prev = r / (std::f64::consts::PI / (n - 1) as f64).cos() - r;
@@ -206,5 +289,35 @@ mod tests {
         assert!(matches!(cylinder_points(f64::NAN, 1.0, 1e-3), Err(PrimitiveError::Negative { .. })));
         assert!(matches!(box_points([1.0, -1.0, 1.0]), Err(PrimitiveError::Negative { .. })));
         assert!(matches!(capsule_points(0.1, 1.0, 0.0), Err(PrimitiveError::Tolerance(_))));
+        assert!(matches!(sphere_points(1e300, 1e-3), Err(PrimitiveError::Coordinate { field: "radius", .. })));
+        assert!(matches!(box_points([1.0, 2e6, 1.0]), Err(PrimitiveError::Coordinate { field: "size y", .. })));
+        assert!(matches!(cylinder_points(0.1, 1e7, 1e-3), Err(PrimitiveError::Coordinate { field: "length", .. })));
+    }
+
+    #[test]
+    fn grid_point_count_is_exact() {
+        for n in [1u64, 2, 5, 17, 40] {
+            assert_eq!(cube_sphere_directions(n as usize).len() as u64, sphere_grid_points(n), "grid {n}");
+        }
+    }
+
+    /// The tolerance a refusal proposes is one that is accepted, for every shape.
+    #[test]
+    fn the_proposed_tolerance_fits() {
+        for r in [0.01, 1.0, 1e5] {
+            let fits = |e: PrimitiveError| match e {
+                PrimitiveError::TooManyPoints { fits, needed, limit, .. } => {
+                    assert!(needed > limit as u64);
+                    fits
+                }
+                other => panic!("{other}"),
+            };
+            let t = fits(sphere_points(r, r * 1e-9).unwrap_err());
+            assert!(sphere_points(r, t).unwrap().points.len() <= MAX_PRIMITIVE_POINTS);
+            let t = fits(capsule_points(r, 1.0, r * 1e-9).unwrap_err());
+            assert!(capsule_points(r, 1.0, t).unwrap().points.len() <= MAX_PRIMITIVE_POINTS);
+            let t = fits(cylinder_points(r, 1.0, r * 1e-12).unwrap_err());
+            assert!(cylinder_points(r, 1.0, t).unwrap().points.len() <= MAX_PRIMITIVE_POINTS);
+        }
     }
 }
