@@ -341,3 +341,21 @@ fn bug_urdf_chain_of_10000_links_took_over_30_s() {
     });
     assert_eq!(poses.unwrap(), n);
 }
+
+#[test]
+fn obj_corner_count_is_refused_from_a_scan_before_parsing() {
+    // 2 million `f 1 2 3` lines (16 MB): 6 million corners, refused from a scan of the text
+    // before parsing (a 240 MB file of them took 2.8 GB of memory before the check after parsing).
+    let path = sup::scratch("issue10_obj").join("faces.obj");
+    let mut text = String::from("v 0 0 0\nv 1 0 0\nv 0 1 0\n");
+    text.push_str(&"f 1 2 3\n".repeat(2_000_000));
+    text.push_str("f 1 2 3 1 2\n");
+    std::fs::write(&path, text).unwrap();
+    let limits = MeshLimits { max_vertices: 6_000_008, ..MeshLimits::default() };
+    let e = mesh::load_mesh_points(&path, &limits).unwrap_err();
+    assert!(matches!(e, MeshError::TooManyVertices { count: 6_000_009, limit: 6_000_008 }), "{e}");
+    // Within the limit it is read (the count is the parser's).
+    let limits = MeshLimits { max_vertices: 6_000_009, ..MeshLimits::default() };
+    let m = mesh::load_mesh_points(&path, &limits).unwrap();
+    assert_eq!((m.raw_vertices, m.points.len()), (6_000_009, 3));
+}

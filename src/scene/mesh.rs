@@ -125,13 +125,16 @@ pub fn mesh_points_from_bytes(
     if bytes.len() as u64 > limits.max_file_bytes {
         return Err(MeshError::TooLarge { bytes: bytes.len() as u64, limit: limits.max_file_bytes });
     }
-    if format == MeshFormat::Stl {
-        if let Some(triangles) = check_stl_size(bytes)? {
-            // The header states the count: refuse before parsing (and allocating for) it.
-            let corners = triangles.saturating_mul(3);
-            if corners > limits.max_vertices as u64 {
-                return Err(MeshError::TooManyVertices { count: corners as usize, limit: limits.max_vertices });
-            }
+    // Where the file states (or a scan shows) the corner count, refuse before parsing: parsing
+    // allocates per corner (a 240 MB OBJ of `f 1 2 3` lines took 2.8 GB before the count check).
+    let stated_corners = match format {
+        MeshFormat::Stl => check_stl_size(bytes)?.map(|triangles| triangles.saturating_mul(3)),
+        MeshFormat::Obj => Some(obj_corner_count(bytes)),
+        MeshFormat::Collada => None,
+    };
+    if let Some(corners) = stated_corners {
+        if corners > limits.max_vertices as u64 {
+            return Err(MeshError::TooManyVertices { count: corners as usize, limit: limits.max_vertices });
         }
     }
     // Materials are irrelevant: never read an OBJ's .mtl (a broken one must not fail the mesh).
@@ -180,6 +183,23 @@ pub fn mesh_points_from_bytes(
     points.dedup();
     points.shrink_to_fit();
     Ok(MeshPoints { format, file_bytes: bytes.len() as u64, triangles, raw_vertices, points, load_time: start.elapsed() })
+}
+
+/// Triangle corners of an OBJ's faces, from a scan of its `f` lines (a face of `k` vertices is
+/// `k - 2` triangles): no allocation, one pass over the bytes.
+fn obj_corner_count(bytes: &[u8]) -> u64 {
+    bytes
+        .split(|&b| b == b'\n')
+        .filter_map(|line| {
+            let line = line.trim_ascii_start();
+            let rest = line.strip_prefix(b"f")?;
+            if !rest.first().is_some_and(|b| b.is_ascii_whitespace()) {
+                return None;
+            }
+            let vertices = rest.split(|b| b.is_ascii_whitespace()).filter(|t| !t.is_empty()).count() as u64;
+            Some(3 * vertices.saturating_sub(2))
+        })
+        .sum()
 }
 
 /// A binary STL's size must match its triangle count (mesh-loader reads what is there of a
