@@ -119,7 +119,19 @@ pub fn cylinder_sides(radius: f64, tol: f64) -> u64 {
 /// Smallest tolerance (about) that `points` points of a shape of `radius` can meet, for the
 /// refusal message: `ρ ≈ angle² / 2` with the given angular step per point count.
 fn fitting_tolerance(radius: f64, half_angle: f64) -> f64 {
-    radius * (1.0 / half_angle.cos() - 1.0) * 1.01
+    round_up_two_digits(radius * (1.0 / half_angle.cos() - 1.0) * 1.01)
+}
+
+/// `x` rounded *up* to two significant digits, so that the value printed (`{:.1e}`) is one that
+/// fits, not one just below it.
+fn round_up_two_digits(x: f64) -> f64 {
+    if !(x.is_finite() && x > 0.0) {
+        return x;
+    }
+    let unit = 10f64.powi(x.log10().floor() as i32 - 1);
+    let up = (x / unit).ceil() * unit;
+    // Printing rounds to nearest: nudge past a representation just below the decimal value.
+    up * (1.0 + 1e-12)
 }
 
 /// Safety factor against rounding: coordinates are pushed out by this relative amount.
@@ -311,6 +323,12 @@ mod tests {
                     fits
                 }
                 other => panic!("{other}"),
+            };
+            let printed = |t: f64| format!("{t:.1e}").parse::<f64>().unwrap();
+            let fits = |e: PrimitiveError| {
+                let t = fits(e);
+                assert!(printed(t) >= t * (1.0 - 1e-9), "{t} is printed as {}", printed(t));
+                printed(t)
             };
             let t = fits(sphere_points(r, r * 1e-9).unwrap_err());
             assert!(sphere_points(r, t).unwrap().points.len() <= MAX_PRIMITIVE_POINTS);
