@@ -383,21 +383,21 @@ fn check_origin(body: &BodyName, element: usize, o: &urdf_rs::Pose) -> Result<Is
     if !o.xyz.iter().chain(o.rpy.iter()).all(|v| v.is_finite()) {
         return Err(SceneError::Origin { body: body.clone(), element, xyz: o.xyz.0, rpy: o.rpy.0 });
     }
-    for (attribute, values) in [("xyz", o.xyz.0), ("rpy", o.rpy.0)] {
-        if let Some(source) = values.iter().find_map(|&v| check_coordinate(v).err()) {
-            return Err(SceneError::OriginRange { body: body.clone(), element, attribute, source });
-        }
+    // The translation is a coordinate; a finite angle places nothing far away.
+    if let Some(source) = o.xyz.iter().find_map(|&v| check_coordinate(v).err()) {
+        return Err(SceneError::OriginRange { body: body.clone(), element, attribute: "xyz", source });
     }
     Ok(kinematics::pose_from_urdf(o))
 }
 
-/// An obstacle's placement in its frame (the config checks it is finite): within the coordinate
-/// range, like every other translation that places a body.
+/// An obstacle's placement in its frame: its translation within the coordinate range, like every
+/// other translation that places a body (the config checks that all of it is finite; checked
+/// again here, as the config can be built in code).
 fn check_placement(body: &BodyName, frame: &str, xyz: [f64; 3], rpy: [f64; 3]) -> Result<Isometry3<f64>, SceneError> {
-    for (attribute, values) in [("xyz", xyz), ("rpy", rpy)] {
-        if let Some(source) = values.iter().find_map(|&v| check_coordinate(v).err()) {
-            return Err(SceneError::PlacementRange { body: body.clone(), frame: frame.to_string(), attribute, source });
-        }
+    let not_finite = rpy.iter().find(|v| !v.is_finite()).map(|&value| ("rpy", CoordinateError::NotFinite { value }));
+    let out_of_range = xyz.iter().find_map(|&v| check_coordinate(v).err()).map(|e| ("xyz", e));
+    if let Some((attribute, source)) = out_of_range.or(not_finite) {
+        return Err(SceneError::PlacementRange { body: body.clone(), frame: frame.to_string(), attribute, source });
     }
     Ok(kinematics::pose_from_xyz_rpy(xyz, rpy))
 }
