@@ -125,6 +125,9 @@ fn check_joint_values(j: &urdf_rs::Joint) -> Result<(), KinematicsError> {
     Ok(())
 }
 
+/// Where a moving joint's position comes from: independent variable, multiplier, offset.
+type PositionSource = (usize, f64, f64);
+
 /// Position source of every joint (URDF order): `None` for a fixed joint, else the independent
 /// variable and `(multiplier, offset)` it follows. Each mimic chain is walked once (the joints on
 /// it remember their result), so a chain of N mimic joints costs N steps, not N²/2.
@@ -133,12 +136,12 @@ fn resolve_sources(
     kinds: &[JointKind],
     var_of_joint: &HashMap<usize, usize>,
     joint_index: &HashMap<&str, usize>,
-) -> Result<Vec<Option<(usize, f64, f64)>>, KinematicsError> {
+) -> Result<Vec<Option<PositionSource>>, KinematicsError> {
     #[derive(Clone, Copy)]
     enum State {
         Unknown,
         OnPath,
-        Done(Option<(usize, f64, f64)>),
+        Done(Option<PositionSource>),
     }
     let mut state = vec![State::Unknown; robot.joints.len()];
     for start in 0..robot.joints.len() {

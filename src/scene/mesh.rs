@@ -77,7 +77,7 @@ pub enum MeshError {
     #[error("the mesh has {count} vertices, over the limit of {limit} (limits.max_vertices)")]
     TooManyVertices { count: usize, limit: usize },
     #[error("{0}")]
-    File(#[source] crate::input_file::InputFileError),
+    File(#[source] Box<crate::input_file::InputFileError>),
     #[error("cannot parse it as {format}: {message}")]
     Parse { format: &'static str, message: String },
     #[error("the mesh has no triangles (no vertices to build a hull from)")]
@@ -109,7 +109,7 @@ pub fn load_mesh_points(path: &Path, limits: &MeshLimits) -> Result<MeshPoints, 
     })?;
     let bytes = crate::input_file::read_bounded(path, limits.max_file_bytes, "mesh").map_err(|e| match e {
         crate::input_file::InputFileError::TooLarge { bytes, limit, .. } => MeshError::TooLarge { bytes, limit },
-        other => MeshError::File(other),
+        other => MeshError::File(Box::new(other)),
     })?;
     mesh_points_from_bytes(&bytes, path, format, limits, start)
 }

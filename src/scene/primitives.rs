@@ -108,7 +108,7 @@ pub fn cylinder_sides(radius: f64, tol: f64) -> u64 {
     let rel = tol / radius;
     let half_angle = (rel * (2.0 + rel)).sqrt().atan();
     // No tolerance left (0, negative or NaN): no polygon meets it.
-    if !(half_angle > 0.0) {
+    if half_angle.is_nan() || half_angle <= 0.0 {
         return u64::MAX;
     }
     let n = (std::f64::consts::PI / half_angle).ceil();
