@@ -114,6 +114,46 @@ pub fn load_mesh_points(path: &Path, limits: &MeshLimits) -> Result<MeshPoints, 
     mesh_points_from_bytes(&bytes, path, format, limits, start)
 }
 
+/// Deepest element nesting accepted in a COLLADA file. Exporters write scenes a few dozen levels
+/// deep; mesh-loader walks the node tree recursively, so 20 000 levels (a 582 kB file) overflowed
+/// the stack.
+pub const MAX_COLLADA_DEPTH: usize = 256;
+
+/// Checks, with a streaming reader that holds no tree, what would hurt the COLLADA parser: a DTD
+/// entity (roxmltree expands it: a 200 kB file can stand for gigabytes of text) and a nesting
+/// deeper than [`MAX_COLLADA_DEPTH`]. A file the streaming reader finds malformed is refused too,
+/// since its depth is then unknown.
+fn check_collada_structure(bytes: &[u8]) -> Result<(), MeshError> {
+    use quick_xml::events::Event;
+    let parse = |message: String| MeshError::Parse { format: MeshFormat::Collada.name(), message };
+    if let Some(at) = bytes.windows(8).position(|w| w == b"<!ENTITY") {
+        return Err(parse(format!(
+            "byte {at}: the DTD declares an entity (<!ENTITY ...>); COLLADA exporters do not write them, and their \
+             expansion is unbounded, so the file is refused"
+        )));
+    }
+    let mut reader = quick_xml::Reader::from_reader(bytes);
+    reader.config_mut().check_end_names = false;
+    let mut depth = 0usize;
+    loop {
+        match reader.read_event() {
+            Ok(Event::Start(_)) => {
+                depth += 1;
+                if depth > MAX_COLLADA_DEPTH {
+                    return Err(parse(format!(
+                        "byte {}: elements nested more than {MAX_COLLADA_DEPTH} deep, the limit (docs/reliability.md)",
+                        reader.buffer_position()
+                    )));
+                }
+            }
+            Ok(Event::End(_)) => depth = depth.saturating_sub(1),
+            Ok(Event::Eof) => return Ok(()),
+            Ok(_) => {}
+            Err(e) => return Err(parse(format!("malformed XML at byte {}: {e}", reader.error_position()))),
+        }
+    }
+}
+
 /// As [`load_mesh_points`] from bytes already read (`path` only names the file).
 pub fn mesh_points_from_bytes(
     bytes: &[u8],
@@ -130,7 +170,10 @@ pub fn mesh_points_from_bytes(
     let stated_corners = match format {
         MeshFormat::Stl => check_stl_size(bytes)?.map(|triangles| triangles.saturating_mul(3)),
         MeshFormat::Obj => Some(obj_corner_count(bytes)),
-        MeshFormat::Collada => None,
+        MeshFormat::Collada => {
+            check_collada_structure(bytes)?;
+            None
+        }
     };
     if let Some(corners) = stated_corners {
         if corners > limits.max_vertices as u64 {
@@ -237,4 +280,54 @@ pub struct MeshFileInfo {
     pub triangles: usize,
     pub distinct_vertices: usize,
     pub load_time: Duration,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load_dae(text: &str) -> Result<MeshPoints, MeshError> {
+        mesh_points_from_bytes(text.as_bytes(), Path::new("t.dae"), MeshFormat::Collada, &MeshLimits::default(), Instant::now())
+    }
+
+    const TRIANGLE_DAE: &str = r#"<?xml version="1.0"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <library_geometries><geometry id="g"><mesh>
+    <source id="p"><float_array id="pa" count="9">0 0 0 1 0 0 0 1 0</float_array>
+      <technique_common><accessor source="#pa" count="3" stride="3">
+        <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
+      </accessor></technique_common></source>
+    <vertices id="v"><input semantic="POSITION" source="#p"/></vertices>
+    <triangles count="1"><input semantic="VERTEX" source="#v" offset="0"/><p>0 1 2</p></triangles>
+  </mesh></geometry></library_geometries>
+  <library_visual_scenes><visual_scene id="s"><node><instance_geometry url="#g"/></node></visual_scene></library_visual_scenes>
+  <scene><instance_visual_scene url="#s"/></scene>
+</COLLADA>"#;
+
+    #[test]
+    fn a_plain_collada_file_passes_the_structure_check() {
+        check_collada_structure(TRIANGLE_DAE.as_bytes()).unwrap();
+        assert_eq!(load_dae(TRIANGLE_DAE).unwrap().points.len(), 3);
+    }
+
+    /// Found by the mesh fuzz target: mesh-loader walks COLLADA nodes recursively, and 20 007
+    /// nested elements (582 kB) overflowed the stack and aborted the process.
+    #[test]
+    fn bug_collada_nested_20000_deep_overflowed_the_stack() {
+        let n = 20_000;
+        let deep = TRIANGLE_DAE.replace("<node>", &"<node>".repeat(n)).replace("</node>", &"</node>".repeat(n));
+        let err = load_dae(&deep).err().expect("refused");
+        assert!(err.to_string().contains("nested more than 256 deep"), "{err}");
+        // At the limit the file is still read.
+        let ok_depth = MAX_COLLADA_DEPTH - 8;
+        let fine = TRIANGLE_DAE.replace("<node>", &"<node>".repeat(ok_depth)).replace("</node>", &"</node>".repeat(ok_depth));
+        check_collada_structure(fine.as_bytes()).unwrap();
+    }
+
+    #[test]
+    fn collada_entities_are_refused_before_parsing() {
+        let bomb = TRIANGLE_DAE.replacen("<COLLADA", "<!DOCTYPE c [<!ENTITY a \"aaaaaaaaaa\">]>\n<COLLADA", 1);
+        let err = load_dae(&bomb).err().expect("refused");
+        assert!(err.to_string().contains("declares an entity"), "{err}");
+    }
 }
