@@ -44,7 +44,7 @@ pub fn diagnostics(snapshot: &Snapshot, name_prefix: &str, warn_distance: f64, f
                     (DiagnosticStatus::OK, format!("{:.4} m ({})", result.distance, result.status.wire_name()))
                 }
             }
-            PairOutcome::PoseMissing { .. } | PairOutcome::PoseStale { .. } => {
+            PairOutcome::PoseMissing { .. } | PairOutcome::PoseStale { .. } | PairOutcome::PoseSuperseded { .. } => {
                 (DiagnosticStatus::STALE, r.outcome.reason().unwrap_or_default())
             }
             PairOutcome::NotComputed { .. } => (DiagnosticStatus::ERROR, r.outcome.reason().unwrap_or_default()),

@@ -12,4 +12,4 @@ pub mod tf_buffer;
 pub use monitor::{
     EvalTime, JointStateError, Monitor, MonitorSettings, PairOutcome, PairReport, PairSelectionError, PoseInput, Snapshot,
 };
-pub use tf_buffer::{LookupError, StampRange, StampedPose, TfBuffer, TfRejected, TfUpdate};
+pub use tf_buffer::{LookupError, StampRange, StampedPose, Superseded, TfBuffer, TfRejected, TfUpdate};

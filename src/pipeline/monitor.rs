@@ -15,7 +15,9 @@ use crate::geometry::{qldpa_distance, ContactStatus, DistanceResult, Exit, Query
 use crate::msgs::{JointState, TFMessage};
 use crate::scene::{BodyId, BodyName, KinematicsError, Scene};
 
-use super::tf_buffer::{LookupError, StampRange, TfBuffer, TfUpdate};
+use crate::limits::{check_coordinate, check_coordinates, CoordinateError};
+
+use super::tf_buffer::{shown_name, LookupError, StampRange, Superseded, TfBuffer, TfUpdate};
 
 /// Where the monitor's current poses come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -101,6 +103,10 @@ pub enum PairOutcome {
     PoseStale { frame: String, age: f64 },
     /// The poses could not be formed (e.g. joint positions the kinematics refused).
     NotComputed { reason: String },
+    /// A body's pose is superseded: the newest transform of `frame` (on its chain to the fixed
+    /// frame) was refused, so the pose held is no longer where the frame is. On the wire a
+    /// `pose_stale` with exit `pose_superseded`; `PairReport::pose_age` is the held pose's age.
+    PoseSuperseded { frame: String, reason: String },
 }
 
 /// One monitored pair at one instant.
@@ -156,6 +162,13 @@ pub enum JointStateError {
     Lengths { names: usize, positions: usize },
     #[error("joint_states: position of {joint:?} is not finite ({value})")]
     NotFinite { joint: String, value: f64 },
+    #[error("joint_states: position of {joint:?} is out of range: {error}")]
+    OutOfRange { joint: String, error: CoordinateError },
+    #[error(
+        "joint_states: the message is stamped {stamp_ns} ns (0: unset, < 0: before the epoch): the positions need \
+         the time they hold for, so the message is refused"
+    )]
+    Undated { stamp_ns: i64 },
     #[error("joint_states: the robot's kinematics is unavailable: {0}")]
     NoKinematics(String),
 }
@@ -177,8 +190,12 @@ pub struct Monitor {
     pair_names: Vec<(String, String)>,
 }
 
+/// A frame's pose in the fixed frame, the stamps it was composed from, and the transform on its
+/// chain that was superseded, if any.
+type FramePose = (Isometry3<f64>, Option<StampRange>, Option<Superseded>);
+
 /// Poses given in place of the buffer's (frame → pose in the fixed frame, with its stamp).
-type Overrides = HashMap<String, (Isometry3<f64>, Option<StampRange>)>;
+type Overrides = HashMap<String, FramePose>;
 
 impl Monitor {
     pub fn new(scene: Arc<Scene>, settings: MonitorSettings) -> Self {
@@ -192,9 +209,18 @@ impl Monitor {
             .iter()
             .map(|p| (plain_name(&scene.body_name(p.a)), plain_name(&scene.body_name(p.b))))
             .collect();
+        // The frames the scene looks up: link frames, obstacle frames and the root link (placed
+        // by TF under joint-state input); the TF buffer keeps these and their ancestors first.
+        let scene_frames: Vec<String> = scene
+            .links()
+            .iter()
+            .map(|l| l.name.clone())
+            .chain(scene.obstacles().iter().map(|o| o.frame.clone()))
+            .chain([root_link.clone()])
+            .collect();
         Monitor {
             warm: vec![None; scene.pairs().len()],
-            tf: TfBuffer::new(fixed_frame.clone()),
+            tf: TfBuffer::for_frames(fixed_frame.clone(), scene_frames),
             scene,
             settings,
             fixed_frame,
@@ -235,9 +261,21 @@ impl Monitor {
         &self.pair_names
     }
 
-    /// Takes a `/tf` (or, `is_static`, `/tf_static`) message.
+    /// Takes a `/tf` (or, `is_static`, `/tf_static`) message, the clock unknown: transforms
+    /// are ordered by their stamps alone (see [`Self::apply_tf_at`]).
     pub fn apply_tf(&mut self, msg: &TFMessage, is_static: bool) -> TfUpdate {
         self.tf.apply(msg, is_static)
+    }
+
+    /// Takes a `/tf` (or `/tf_static`) message arriving at `now`: a transform stamped ahead of
+    /// the clock counts as stamped "now" when later arrivals are ordered against it, so one
+    /// post-dated transform cannot freeze its frame (the later ones "out of order") for its lead.
+    pub fn apply_tf_at(&mut self, msg: &TFMessage, is_static: bool, now: impl Into<EvalTime>) -> TfUpdate {
+        let clock = match now.into() {
+            EvalTime::At(ns) => Some(ns),
+            EvalTime::ClockNotStarted => None,
+        };
+        self.tf.apply_at(msg, is_static, clock)
     }
 
     /// Takes a `/joint_states` message: the positions of known independent joints are kept
@@ -249,8 +287,16 @@ impl Monitor {
         if msg.name.len() != msg.position.len() {
             return Err(JointStateError::Lengths { names: msg.name.len(), positions: msg.position.len() });
         }
-        if let Some(i) = msg.position.iter().position(|v| !v.is_finite()) {
-            return Err(JointStateError::NotFinite { joint: msg.name[i].clone(), value: msg.position[i] });
+        for (n, &v) in msg.name.iter().zip(&msg.position) {
+            match check_coordinate(v) {
+                Ok(_) => {}
+                Err(CoordinateError::NotFinite { .. }) => return Err(JointStateError::NotFinite { joint: shown_name(n), value: v }),
+                Err(error) => return Err(JointStateError::OutOfRange { joint: shown_name(n), error }),
+            }
+        }
+        let stamp_ns = msg.header.stamp.as_nanos();
+        if stamp_ns <= 0 {
+            return Err(JointStateError::Undated { stamp_ns });
         }
         let mut ignored = 0;
         for (n, &v) in msg.name.iter().zip(&msg.position) {
@@ -261,7 +307,7 @@ impl Monitor {
             }
         }
         // The newest message wins, as for the positions.
-        self.joint_stamp_ns = Some(msg.header.stamp.as_nanos());
+        self.joint_stamp_ns = Some(stamp_ns);
         Ok(ignored)
     }
 
@@ -328,7 +374,7 @@ impl Monitor {
             Err(_) => HashMap::new(),
         };
         for (n, p) in poses {
-            o.insert(n.clone(), (*p, None));
+            o.insert(n.clone(), (*p, None, None));
         }
         self.evaluate_ro(pairs, &o, at)
     }
@@ -376,28 +422,28 @@ impl Monitor {
     /// Link poses from joint positions `q` whose stamps are `stamps` (`None`: given, not measured).
     fn fk_overrides(&self, q: &HashMap<String, f64>, stamps: Option<StampRange>) -> Result<Overrides, KinematicsError> {
         let k = self.scene.kinematics().map_err(|e| e.clone())?;
-        let (root, root_stamps) = match self.tf.lookup(&self.root_link) {
-            Ok(p) => (p.pose, p.stamps),
-            Err(_) => (Isometry3::identity(), None),
+        let (root, root_stamps, root_superseded) = match self.tf.lookup(&self.root_link) {
+            Ok(p) => (p.pose, p.stamps, p.superseded),
+            Err(_) => (Isometry3::identity(), None, None),
         };
         // A link's pose is as old (and as new) as its joint positions and the root's transforms.
         let stamps = StampRange::merge_opt(stamps, root_stamps);
         let poses = k.forward_named(q.iter().map(|(n, v)| (n.as_str(), *v)))?;
         let mut o = HashMap::new();
         for (name, p) in poses.iter() {
-            o.insert(name.to_string(), (root * p, stamps));
+            o.insert(name.to_string(), (root * p, stamps, root_superseded.clone()));
         }
         Ok(o)
     }
 
     /// Pose of a frame: given, else from the buffer; `world` that TF does not know is the root
     /// link's frame (the scene's convention for obstacles).
-    fn frame_pose(&self, frame: &str, o: &Overrides) -> Result<(Isometry3<f64>, Option<StampRange>), String> {
+    fn frame_pose(&self, frame: &str, o: &Overrides) -> Result<FramePose, String> {
         if let Some(p) = o.get(frame) {
-            return Ok(*p);
+            return Ok(p.clone());
         }
         match self.tf.lookup(frame) {
-            Ok(p) => Ok((p.pose, p.stamps)),
+            Ok(p) => Ok((p.pose, p.stamps, p.superseded)),
             Err(LookupError::Unknown { .. }) if frame == "world" && !self.root_link.is_empty() => {
                 self.frame_pose(&self.root_link.clone(), o)
             }
@@ -415,9 +461,19 @@ impl Monitor {
         }
     }
 
-    fn body_pose(&self, id: BodyId, o: &Overrides) -> Result<(Isometry3<f64>, Option<StampRange>), (String, String)> {
+    /// A body's pose in the fixed frame, or its frame and why not. Each transform was checked
+    /// against the coordinate range where it entered; a composition of many can still leave
+    /// it, and is refused here rather than handed to the geometry, whose rounding would then
+    /// exceed the distances it reports.
+    fn body_pose(&self, id: BodyId, o: &Overrides) -> Result<FramePose, (String, String)> {
         let (frame, origin) = self.body_frame(id);
-        self.frame_pose(&frame, o).map(|(p, s)| (p * origin, s)).map_err(|e| (frame, e))
+        let (pose, stamps, superseded) = self.frame_pose(&frame, o).map_err(|e| (frame.clone(), e))?;
+        let pose = pose * origin;
+        let t = pose.translation.vector;
+        if let Err(e) = check_coordinates([t.x, t.y, t.z]) {
+            return Err((frame, format!("its pose in {:?} is at {:?}: {e}", self.fixed_frame, [t.x, t.y, t.z])));
+        }
+        Ok((pose, stamps, superseded))
     }
 
     /// Evaluates `pairs` from the current warm starts without changing them (queries).
@@ -441,7 +497,7 @@ impl Monitor {
         let mut oldest: Option<i64> = None;
         let (max_age, max_ahead) = (self.settings.max_pose_age, self.settings.max_future_stamp);
         // Each body's pose once per evaluation: a link is in many pairs.
-        let mut body_poses: HashMap<BodyId, Result<(Isometry3<f64>, Option<StampRange>), (String, String)>> = HashMap::new();
+        let mut body_poses: HashMap<BodyId, Result<FramePose, (String, String)>> = HashMap::new();
         for &i in pairs {
             let p = &self.scene.pairs()[i];
             let (body_a, body_b) = (self.scene.body_name(p.a), self.scene.body_name(p.b));
@@ -449,7 +505,7 @@ impl Monitor {
             let mut report = PairReport { pair: i, body_a, body_b, outcome: PairOutcome::NotComputed { reason: String::new() }, pose_age: 0.0, approximation_error };
             let mut pose_of = |id: BodyId| body_poses.entry(id).or_insert_with(|| self.body_pose(id, o)).clone();
             let poses = (pose_of(p.a), pose_of(p.b));
-            let ((pa, sa), (pb, sb)) = match poses {
+            let ((pa, sa, supa), (pb, sb, supb)) = match poses {
                 (Err((frame, reason)), _) | (_, Err((frame, reason))) => {
                     report.outcome = PairOutcome::PoseMissing { frame, reason };
                     reports.push(report);
@@ -484,6 +540,18 @@ impl Monitor {
                     next_warm.push(None);
                     continue;
                 }
+                if supa.is_some() || supb.is_some() {
+                    // The true age of what is held, ahead of the clock included.
+                    report.pose_age = age(both.oldest);
+                }
+            }
+            // A pose whose newest transform was refused is not where the body is: no distance
+            // from it, whatever its stamp says (issue 10, item 1).
+            if let Some(Superseded { frame, reason }) = supa.or(supb) {
+                report.outcome = PairOutcome::PoseSuperseded { frame, reason };
+                reports.push(report);
+                next_warm.push(None);
+                continue;
             }
             let w = if self.settings.warm_start { self.warm[i] } else { None };
             let result = qldpa_distance(self.scene.hull(p.a), &pa, self.scene.hull(p.b), &pb, &self.settings.params, w);

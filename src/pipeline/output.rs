@@ -57,6 +57,10 @@ pub fn pair_to_msg(r: &PairReport) -> PairDistance {
             m.status = PairDistance::STATUS_NOT_COMPUTED;
             m.exit = "not_computed".into();
         }
+        PairOutcome::PoseSuperseded { .. } => {
+            m.status = PairDistance::STATUS_POSE_STALE;
+            m.exit = "pose_superseded".into();
+        }
     }
     m
 }
@@ -85,6 +89,9 @@ impl PairOutcome {
             )),
             PairOutcome::PoseStale { frame, age } => Some(format!("pose of frame {frame:?} is {age:.3} s old")),
             PairOutcome::NotComputed { reason } => Some(reason.clone()),
+            PairOutcome::PoseSuperseded { frame, reason } => Some(format!(
+                "pose of frame {frame:?} is superseded: its newest transform was refused ({reason}), so the pose held is not where it is"
+            )),
         }
     }
 }

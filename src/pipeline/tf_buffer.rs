@@ -7,11 +7,23 @@
 //! and the previous one stays; a lookup's time is the oldest stamp among the dynamic transforms
 //! it used (static transforms never age). The newest is kept too: a transform stamped ahead of
 //! the clock must not hide behind older ones on the same chain.
+//!
+//! What anyone on the network can send is bounded here (docs/reliability.md): frame names
+//! ([`MAX_FRAME_ID_BYTES`]), translations ([`crate::limits::MAX_COORDINATE_M`]), the frames held
+//! ([`MAX_TF_FRAMES`]) and among them the frames the scene does not need
+//! ([`MAX_SPARE_TF_FRAMES`]). Every refusal is returned and counted by kind.
+//!
+//! Work is linear in the transforms taken: a transform that keeps its parent (every update of
+//! a running system) or whose child has no children yet (a tree built from the root down, or
+//! from the leaves up) needs no loop check; only re-parenting a frame that has children walks
+//! the new parent's chain. [`TfBuffer::work`] counts the steps so tests can hold that.
 
-use std::collections::HashMap;
+use std::cell::Cell;
+use std::collections::{BTreeMap, HashMap, HashSet};
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
+use crate::limits::{check_coordinates, CoordinateError};
 use crate::msgs::{TransformStamped, TFMessage};
 
 /// tf2 rejects a quaternion whose squared norm is further than this from 1
@@ -23,6 +35,38 @@ pub const QUATERNION_NORM_TOLERANCE: f64 = 0.01;
 /// simulation or bag) and replaces the one held.
 pub const TIME_JUMP_BACK_NS: i64 = 1_000_000_000;
 
+/// Longest accepted frame id, in bytes (after a leading `/` is removed). ROS frame ids are
+/// link names, optionally with a namespace prefix: far below this. A longer one is refused
+/// whole, and only its first [`SHOWN_NAME_CHARS`] characters are ever shown.
+pub const MAX_FRAME_ID_BYTES: usize = 256;
+
+/// Characters of an over-long frame id quoted in a message.
+pub const SHOWN_NAME_CHARS: usize = 64;
+
+/// Most child frames held at once. The frames the scene needs and their ancestors are kept
+/// first; a new frame beyond this is refused (counted as `buffer_full`).
+pub const MAX_TF_FRAMES: usize = 20_000;
+
+/// Most child frames held that the scene does not need (yet): another robot's frames, a
+/// localizer's `map`, or an ancestor on `/tf_static` that arrived before the child frame that
+/// proves it is needed. Static ones are kept in preference (`/tf_static` is latched once, a
+/// dropped one never comes back; a dropped `/tf` one comes back with the next message).
+pub const MAX_SPARE_TF_FRAMES: usize = 1_000;
+
+/// At most this many rejections of one message are returned one by one
+/// ([`TfUpdate::rejected`]); all are counted.
+pub const LISTED_REJECTIONS: usize = 16;
+
+/// A frame id fit for a message: whole when short, else its start and its length.
+pub fn shown_name(name: &str) -> String {
+    if name.chars().count() <= SHOWN_NAME_CHARS {
+        name.to_string()
+    } else {
+        let head: String = name.chars().take(SHOWN_NAME_CHARS).collect();
+        format!("{head}... ({} bytes)", name.len())
+    }
+}
+
 /// Why one transform of a message was not taken.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum TfRejected {
@@ -30,13 +74,26 @@ pub enum TfRejected {
     EmptyFrameId { parent: String, child: String },
     #[error("transform {frame:?} -> {frame:?} has the same frame as parent and child")]
     SelfTransform { frame: String },
+    #[error(
+        "transform with a {which} frame id of {length} bytes (starting {shown:?}): longer than \
+         {MAX_FRAME_ID_BYTES} bytes, refused"
+    )]
+    FrameIdTooLong { which: &'static str, length: usize, shown: String },
     #[error("transform {parent:?} -> {child:?} is not finite: translation {translation:?}, rotation {rotation:?}")]
     NotFinite { parent: String, child: String, translation: [f64; 3], rotation: [f64; 4] },
+    #[error("transform {parent:?} -> {child:?} has a translation {translation:?} out of range: {error}; the previous transform stays")]
+    OutOfRange { parent: String, child: String, translation: [f64; 3], error: CoordinateError },
     #[error(
         "transform {parent:?} -> {child:?} has a rotation that is not a unit quaternion \
          (x y z w = {rotation:?}, squared norm {norm_squared}); the previous transform stays"
     )]
     NotUnitQuaternion { parent: String, child: String, rotation: [f64; 4], norm_squared: f64 },
+    #[error(
+        "transform {parent:?} -> {child:?} on /tf is stamped {stamp_ns} ns (0: unset, < 0: before the epoch): \
+         a moving frame needs the time it holds for, so it is refused; a transform that never changes \
+         belongs on /tf_static, where stamps do not count"
+    )]
+    Undated { parent: String, child: String, stamp_ns: i64 },
     #[error(
         "transform {parent:?} -> {child:?} stamped {stamp_ns} ns is older than the one held \
          ({held_ns} ns): dropped as out of order"
@@ -47,6 +104,39 @@ pub enum TfRejected {
          ({child:?} is an ancestor of {parent:?}); the previous transform stays"
     )]
     Loop { parent: String, child: String },
+    #[error(
+        "transform {parent:?} -> {child:?}: frame {child:?} is not needed by the scene and {limit} such frames \
+         are held already: dropped"
+    )]
+    NotNeeded { parent: String, child: String, limit: usize },
+    #[error("transform {parent:?} -> {child:?}: the transform buffer holds {limit} frames already: dropped")]
+    BufferFull { parent: String, child: String, limit: usize },
+}
+
+impl TfRejected {
+    /// A short name of the kind, for counters and throttling keys.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            TfRejected::EmptyFrameId { .. } => "empty_frame_id",
+            TfRejected::SelfTransform { .. } => "self_transform",
+            TfRejected::FrameIdTooLong { .. } => "frame_id_too_long",
+            TfRejected::NotFinite { .. } => "not_finite",
+            TfRejected::OutOfRange { .. } => "out_of_range",
+            TfRejected::NotUnitQuaternion { .. } => "not_unit_quaternion",
+            TfRejected::Undated { .. } => "undated",
+            TfRejected::OutOfOrder { .. } => "out_of_order",
+            TfRejected::Loop { .. } => "loop",
+            TfRejected::NotNeeded { .. } => "not_needed",
+            TfRejected::BufferFull { .. } => "buffer_full",
+        }
+    }
+
+    /// Whether the refused transform was the newest word on its child frame, so that the pose
+    /// held for that frame is superseded: everything but an older arrival and refusals for
+    /// room (a frame not held has no pose to supersede).
+    fn supersedes(&self) -> bool {
+        !matches!(self, TfRejected::OutOfOrder { .. } | TfRejected::NotNeeded { .. } | TfRejected::BufferFull { .. })
+    }
 }
 
 /// What taking one message changed.
@@ -54,11 +144,17 @@ pub enum TfRejected {
 pub struct TfUpdate {
     /// Transforms taken.
     pub accepted: usize,
-    /// Transforms refused, with the reason (the previous transform of that child stays).
+    /// Transforms refused, with the reason (the previous transform of that child stays): the
+    /// first [`LISTED_REJECTIONS`] of the message.
     pub rejected: Vec<TfRejected>,
+    /// Transforms refused in all (listed or not).
+    pub rejected_count: usize,
     /// Child frames whose publisher's clock jumped back by more than [`TIME_JUMP_BACK_NS`]; their
-    /// new transforms were taken.
+    /// new transforms were taken (at most [`LISTED_REJECTIONS`] named).
     pub time_jumps: Vec<String>,
+    /// Frames the scene does not need that were dropped to make room for static ones (or after
+    /// the tree changed and they stopped being needed).
+    pub evicted: usize,
 }
 
 /// Why a frame has no pose in the fixed frame.
@@ -73,14 +169,25 @@ pub enum LookupError {
     NotConnected { frame: String, fixed: String, frame_root: String, fixed_root: String },
 }
 
+/// The held transform of `frame` was superseded: a newer transform of it arrived and was
+/// refused, so where the frame is now is unknown.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Superseded {
+    pub frame: String,
+    /// Why the newer transform was refused.
+    pub reason: String,
+}
+
 /// A frame's pose in the fixed frame and the time it holds for.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct StampedPose {
     /// Frame → fixed frame.
     pub pose: Isometry3<f64>,
     /// Stamps of the dynamic transforms composed; `None` when only static transforms (or
     /// none) were needed.
     pub stamps: Option<StampRange>,
+    /// The first transform on the way (from the frame up) whose newest arrival was refused.
+    pub superseded: Option<Superseded>,
 }
 
 /// Oldest and newest stamp (ns) of the dynamic transforms a pose was composed from.
@@ -115,39 +222,110 @@ struct Edge {
     /// Child frame → parent frame.
     child_in_parent: Isometry3<f64>,
     stamp_ns: i64,
+    /// The stamp as far as ordering goes: never later than the clock when it arrived. A stamp
+    /// ahead of the clock cannot be ordered against transforms that arrive after it (clocks
+    /// apart, a wrong stamp), so it must not make them "out of order" until the clock catches
+    /// up (issue 10, item 1: a link froze for the lead of one post-dated transform).
+    order_ns: i64,
     is_static: bool,
+    /// Why the newest arrival for this child was refused, since this transform was taken.
+    superseded_by: Option<String>,
 }
 
 /// The latest transform of every child frame.
 #[derive(Clone, Debug)]
 pub struct TfBuffer {
     fixed_frame: String,
+    /// The frames the scene looks up (with the fixed frame); `None`: every frame is needed.
+    scene_frames: Option<HashSet<String>>,
     edges: HashMap<String, Edge>,
+    /// Number of edges whose parent is the frame (frames known only as a parent are here).
+    children: HashMap<String, usize>,
+    /// Scene frames and every ancestor of them: the frames whose transforms are kept first.
+    needed: HashSet<String>,
+    /// Held child frames that are not needed, dynamic and static.
+    spare_dynamic: HashSet<String>,
+    spare_static: HashSet<String>,
+    /// A needed frame was re-parented: the needed set is recomputed after the message.
+    needed_stale: bool,
     out_of_order: u64,
+    refused: BTreeMap<&'static str, u64>,
+    evicted: u64,
+    work: Cell<u64>,
 }
 
 /// A transform message's rotation and translation as an isometry, or why not.
 pub fn transform_to_isometry(t: &TransformStamped) -> Result<Isometry3<f64>, TfRejected> {
-    let (parent, child) = (t.header.frame_id.clone(), t.child_frame_id.clone());
+    let names = || (shown_name(&t.header.frame_id), shown_name(&t.child_frame_id));
     let tr = t.transform.translation;
     let q = t.transform.rotation;
     let translation = [tr.x, tr.y, tr.z];
     let rotation = [q.x, q.y, q.z, q.w];
     if translation.iter().chain(&rotation).any(|v| !v.is_finite()) {
+        let (parent, child) = names();
         return Err(TfRejected::NotFinite { parent, child, translation, rotation });
+    }
+    if let Err(error) = check_coordinates(translation) {
+        let (parent, child) = names();
+        return Err(TfRejected::OutOfRange { parent, child, translation, error });
     }
     let norm_squared = rotation.iter().map(|v| v * v).sum::<f64>();
     if (norm_squared - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
+        let (parent, child) = names();
         return Err(TfRejected::NotUnitQuaternion { parent, child, rotation, norm_squared });
     }
     let unit = UnitQuaternion::from_quaternion(Quaternion::new(q.w, q.x, q.y, q.z));
     Ok(Isometry3::from_parts(Translation3::new(tr.x, tr.y, tr.z), unit))
 }
 
+/// Frame ids without a leading `/`, or why they are unusable.
+fn frame_ids(t: &TransformStamped) -> Result<(&str, &str), TfRejected> {
+    let (parent, child) = (t.header.frame_id.trim_start_matches('/'), t.child_frame_id.trim_start_matches('/'));
+    for (which, name) in [("parent", parent), ("child", child)] {
+        if name.len() > MAX_FRAME_ID_BYTES {
+            return Err(TfRejected::FrameIdTooLong { which, length: name.len(), shown: shown_name(name) });
+        }
+    }
+    if parent.is_empty() || child.is_empty() {
+        return Err(TfRejected::EmptyFrameId { parent: parent.into(), child: child.into() });
+    }
+    if parent == child {
+        return Err(TfRejected::SelfTransform { frame: child.into() });
+    }
+    Ok((parent, child))
+}
+
 impl TfBuffer {
-    /// An empty buffer resolving poses in `fixed_frame`.
+    /// An empty buffer resolving poses in `fixed_frame`, keeping every frame (up to
+    /// [`MAX_TF_FRAMES`]).
     pub fn new(fixed_frame: impl Into<String>) -> Self {
-        TfBuffer { fixed_frame: fixed_frame.into(), edges: HashMap::new(), out_of_order: 0 }
+        Self::build(fixed_frame.into(), None)
+    }
+
+    /// An empty buffer for a scene that looks up `frames` (the fixed frame is added): those
+    /// and their ancestors are kept, other frames up to [`MAX_SPARE_TF_FRAMES`].
+    pub fn for_frames(fixed_frame: impl Into<String>, frames: impl IntoIterator<Item = String>) -> Self {
+        let fixed_frame = fixed_frame.into();
+        let mut scene: HashSet<String> = frames.into_iter().map(|f| f.trim_start_matches('/').to_string()).collect();
+        scene.insert(fixed_frame.clone());
+        Self::build(fixed_frame, Some(scene))
+    }
+
+    fn build(fixed_frame: String, scene_frames: Option<HashSet<String>>) -> Self {
+        TfBuffer {
+            needed: scene_frames.clone().unwrap_or_default(),
+            fixed_frame,
+            scene_frames,
+            edges: HashMap::new(),
+            children: HashMap::new(),
+            spare_dynamic: HashSet::new(),
+            spare_static: HashSet::new(),
+            needed_stale: false,
+            out_of_order: 0,
+            refused: BTreeMap::new(),
+            evicted: 0,
+            work: Cell::new(0),
+        }
     }
 
     pub fn fixed_frame(&self) -> &str {
@@ -159,9 +337,19 @@ impl TfBuffer {
         self.edges.keys().map(|s| s.as_str())
     }
 
+    /// Number of child frames held.
+    pub fn frame_count(&self) -> usize {
+        self.edges.len()
+    }
+
+    /// Number of held child frames the scene does not need.
+    pub fn spare_frame_count(&self) -> usize {
+        self.spare_dynamic.len() + self.spare_static.len()
+    }
+
     /// Whether `frame` is known (a child of some transform, or the fixed frame).
     pub fn knows(&self, frame: &str) -> bool {
-        frame == self.fixed_frame || self.edges.contains_key(frame) || self.edges.values().any(|e| e.parent == frame)
+        frame == self.fixed_frame || self.edges.contains_key(frame) || self.children.contains_key(frame)
     }
 
     /// Transforms dropped as out of order since the buffer was made.
@@ -169,39 +357,113 @@ impl TfBuffer {
         self.out_of_order
     }
 
-    /// Takes every transform of `msg` (from `/tf_static` when `is_static`). `/tf_static`
-    /// transforms are merged by child frame, like tf2's latched static buffer.
+    /// Transforms refused since the buffer was made, by [`TfRejected::kind`].
+    pub fn refused_counts(&self) -> &BTreeMap<&'static str, u64> {
+        &self.refused
+    }
+
+    /// Transforms refused since the buffer was made, all kinds.
+    pub fn refused_total(&self) -> u64 {
+        self.refused.values().sum()
+    }
+
+    /// Held frames dropped since the buffer was made (to make room, or no longer needed).
+    pub fn evicted_count(&self) -> u64 {
+        self.evicted
+    }
+
+    /// Steps taken so far by loop checks, needed-frame marking and lookups (one per transform
+    /// visited): what tests hold linear, since time cannot be asserted on a shared machine.
+    pub fn work(&self) -> u64 {
+        self.work.get()
+    }
+
+    fn step(&self) {
+        self.work.set(self.work.get() + 1);
+    }
+
+    /// Takes every transform of `msg` (from `/tf_static` when `is_static`), the clock unknown.
+    /// `/tf_static` transforms are merged by child frame, like tf2's latched static buffer.
     pub fn apply(&mut self, msg: &TFMessage, is_static: bool) -> TfUpdate {
+        self.apply_at(msg, is_static, None)
+    }
+
+    /// Takes every transform of `msg` arriving when the clock reads `clock_ns` (`None`: not
+    /// known, e.g. simulated time before the first `/clock`): ordering then treats a stamp
+    /// ahead of the clock as the clock's time (see [`Edge::order_ns`]).
+    pub fn apply_at(&mut self, msg: &TFMessage, is_static: bool, clock_ns: Option<i64>) -> TfUpdate {
         let mut update = TfUpdate::default();
         for t in &msg.transforms {
-            match self.insert(t, is_static) {
+            match self.insert_one(t, is_static, clock_ns) {
                 Ok(jumped) => {
                     update.accepted += 1;
-                    if jumped {
-                        update.time_jumps.push(t.child_frame_id.clone());
+                    if jumped && update.time_jumps.len() < LISTED_REJECTIONS {
+                        update.time_jumps.push(shown_name(&t.child_frame_id));
                     }
                 }
-                Err(e) => update.rejected.push(e),
+                Err(e) => {
+                    *self.refused.entry(e.kind()).or_insert(0) += 1;
+                    update.rejected_count += 1;
+                    if update.rejected.len() < LISTED_REJECTIONS {
+                        update.rejected.push(e);
+                    }
+                }
             }
         }
+        update.evicted += self.refresh_needed();
         update
     }
 
-    /// Takes one transform. `Ok(true)` when it was taken after its publisher's clock jumped back.
+    /// Takes one transform, the clock unknown. `Ok(true)` when it was taken after its
+    /// publisher's clock jumped back.
     pub fn insert(&mut self, t: &TransformStamped, is_static: bool) -> Result<bool, TfRejected> {
-        let (parent, child) = (t.header.frame_id.trim_start_matches('/'), t.child_frame_id.trim_start_matches('/'));
-        if parent.is_empty() || child.is_empty() {
-            return Err(TfRejected::EmptyFrameId { parent: parent.into(), child: child.into() });
+        self.insert_at(t, is_static, None)
+    }
+
+    /// Takes one transform arriving when the clock reads `clock_ns` (see [`Self::apply_at`]).
+    pub fn insert_at(&mut self, t: &TransformStamped, is_static: bool, clock_ns: Option<i64>) -> Result<bool, TfRejected> {
+        let r = self.insert_one(t, is_static, clock_ns);
+        if let Err(e) = &r {
+            *self.refused.entry(e.kind()).or_insert(0) += 1;
         }
-        if parent == child {
-            return Err(TfRejected::SelfTransform { frame: child.into() });
-        }
+        self.refresh_needed();
+        r
+    }
+
+    fn insert_one(&mut self, t: &TransformStamped, is_static: bool, clock_ns: Option<i64>) -> Result<bool, TfRejected> {
+        let (parent, child) = frame_ids(t)?;
+        let checked = self.check(t, parent, child, is_static, clock_ns);
+        let (iso, jumped) = match checked {
+            Ok(ok) => ok,
+            Err(e) => {
+                if e.supersedes() {
+                    if let Some(edge) = self.edges.get_mut(child) {
+                        edge.superseded_by = Some(e.to_string());
+                    }
+                }
+                return Err(e);
+            }
+        };
+        let stamp_ns = t.header.stamp.as_nanos();
+        let order_ns = clock_ns.map_or(stamp_ns, |c| stamp_ns.min(c));
+        let edge = Edge { parent: parent.to_string(), child_in_parent: iso, stamp_ns, order_ns, is_static, superseded_by: None };
+        self.store(child, edge)?;
+        Ok(jumped)
+    }
+
+    /// Every check of a transform against itself and the tree: its isometry, and whether it
+    /// comes after a clock jump back.
+    fn check(&mut self, t: &TransformStamped, parent: &str, child: &str, is_static: bool, clock_ns: Option<i64>) -> Result<(Isometry3<f64>, bool), TfRejected> {
         let iso = transform_to_isometry(t)?;
         let stamp_ns = t.header.stamp.as_nanos();
+        if !is_static && stamp_ns <= 0 {
+            return Err(TfRejected::Undated { parent: parent.into(), child: child.into(), stamp_ns });
+        }
         let mut jumped = false;
         if let Some(held) = self.edges.get(child) {
-            if !is_static && !held.is_static && stamp_ns < held.stamp_ns {
-                if held.stamp_ns - stamp_ns <= TIME_JUMP_BACK_NS {
+            let order_ns = clock_ns.map_or(stamp_ns, |c| stamp_ns.min(c));
+            if !is_static && !held.is_static && order_ns < held.order_ns {
+                if held.order_ns - order_ns <= TIME_JUMP_BACK_NS {
                     self.out_of_order += 1;
                     return Err(TfRejected::OutOfOrder {
                         parent: parent.into(),
@@ -213,22 +475,150 @@ impl TfBuffer {
                 jumped = true;
             }
         }
-        // Refuse a loop: walking up from `parent` must not reach `child`.
-        let mut at = parent;
-        for _ in 0..=self.edges.len() {
-            if at == child {
-                return Err(TfRejected::Loop { parent: parent.into(), child: child.into() });
+        if self.may_close_loop(parent, child) {
+            // Walking up from `parent` must not reach `child`.
+            let mut at = parent;
+            for _ in 0..=self.edges.len() {
+                self.step();
+                if at == child {
+                    return Err(TfRejected::Loop { parent: parent.into(), child: child.into() });
+                }
+                match self.edges.get(at) {
+                    Some(e) => at = &e.parent,
+                    None => break,
+                }
             }
-            match self.edges.get(at) {
-                Some(e) => at = &e.parent,
+        }
+        Ok((iso, jumped))
+    }
+
+    /// Whether the transform `parent -> child` could close a loop: only a new parent for a
+    /// frame that has children can (the tree held has none).
+    fn may_close_loop(&self, parent: &str, child: &str) -> bool {
+        let same_parent = self.edges.get(child).is_some_and(|e| e.parent == parent);
+        !same_parent && self.children.contains_key(child)
+    }
+
+    /// Whether the scene needs `frame` (every frame when no scene was given).
+    fn is_needed(&self, frame: &str) -> bool {
+        self.scene_frames.is_none() || self.needed.contains(frame)
+    }
+
+    /// Stores a checked transform, making room or refusing it when the buffer is full.
+    fn store(&mut self, child: &str, edge: Edge) -> Result<(), TfRejected> {
+        let needed = self.is_needed(child);
+        let refuse_full = |limit: usize, needed: bool| {
+            let (parent, child) = (edge.parent.clone(), child.to_string());
+            if needed { TfRejected::BufferFull { parent, child, limit } } else { TfRejected::NotNeeded { parent, child, limit } }
+        };
+        let old = self.edges.get(child).map(|e| (e.parent.clone(), e.is_static));
+        if old.is_none() {
+            if self.edges.len() >= MAX_TF_FRAMES {
+                return Err(refuse_full(MAX_TF_FRAMES, true));
+            }
+            if !needed && self.spare_frame_count() >= MAX_SPARE_TF_FRAMES {
+                // A static transform is latched once: it displaces a /tf one, which comes back.
+                let victim = if edge.is_static { self.spare_dynamic.iter().next().cloned() } else { None };
+                match victim {
+                    Some(v) => {
+                        self.remove(&v);
+                        self.evicted += 1;
+                    }
+                    None => return Err(refuse_full(MAX_SPARE_TF_FRAMES, false)),
+                }
+            }
+        }
+        let reparented = old.as_ref().is_some_and(|(p, _)| *p != edge.parent);
+        if let Some((old_parent, _)) = &old {
+            if reparented {
+                self.release_parent(old_parent);
+            }
+        }
+        if old.is_none() || reparented {
+            *self.children.entry(edge.parent.clone()).or_insert(0) += 1;
+        }
+        let parent = edge.parent.clone();
+        let is_static = edge.is_static;
+        self.edges.insert(child.to_string(), edge);
+        if self.scene_frames.is_some() {
+            if needed {
+                if reparented {
+                    // Old ancestors may no longer be needed: recomputed once the message is in.
+                    self.needed_stale = true;
+                }
+                self.mark_needed(&parent);
+            } else {
+                self.spare_dynamic.remove(child);
+                self.spare_static.remove(child);
+                if is_static { self.spare_static.insert(child.to_string()) } else { self.spare_dynamic.insert(child.to_string()) };
+            }
+        }
+        Ok(())
+    }
+
+    fn release_parent(&mut self, parent: &str) {
+        if let Some(n) = self.children.get_mut(parent) {
+            *n -= 1;
+            if *n == 0 {
+                self.children.remove(parent);
+            }
+        }
+    }
+
+    fn remove(&mut self, child: &str) {
+        if let Some(e) = self.edges.remove(child) {
+            self.release_parent(&e.parent);
+        }
+        self.spare_dynamic.remove(child);
+        self.spare_static.remove(child);
+    }
+
+    /// Marks `frame` and its ancestors needed, up to the first frame already marked (whose
+    /// ancestors are marked already): each frame is marked once, so building a tree is linear.
+    fn mark_needed(&mut self, frame: &str) {
+        let mut at = frame.to_string();
+        for _ in 0..=self.edges.len() {
+            self.step();
+            if !self.needed.insert(at.clone()) {
+                break;
+            }
+            self.spare_dynamic.remove(&at);
+            self.spare_static.remove(&at);
+            match self.edges.get(&at) {
+                Some(e) => at = e.parent.clone(),
                 None => break,
             }
         }
-        self.edges.insert(
-            child.to_string(),
-            Edge { parent: parent.to_string(), child_in_parent: iso, stamp_ns, is_static },
-        );
-        Ok(jumped)
+    }
+
+    /// After a needed frame was re-parented: the needed set from the scene frames again, and
+    /// the frames no longer needed become spare (dropped beyond [`MAX_SPARE_TF_FRAMES`], /tf
+    /// ones first). Returns the frames dropped.
+    fn refresh_needed(&mut self) -> usize {
+        if !std::mem::take(&mut self.needed_stale) {
+            return 0;
+        }
+        let Some(scene) = self.scene_frames.clone() else { return 0 };
+        self.needed = HashSet::new();
+        self.spare_dynamic.clear();
+        self.spare_static.clear();
+        for f in &scene {
+            self.mark_needed(f);
+        }
+        for (child, e) in &self.edges {
+            if !self.needed.contains(child) {
+                if e.is_static { self.spare_static.insert(child.clone()) } else { self.spare_dynamic.insert(child.clone()) };
+            }
+        }
+        let mut dropped = 0;
+        while self.spare_frame_count() > MAX_SPARE_TF_FRAMES {
+            let victim = self.spare_dynamic.iter().next().or_else(|| self.spare_static.iter().next()).cloned();
+            let Some(v) = victim else { break };
+            self.remove(&v);
+            dropped += 1;
+        }
+        self.evicted += dropped as u64;
+        dropped
     }
 
     /// Number of transforms from `frame` up to its tree's root.
@@ -236,6 +626,7 @@ impl TfBuffer {
         let (mut at, mut n) = (frame, 0);
         // Inserts refuse loops, so a walk ends within `edges.len()` steps.
         for _ in 0..=self.edges.len() {
+            self.step();
             let Some(e) = self.edges.get(at) else { break };
             at = &e.parent;
             n += 1;
@@ -244,15 +635,19 @@ impl TfBuffer {
     }
 
     fn walk_from<'a>(&'a self, frame: &'a str) -> Walk<'a> {
-        Walk { at: frame, depth: self.depth(frame), pose: Isometry3::identity(), stamps: None }
+        Walk { at: frame, depth: self.depth(frame), pose: Isometry3::identity(), stamps: None, superseded: None }
     }
 
     /// One transform up: the walk's frame moves to its parent.
     fn up<'a>(&'a self, w: &mut Walk<'a>) {
+        self.step();
         let e = &self.edges[w.at];
         w.pose = e.child_in_parent * w.pose;
         if !e.is_static {
             w.stamps = StampRange::merge_opt(w.stamps, Some(StampRange::at(e.stamp_ns)));
+        }
+        if let (None, Some(reason)) = (&w.superseded, &e.superseded_by) {
+            w.superseded = Some(Superseded { frame: w.at.to_string(), reason: reason.clone() });
         }
         w.at = &e.parent;
         w.depth -= 1;
@@ -262,10 +657,10 @@ impl TfBuffer {
     pub fn lookup(&self, frame: &str) -> Result<StampedPose, LookupError> {
         let frame = frame.trim_start_matches('/');
         if frame == self.fixed_frame {
-            return Ok(StampedPose { pose: Isometry3::identity(), stamps: None });
+            return Ok(StampedPose { pose: Isometry3::identity(), stamps: None, superseded: None });
         }
         if !self.knows(frame) {
-            return Err(LookupError::Unknown { frame: frame.into() });
+            return Err(LookupError::Unknown { frame: shown_name(frame) });
         }
         // Composed through the lowest common ancestor only: the transforms above it cancel out,
         // so neither their values nor their stamps (a post-dated map -> odom, a localizer that
@@ -290,17 +685,23 @@ impl TfBuffer {
             self.up(&mut a);
             self.up(&mut b);
         }
-        Ok(StampedPose { pose: b.pose.inverse() * a.pose, stamps: StampRange::merge_opt(a.stamps, b.stamps) })
+        Ok(StampedPose {
+            pose: b.pose.inverse() * a.pose,
+            stamps: StampRange::merge_opt(a.stamps, b.stamps),
+            superseded: a.superseded.or(b.superseded),
+        })
     }
 }
 
 /// A climb from a frame towards its root: where it is, how many transforms remain above, the
-/// start frame's pose in the current one, and the stamps on the way.
+/// start frame's pose in the current one, the stamps on the way, and the first superseded
+/// transform met.
 struct Walk<'a> {
     at: &'a str,
     depth: usize,
     pose: Isometry3<f64>,
     stamps: Option<StampRange>,
+    superseded: Option<Superseded>,
 }
 
 #[cfg(test)]

@@ -86,7 +86,8 @@ impl ReplayObserver for Observer {
                     let status = match other {
                         PairOutcome::PoseMissing { .. } => "pose_missing",
                         PairOutcome::PoseStale { .. } => "pose_stale",
-                        _ => "not_computed",
+                        PairOutcome::PoseSuperseded { .. } => "pose_superseded",
+                        PairOutcome::NotComputed { .. } | PairOutcome::Computed { .. } => "not_computed",
                     };
                     format!("{},{},{:.9},{},{},,{status},,,,,,,\n", t, (t - first) as f64 * 1e-9, s.stamp_ns as f64 * 1e-9, plain_name(&r.body_a), plain_name(&r.body_b))
                 }

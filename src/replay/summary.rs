@@ -122,6 +122,7 @@ impl ReplaySummary {
                 PairOutcome::PoseMissing { .. } => "pose_missing",
                 PairOutcome::PoseStale { .. } => "pose_stale",
                 PairOutcome::NotComputed { .. } => "not_computed",
+                PairOutcome::PoseSuperseded { .. } => "pose_superseded",
             };
             *p.statuses.entry(status).or_insert(0) += 1;
             let below = match r.result() {

@@ -298,7 +298,7 @@ fn take_tf(
             let u = monitor.apply_tf(&msg, false);
             summary.rejected_transforms += u.rejected.len() as u64;
             for r in &u.rejected {
-                log.log_throttled(Some(node), LogLevel::Warn, &format!("tf-reject-{}", reject_kind(r)), &format!("{topic}: {r}"));
+                log.log_throttled(Some(node), LogLevel::Warn, &format!("tf-reject-{}", r.kind()), &format!("{topic}: {r}"));
             }
             for f in &u.time_jumps {
                 log.log_throttled(
@@ -315,19 +315,6 @@ fn take_tf(
             log.log_throttled(Some(node), LogLevel::Warn, "tf-decode", &format!("undecodable message on {topic}: {e}"));
             false
         }
-    }
-}
-
-/// A short name of a rejection's kind, for throttling keys.
-fn reject_kind(r: &crate::pipeline::TfRejected) -> &'static str {
-    use crate::pipeline::TfRejected as R;
-    match r {
-        R::EmptyFrameId { .. } => "empty",
-        R::SelfTransform { .. } => "self",
-        R::NotFinite { .. } => "nan",
-        R::NotUnitQuaternion { .. } => "quaternion",
-        R::OutOfOrder { .. } => "order",
-        R::Loop { .. } => "loop",
     }
 }
 
