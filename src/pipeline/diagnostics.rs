@@ -15,6 +15,13 @@ pub struct NodeFigures {
     pub latency_p99_s: f64,
     pub rejected_transforms: u64,
     pub out_of_order_transforms: u64,
+    /// Refused transforms by kind (`undated`, `out_of_range`, `not_needed`, ...).
+    pub refused_transforms_by_kind: Vec<(String, u64)>,
+    /// Child frames the TF buffer holds, and frames it dropped to stay within its limits.
+    pub tf_frames_held: u64,
+    pub tf_frames_evicted: u64,
+    pub rejected_joint_states: u64,
+    pub ignored_joint_names: u64,
     pub undecodable_messages: u64,
 }
 
@@ -73,7 +80,14 @@ pub fn diagnostics(snapshot: &Snapshot, name_prefix: &str, warn_distance: f64, f
             kv("rejected_transforms", figures.rejected_transforms),
             kv("out_of_order_transforms", figures.out_of_order_transforms),
             kv("undecodable_messages", figures.undecodable_messages),
-        ],
+            kv("tf_frames_held", figures.tf_frames_held),
+            kv("tf_frames_evicted", figures.tf_frames_evicted),
+            kv("rejected_joint_states", figures.rejected_joint_states),
+            kv("ignored_joint_names", figures.ignored_joint_names),
+        ]
+        .into_iter()
+        .chain(figures.refused_transforms_by_kind.iter().map(|(k, v)| kv(&format!("refused_transforms_{k}"), v)))
+        .collect(),
     };
     status.insert(0, summary);
     DiagnosticArray { header: Header { stamp: Time::from_nanos(now_ns), frame_id: String::new() }, status }

@@ -155,6 +155,9 @@ pub struct TfUpdate {
     /// Frames the scene does not need that were dropped to make room for static ones (or after
     /// the tree changed and they stopped being needed).
     pub evicted: usize,
+    /// Refusals that superseded a held transform (its child's pose is no longer known): the
+    /// poses changed even if nothing was taken.
+    pub superseded: usize,
 }
 
 /// Why a frame has no pose in the fixed frame.
@@ -404,6 +407,9 @@ impl TfBuffer {
                 Err(e) => {
                     *self.refused.entry(e.kind()).or_insert(0) += 1;
                     update.rejected_count += 1;
+                    if e.supersedes() && self.edges.contains_key(t.child_frame_id.trim_start_matches('/')) {
+                        update.superseded += 1;
+                    }
                     if update.rejected.len() < LISTED_REJECTIONS {
                         update.rejected.push(e);
                     }

@@ -5,4 +5,4 @@ pub mod plot;
 pub mod run;
 pub mod summary;
 
-pub use summary::{PairSummary, ReplaySummary};
+pub use summary::{DroppedInputs, PairSummary, ReplaySummary};

@@ -10,10 +10,10 @@ use std::time::{Duration, Instant};
 use crate::bag::{cdr, Bag, BagError, McapBagWriter, Progress, TopicFilter};
 use crate::msgs::{JointState, MarkerArray, PairDistanceArray, RosMessage, TFMessage};
 use crate::pipeline::markers::witness_markers;
-use crate::pipeline::{Monitor, MonitorSettings, PoseInput};
+use crate::pipeline::{Monitor, MonitorSettings, PairOutcome, PoseInput};
 use crate::scene::Scene;
 
-use super::summary::ReplaySummary;
+use super::summary::{DroppedInputs, ReplaySummary};
 
 /// What to read, what to write.
 #[derive(Clone, Debug)]
@@ -155,6 +155,9 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
     };
     let mut decode_errors = 0usize;
     let mut rejected = 0u64;
+    let mut refused_js = 0u64;
+    let mut ignored_names = 0u64;
+    let mut without_distance = 0u64;
     let mut last_progress = Instant::now();
     let mut write_failed = false;
     let mut messages = bag.messages(&TopicFilter::topics(topics));
@@ -176,9 +179,22 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
         let updated = if Some(&m.topic) == opts.joint_states_topic.as_ref() {
             match cdr::decode::<JointState>(&m.data) {
                 Ok(js) => match monitor.apply_joint_state(&js) {
-                    Ok(_) => true,
+                    Ok(ignored) => {
+                        if ignored > 0 && ignored_names == 0 {
+                            warnings.push(format!(
+                                "{bag_name}: pose message #{} (in read order, {} at {} ns) names {ignored} joints that are not independent \
+                                 joints of the robot: ignored (all such names are counted in the summary)",
+                                m.index + 1, m.topic, m.log_time_ns
+                            ));
+                        }
+                        ignored_names += ignored as u64;
+                        true
+                    }
                     Err(e) => {
-                        warnings.push(format!("{bag_name}: pose message #{} (in read order, {} at {} ns): {e}", m.index + 1, m.topic, m.log_time_ns));
+                        refused_js += 1;
+                        if refused_js <= LISTED_DECODE_ERRORS as u64 {
+                            warnings.push(format!("{bag_name}: pose message #{} (in read order, {} at {} ns): {e}", m.index + 1, m.topic, m.log_time_ns));
+                        }
                         false
                     }
                 },
@@ -193,14 +209,17 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
         } else {
             match cdr::decode::<TFMessage>(&m.data) {
                 Ok(tf) => {
-                    let u = monitor.apply_tf(&tf, m.topic == opts.tf_static_topic);
+                    // The bag's clock is the log time: a transform stamped ahead of it is ordered as
+                    // if stamped then, as the node does with its clock.
+                    let u = monitor.apply_tf_at(&tf, m.topic == opts.tf_static_topic, m.log_time_ns);
                     for r in &u.rejected {
-                        rejected += 1;
-                        if rejected <= LISTED_DECODE_ERRORS as u64 {
+                        if rejected < LISTED_DECODE_ERRORS as u64 {
+                            rejected += 1;
                             warnings.push(format!("{bag_name}: pose message #{} (in read order) on {} at {} ns: {r}", m.index + 1, m.topic, m.log_time_ns));
                         }
                     }
-                    u.accepted > 0
+                    // A refusal that superseded a held pose changes the pairs: an update says so.
+                    u.accepted > 0 || u.superseded > 0
                 }
                 Err(e) => {
                     decode_errors += 1;
@@ -214,8 +233,22 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
         // A static transform alone is an update only once it completes the poses (robot_state_publisher
         // latches /tf_static before the first /tf: no half-empty array for it).
         let snap = if updated && (!is_static || monitor.poses_complete()) {
-            // Same rule as the node: one evaluation, kept when a pair has a distance.
-            Some(monitor.evaluate(m.log_time_ns)).filter(|s| s.pairs.iter().any(|r| r.result().is_some()))
+            // Same rule as the node: one evaluation, kept when a pair has a distance (or says its
+            // pose was superseded); one without is counted, and the first named.
+            let snap = monitor.evaluate(m.log_time_ns);
+            let kept = snap.pairs.iter().any(|r| r.result().is_some() || matches!(r.outcome, PairOutcome::PoseSuperseded { .. }));
+            if !kept {
+                without_distance += 1;
+                if without_distance == 1 {
+                    let why = snap.pairs.iter().find_map(|r| r.outcome.reason()).unwrap_or_default();
+                    warnings.push(format!(
+                        "{bag_name}: pose message #{} (in read order) on {} at {} ns left no pair with a distance ({why}); \
+                         no output for it (all such updates are counted in the summary)",
+                        m.index + 1, m.topic, m.log_time_ns
+                    ));
+                }
+            }
+            Some(snap).filter(|_| kept)
         } else {
             None
         };
@@ -266,9 +299,32 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
     if decode_errors > LISTED_DECODE_ERRORS {
         warnings.push(format!("{bag_name}: {} more undecodable messages not listed", decode_errors - LISTED_DECODE_ERRORS));
     }
-    if rejected > LISTED_DECODE_ERRORS as u64 {
-        warnings.push(format!("{bag_name}: {} more rejected transforms not listed", rejected - LISTED_DECODE_ERRORS as u64));
+    let tf = monitor.tf_buffer();
+    let refused_total = tf.refused_total();
+    if refused_total > rejected {
+        warnings.push(format!("{bag_name}: {} more rejected transforms not listed", refused_total - rejected));
     }
+    if refused_js > LISTED_DECODE_ERRORS as u64 {
+        warnings.push(format!("{bag_name}: {} more refused joint-state messages not listed", refused_js - LISTED_DECODE_ERRORS as u64));
+    }
+    if tf.evicted_count() > 0 {
+        warnings.push(format!(
+            "{bag_name}: the TF buffer dropped {} frames the scene does not need to stay within its limits ({} frames held at the end)",
+            tf.evicted_count(),
+            tf.frame_count()
+        ));
+    }
+    if without_distance > 1 {
+        warnings.push(format!("{bag_name}: {without_distance} pose updates in all left no pair with a distance"));
+    }
+    summary.dropped = DroppedInputs {
+        refused_transforms: tf.refused_counts().iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+        evicted_frames: tf.evicted_count(),
+        refused_joint_states: refused_js,
+        ignored_joint_names: ignored_names,
+        undecodable_messages: decode_errors as u64,
+        updates_without_distance: without_distance,
+    };
     // Frames that never appeared: name them once, with the pairs they cost.
     let never: Vec<String> =
         summary.pairs.iter().filter(|p| p.min.is_none()).map(|p| format!("{} / {}", p.body_a, p.body_b)).collect();

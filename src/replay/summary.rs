@@ -72,11 +72,56 @@ pub struct PairSummary {
     last: Option<(i64, bool)>,
 }
 
+/// Pose input the replay did not use, counted (each kind is also warned about): nothing
+/// dropped goes unsaid.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DroppedInputs {
+    /// Transforms refused by the TF buffer, by kind (`undated`, `out_of_order`, `out_of_range`,
+    /// `not_needed`, ...).
+    pub refused_transforms: BTreeMap<String, u64>,
+    /// Frames the TF buffer dropped to stay within its limits.
+    pub evicted_frames: u64,
+    /// Joint-state messages refused whole.
+    pub refused_joint_states: u64,
+    /// Joint names ignored (not independent joints of the robot).
+    pub ignored_joint_names: u64,
+    pub undecodable_messages: u64,
+    /// Pose updates after which no pair had a distance (every pair missing, stale or not
+    /// computed): no output array for them.
+    pub updates_without_distance: u64,
+}
+
+impl DroppedInputs {
+    /// Whether anything was dropped.
+    pub fn any(&self) -> bool {
+        *self != DroppedInputs::default()
+    }
+
+    /// One line naming every non-zero count.
+    pub fn to_line(&self) -> String {
+        let mut parts: Vec<String> = self.refused_transforms.iter().map(|(k, v)| format!("{v} transforms refused ({k})")).collect();
+        for (n, what) in [
+            (self.evicted_frames, "TF frames dropped to stay within the buffer's limits"),
+            (self.refused_joint_states, "joint-state messages refused"),
+            (self.ignored_joint_names, "joint names ignored"),
+            (self.undecodable_messages, "undecodable messages"),
+            (self.updates_without_distance, "pose updates without any distance"),
+        ] {
+            if n > 0 {
+                parts.push(format!("{n} {what}"));
+            }
+        }
+        parts.join(", ")
+    }
+}
+
 /// The whole replay.
 #[derive(Clone, Debug)]
 pub struct ReplaySummary {
     pub threshold: f64,
     pub pairs: Vec<PairSummary>,
+    /// Input not used, by kind.
+    pub dropped: DroppedInputs,
     pub updates: u64,
     pub first_ns: Option<i64>,
     pub last_ns: Option<i64>,
@@ -99,6 +144,7 @@ impl ReplaySummary {
                     last: None,
                 })
                 .collect(),
+            dropped: DroppedInputs::default(),
             updates: 0,
             first_ns: None,
             last_ns: None,
@@ -180,6 +226,9 @@ impl ReplaySummary {
         if self.pairs.len() > max_rows {
             s.push_str(&format!("... {} more pairs (see --summary-json or --csv)\n", self.pairs.len() - max_rows));
         }
+        if self.dropped.any() {
+            s.push_str(&format!("input not used: {}\n", self.dropped.to_line()));
+        }
         s
     }
 
@@ -189,6 +238,14 @@ impl ReplaySummary {
         serde_json::json!({
             "updates": self.updates,
             "threshold_m": self.threshold,
+            "dropped_inputs": {
+                "refused_transforms": self.dropped.refused_transforms,
+                "evicted_frames": self.dropped.evicted_frames,
+                "refused_joint_states": self.dropped.refused_joint_states,
+                "ignored_joint_names": self.dropped.ignored_joint_names,
+                "undecodable_messages": self.dropped.undecodable_messages,
+                "updates_without_distance": self.dropped.updates_without_distance,
+            },
             "start_ns": self.first_ns,
             "end_ns": self.last_ns,
             "pairs": self.pairs.iter().map(|p| serde_json::json!({

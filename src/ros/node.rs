@@ -119,6 +119,10 @@ pub struct NodeSummary {
     pub tf_messages: u64,
     pub published: u64,
     pub rejected_transforms: u64,
+    /// `/joint_states` messages refused whole (lengths, a position out of range, no stamp).
+    pub rejected_joint_states: u64,
+    /// Joint names in `/joint_states` messages that are not independent joints of the robot.
+    pub ignored_joint_names: u64,
     pub undecodable_messages: u64,
     pub requests: u64,
     pub latency: LatencyStats,
@@ -272,8 +276,10 @@ const MAX_COALESCED: usize = 1000;
 
 /// Takes one `/tf` sample into the monitor, logging what was refused; whether any transform was
 /// accepted.
+#[allow(clippy::too_many_arguments)]
 fn take_tf(
     m: ros2_client::ReadResult<(TFMessage, ros2_client::MessageInfo)>,
+    now: EvalTime,
     monitor: &mut Monitor,
     summary: &mut NodeSummary,
     log: &mut Logger,
@@ -295,20 +301,11 @@ fn take_tf(
                     }
                 }
             }
-            let u = monitor.apply_tf(&msg, false);
-            summary.rejected_transforms += u.rejected.len() as u64;
-            for r in &u.rejected {
-                log.log_throttled(Some(node), LogLevel::Warn, &format!("tf-reject-{}", r.kind()), &format!("{topic}: {r}"));
-            }
-            for f in &u.time_jumps {
-                log.log_throttled(
-                    Some(node),
-                    LogLevel::Warn,
-                    &format!("jump-{f}"),
-                    &format!("{topic}: the clock of frame {f:?} jumped back by more than 1 s; taking the new transforms"),
-                );
-            }
-            u.accepted > 0
+            let u = monitor.apply_tf_at(&msg, false, now);
+            log_tf_update(&u, monitor, summary, log, node, topic);
+            // A refusal that superseded a held pose changes the pairs too: they must say so now,
+            // not keep the last published distances looking current.
+            u.accepted > 0 || u.superseded > 0
         }
         Err(e) => {
             summary.undecodable_messages += 1;
@@ -318,8 +315,47 @@ fn take_tf(
     }
 }
 
+/// Counts and logs (throttled, one key per kind: never one per frame name, which a peer
+/// chooses) what a TF message's update refused or dropped.
+fn log_tf_update(u: &crate::pipeline::TfUpdate, monitor: &Monitor, summary: &mut NodeSummary, log: &mut Logger, node: &Node, topic: &str) {
+    summary.rejected_transforms += u.rejected_count as u64;
+    for r in &u.rejected {
+        let total = monitor.tf_buffer().refused_counts().get(r.kind()).copied().unwrap_or(0);
+        log.log_throttled(Some(node), LogLevel::Warn, &format!("tf-reject-{}", r.kind()), &format!("{topic}: {r} ({total} {} so far)", r.kind()));
+    }
+    if let Some(f) = u.time_jumps.first() {
+        log.log_throttled(
+            Some(node),
+            LogLevel::Warn,
+            "tf-jump",
+            &format!("{topic}: the clock of frame {f:?} jumped back by more than 1 s; taking the new transforms"),
+        );
+    }
+    if u.evicted > 0 {
+        let b = monitor.tf_buffer();
+        log.log_throttled(
+            Some(node),
+            LogLevel::Warn,
+            "tf-evicted",
+            &format!(
+                "{topic}: {} frames the scene does not need were dropped to make room ({} dropped so far; {} frames held, {} of them not needed)",
+                u.evicted,
+                b.evicted_count(),
+                b.frame_count(),
+                b.spare_frame_count()
+            ),
+        );
+    }
+}
+
 fn wall_now_ns() -> i64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos() as i64).unwrap_or(0)
+}
+
+/// The TF refusals by kind, as ` (undated 3, out_of_order 1)`; empty when none.
+fn refused_by_kind(monitor: &Monitor) -> String {
+    let kinds: Vec<String> = monitor.tf_buffer().refused_counts().iter().map(|(k, v)| format!("{k} {v}")).collect();
+    if kinds.is_empty() { String::new() } else { format!(" ({})", kinds.join(", ")) }
 }
 
 /// Runs the node until `shutdown` resolves. Loads the scene first (from the file, or from the
@@ -543,12 +579,12 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
             _ = shutdown => break,
             m = tf_stream.select_next_some() => {
                 let mut received = Some(Instant::now());
-                let mut accepted = take_tf(m, &mut monitor, &mut summary, &mut log, &node, &t.tf, &mut received);
+                let mut accepted = take_tf(m, now_ns(&sim_now), &mut monitor, &mut summary, &mut log, &node, &t.tf, &mut received);
                 // Coalesce: take every /tf message already waiting, then evaluate once, so a
                 // burst never makes the node work through poses that are already old.
                 for _ in 0..MAX_COALESCED {
                     match tf_stream.next().now_or_never() {
-                        Some(Some(m)) => accepted |= take_tf(m, &mut monitor, &mut summary, &mut log, &node, &t.tf, &mut received),
+                        Some(Some(m)) => accepted |= take_tf(m, now_ns(&sim_now), &mut monitor, &mut summary, &mut log, &node, &t.tf, &mut received),
                         _ => break,
                     }
                 }
@@ -558,13 +594,10 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                 let received = Instant::now();
                 match m {
                     Ok((msg, _)) => {
-                        let u = monitor.apply_tf(&msg, true);
-                        summary.rejected_transforms += u.rejected.len() as u64;
-                        for r in &u.rejected {
-                            log.log(Some(&node), LogLevel::Warn, &format!("{}: {r}", t.tf_static));
-                        }
+                        let u = monitor.apply_tf_at(&msg, true, now_ns(&sim_now));
+                        log_tf_update(&u, &monitor, &mut summary, &mut log, &node, &t.tf_static);
                         // Static transforms alone publish only once they complete the poses.
-                        if u.accepted > 0 && monitor.poses_complete() { evaluate_now = Some(received); }
+                        if (u.accepted > 0 && monitor.poses_complete()) || u.superseded > 0 { evaluate_now = Some(received); }
                     }
                     Err(e) => {
                         summary.undecodable_messages += 1;
@@ -576,8 +609,20 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                 let received = Instant::now();
                 match m {
                     Ok((msg, _)) => match monitor.apply_joint_state(&msg) {
-                        Ok(_) => evaluate_now = Some(received),
-                        Err(e) => log.log_throttled(Some(&node), LogLevel::Warn, "js-reject", &format!("{}: {e}; the last good positions stay", t.joint_states)),
+                        Ok(ignored) => {
+                            evaluate_now = Some(received);
+                            if ignored > 0 {
+                                summary.ignored_joint_names += ignored as u64;
+                                log.log_throttled(Some(&node), LogLevel::Warn, "js-ignored", &format!(
+                                    "{}: {ignored} joint names of a message are not independent joints of the robot (mimic joints, other robots): ignored ({} so far)",
+                                    t.joint_states, summary.ignored_joint_names));
+                            }
+                        }
+                        Err(e) => {
+                            summary.rejected_joint_states += 1;
+                            log.log_throttled(Some(&node), LogLevel::Warn, "js-reject", &format!(
+                                "{}: {e}; the last good positions stay ({} messages refused so far)", t.joint_states, summary.rejected_joint_states));
+                        }
                     },
                     Err(e) => {
                         summary.undecodable_messages += 1;
@@ -645,6 +690,11 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                             latency_p99_s: summary.latency.quantile(0.99).as_secs_f64(),
                             rejected_transforms: summary.rejected_transforms,
                             out_of_order_transforms: monitor.tf_buffer().out_of_order_count(),
+                            refused_transforms_by_kind: monitor.tf_buffer().refused_counts().iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+                            tf_frames_held: monitor.tf_buffer().frame_count() as u64,
+                            tf_frames_evicted: monitor.tf_buffer().evicted_count(),
+                            rejected_joint_states: summary.rejected_joint_states,
+                            ignored_joint_names: summary.ignored_joint_names,
                             undecodable_messages: summary.undecodable_messages,
                         };
                         let _ = diag_pub.publish(diagnostics(snap, &cfg.node_name, live.params.warn_distance, &figures, now_ns(&sim_now).stamp_ns()));
@@ -676,7 +726,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                 // their status), so a frame that never appears costs its own pairs only.
                 let snap = monitor.evaluate(now_ns(&sim_now));
                 warn_future_stamps(&mut log, &node, &snap);
-                if snap.pairs.iter().any(|r| r.result().is_some()) {
+                if snap.pairs.iter().any(|r| r.result().is_some() || matches!(r.outcome, PairOutcome::PoseSuperseded { .. })) {
                     if let Err(e) = publish(&snap, &mut summary, Some(received), live.markers()) {
                         log.log_throttled(Some(&node), LogLevel::Error, "publish", &format!("cannot publish: {e}"));
                     }
@@ -689,11 +739,14 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
     node.stop_spinner();
     let _ = tokio::time::timeout(Duration::from_secs(2), spin_task).await;
     println!(
-        "link_distance_monitor stopped: {} tf messages, {} distance arrays published, {} requests, {} rejected transforms, {} undecodable messages, latency p50 {:.1} us p99 {:.1} us",
+        "link_distance_monitor stopped: {} tf messages, {} distance arrays published, {} requests, {} rejected transforms{}, {} refused joint-state messages, {} ignored joint names, {} undecodable messages, latency p50 {:.1} us p99 {:.1} us",
         summary.tf_messages,
         summary.published,
         summary.requests,
         summary.rejected_transforms,
+        refused_by_kind(&monitor),
+        summary.rejected_joint_states,
+        summary.ignored_joint_names,
         summary.undecodable_messages,
         summary.latency.quantile(0.5).as_secs_f64() * 1e6,
         summary.latency.quantile(0.99).as_secs_f64() * 1e6
