@@ -771,13 +771,17 @@ mod tests {
     #[test]
     fn rejects_bad_transforms_and_keeps_the_previous_one() {
         let mut b = TfBuffer::new("world");
-        b.insert(&tf("world", "a", [1.0, 0.0, 0.0], ID, 0), false).unwrap();
+        b.insert(&tf("world", "a", [1.0, 0.0, 0.0], ID, 1), false).unwrap();
         let bad = [
             tf("world", "a", [f64::NAN, 0.0, 0.0], ID, 1),
             tf("world", "a", [0.0; 3], [0.0; 4], 1),
             tf("world", "a", [0.0; 3], [0.0, 0.0, 0.0, 2.0], 1),
             tf("", "a", [0.0; 3], ID, 1),
             tf("a", "a", [0.0; 3], ID, 1),
+            tf("world", "a", [1e308, 0.0, 0.0], ID, 2),
+            tf("world", "a", [0.0, 0.0, -2e6], ID, 2),
+            tf("world", "a", [0.0; 3], ID, 0),
+            tf("world", "a", [0.0; 3], ID, -5),
         ];
         for t in &bad {
             assert!(b.insert(t, false).is_err(), "{t:?}");
@@ -798,11 +802,50 @@ mod tests {
     #[test]
     fn refuses_loops_and_names_unconnected_frames() {
         let mut b = TfBuffer::new("world");
-        b.insert(&tf("world", "a", [0.0; 3], ID, 0), false).unwrap();
-        b.insert(&tf("a", "b", [0.0; 3], ID, 0), false).unwrap();
-        assert!(matches!(b.insert(&tf("b", "world", [0.0; 3], ID, 0), false), Err(TfRejected::Loop { .. })));
-        b.insert(&tf("other", "c", [0.0; 3], ID, 0), false).unwrap();
+        b.insert(&tf("world", "a", [0.0; 3], ID, 1), false).unwrap();
+        b.insert(&tf("a", "b", [0.0; 3], ID, 1), false).unwrap();
+        assert!(matches!(b.insert(&tf("b", "world", [0.0; 3], ID, 1), false), Err(TfRejected::Loop { .. })));
+        b.insert(&tf("other", "c", [0.0; 3], ID, 1), false).unwrap();
         assert!(matches!(b.lookup("c"), Err(LookupError::NotConnected { .. })));
         assert!(matches!(b.lookup("nope"), Err(LookupError::Unknown { .. })));
+    }
+
+    #[test]
+    fn static_transforms_may_be_stamped_zero_dynamic_ones_may_not() {
+        let mut b = TfBuffer::new("world");
+        assert_eq!(b.insert(&tf("world", "s", [1.0, 0.0, 0.0], ID, 0), true), Ok(false));
+        assert!(matches!(b.insert(&tf("world", "d", [1.0, 0.0, 0.0], ID, 0), false), Err(TfRejected::Undated { stamp_ns: 0, .. })));
+        assert_eq!(b.refused_counts().get("undated"), Some(&1));
+    }
+
+    #[test]
+    fn a_reparented_needed_frame_releases_its_old_ancestors_and_spares_stay_bounded() {
+        let mut b = TfBuffer::for_frames("base", ["arm".to_string()]);
+        b.insert(&tf("base", "arm", [0.0; 3], ID, 1), false).unwrap();
+        b.insert(&tf("old_parent", "base", [0.0; 3], ID, 1), false).unwrap();
+        assert_eq!(b.spare_frame_count(), 0, "base's parent is needed: base is");
+        // base moves under a new parent: old_parent's own transform is no longer needed.
+        b.insert(&tf("grand", "old_parent", [0.0; 3], ID, 1), false).unwrap();
+        assert_eq!(b.spare_frame_count(), 0);
+        b.insert(&tf("new_parent", "base", [0.0; 3], ID, 2), false).unwrap();
+        assert_eq!(b.spare_frame_count(), 1, "old_parent -> grand is spare now");
+        for i in 0..(MAX_SPARE_TF_FRAMES + 10) {
+            let _ = b.insert(&tf("x", &format!("junk{i}"), [0.0; 3], ID, 1), false);
+        }
+        assert_eq!(b.spare_frame_count(), MAX_SPARE_TF_FRAMES);
+        assert_eq!(b.refused_counts().get("not_needed"), Some(&11));
+        assert!(b.lookup("arm").is_ok());
+    }
+
+    #[test]
+    fn over_long_frame_ids_are_refused_and_never_quoted_whole() {
+        let mut b = TfBuffer::new("world");
+        let long = "n".repeat(1 << 20);
+        let e = b.insert(&tf("world", &long, [0.0; 3], ID, 1), false).unwrap_err();
+        assert!(matches!(e, TfRejected::FrameIdTooLong { which: "child", length: 1048576, .. }), "{e:?}");
+        assert!(e.to_string().len() < 400, "{}", e.to_string().len());
+        assert_eq!(b.frame_count(), 0);
+        let e = b.lookup(&long).unwrap_err();
+        assert!(e.to_string().len() < 400);
     }
 }
