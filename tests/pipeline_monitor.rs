@@ -98,7 +98,9 @@ fn tracked_distances_equal_the_exhaustive_oracle() {
             }
         }
         let poses = k.forward(&q).unwrap();
-        let (stat, dynamic) = rsp_messages(&scene, &poses, step * 10_000_000);
+        // Stamps from 10 ms on: a /tf transform stamped 0 is refused as undated.
+        let ns = (step + 1) * 10_000_000;
+        let (stat, dynamic) = rsp_messages(&scene, &poses, ns);
         if step == 0 {
             assert_eq!(m.apply_tf(&stat, true).rejected, vec![]);
             assert!(!m.poses_complete(), "no dynamic transforms yet");
@@ -106,8 +108,8 @@ fn tracked_distances_equal_the_exhaustive_oracle() {
         let u = m.apply_tf(&dynamic, false);
         assert!(u.rejected.is_empty(), "{:?}", u.rejected);
         assert!(m.poses_complete());
-        let snap = m.evaluate(step * 10_000_000);
-        assert_eq!(snap.stamp_ns, step * 10_000_000);
+        let snap = m.evaluate(ns);
+        assert_eq!(snap.stamp_ns, ns);
         assert_eq!(snap.frame_id, "base_link");
         for r in &snap.pairs {
             let p = &scene.pairs()[r.pair];
@@ -286,22 +288,54 @@ fn bug_joint_states_kept_the_largest_stamp_ever_seen() {
     assert!(stopped.pairs.iter().any(|r| matches!(r.outcome, PairOutcome::PoseStale { age, .. } if (age - 0.99).abs() < 1e-9)), "{stopped:?}");
 }
 
+/// A refused transform keeps the last good one in the buffer, but the pairs hanging below it
+/// no longer get a distance from it: the newest word on that frame was refused, so the pose
+/// held is superseded (issue 10, item 1). The next good transform brings the distances back.
 #[test]
 fn bad_transforms_are_rejected_and_the_last_good_pose_stays() {
-    let (_, mut m, _, dynamic) = monitor_with_poses(0.0, 0.2, 0);
-    let good = m.evaluate(0);
+    let t0 = 1_000_000_000;
+    let (scene, mut m, _, dynamic) = monitor_with_poses(0.0, 0.2, t0);
+    let good = m.evaluate(t0);
     let mut bad = dynamic.clone();
     bad.transforms[0].transform.translation.x = f64::NAN;
     bad.transforms[1].transform.rotation = Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 };
     for t in bad.transforms.iter_mut() {
-        t.header.stamp = Time::from_nanos(5_000_000);
+        t.header.stamp = Time::from_nanos(t0 + 5_000_000);
     }
     let u = m.apply_tf(&bad, false);
     assert_eq!(u.rejected.len(), 2, "{u:?}");
+    assert_eq!((u.rejected_count, u.superseded), (2, 2), "{u:?}");
     assert_eq!(u.accepted, bad.transforms.len() - 2);
-    let after = m.evaluate(5_000_000);
-    for (g, a) in good.pairs.iter().zip(&after.pairs) {
-        assert_eq!(g.result().unwrap().distance, a.result().unwrap().distance);
+    let refused = [bad.transforms[0].child_frame_id.clone(), bad.transforms[1].child_frame_id.clone()];
+    let after = m.evaluate(t0 + 5_000_000);
+    let msg = after.to_msg();
+    let mut superseded = 0;
+    for ((g, a), p) in good.pairs.iter().zip(&after.pairs).zip(&msg.pairs) {
+        match &a.outcome {
+            PairOutcome::PoseSuperseded { frame, reason } => {
+                assert!(refused.contains(frame), "{frame} {reason}");
+                assert!(a.outcome.reason().unwrap().contains("superseded"), "{:?}", a.outcome.reason());
+                assert_eq!((p.status, p.exit.as_str()), (PairDistance::STATUS_POSE_STALE, "pose_superseded"));
+                assert!(p.distance.is_nan());
+                superseded += 1;
+            }
+            _ => {
+                let pair = &scene.pairs()[a.pair];
+                let names = [scene.body_name(pair.a), scene.body_name(pair.b)];
+                assert_eq!(g.result().unwrap().distance, a.result().unwrap_or_else(|| panic!("{names:?}: {a:?}")).distance);
+            }
+        }
+    }
+    assert!(superseded > 20, "{superseded}");
+    // The good transforms again: every pair computed, as before.
+    for t in bad.transforms.iter_mut().take(2) {
+        *t = dynamic.transforms.iter().find(|d| d.child_frame_id == t.child_frame_id).unwrap().clone();
+        t.header.stamp = Time::from_nanos(t0 + 6_000_000);
+    }
+    assert_eq!(m.apply_tf(&bad, false).rejected_count, 0);
+    let again = m.evaluate(t0 + 6_000_000);
+    for (g, a) in good.pairs.iter().zip(&again.pairs) {
+        assert_eq!(g.result().unwrap().distance, a.result().unwrap_or_else(|| panic!("{a:?}")).distance);
     }
 }
 
@@ -311,7 +345,7 @@ fn joint_state_input_and_every_query_source_agree_with_tf() {
     let k = scene.kinematics().unwrap();
     let q: Vec<f64> = vec![0.4, -0.7, 1.1, 0.3, 0.01, 0.01][..k.joint_names().len()].to_vec();
     let poses = k.forward(&q).unwrap();
-    let (stat, dynamic) = rsp_messages(&scene, &poses, 0);
+    let (stat, dynamic) = rsp_messages(&scene, &poses, 1);
     let mut tf = Monitor::new(scene.clone(), MonitorSettings { max_pose_age: 0.0, ..Default::default() });
     tf.apply_tf(&stat, true);
     tf.apply_tf(&dynamic, false);
@@ -319,10 +353,11 @@ fn joint_state_input_and_every_query_source_agree_with_tf() {
 
     let mut js = Monitor::new(scene.clone(), MonitorSettings { max_pose_age: 0.0, input: PoseInput::JointStates, ..Default::default() });
     assert!(!js.poses_complete());
-    let msg = JointState { name: k.joint_names().to_vec(), position: q.clone(), ..Default::default() };
+    let stamped = Header { stamp: Time::from_nanos(1), frame_id: String::new() };
+    let msg = JointState { header: stamped.clone(), name: k.joint_names().to_vec(), position: q.clone(), ..Default::default() };
     assert_eq!(js.apply_joint_state(&msg), Ok(0));
     let by_js = js.evaluate(0);
-    let bad = JointState { name: vec!["j1".into()], position: vec![f64::NAN], ..Default::default() };
+    let bad = JointState { header: stamped, name: vec!["j1".into()], position: vec![f64::NAN], ..Default::default() };
     assert!(js.apply_joint_state(&bad).is_err());
 
     let names: Vec<String> = k.joint_names().to_vec();
