@@ -24,6 +24,11 @@ WHAT IT MAKES
         missing_tf_topic/              only /joint_states
         unknown_type/                  /tf recorded with type my_robot_msgs/msg/LinkPoses
         frame_never_appears/           the transform forearm -> wrist is never published
+        future_stamped_link/           (issue 10, item 1) at tick 10 the transform forearm -> wrist
+                                       is stamped 0.49 s ahead of the bag's clock; every
+                                       transform after it is correct
+        zero_stamps/                   (issue 10, item 3) every 10th tick's /tf and /joint_states
+                                       header stamped 0, and tick 15's stamped -1 s
     Each bag folder holds fixture.json: what it is, the robot, the rate, expected facts.
     Each pose bag folder (demo_*, panda_*) also holds expected_poses.json: for a subsample of
     ticks (every 5th tick, plus every tick of a dwell at a close approach) the bag time and the
@@ -49,6 +54,8 @@ WITH WHAT
 HOW TO REGENERATE
     bash scripts/setup-python.sh                         # once: .venv with rosbags, pin, ...
     .venv/bin/python scripts/make_fixture_bags.py        # rewrites every file listed above
+    .venv/bin/python scripts/make_fixture_bags.py --only future_stamped_link zero_stamps
+                                                         # rewrites only the named bad-input bags
 Output is deterministic except for the writer's library string; the fixtures are committed.
 """
 from __future__ import annotations
@@ -353,8 +360,13 @@ def ticks(duration: float, rate: float):
 
 
 def bag_messages(robot: Robot, keyframes, duration: float, rate: float, *, omit_joint=None,
-                 time_jump=None, topics=("/tf_static", "/tf", "/joint_states"), tf_type=None):
-    """(topic, t_ns, msgtype, message) in write order."""
+                 time_jump=None, topics=("/tf_static", "/tf", "/joint_states"), tf_type=None,
+                 future_stamp=None, header_stamps=None):
+    """(topic, t_ns, msgtype, message) in write order.
+
+    future_stamp=(tick, joint, lead_ns): that tick's transform of that joint is stamped lead_ns
+    ahead of the log time (its value stays the tick's true one). header_stamps={tick: ns}: the
+    header stamp of that tick's /tf transforms and /joint_states message (log time unchanged)."""
     out = []
     q0 = smooth(keyframes, 0.0)
     static = robot.transforms(q0)
@@ -366,7 +378,8 @@ def bag_messages(robot: Robot, keyframes, duration: float, rate: float, *, omit_
             t_ns -= time_jump[1]
         q = smooth(keyframes, (i / rate))
         tf = robot.transforms(q)
-        stamp = Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9)
+        stamp_ns = (header_stamps or {}).get(i, t_ns)
+        stamp = Time(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9)
         if "/tf" in topics:
             if tf_type == LINK_POSES:
                 links, xyz = [], []
@@ -376,7 +389,11 @@ def bag_messages(robot: Robot, keyframes, duration: float, rate: float, *, omit_
                 msg = LINK_POSES_CLASS(links=links, xyz=np.array(xyz, dtype=np.float64))
                 out.append(("/tf", t_ns, LINK_POSES, msg))
             else:
-                msg = TFMessage(transforms=[transform_msg(tf[j.name], j.parent, j.child, t_ns)
+                def stamp_of(j):
+                    if future_stamp and (i, j.name) == future_stamp[:2]:
+                        return t_ns + future_stamp[2]
+                    return stamp_ns
+                msg = TFMessage(transforms=[transform_msg(tf[j.name], j.parent, j.child, stamp_of(j))
                                             for j in robot.movable if j.name != omit_joint])
                 out.append(("/tf", t_ns, "tf2_msgs/msg/TFMessage", msg))
         if "/joint_states" in topics:
@@ -520,7 +537,44 @@ PANDA_TABLE_TOP = 0.20  # z of the table top (the box is 0.04 thick, centred 0.0
 
 
 # ---------------------------------------------------------------- main
+def write_issue10_bags(demo: Robot, dk, rate: float, duration: float, facts, only) -> list[Path]:
+    """The bad-input bags of issue 10 (pose input the replay must not take silently)."""
+    zstd = (StoragePlugin.MCAP, CompressionMode.STORAGE)
+    made = []
+    future = (10, "j4", 490_000_000)
+    undated = {i: 0 for i in range(0, int(duration * rate) + 1, 10)}
+    undated[15] = -10**9
+    plan = [
+        ("future_stamped_link", dict(future_stamp=future),
+         dict(future_tick=future[0], future_joint=future[1], future_child_frame="wrist", lead_ns=future[2],
+              reproduces="one transform (forearm -> wrist, tick 10) stamped 0.49 s ahead of the bag's clock: "
+                         "the later, correct ones of that link must not be dropped as out of order")),
+        ("zero_stamps", dict(header_stamps=undated),
+         dict(undated_ticks=sorted(undated), undated_stamps_ns=[undated[k] for k in sorted(undated)],
+              reproduces="/tf and /joint_states messages stamped 0 or negative: refused, counted and warned about")),
+    ]
+    for name, kwargs, more in plan:
+        if only and name not in only:
+            continue
+        folder = OUT / name
+        write_rosbags(folder, bag_messages(demo, dk, duration, rate, **kwargs), *zstd)
+        write_fixture_json(folder, **facts(demo, rate, duration, **more))
+        made.append(folder)
+    return made
+
+
 def main() -> int:
+    only = sys.argv[sys.argv.index("--only") + 1:] if "--only" in sys.argv else None
+    if only:
+        demo = Robot(DEMO_URDF)
+        def facts(robot, rate, duration, **more):
+            return dict(robot=robot.name, rate_hz=rate, duration_s=duration, start_ns=T0_NS,
+                        fixed_joints=[j.name for j in robot.fixed], movable_joints=[j.name for j in robot.movable],
+                        generator="scripts/make_fixture_bags.py (rosbags + Pinocchio " + pin.__version__ + ")", **more)
+        for p in write_issue10_bags(demo, demo_keyframes(), 20.0, 2.0, facts, only):
+            size = sum(f.stat().st_size for f in p.rglob("*") if f.is_file())
+            print(f"{size / 1024:8.1f} KiB  {p.relative_to(REPO)}")
+        return 0
     if not PANDA_URDF.is_file():
         sys.exit(f"{PANDA_URDF} not found: run `bash scripts/setup-python.sh`")
     OUT.mkdir(parents=True, exist_ok=True)
@@ -607,6 +661,8 @@ def main() -> int:
         write_fixture_json(folder, **facts(demo, bad_rate, bad_dur, reproduces=what,
                                            **({"missing_child_frames": ["wrist"]} if name == "frame_never_appears" else {})))
         made.append(folder)
+
+    made += write_issue10_bags(demo, dk, bad_rate, bad_dur, facts, None)
 
     # truncated_tail.mcap: an uncompressed-chunk MCAP cut in the middle of its chunk.
     with tempfile.TemporaryDirectory() as tmp:

@@ -249,6 +249,9 @@ pub struct TfBuffer {
     /// Held child frames that are not needed, dynamic and static.
     spare_dynamic: HashSet<String>,
     spare_static: HashSet<String>,
+    /// Frames of the message being taken that are ancestors of needed frames by its own
+    /// transforms: one message may list a parent's transform before its child's.
+    needed_in_message: HashSet<String>,
     /// A needed frame was re-parented: the needed set is recomputed after the message.
     needed_stale: bool,
     out_of_order: u64,
@@ -323,6 +326,7 @@ impl TfBuffer {
             children: HashMap::new(),
             spare_dynamic: HashSet::new(),
             spare_static: HashSet::new(),
+            needed_in_message: HashSet::new(),
             needed_stale: false,
             out_of_order: 0,
             refused: BTreeMap::new(),
@@ -396,6 +400,7 @@ impl TfBuffer {
     /// ahead of the clock as the clock's time (see [`Edge::order_ns`]).
     pub fn apply_at(&mut self, msg: &TFMessage, is_static: bool, clock_ns: Option<i64>) -> TfUpdate {
         let mut update = TfUpdate::default();
+        self.needed_in_message = self.ancestors_in_message(msg);
         for t in &msg.transforms {
             match self.insert_one(t, is_static, clock_ns) {
                 Ok(jumped) => {
@@ -416,8 +421,36 @@ impl TfBuffer {
                 }
             }
         }
+        self.needed_in_message = HashSet::new();
         update.evicted += self.refresh_needed();
         update
+    }
+
+    /// The frames that `msg`'s own transforms make ancestors of needed frames (linear in the
+    /// message: each frame is visited once).
+    fn ancestors_in_message(&self, msg: &TFMessage) -> HashSet<String> {
+        let mut found = HashSet::new();
+        if self.scene_frames.is_none() {
+            return found;
+        }
+        let parent_of: HashMap<&str, &str> = msg.transforms.iter().filter_map(|t| frame_ids(t).ok()).map(|(p, c)| (c, p)).collect();
+        for (&child, &parent) in &parent_of {
+            if !self.needed.contains(child) {
+                continue;
+            }
+            let mut at = parent;
+            for _ in 0..=parent_of.len() {
+                self.step();
+                if self.needed.contains(at) || !found.insert(at.to_string()) {
+                    break;
+                }
+                match parent_of.get(at) {
+                    Some(&p) => at = p,
+                    None => break,
+                }
+            }
+        }
+        found
     }
 
     /// Takes one transform, the clock unknown. `Ok(true)` when it was taken after its
@@ -507,7 +540,7 @@ impl TfBuffer {
 
     /// Whether the scene needs `frame` (every frame when no scene was given).
     fn is_needed(&self, frame: &str) -> bool {
-        self.scene_frames.is_none() || self.needed.contains(frame)
+        self.scene_frames.is_none() || self.needed.contains(frame) || self.needed_in_message.contains(frame)
     }
 
     /// Stores a checked transform, making room or refusing it when the buffer is full.
@@ -552,6 +585,10 @@ impl TfBuffer {
                     // Old ancestors may no longer be needed: recomputed once the message is in.
                     self.needed_stale = true;
                 }
+                // The child may be needed by this message only: from now on for good.
+                self.needed.insert(child.to_string());
+                self.spare_dynamic.remove(child);
+                self.spare_static.remove(child);
                 self.mark_needed(&parent);
             } else {
                 self.spare_dynamic.remove(child);
