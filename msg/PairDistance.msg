@@ -9,7 +9,8 @@ uint8 STATUS_TOUCHING=1       # boundaries meet (distance 0 to rounding); normal
 uint8 STATUS_OVERLAPPING=2    # interiors intersect; distance 0, point_a == point_b, normal zero
 uint8 STATUS_CONTAINED=3      # one hull inside the other (see a_inside_b); distance 0, normal zero
 uint8 STATUS_POSE_MISSING=4   # a body's frame has no pose (yet) in the TF buffer
-uint8 STATUS_POSE_STALE=5     # a body's pose is older than max_pose_age, or stamped max_future_stamp ahead of the clock
+uint8 STATUS_POSE_STALE=5     # a body's pose is older than max_pose_age, or stamped max_future_stamp ahead of the clock,
+                              # or superseded: a newer transform of its chain was refused (exit pose_superseded)
 uint8 STATUS_NOT_COMPUTED=6   # not computed (see exit for why)
 
 string body_a                 # link name, or obstacle name when body_a_is_obstacle
