@@ -94,11 +94,12 @@ fn bug_future_stamped_transform_froze_its_link_and_pairs_looked_fresh() {
     let ahead = TFMessage { transforms: dyn1.transforms.into_iter().filter(|t| t.child_frame_id == "wrist").collect() };
     assert_eq!(ahead.transforms.len(), 1);
     assert_eq!(m.apply_tf_at(&ahead, false, t0 + 10 * MS).accepted, 1);
-    // Then, 10 ms apart, correct transforms stamped by the clock, of other configurations.
+    // Then, 10 ms apart, correct transforms of other configurations, stamped by the clock
+    // (the last two 5 ms before it: they took that long to arrive).
     for (k, q) in [0.1, -0.2, 0.45].into_iter().enumerate() {
         let now = t0 + (20 + 10 * k as i64) * MS;
         let poses = poses_at(&scene, &vec![q; n]);
-        let (_, dynamic) = rsp_messages(&poses, now);
+        let (_, dynamic) = rsp_messages(&poses, if k == 0 { now } else { now - 5 * MS });
         let u = m.apply_tf_at(&dynamic, false, now);
         assert_eq!(u.rejected_count, 0, "at +{} ms: {:?}", 20 + 10 * k, u.rejected);
         let snap = m.evaluate(now);

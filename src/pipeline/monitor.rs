@@ -267,9 +267,9 @@ impl Monitor {
         self.tf.apply(msg, is_static)
     }
 
-    /// Takes a `/tf` (or `/tf_static`) message arriving at `now`: a transform stamped ahead of
-    /// the clock counts as stamped "now" when later arrivals are ordered against it, so one
-    /// post-dated transform cannot freeze its frame (the later ones "out of order") for its lead.
+    /// Takes a `/tf` (or `/tf_static`) message arriving at `now`: a held transform stamped
+    /// ahead of the clock does not make later ones stamped at or before the clock "out of
+    /// order", so one post-dated transform cannot freeze its frame for its lead.
     pub fn apply_tf_at(&mut self, msg: &TFMessage, is_static: bool, now: impl Into<EvalTime>) -> TfUpdate {
         let clock = match now.into() {
             EvalTime::At(ns) => Some(ns),

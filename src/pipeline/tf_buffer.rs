@@ -225,11 +225,6 @@ struct Edge {
     /// Child frame → parent frame.
     child_in_parent: Isometry3<f64>,
     stamp_ns: i64,
-    /// The stamp as far as ordering goes: never later than the clock when it arrived. A stamp
-    /// ahead of the clock cannot be ordered against transforms that arrive after it (clocks
-    /// apart, a wrong stamp), so it must not make them "out of order" until the clock catches
-    /// up (issue 10, item 1: a link froze for the lead of one post-dated transform).
-    order_ns: i64,
     is_static: bool,
     /// Why the newest arrival for this child was refused, since this transform was taken.
     superseded_by: Option<String>,
@@ -282,6 +277,16 @@ pub fn transform_to_isometry(t: &TransformStamped) -> Result<Isometry3<f64>, TfR
     }
     let unit = UnitQuaternion::from_quaternion(Quaternion::new(q.w, q.x, q.y, q.z));
     Ok(Isometry3::from_parts(Translation3::new(tr.x, tr.y, tr.z), unit))
+}
+
+/// Whether a held transform is newer than an arriving one only by being stamped ahead of the
+/// clock, while the arriving one is stamped at or before it. A stamp ahead of the clock is a
+/// claim about the future (clocks apart, a wrong or post-dated stamp): it must not make the
+/// current transforms that follow it "out of order" until the clock catches up (issue 10,
+/// item 1: a link froze for the lead of one transform). Two stamps both ahead of the clock
+/// (a publisher whose clock runs ahead) are still ordered by stamp; without a clock, always.
+fn held_only_ahead_of_the_clock(held_ns: i64, arriving_ns: i64, clock_ns: Option<i64>) -> bool {
+    clock_ns.is_some_and(|now| held_ns > now && arriving_ns <= now)
 }
 
 /// Frame ids without a leading `/`, or why they are unusable.
@@ -396,8 +401,9 @@ impl TfBuffer {
     }
 
     /// Takes every transform of `msg` arriving when the clock reads `clock_ns` (`None`: not
-    /// known, e.g. simulated time before the first `/clock`): ordering then treats a stamp
-    /// ahead of the clock as the clock's time (see [`Edge::order_ns`]).
+    /// known, e.g. simulated time before the first `/clock`): a held transform stamped ahead
+    /// of the clock then does not make an arriving one stamped at or before the clock "out of
+    /// order" (see [`held_only_ahead_of_the_clock`]).
     pub fn apply_at(&mut self, msg: &TFMessage, is_static: bool, clock_ns: Option<i64>) -> TfUpdate {
         let mut update = TfUpdate::default();
         self.needed_in_message = self.ancestors_in_message(msg);
@@ -484,8 +490,7 @@ impl TfBuffer {
             }
         };
         let stamp_ns = t.header.stamp.as_nanos();
-        let order_ns = clock_ns.map_or(stamp_ns, |c| stamp_ns.min(c));
-        let edge = Edge { parent: parent.to_string(), child_in_parent: iso, stamp_ns, order_ns, is_static, superseded_by: None };
+        let edge = Edge { parent: parent.to_string(), child_in_parent: iso, stamp_ns, is_static, superseded_by: None };
         self.store(child, edge)?;
         Ok(jumped)
     }
@@ -500,9 +505,8 @@ impl TfBuffer {
         }
         let mut jumped = false;
         if let Some(held) = self.edges.get(child) {
-            let order_ns = clock_ns.map_or(stamp_ns, |c| stamp_ns.min(c));
-            if !is_static && !held.is_static && order_ns < held.order_ns {
-                if held.order_ns - order_ns <= TIME_JUMP_BACK_NS {
+            if !is_static && !held.is_static && stamp_ns < held.stamp_ns && !held_only_ahead_of_the_clock(held.stamp_ns, stamp_ns, clock_ns) {
+                if held.stamp_ns - stamp_ns <= TIME_JUMP_BACK_NS {
                     self.out_of_order += 1;
                     return Err(TfRejected::OutOfOrder {
                         parent: parent.into(),
@@ -884,5 +888,21 @@ mod tests {
         assert_eq!(b.frame_count(), 0);
         let e = b.lookup(&long).unwrap_err();
         assert!(e.to_string().len() < 400);
+    }
+
+    #[test]
+    fn a_post_dated_transform_holds_back_only_others_stamped_ahead_of_the_clock() {
+        let mut b = TfBuffer::new("world");
+        let now = 10_000_000_000;
+        b.insert_at(&tf("world", "a", [1.0, 0.0, 0.0], ID, now + 490_000_000), false, Some(now)).unwrap();
+        // Both ahead of the clock (a publisher whose clock runs ahead): ordered by stamp.
+        assert!(matches!(b.insert_at(&tf("world", "a", [2.0, 0.0, 0.0], ID, now + 400_000_000), false, Some(now + 10)), Err(TfRejected::OutOfOrder { .. })));
+        // Stamped at or before the clock: current, taken.
+        assert_eq!(b.insert_at(&tf("world", "a", [3.0, 0.0, 0.0], ID, now + 5_000_000), false, Some(now + 10_000_000)), Ok(false));
+        assert_eq!(b.lookup("a").unwrap().pose.translation.x, 3.0);
+        // Without a clock: by stamp alone, as before.
+        let mut c = TfBuffer::new("world");
+        c.insert(&tf("world", "a", [1.0, 0.0, 0.0], ID, now + 490_000_000), false).unwrap();
+        assert!(c.insert(&tf("world", "a", [3.0, 0.0, 0.0], ID, now + 5_000_000), false).is_err());
     }
 }
