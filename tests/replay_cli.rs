@@ -342,13 +342,13 @@ fn out_of_order_stamps_are_counted_and_the_replay_goes_on() {
     let order = w.iter().find(|l| l.contains("log times earlier")).unwrap_or_else(|| panic!("no out-of-order warning: {}", r.ctx()));
     assert!(order.contains(&format!("{back} pose messages have log times earlier than a message before them")), "names the count {back}: {order}");
     assert!(order.contains(&format!("on /tf at {first} ns")), "names the first one: {order}");
-    // Each transform of a backwards message is older than the one held: the TF buffer drops it,
-    // listed (the first five) and counted; the updates are the other ticks.
-    let dropped: Vec<&&str> = w.iter().filter(|l| l.contains("dropped as out of order")).collect();
-    assert!(!dropped.is_empty() && dropped.len() <= 5, "{}", r.ctx());
-    assert!(dropped.iter().all(|l| l.contains(&format!("at {first} ns"))), "{dropped:?}");
-    assert!(w.iter().any(|l| l.contains("more rejected transforms not listed")), "{}", r.ctx());
-    assert_eq!(r.updates(), ticks - back, "{}", r.ctx());
+    // The bag's clock (its log time) went back with the stamps: against it the transforms held
+    // from before are ahead of the clock, and the ones arriving are current, so they are taken
+    // (as tf2 clears its buffer when ROS time jumps back), and every tick is an update. Before
+    // issue 10 they were dropped as out of order until the clock passed the old stamps.
+    assert!(order.contains("the TF buffer took their transforms"), "{order}");
+    assert!(!w.iter().any(|l| l.contains("dropped as out of order")), "{}", r.ctx());
+    assert_eq!(r.updates(), ticks, "{}", r.ctx());
 
     // With joint states (no TF buffer in the way) every tick is an update, and the count is
     // the joint-state topic's.

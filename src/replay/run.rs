@@ -282,12 +282,12 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
         let first = order.first.as_ref().map(|f| {
             format!(" (first: pose message #{} in read order, on {} at {} ns, after {} ns)", f.index + 1, f.topic, f.log_time_ns, f.previous_max_ns)
         });
-        let dropped = match opts.joint_states_topic {
-            None => format!(
-                ", and the TF buffer dropped the transforms older than the ones it held ({} in all)",
-                monitor.tf_buffer().out_of_order_count()
-            ),
-            Some(_) => String::new(),
+        let dropped = match (&opts.joint_states_topic, monitor.tf_buffer().out_of_order_count()) {
+            (None, 0) => ", and the TF buffer took their transforms: stamped at or before the bag's clock (its log time), \
+                          they are current, whatever was held from before the clock went back"
+                .to_string(),
+            (None, n) => format!(", and the TF buffer dropped the transforms older than the ones it held ({n} in all)"),
+            (Some(_), _) => String::new(),
         };
         warnings.push(format!(
             "{bag_name}: {} pose messages have log times earlier than a message before them{}; they were replayed in file \
