@@ -290,7 +290,7 @@ mod tests {
         mesh_points_from_bytes(text.as_bytes(), Path::new("t.dae"), MeshFormat::Collada, &MeshLimits::default(), Instant::now())
     }
 
-    const TRIANGLE_DAE: &str = r#"<?xml version="1.0"?>
+    const TRIANGLE_DAE: &str = r##"<?xml version="1.0"?>
 <COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
   <library_geometries><geometry id="g"><mesh>
     <source id="p"><float_array id="pa" count="9">0 0 0 1 0 0 0 1 0</float_array>
@@ -302,7 +302,7 @@ mod tests {
   </mesh></geometry></library_geometries>
   <library_visual_scenes><visual_scene id="s"><node><instance_geometry url="#g"/></node></visual_scene></library_visual_scenes>
   <scene><instance_visual_scene url="#s"/></scene>
-</COLLADA>"#;
+</COLLADA>"##;
 
     #[test]
     fn a_plain_collada_file_passes_the_structure_check() {
