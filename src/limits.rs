@@ -18,6 +18,29 @@
 /// transforms below the common ancestor of a body's frame and the fixed frame are used.
 pub const MAX_COORDINATE_M: f64 = 1.0e6;
 
+/// Longest name (a frame, link, joint or pair name) quoted whole in an error, a log line or a
+/// reply. Names come from files and the network and may be megabytes long.
+pub const SHOWN_NAME_BYTES: usize = 64;
+
+/// `text` itself when it is at most `max_bytes` long; otherwise its first `max_bytes` bytes (cut
+/// back to a character boundary) and how many bytes were left out, so a cut is never mistaken
+/// for the whole.
+pub fn clip_text(text: &str, max_bytes: usize) -> String {
+    if text.len() <= max_bytes {
+        return text.to_string();
+    }
+    let mut end = max_bytes;
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}... ({} bytes left out)", &text[..end], text.len() - end)
+}
+
+/// A name as errors and logs show it: [`clip_text`] at [`SHOWN_NAME_BYTES`].
+pub fn shown_name(name: &str) -> String {
+    clip_text(name, SHOWN_NAME_BYTES)
+}
+
 /// Why a coordinate was refused.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum CoordinateError {
@@ -52,6 +75,15 @@ pub fn check_coordinates(values: [f64; 3]) -> Result<[f64; 3], CoordinateError> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn clip_text_keeps_short_text_and_counts_what_it_leaves_out() {
+        assert_eq!(clip_text("abc", 3), "abc");
+        assert_eq!(clip_text("abcdef", 2), "ab... (4 bytes left out)");
+        // 'é' is two bytes: the cut moves back to a character boundary.
+        assert_eq!(clip_text("aéb", 2), "a... (3 bytes left out)");
+        assert_eq!(shown_name(&"x".repeat(1 << 20)).len(), SHOWN_NAME_BYTES + "... (1048512 bytes left out)".len());
+    }
 
     #[test]
     fn range_edges() {

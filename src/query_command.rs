@@ -20,7 +20,7 @@ use serde_json::Value;
 
 use crate::geometry::{self, certify, convex_hull, ConvexPolyhedron, DistanceResult, Method, QueryParams};
 use crate::limits::check_coordinate;
-use crate::scene::urdf::clip;
+use crate::limits::shown_name;
 
 /// Longest accepted input line, in bytes (16 MiB: about a million vertices).
 ///
@@ -123,7 +123,7 @@ pub fn answer_line(line: &str, line_no: usize, opts: &QueryOptions) -> Result<Ca
         None | Some("qldpa") => Method::Qldpa,
         Some("sa") => Method::Sa,
         Some("exhaustive") => Method::Exhaustive,
-        Some(other) => return Err(err(format!("unknown method {:?} (expected \"qldpa\", \"sa\" or \"exhaustive\")", clip(other)))),
+        Some(other) => return Err(err(format!("unknown method {:?} (expected \"qldpa\", \"sa\" or \"exhaustive\")", shown_name(other)))),
     };
     let body_a = build_body(&case.a, "a").map_err(&err)?;
     let body_b = build_body(&case.b, "b").map_err(&err)?;

@@ -17,7 +17,8 @@ use crate::scene::{BodyId, BodyName, KinematicsError, Scene};
 
 use crate::limits::{check_coordinate, check_coordinates, CoordinateError};
 
-use super::tf_buffer::{shown_name, LookupError, StampRange, Superseded, TfBuffer, TfUpdate};
+use crate::limits::shown_name;
+use super::tf_buffer::{LookupError, StampRange, Superseded, TfBuffer, TfUpdate};
 
 /// Where the monitor's current poses come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -13,6 +13,7 @@
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
+use crate::limits::{clip_text, shown_name};
 use crate::msgs::{Pose, QueryDistancesRequest as Req, QueryDistancesResponse as Resp};
 
 use super::monitor::{EvalTime, Monitor};
@@ -49,8 +50,6 @@ pub fn reply_limit_for_mtu(mtu: usize) -> usize {
 /// Longest `message` of a reply, and of what the node logs about a request: longer ones are
 /// cut, saying how many bytes were left out.
 pub const MAX_MESSAGE_BYTES: usize = 2048;
-/// How much of an oversized name an error message shows.
-const NAME_PREVIEW_BYTES: usize = 64;
 
 /// Why a request was refused before any work: the limit it exceeds, with the sizes.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -70,20 +69,6 @@ pub enum RequestLimitError {
          delivers no fragmented service reply): ask for fewer pairs"
     )]
     ReplyTooLarge { bytes: usize, limit: usize },
-}
-
-/// `text` whole if it has at most `max` bytes, else its first bytes (up to `max`, cut at a
-/// character boundary) followed by how many bytes were left out: so no input of any size is
-/// echoed whole into a reply or a log line.
-pub fn truncate_text(text: &str, max: usize) -> String {
-    if text.len() <= max {
-        return text.to_string();
-    }
-    let mut end = max;
-    while !text.is_char_boundary(end) {
-        end -= 1;
-    }
-    format!("{}... ({} bytes left out)", &text[..end], text.len() - end)
 }
 
 /// The name lists of a request, with the field names the errors give.
@@ -110,7 +95,7 @@ pub fn check_request_limits(req: &Req) -> Result<(), RequestLimitError> {
     for (field, names) in name_lists(req) {
         for (index, name) in names.iter().enumerate() {
             if name.len() > MAX_QUERY_NAME_BYTES {
-                let preview = format!("{:?}", truncate_text(name, NAME_PREVIEW_BYTES));
+                let preview = format!("{:?}", shown_name(name));
                 return Err(RequestLimitError::NameTooLong { field, index, bytes: name.len(), preview });
             }
             bytes += 4 + name.len();
@@ -123,7 +108,7 @@ pub fn check_request_limits(req: &Req) -> Result<(), RequestLimitError> {
 }
 
 fn failure(message: String) -> Resp {
-    Resp { success: false, message: truncate_text(&message, MAX_MESSAGE_BYTES), ..Default::default() }
+    Resp { success: false, message: clip_text(&message, MAX_MESSAGE_BYTES), ..Default::default() }
 }
 
 /// A pose of the request as an isometry, or why it is unusable.
@@ -222,7 +207,7 @@ fn answer_bounded(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>) -> Res
         String::new()
     } else {
         let text = format!("{} of {} pairs without a distance: {}", missing.len(), snapshot.pairs.len(), missing.join("; "));
-        truncate_text(&text, MAX_MESSAGE_BYTES)
+        clip_text(&text, MAX_MESSAGE_BYTES)
     };
     Resp { success: true, message, distances: snapshot.to_msg() }
 }
@@ -233,14 +218,6 @@ mod tests {
 
     fn pairs(n: usize, name: &str) -> Req {
         Req { pairs_a: vec![name.to_string(); n], pairs_b: vec!["b".to_string(); n], ..Default::default() }
-    }
-
-    #[test]
-    fn truncate_text_keeps_short_text_and_counts_what_it_leaves_out() {
-        assert_eq!(truncate_text("abc", 3), "abc");
-        assert_eq!(truncate_text("abcdef", 2), "ab... (4 bytes left out)");
-        // 'é' is two bytes: the cut moves back to a character boundary.
-        assert_eq!(truncate_text("aéb", 2), "a... (3 bytes left out)");
     }
 
     #[test]

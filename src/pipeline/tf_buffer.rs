@@ -23,7 +23,7 @@ use std::collections::{BTreeMap, HashMap, HashSet};
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
-use crate::limits::{check_coordinates, CoordinateError};
+use crate::limits::{check_coordinates, shown_name, CoordinateError};
 use crate::msgs::{TransformStamped, TFMessage};
 
 /// tf2 rejects a quaternion whose squared norm is further than this from 1
@@ -37,11 +37,9 @@ pub const TIME_JUMP_BACK_NS: i64 = 1_000_000_000;
 
 /// Longest accepted frame id, in bytes (after a leading `/` is removed). ROS frame ids are
 /// link names, optionally with a namespace prefix: far below this. A longer one is refused
-/// whole, and only its first [`SHOWN_NAME_CHARS`] characters are ever shown.
+/// whole, and only its first [`SHOWN_NAME_BYTES`](crate::limits::SHOWN_NAME_BYTES) bytes are ever shown.
 pub const MAX_FRAME_ID_BYTES: usize = 256;
 
-/// Characters of an over-long frame id quoted in a message.
-pub const SHOWN_NAME_CHARS: usize = 64;
 
 /// Most child frames held at once. The frames the scene needs and their ancestors are kept
 /// first; a new frame beyond this is refused (counted as `buffer_full`).
@@ -56,16 +54,6 @@ pub const MAX_SPARE_TF_FRAMES: usize = 1_000;
 /// At most this many rejections of one message are returned one by one
 /// ([`TfUpdate::rejected`]); all are counted.
 pub const LISTED_REJECTIONS: usize = 16;
-
-/// A frame id fit for a message: whole when short, else its start and its length.
-pub fn shown_name(name: &str) -> String {
-    if name.chars().count() <= SHOWN_NAME_CHARS {
-        name.to_string()
-    } else {
-        let head: String = name.chars().take(SHOWN_NAME_CHARS).collect();
-        format!("{head}... ({} bytes)", name.len())
-    }
-}
 
 /// Why one transform of a message was not taken.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]

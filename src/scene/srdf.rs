@@ -5,7 +5,7 @@ use std::path::Path;
 
 use crate::input_file::{read_bounded_text, InputFileError};
 
-use super::urdf::{clip, clip_to};
+use crate::limits::{clip_text, shown_name};
 use super::xml_limits::{LineCursor, XmlLimitError, SRDF_LIMITS};
 
 /// One `<disable_collisions>` entry.
@@ -31,7 +31,7 @@ pub enum SrdfError {
     Xml { origin: String, line: u32, column: u32, message: String },
     #[error("{origin}:{line}: <disable_collisions> needs both link1 and link2")]
     Entry { origin: String, line: u32 },
-    #[error("{origin}: the root element is <{}>, expected <robot>", clip(root))]
+    #[error("{origin}: the root element is <{}>, expected <robot>", shown_name(root))]
     Root { origin: String, root: String },
 }
 
@@ -48,7 +48,7 @@ pub fn parse_srdf(text: &str, origin: &str) -> Result<Vec<DisabledPair>, SrdfErr
         origin: origin.to_string(),
         line: e.pos().row,
         column: e.pos().col,
-        message: clip_to(&e.to_string(), 300),
+        message: clip_text(&e.to_string(), 300),
     })?;
     let root = doc.root_element();
     if root.tag_name().name() != "robot" {

@@ -14,6 +14,7 @@ use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 use crate::input_file::{read_bounded_text, InputFileError};
+use crate::limits::{clip_text, shown_name};
 
 use super::xml_limits::{XmlLimitError, URDF_LIMITS};
 
@@ -53,37 +54,23 @@ pub enum UrdfError {
     Xacro { origin: String, line: u32, what: String },
     #[error("{origin}: not a URDF robot description: {message}")]
     Structure { origin: String, message: String },
-    #[error("{origin}: link name {:?} is used by {count} <link> elements", clip(name))]
+    #[error("{origin}: link name {:?} is used by {count} <link> elements", shown_name(name))]
     DuplicateLink { origin: String, name: String, count: usize },
-    #[error("{origin}: joint {:?} is defined {count} times", clip(name))]
+    #[error("{origin}: joint {:?} is defined {count} times", shown_name(name))]
     DuplicateJoint { origin: String, name: String, count: usize },
-    #[error("{origin}: joint {:?} names {role} link {:?}, which is not a <link> of the robot", clip(joint), clip(link))]
+    #[error("{origin}: joint {:?} names {role} link {:?}, which is not a <link> of the robot", shown_name(joint), shown_name(link))]
     JointLink { origin: String, joint: String, role: &'static str, link: String },
-    #[error("{origin}: link {:?} is the child of several joints ({}); a URDF is a tree", clip(link), clip_list(joints))]
+    #[error("{origin}: link {:?} is the child of several joints ({}); a URDF is a tree", shown_name(link), clip_list(joints))]
     MultipleParents { origin: String, link: String, joints: Vec<String> },
     #[error("{origin}: the robot has {count} root links ({}); a URDF tree has exactly one", clip_list(roots))]
     Roots { origin: String, count: usize, roots: Vec<String> },
-    #[error("{origin}: the joints form a cycle through link {:?}", clip(link))]
+    #[error("{origin}: the joints form a cycle through link {:?}", shown_name(link))]
     Cycle { origin: String, link: String },
-}
-
-/// At most 80 characters of a name, for a message: a description from the network can hold a
-/// megabyte-long name, and the message goes to the log.
-pub(crate) fn clip(name: &str) -> String {
-    clip_to(name, 80)
-}
-
-/// At most `chars` characters of `text`, saying how long it was when cut.
-pub(crate) fn clip_to(text: &str, chars: usize) -> String {
-    match text.char_indices().nth(chars) {
-        Some((at, _)) => format!("{}... ({} bytes)", &text[..at], text.len()),
-        None => text.to_string(),
-    }
 }
 
 /// The first 10 names of a list (each clipped), and how many more there are.
 pub(crate) fn clip_list(names: &[String]) -> String {
-    let mut out: Vec<String> = names.iter().take(10).map(|n| format!("{:?}", clip(n))).collect();
+    let mut out: Vec<String> = names.iter().take(10).map(|n| format!("{:?}", shown_name(n))).collect();
     if names.len() > 10 {
         out.push(format!("and {} more", names.len() - 10));
     }
@@ -128,7 +115,7 @@ impl RobotModel {
         }
         stripped.push_str(&xml[at..]);
         let robot = urdf_rs::read_from_string(&stripped)
-            .map_err(|e| UrdfError::Structure { origin: origin.clone(), message: clip_to(&e.to_string(), 300) })?;
+            .map_err(|e| UrdfError::Structure { origin: origin.clone(), message: clip_text(&e.to_string(), 300) })?;
         let root = check_graph(&robot, &origin)?;
         Ok(RobotModel { robot, source, root })
     }
@@ -191,7 +178,7 @@ fn check_xml(xml: &str, origin: &str) -> Result<Vec<std::ops::Range<usize>>, Urd
                     });
                 }
             }
-            return Err(UrdfError::Xml { origin: origin.to_string(), line: pos.row, column: pos.col, message: clip_to(&e.to_string(), 300) });
+            return Err(UrdfError::Xml { origin: origin.to_string(), line: pos.row, column: pos.col, message: clip_text(&e.to_string(), 300) });
         }
     };
     // The line is looked up only for the error: `text_pos_at` scans from the start of the text,
@@ -204,7 +191,7 @@ fn check_xml(xml: &str, origin: &str) -> Result<Vec<std::ops::Range<usize>>, Urd
             return Err(UrdfError::Xacro {
                 origin: origin.to_string(),
                 line: line_of(node),
-                what: format!("a <xacro:{}> element", clip(tag.name())),
+                what: format!("a <xacro:{}> element", shown_name(tag.name())),
             });
         }
         for attr in node.attributes() {
@@ -213,7 +200,7 @@ fn check_xml(xml: &str, origin: &str) -> Result<Vec<std::ops::Range<usize>>, Urd
                 return Err(UrdfError::Xacro {
                     origin: origin.to_string(),
                     line: line_of(node),
-                    what: format!("the substitution {}=\"{}\" on <{}>", clip(attr.name()), clip(v), clip(tag.name())),
+                    what: format!("the substitution {}=\"{}\" on <{}>", shown_name(attr.name()), shown_name(v), shown_name(tag.name())),
                 });
             }
         }
@@ -222,7 +209,7 @@ fn check_xml(xml: &str, origin: &str) -> Result<Vec<std::ops::Range<usize>>, Urd
     if root.tag_name().name() != "robot" {
         return Err(UrdfError::Structure {
             origin: origin.to_string(),
-            message: format!("the root element is <{}>, expected <robot>", clip(root.tag_name().name())),
+            message: format!("the root element is <{}>, expected <robot>", shown_name(root.tag_name().name())),
         });
     }
     let mut cut = Vec::new();
