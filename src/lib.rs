@@ -15,3 +15,4 @@ pub mod ros;
 pub mod query_command;
 pub mod replay;
 pub mod scene;
+mod yaml;

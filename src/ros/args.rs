@@ -19,7 +19,6 @@ mod env;
 mod names;
 mod param_store;
 mod remap;
-mod yaml;
 
 use std::path::PathBuf;
 

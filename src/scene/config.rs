@@ -245,6 +245,11 @@ fn world() -> String {
 /// Beyond it the file is refused unread (`/dev/zero` once grew the process to gigabytes).
 pub const MAX_CONFIG_BYTES: u64 = 1024 * 1024;
 
+/// Deepest nesting of collections in a pairs config (its own structure is 5 levels deep: an
+/// obstacle's geometry's box's size). Checked before serde_norway reads the text, because
+/// libyaml's time grows with the square of the flow nesting (see [`crate::yaml::check_nesting`]).
+pub const MAX_CONFIG_DEPTH: usize = 32;
+
 /// Why a config could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
@@ -270,7 +275,7 @@ pub enum ConfigError {
 /// The first 40 names of a list, each cut at 80 characters, and how many more there are: a
 /// description from the network can have 100 000 links, and the message goes to the log.
 fn name_list(names: &[String]) -> String {
-    let mut out: Vec<String> = names.iter().take(40).map(|n| super::urdf::clip(n)).collect();
+    let mut out: Vec<String> = names.iter().take(40).map(|n| crate::limits::shown_name(n)).collect();
     if names.len() > 40 {
         out.push(format!("and {} more", names.len() - 40));
     }
@@ -289,6 +294,12 @@ impl SceneConfig {
     /// Parses YAML text; `base_dir` is where relative paths resolve, `origin` names the text in
     /// messages.
     pub fn from_yaml(text: &str, base_dir: Option<&Path>, origin: &str) -> Result<Self, ConfigError> {
+        let refused = |line: Option<usize>, message: String| ConfigError::Yaml { origin: origin.to_string(), message, line, column: None };
+        if text.len() as u64 > MAX_CONFIG_BYTES {
+            return Err(refused(None, format!("{} bytes is more than the limit of {MAX_CONFIG_BYTES} bytes (docs/reliability.md)", text.len())));
+        }
+        crate::yaml::check_nesting(text, MAX_CONFIG_DEPTH)
+            .map_err(|e| refused(Some(e.line), format!("line {}: {} (docs/reliability.md)", e.line, e.message)))?;
         let mut cfg: SceneConfig = serde_norway::from_str(text).map_err(|e| {
             let loc = e.location();
             ConfigError::Yaml {
@@ -364,5 +375,31 @@ impl SceneConfig {
             return Err(ConfigError::NothingToMonitor { origin: self.origin.clone() });
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Found by the config fuzz target: 64 000 nested flow mappings (256 kB) took 25 s in
+    /// libyaml before serde_norway said "unknown field"; 100 000 took minutes.
+    #[test]
+    fn bug_config_nested_flow_mappings_took_quadratic_time() {
+        let n = 100_000;
+        let text = format!("{}1{}", "{a: ".repeat(n), "}".repeat(n));
+        let err = SceneConfig::from_yaml(&text, None, "deep.yaml").unwrap_err().to_string();
+        assert!(err.contains("nesting deeper than 32 levels") && err.contains("line 1"), "{err}");
+        // Block nesting counts too; a config at the limit is parsed (and refused for its keys).
+        let block: String = (0..40).map(|i| format!("{}a:\n", "  ".repeat(i))).collect();
+        assert!(SceneConfig::from_yaml(&block, None, "b.yaml").unwrap_err().to_string().contains("nesting deeper"));
+        let shallow = format!("{}1{}", "{a: ".repeat(MAX_CONFIG_DEPTH), "}".repeat(MAX_CONFIG_DEPTH));
+        assert!(SceneConfig::from_yaml(&shallow, None, "s.yaml").unwrap_err().to_string().contains("unknown field"));
+    }
+
+    #[test]
+    fn config_text_over_the_limit_is_refused() {
+        let text = format!("# {}\n", "x".repeat(MAX_CONFIG_BYTES as usize));
+        assert!(SceneConfig::from_yaml(&text, None, "big.yaml").unwrap_err().to_string().contains("more than the limit"));
     }
 }

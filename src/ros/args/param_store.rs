@@ -10,7 +10,7 @@
 //! because `/**` was first seen before `/node`.
 
 use super::names::{lex, Lexeme};
-use super::yaml::{parse_documents, type_scalar, Node, Scalar, Typed, YamlError};
+use crate::yaml::{parse_documents, type_scalar, Node, Scalar, Typed, YamlError};
 use crate::ros::params::ParamValue;
 
 /// The key under a node name that holds its parameters.

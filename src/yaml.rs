@@ -1,4 +1,9 @@
-//! YAML as rcl_yaml_param_parser reads it: libyaml events (the same parser rcl uses, here its
+//! YAML read event by event with libyaml, with a bound on the nesting.
+//!
+//! Two users: `--params-file` (a node tree typed as rcl types it, [`parse_documents`]) and the
+//! pairs config, whose nesting is checked ([`check_nesting`]) before serde_norway reads it.
+//!
+//! Parameter files are read as rcl_yaml_param_parser reads them: libyaml events (the same parser rcl uses, here its
 //! Rust translation `unsafe-libyaml-norway`, already serde_norway's back end) and rcl's scalar
 //! typing (`parse.c`, `get_value`).
 //!
@@ -54,6 +59,33 @@ pub(crate) struct YamlError {
 
 fn err<T>(line: usize, message: impl Into<String>) -> Result<T, YamlError> {
     Err(YamlError { line, message: message.into() })
+}
+
+/// Checks that no collection in `text` is nested deeper than `max_depth`, reading events only as
+/// far as needed.
+///
+/// Why before serde_norway: libyaml's scanner keeps one pending simple key per flow level and
+/// revisits all of them at every token, so reading `{a: {a: ...}}` takes time in the square of
+/// the depth (64 000 levels, 256 kB: 25 s), and serde_norway reads every event before its own
+/// depth limit applies. Here reading stops at the first level too deep. A syntax error is left
+/// for the caller's parser to describe: up to it, the nesting was within bounds.
+pub(crate) fn check_nesting(text: &str, max_depth: usize) -> Result<(), YamlError> {
+    let mut parser = EventParser::new(text);
+    let mut depth = 0usize;
+    loop {
+        let Ok(ev) = parser.next_event() else { return Ok(()) };
+        match ev.kind {
+            EventKind::StreamEnd => return Ok(()),
+            EventKind::SequenceStart | EventKind::MappingStart => {
+                depth += 1;
+                if depth > max_depth {
+                    return err(ev.line, format!("nesting deeper than {max_depth} levels"));
+                }
+            }
+            EventKind::SequenceEnd | EventKind::MappingEnd => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+    }
 }
 
 /// Parses `text` into its documents (a stream may hold several; rcl reads them in order).
@@ -349,8 +381,13 @@ impl EventParser {
         if let Some(ev) = self.peeked.take() {
             return Ok(ev);
         }
+        self.next_event().map_err(|()| self.syntax_error())
+    }
+
+    /// The next event from libyaml; `Err(())` on a syntax error, without describing it.
+    fn next_event(&mut self) -> Result<Event, ()> {
         if self.failed {
-            return Err(self.syntax_error());
+            return Err(());
         }
         let mut event = MaybeUninit::<unsafe_sys::yaml_event_t>::uninit();
         // SAFETY: the parser was initialised in `new`; after a failure libyaml must not be
@@ -359,7 +396,7 @@ impl EventParser {
         unsafe {
             if unsafe_sys::yaml_parser_parse(self.parser.as_mut_ptr(), event.as_mut_ptr()).fail {
                 self.failed = true;
-                return Err(self.syntax_error());
+                return Err(());
             }
             let e = event.as_mut_ptr();
             let line = (*e).start_mark.line as usize + 1;
