@@ -166,16 +166,17 @@ fn primitive_scene(geometry: &str, tolerance: &str) -> Result<Scene, SceneError>
 
 #[test]
 fn bug_sphere_tolerance_1e_9_never_ended_memory_grew() {
-    // A cylinder of radius 0.1 m meets 1e-9 m with 22 214 sides, within the limit: built.
-    let scene = within("a cylinder at 1e-9", Duration::from_secs(60), || {
-        primitive_scene(r#"<cylinder radius="0.1" length="0.5"/>"#, "1e-9").map_err(|e| e.to_string())
+    // A cylinder of radius 0.1 m meets 1e-7 m with 2 222 sides, within the limit: built.
+    let scene = within("a cylinder at 1e-7", Duration::from_secs(60), || {
+        primitive_scene(r#"<cylinder radius="0.1" length="0.5"/>"#, "1e-7").map_err(|e| e.to_string())
     })
     .unwrap();
     let body = scene.link("body").unwrap();
-    assert!(body.collision_points <= MAX_PRIMITIVE_POINTS && body.approximation_error <= 1e-9, "{} {:e}", body.collision_points, body.approximation_error);
+    assert!(body.collision_points <= MAX_PRIMITIVE_POINTS && body.approximation_error <= 1e-7, "{} {:e}", body.collision_points, body.approximation_error);
     let cases = [
         (r#"<sphere radius="0.1"/>"#, "1e-9"),
         (r#"<capsule radius="0.1" length="0.5"/>"#, "1e-9"),
+        (r#"<cylinder radius="0.1" length="0.5"/>"#, "1e-9"),
         (r#"<cylinder radius="0.1" length="0.5"/>"#, "1e-12"),
     ];
     let tiny = ["1e-12", "1e-300"].into_iter().flat_map(|t| [r#"<sphere radius="0.1"/>"#, r#"<capsule radius="0.1" length="0.5"/>"#].map(|g| (g, t)));

@@ -24,9 +24,11 @@ use crate::geometry::convex_hull;
 use crate::limits::{check_coordinate, CoordinateError};
 
 /// Most points a sphere, cylinder or capsule polyhedron may have (a capsule counts both of its
-/// half-spheres' point sets). A sphere of radius 1 m fits within 0.1 mm; the hull of this many
-/// points on a sphere takes well under a second.
-pub const MAX_PRIMITIVE_POINTS: usize = 50_000;
+/// half-spheres' point sets). A cylinder of radius 0.1 m fits within 2e-8 m. The hull of points
+/// on two circles takes time in about the square of their number (28 000 points: 3.6 s and
+/// 170 MB; several such primitives are built in parallel), so the bound is set where one
+/// primitive costs a fraction of a second.
+pub const MAX_PRIMITIVE_POINTS: usize = 10_000;
 
 /// Why a primitive could not be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
