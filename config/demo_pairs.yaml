@@ -28,10 +28,11 @@ tolerance: 0.001
 # A flat or single-triangle collision mesh is an error unless this is true.
 allow_degenerate: false
 
-# Size limits for each mesh file (bound the start-up time and memory).
+# Size limits for each mesh file and body (bound the start-up time and memory; docs/reliability.md).
 limits:
   max_file_bytes: 268435456    # 256 MiB
   max_vertices: 20000000       # triangle corners
+  max_hull_points: 300000      # distinct points one body's hull is built from (after the interior cull)
 
 # Explicit pairs: always monitored (exclude does not apply to them).
 pairs:

@@ -382,7 +382,7 @@ fn long_names_are_clipped_in_urdf_errors() {
     let name = "n".repeat(1 << 20);
     let xml = format!("<robot name=\"r\"><link name=\"{name}\"/><link name=\"{name}\"/></robot>");
     let e = RobotModel::from_xml(&xml, None).unwrap_err().to_string();
-    assert!(e.contains("(1048576 bytes)") && e.len() < 1000, "{} bytes: {}", e.len(), &e[..200.min(e.len())]);
+    assert!(e.contains("(1048512 bytes left out)") && e.len() < 1000, "{} bytes: {}", e.len(), &e[..200.min(e.len())]);
     let roots: String = (0..5000).map(|i| format!("<link name=\"l{i}\"/>")).collect();
     let e = RobotModel::from_xml(&format!("<robot name=\"r\">{roots}</robot>"), None).unwrap_err().to_string();
     assert!(e.contains("5000 root links") && e.contains("and 4990 more") && e.len() < 1000, "{e}");

@@ -310,11 +310,13 @@ fn chain_urdf(n: usize, mimic_every: usize) -> String {
 #[test]
 fn bug_urdf_chain_of_10000_links_took_over_30_s() {
     // The old code took 6 s for 4 000 links and 321 s for 20 000 (an XML position computed from
-    // the start of the text for every element). 60 s is generous for near-linear work.
-    let n = 20_000;
+    // the start of the text for every element): about 30 s for 9 000. Now about 0.5 s; 20 s is
+    // generous for near-linear work. 9 000 links (about 100 000 XML nodes with the mimic
+    // elements) stay within the URDF limits (docs/reliability.md).
+    let n = 9_000;
     let urdf = chain_urdf(n, 0);
     let yaml = format!("pairs: [[l0, l{}]]", n - 1);
-    let scene = within("a 20 000-link chain", Duration::from_secs(60), move || build(&urdf, &yaml).map_err(|e| e.to_string()))
+    let scene = within("a 9 000-link chain", Duration::from_secs(20), move || build(&urdf, &yaml).map_err(|e| e.to_string()))
         .unwrap_or_else(|e| panic!("{e}"));
     let k = scene.kinematics().unwrap();
     assert_eq!(k.joint_names().len(), n - 1);
@@ -325,7 +327,7 @@ fn bug_urdf_chain_of_10000_links_took_over_30_s() {
     // Mimic chains and named positions on a long chain: every joint mimics the previous one
     // except every 1000th, and each mimic adds 0.001 rad to its source.
     let urdf = chain_urdf(n, 1000);
-    let (k, names) = within("a 20 000-link mimic chain", Duration::from_secs(60), move || {
+    let (k, names) = within("a 9 000-link mimic chain", Duration::from_secs(20), move || {
         let model = RobotModel::from_xml(&urdf, None).unwrap();
         let k = Kinematics::new(&model).unwrap();
         let names = k.joint_names().to_vec();
@@ -336,7 +338,7 @@ fn bug_urdf_chain_of_10000_links_took_over_30_s() {
     let (var, m, o) = source.unwrap();
     assert_eq!((var, m), ("j1", 1.0));
     assert!((o - 0.998).abs() < 1e-9, "j999 follows j1 with offset 998 · 0.001, got {o}");
-    let poses = within("named positions", Duration::from_secs(60), move || {
+    let poses = within("named positions", Duration::from_secs(20), move || {
         let positions: Vec<(String, f64)> = names.iter().map(|n| (n.clone(), 0.0)).collect();
         k.forward_named(positions.iter().map(|(n, v)| (n.as_str(), *v))).map(|p| p.len())
     });
