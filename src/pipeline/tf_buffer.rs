@@ -23,7 +23,7 @@ use std::collections::{BTreeMap, HashMap, HashSet};
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
-use crate::limits::{check_coordinates, shown_name, CoordinateError};
+use crate::limits::{shown_name, CoordinateError, MAX_COORDINATE_M};
 use crate::msgs::{TransformStamped, TFMessage};
 
 /// tf2 rejects a quaternion whose squared norm is further than this from 1
@@ -149,7 +149,7 @@ pub struct TfUpdate {
 }
 
 /// Why a frame has no pose in the fixed frame.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum LookupError {
     #[error("frame {frame:?} has not been received on /tf or /tf_static")]
     Unknown { frame: String },
@@ -158,6 +158,13 @@ pub enum LookupError {
          the fixed frame's at {fixed_root:?}"
     )]
     NotConnected { frame: String, fixed: String, frame_root: String, fixed_root: String },
+    /// A transform the pose is composed of lies beyond the coordinate range: composing it would
+    /// round the pose by more than the distances reported (docs/reliability.md).
+    #[error(
+        "the pose of {frame:?} is composed of the transform {parent:?} -> {child:?} at {translation:?} m, beyond the \
+         accepted coordinate range of ±{limit:e} m (docs/reliability.md); choose a fixed frame nearer the robot"
+    )]
+    OutOfRange { frame: String, parent: String, child: String, translation: [f64; 3], limit: f64 },
 }
 
 /// The held transform of `frame` was superseded: a newer transform of it arrived and was
@@ -243,6 +250,12 @@ pub struct TfBuffer {
     work: Cell<u64>,
 }
 
+/// Largest translation a transform may carry to be held at all: beyond it squares overflow.
+/// The coordinate range ([`MAX_COORDINATE_M`]) is judged where transforms are composed, in
+/// [`TfBuffer::lookup`]: a transform above the common ancestor of a body's frame and the fixed
+/// frame (`earth -> map` at 6.4e6 m, a UTM `map`) is never composed, so it must not be refused.
+pub const MAX_HELD_TRANSLATION_M: f64 = 1e150;
+
 /// A transform message's rotation and translation as an isometry, or why not.
 pub fn transform_to_isometry(t: &TransformStamped) -> Result<Isometry3<f64>, TfRejected> {
     let names = || (shown_name(&t.header.frame_id), shown_name(&t.child_frame_id));
@@ -254,8 +267,9 @@ pub fn transform_to_isometry(t: &TransformStamped) -> Result<Isometry3<f64>, TfR
         let (parent, child) = names();
         return Err(TfRejected::NotFinite { parent, child, translation, rotation });
     }
-    if let Err(error) = check_coordinates(translation) {
+    if translation.iter().any(|v| v.abs() > MAX_HELD_TRANSLATION_M) {
         let (parent, child) = names();
+        let error = CoordinateError::OutOfRange { value: translation.into_iter().fold(0.0, |m, v| v.abs().max(m)), limit: MAX_HELD_TRANSLATION_M };
         return Err(TfRejected::OutOfRange { parent, child, translation, error });
     }
     let norm_squared = rotation.iter().map(|v| v * v).sum::<f64>();
@@ -670,7 +684,7 @@ impl TfBuffer {
     }
 
     fn walk_from<'a>(&'a self, frame: &'a str) -> Walk<'a> {
-        Walk { at: frame, depth: self.depth(frame), pose: Isometry3::identity(), stamps: None, superseded: None }
+        Walk { at: frame, depth: self.depth(frame), pose: Isometry3::identity(), stamps: None, superseded: None, out_of_range: None }
     }
 
     /// One transform up: the walk's frame moves to its parent.
@@ -680,6 +694,9 @@ impl TfBuffer {
         w.pose = e.child_in_parent * w.pose;
         if !e.is_static {
             w.stamps = StampRange::merge_opt(w.stamps, Some(StampRange::at(e.stamp_ns)));
+        }
+        if w.out_of_range.is_none() && e.child_in_parent.translation.vector.iter().any(|c| c.abs() > MAX_COORDINATE_M) {
+            w.out_of_range = Some((w.at, e.parent.as_str(), e.child_in_parent.translation.vector.into()));
         }
         if let (None, Some(reason)) = (&w.superseded, &e.superseded_by) {
             w.superseded = Some(Superseded { frame: w.at.to_string(), reason: reason.clone() });
@@ -720,6 +737,15 @@ impl TfBuffer {
             self.up(&mut a);
             self.up(&mut b);
         }
+        if let Some((child, parent, t)) = a.out_of_range.or(b.out_of_range) {
+            return Err(LookupError::OutOfRange {
+                frame: shown_name(frame),
+                parent: shown_name(parent),
+                child: shown_name(child),
+                translation: t,
+                limit: MAX_COORDINATE_M,
+            });
+        }
         Ok(StampedPose {
             pose: b.pose.inverse() * a.pose,
             stamps: StampRange::merge_opt(a.stamps, b.stamps),
@@ -737,6 +763,8 @@ struct Walk<'a> {
     pose: Isometry3<f64>,
     stamps: Option<StampRange>,
     superseded: Option<Superseded>,
+    /// The first transform on the way beyond the coordinate range: (child, parent, translation).
+    out_of_range: Option<(&'a str, &'a str, [f64; 3])>,
 }
 
 #[cfg(test)]
@@ -808,7 +836,6 @@ mod tests {
             tf("", "a", [0.0; 3], ID, 1),
             tf("a", "a", [0.0; 3], ID, 1),
             tf("world", "a", [1e308, 0.0, 0.0], ID, 2),
-            tf("world", "a", [0.0, 0.0, -2e6], ID, 2),
             tf("world", "a", [0.0; 3], ID, 0),
             tf("world", "a", [0.0; 3], ID, -5),
         ];
@@ -816,6 +843,22 @@ mod tests {
             assert!(b.insert(t, false).is_err(), "{t:?}");
         }
         assert_eq!(b.lookup("a").unwrap().pose.translation.x, 1.0);
+    }
+
+    /// Beyond the coordinate range but not overflowing: held, and refused only where a pose is
+    /// composed of it; above the common ancestor it is never composed.
+    #[test]
+    fn a_transform_beyond_the_range_is_refused_where_it_is_composed() {
+        let mut b = TfBuffer::new("base");
+        b.insert(&tf("earth", "map", [6.4e6, 0.0, 0.0], ID, 1), false).unwrap();
+        b.insert(&tf("map", "base", [1.0, 0.0, 0.0], ID, 1), false).unwrap();
+        b.insert(&tf("base", "a", [0.0, 0.0, -2e6], ID, 1), false).unwrap();
+        b.insert(&tf("base", "c", [0.0, 0.5, 0.0], ID, 1), false).unwrap();
+        assert_eq!(b.lookup("c").unwrap().pose.translation.y, 0.5);
+        let e = b.lookup("a").unwrap_err();
+        assert!(matches!(&e, LookupError::OutOfRange { child, .. } if child == "a"), "{e:?}");
+        assert!(e.to_string().contains("coordinate range"), "{e}");
+        assert!(matches!(b.lookup("earth"), Err(LookupError::OutOfRange { .. })), "the far frame itself is composed of it");
     }
 
     #[test]
