@@ -13,11 +13,11 @@ use nalgebra::Isometry3;
 
 use crate::geometry::{qldpa_distance, ContactStatus, DistanceResult, Exit, QueryParams, WarmStart};
 use crate::msgs::{JointState, TFMessage};
+use crate::scene::kinematics::JointKind;
 use crate::scene::{BodyId, BodyName, KinematicsError, Scene};
 
-use crate::limits::{check_coordinate, check_coordinates, CoordinateError};
+use crate::limits::{check_coordinate, check_coordinates, shown_name, CoordinateError};
 
-use crate::limits::shown_name;
 use super::tf_buffer::{LookupError, StampRange, Superseded, TfBuffer, TfUpdate};
 
 /// Where the monitor's current poses come from.
@@ -288,9 +288,24 @@ impl Monitor {
         if msg.name.len() != msg.position.len() {
             return Err(JointStateError::Lengths { names: msg.name.len(), positions: msg.position.len() });
         }
+        // The robot's independent joints, with their kinds; other names (another robot's joints
+        // on a shared topic, mimic joints) are ignored before any value is judged.
+        let independent = |n: &str| match k.joint(n) {
+            Some((kind, Some((source, _, _)))) if source == n => Some(kind),
+            _ => None,
+        };
         for (n, &v) in msg.name.iter().zip(&msg.position) {
-            match check_coordinate(v) {
-                Ok(_) => {}
+            let Some(kind) = independent(n) else { continue };
+            // A prismatic position is a length; an angle only has to be finite (a continuous
+            // wheel joint passes 1e6 rad in a day, and any finite angle is a rotation).
+            let checked = match kind {
+                JointKind::Prismatic => check_coordinate(v).map(|_| ()),
+                JointKind::Revolute | JointKind::Continuous | JointKind::Fixed => {
+                    if v.is_finite() { Ok(()) } else { Err(CoordinateError::NotFinite { value: v }) }
+                }
+            };
+            match checked {
+                Ok(()) => {}
                 Err(CoordinateError::NotFinite { .. }) => return Err(JointStateError::NotFinite { joint: shown_name(n), value: v }),
                 Err(error) => return Err(JointStateError::OutOfRange { joint: shown_name(n), error }),
             }
@@ -301,7 +316,7 @@ impl Monitor {
         }
         let mut ignored = 0;
         for (n, &v) in msg.name.iter().zip(&msg.position) {
-            if k.joint_names().iter().any(|j| j == n) {
+            if independent(n).is_some() {
                 self.joints.insert(n.clone(), v);
             } else {
                 ignored += 1;
