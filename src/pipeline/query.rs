@@ -118,6 +118,9 @@ pub fn pose_to_isometry(name: &str, p: &Pose) -> Result<Isometry3<f64>, String> 
     if all.iter().any(|v| !v.is_finite()) {
         return Err(format!("link_poses: the pose of {name:?} is not finite: {all:?}"));
     }
+    if let Err(e) = crate::limits::check_coordinates([t.x, t.y, t.z]) {
+        return Err(format!("link_poses: the position of {name:?}: {e}"));
+    }
     let n2 = q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w;
     if (n2 - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
         return Err(format!(
@@ -215,6 +218,17 @@ fn answer_bounded(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>) -> Res
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Review finding: a query pose at 1e308 came back `success: true` with its pairs
+    /// `pose_missing`; it is refused where it enters, naming the link and the range.
+    #[test]
+    fn bug_query_link_pose_beyond_the_range_became_a_status() {
+        let far = Pose { position: crate::msgs::Point { x: 1e308, y: 0.0, z: 0.0 }, ..Default::default() };
+        let e = pose_to_isometry("wrist", &far).unwrap_err();
+        assert!(e.contains("\"wrist\"") && e.contains("coordinate range"), "{e}");
+        let near = Pose { position: crate::msgs::Point { x: 1e5, y: 0.0, z: 0.0 }, ..Default::default() };
+        assert!(pose_to_isometry("wrist", &near).is_ok());
+    }
 
     fn pairs(n: usize, name: &str) -> Req {
         Req { pairs_a: vec![name.to_string(); n], pairs_b: vec!["b".to_string(); n], ..Default::default() }
