@@ -24,11 +24,15 @@ use crate::geometry::convex_hull;
 use crate::limits::{check_coordinate, CoordinateError};
 
 /// Most points a sphere, cylinder or capsule polyhedron may have (a capsule counts both of its
-/// half-spheres' point sets). A cylinder of radius 0.1 m fits within 2e-8 m. The hull of points
-/// on two circles takes time in about the square of their number (28 000 points: 3.6 s and
-/// 170 MB; several such primitives are built in parallel), so the bound is set where one
-/// primitive costs a fraction of a second.
-pub const MAX_PRIMITIVE_POINTS: usize = 10_000;
+/// half-spheres' point sets). A sphere of radius 1 m fits within 0.1 mm; the hull of this many
+/// points on a sphere takes well under a second.
+pub const MAX_PRIMITIVE_POINTS: usize = 50_000;
+
+/// Most points of a cylinder (two circumscribed polygons of half as many sides). Points on two
+/// circles are the hull builder's hard case: its time grows with about the square of their
+/// number (28 000 points: 3.6 s and 170 MB, and several primitives build in parallel). A
+/// cylinder of radius 0.1 m fits within 5e-8 m, one of 3 m within 1.4e-6 m.
+pub const MAX_CYLINDER_POINTS: usize = 8_192;
 
 /// Why a primitive could not be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -39,7 +43,7 @@ pub enum PrimitiveError {
     Coordinate { shape: &'static str, field: &'static str, source: CoordinateError },
     #[error(
         "a {shape} of radius {radius} m within the tolerance {tolerance:e} m needs {needed} points, over the \
-         limit of {limit} (MAX_PRIMITIVE_POINTS, docs/reliability.md); a tolerance of {fits:.1e} m or more fits"
+         limit of {limit} (docs/reliability.md); a tolerance of {fits:.1e} m or more fits"
     )]
     TooManyPoints { shape: &'static str, radius: f64, tolerance: f64, needed: u64, limit: usize, fits: f64 },
     #[error("{shape} radius must be > 0, got {value}")]
@@ -147,14 +151,14 @@ pub fn cylinder_points(radius: f64, length: f64, tol: f64) -> Result<PrimitivePo
     // The sides meet what is left of the tolerance after the outward push (up to
     // `(OUTWARD - 1) · 2r` for the polygon's `big_r <= 2r`); nothing left: refused just below.
     let n = cylinder_sides(radius, tol - 2.0 * (OUTWARD - 1.0) * radius);
-    if n.saturating_mul(2) > MAX_PRIMITIVE_POINTS as u64 {
-        let max_sides = (MAX_PRIMITIVE_POINTS / 2) as f64;
+    if n.saturating_mul(2) > MAX_CYLINDER_POINTS as u64 {
+        let max_sides = (MAX_CYLINDER_POINTS / 2) as f64;
         return Err(PrimitiveError::TooManyPoints {
             shape: "cylinder",
             radius,
             tolerance: tol,
             needed: n.saturating_mul(2),
-            limit: MAX_PRIMITIVE_POINTS,
+            limit: MAX_CYLINDER_POINTS,
             fits: fitting_tolerance(radius, std::f64::consts::PI / max_sides),
         });
     }
@@ -337,7 +341,7 @@ mod tests {
             let t = fits(capsule_points(r, 1.0, r * 1e-9).unwrap_err());
             assert!(capsule_points(r, 1.0, t).unwrap().points.len() <= MAX_PRIMITIVE_POINTS);
             let t = fits(cylinder_points(r, 1.0, r * 1e-12).unwrap_err());
-            assert!(cylinder_points(r, 1.0, t).unwrap().points.len() <= MAX_PRIMITIVE_POINTS);
+            assert!(cylinder_points(r, 1.0, t).unwrap().points.len() <= MAX_CYLINDER_POINTS);
         }
     }
 }
