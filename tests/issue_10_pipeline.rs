@@ -7,9 +7,10 @@ use std::sync::Arc;
 
 use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus};
 use link_distance_monitor::msgs::{Header, JointState, Quaternion, TFMessage, Time, Transform, TransformStamped, Vector3};
-use link_distance_monitor::pipeline::tf_buffer::{MAX_FRAME_ID_BYTES, MAX_SPARE_TF_FRAMES};
+use link_distance_monitor::pipeline::tf_buffer::{MAX_FRAME_ID_BYTES, MAX_HELD_TRANSLATION_M, MAX_SPARE_TF_FRAMES};
 use link_distance_monitor::pipeline::{JointStateError, Monitor, MonitorSettings, PairOutcome, Snapshot, TfBuffer, TfRejected};
 use link_distance_monitor::replay::run::{replay, ReplayObserver, ReplayOptions};
+use link_distance_monitor::scene::kinematics::JointKind;
 use link_distance_monitor::scene::{BodyId, LinkPoses, RobotModel, Scene};
 use nalgebra::Isometry3;
 
@@ -156,20 +157,48 @@ fn bug_huge_translation_gave_an_inf_distance_with_status_touching() {
             }
         }
         let u = m.apply_tf_at(&moved, false, t0 + 10 * MS);
-        assert_eq!(u.rejected.len(), 1, "{offset}: {u:?}");
-        assert!(matches!(&u.rejected[0], TfRejected::OutOfRange { child, .. } if child == "shoulder"), "{:?}", u.rejected);
-        assert!(u.rejected[0].to_string().contains("coordinate range"), "{}", u.rejected[0]);
+        // Squares that overflow are refused on arrival; a transform merely beyond the range is
+        // held (it may lie above the common ancestor, never composed: a UTM map), and refused
+        // where a body's pose would be composed of it.
+        let held = offset.abs() <= MAX_HELD_TRANSLATION_M;
+        if held {
+            assert_eq!(u.rejected.len(), 0, "{offset}: {u:?}");
+        } else {
+            assert_eq!(u.rejected.len(), 1, "{offset}: {u:?}");
+            assert!(matches!(&u.rejected[0], TfRejected::OutOfRange { child, .. } if child == "shoulder"), "{:?}", u.rejected);
+            assert!(u.rejected[0].to_string().contains("coordinate range"), "{}", u.rejected[0]);
+        }
         let snap = m.evaluate(t0 + 10 * MS);
         for r in &snap.pairs {
             if let Some(res) = r.result() {
                 assert!(res.distance.is_finite(), "{offset}: {r:?}");
                 assert!(!hangs_below(&scene, r.pair, &["shoulder", "upper_arm", "forearm", "wrist", "finger_left", "finger_right"]), "{r:?}");
+            } else if held {
+                assert!(matches!(&r.outcome, PairOutcome::PoseMissing { reason, .. } if reason.contains("coordinate range") && reason.contains("shoulder")), "{offset}: {r:?}");
             } else {
                 assert!(matches!(&r.outcome, PairOutcome::PoseSuperseded { frame, .. } if frame == "shoulder"), "{offset}: {r:?}");
-                assert!(!matches!(r.result().map(|x| x.status), Some(ContactStatus::Touching | ContactStatus::Overlapping)));
             }
         }
     }
+    // A transform beyond the range above the common ancestor (an `earth -> map` at 6.4e6 m,
+    // with the fixed frame the robot's root) is held, never composed, and costs no pair.
+    let mut m = Monitor::new(scene.clone(), MonitorSettings::default());
+    m.apply_tf_at(&stat, true, t0);
+    m.apply_tf_at(&dynamic, false, t0);
+    let root = scene.kinematics().unwrap().root_link().to_string();
+    let mut above = TFMessage::default();
+    let mut earth = dynamic.transforms[0].clone();
+    earth.header.frame_id = "earth".into();
+    earth.child_frame_id = "map".into();
+    earth.transform.translation = Vector3 { x: 6.4e6, y: 0.0, z: 0.0 };
+    earth.transform.rotation = Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 };
+    let mut map_root = earth.clone();
+    map_root.header.frame_id = "map".into();
+    map_root.child_frame_id = root.clone();
+    map_root.transform.translation = Vector3 { x: 1.0, y: 2.0, z: 0.0 };
+    above.transforms = vec![earth, map_root];
+    assert_eq!(m.apply_tf_at(&above, false, t0).rejected_count, 0);
+    assert!(m.evaluate(t0).pairs.iter().all(|r| r.result().is_some()), "a far frame above the root cost a pair");
     // A chain of in-range transforms composing to a pose beyond the range: refused where the
     // body's pose is formed.
     let mut m = Monitor::new(scene.clone(), MonitorSettings::default());
@@ -212,6 +241,17 @@ fn bug_huge_translation_gave_an_inf_distance_with_status_touching() {
     for (g, a) in good.pairs.iter().zip(&after.pairs) {
         assert_eq!(g.result().unwrap().distance, a.result().unwrap().distance);
     }
+    // Review finding: angles are not lengths, and names that are not the robot's are ignored
+    // before any value is judged. A continuous joint at 2e6 rad (a wheel after a day) and
+    // another robot's joint at 1e308 leave the message accepted.
+    let k = scene.kinematics().unwrap();
+    let continuous = names.iter().position(|n| matches!(k.joint(n), Some((JointKind::Continuous, _)))).expect("the demo arm has a continuous joint");
+    let mut m = msg(0.2);
+    m.position[continuous] = 2e6;
+    m.name.push("other_robot_joint".into());
+    m.position.push(1e308);
+    assert_eq!(js.apply_joint_state(&m).unwrap(), 1, "one name ignored");
+    assert!(js.evaluate(t0).pairs.iter().all(|p| p.result().is_some()));
 }
 
 /// Item 3. Before: /tf stamped 0 (unset) or negative was taken silently and its pairs went

@@ -13,7 +13,7 @@ use link_distance_monitor::scene::{
     mesh, Kinematics, KinematicsError, MeshError, MeshLimits, PackageSearch, PrimitiveError, RobotModel, Scene, SceneConfig,
     SceneError,
 };
-use link_distance_monitor::scene::primitives::MAX_PRIMITIVE_POINTS;
+use link_distance_monitor::scene::primitives::MAX_CYLINDER_POINTS;
 use scene_support as sup;
 
 /// Runs `f` on its own thread and fails the test if it has not returned within `limit` (the
@@ -172,7 +172,7 @@ fn bug_sphere_tolerance_1e_9_never_ended_memory_grew() {
     })
     .unwrap();
     let body = scene.link("body").unwrap();
-    assert!(body.collision_points <= MAX_PRIMITIVE_POINTS && body.approximation_error <= 1e-7, "{} {:e}", body.collision_points, body.approximation_error);
+    assert!(body.collision_points <= MAX_CYLINDER_POINTS && body.approximation_error <= 1e-7, "{} {:e}", body.collision_points, body.approximation_error);
     let cases = [
         (r#"<sphere radius="0.1"/>"#, "1e-9"),
         (r#"<capsule radius="0.1" length="0.5"/>"#, "1e-9"),
