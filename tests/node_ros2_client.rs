@@ -24,10 +24,11 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use dds_support::*;
+use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform as transform;
 use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus, DistanceResult};
 use link_distance_monitor::msgs::{
-    DiagnosticArray, Header, PairDistance, PairDistanceArray, Point, Pose, Quaternion, QueryDistancesRequest as Req,
-    QueryDistancesResponse as Resp, TFMessage, Time, Transform, TransformStamped, Vector3,
+    DiagnosticArray, Header, PairDistance, PairDistanceArray, Point, Pose, QueryDistancesRequest as Req,
+    QueryDistancesResponse as Resp, TFMessage,
 };
 use link_distance_monitor::ros::dds::DiscoveryScope;
 use link_distance_monitor::ros::node::{run_node, NodeConfig, NodeError, NodeSummary, Topics};
@@ -145,16 +146,6 @@ impl Robot {
             statuses.insert(status_code(o.status));
         }
         statuses
-    }
-}
-
-fn transform(parent: &str, child: &str, iso: &Isometry3<f64>, ns: i64) -> TransformStamped {
-    let t = iso.translation.vector;
-    let q = iso.rotation.quaternion();
-    TransformStamped {
-        header: Header { stamp: Time::from_nanos(ns), frame_id: parent.into() },
-        child_frame_id: child.into(),
-        transform: Transform { translation: Vector3 { x: t.x, y: t.y, z: t.z }, rotation: Quaternion { x: q.i, y: q.j, z: q.k, w: q.w } },
     }
 }
 

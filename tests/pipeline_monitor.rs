@@ -6,10 +6,10 @@
 
 use std::sync::Arc;
 
+use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform as transform;
 use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus};
 use link_distance_monitor::msgs::{
-    Header, JointState, PairDistance, Pose, Quaternion, QueryDistancesRequest as Req, TFMessage, Time, Transform,
-    TransformStamped, Vector3,
+    Header, JointState, PairDistance, Pose, Quaternion, QueryDistancesRequest as Req, TFMessage, Time,
 };
 use link_distance_monitor::pipeline::{query, EvalTime, Monitor, MonitorSettings, PairOutcome, PoseInput};
 use link_distance_monitor::scene::{BodyId, LinkPoses, Scene};
@@ -22,19 +22,6 @@ fn repo(p: &str) -> std::path::PathBuf {
 
 fn demo_scene() -> Arc<Scene> {
     Arc::new(Scene::load(Some(&repo("robots/demo/demo_arm.urdf")), &repo("config/demo_pairs.yaml")).expect("demo scene"))
-}
-
-fn transform(parent: &str, child: &str, iso: &Isometry3<f64>, ns: i64) -> TransformStamped {
-    let t = iso.translation.vector;
-    let q = iso.rotation.quaternion();
-    TransformStamped {
-        header: Header { stamp: Time::from_nanos(ns), frame_id: parent.into() },
-        child_frame_id: child.into(),
-        transform: Transform {
-            translation: Vector3 { x: t.x, y: t.y, z: t.z },
-            rotation: Quaternion { x: q.i, y: q.j, z: q.k, w: q.w },
-        },
-    }
 }
 
 /// `(static, dynamic)` TF messages for link poses, one transform per URDF joint.

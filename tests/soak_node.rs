@@ -22,9 +22,10 @@ mod dds_support;
 use std::time::{Duration, Instant};
 
 use dds_support::*;
+use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform as transform;
 use link_distance_monitor::msgs::{
     Header, JointState, PairDistanceArray, Point, Pose, Quaternion, QueryDistancesRequest as Req, QueryDistancesResponse as Resp,
-    StringMsg, TFMessage, Time, Transform, TransformStamped, Vector3,
+    StringMsg, TFMessage, Time,
 };
 use link_distance_monitor::scene::{LinkPoses, Scene};
 use nalgebra::Isometry3;
@@ -55,16 +56,6 @@ fn wall_ns() -> i64 {
 fn rss_kib(pid: u32) -> Option<u64> {
     let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
     s.lines().find_map(|l| l.strip_prefix("VmRSS:")).and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
-}
-
-fn transform(parent: &str, child: &str, iso: &Isometry3<f64>, ns: i64) -> TransformStamped {
-    let t = iso.translation.vector;
-    let q = iso.rotation.quaternion();
-    TransformStamped {
-        header: Header { stamp: Time::from_nanos(ns), frame_id: parent.into() },
-        child_frame_id: child.into(),
-        transform: Transform { translation: Vector3 { x: t.x, y: t.y, z: t.z }, rotation: Quaternion { x: q.i, y: q.j, z: q.k, w: q.w } },
-    }
 }
 
 /// The demo robot: its links' poses (relative to the root) as one TF message.

@@ -281,6 +281,19 @@ pub fn transform_to_isometry(t: &TransformStamped) -> Result<Isometry3<f64>, TfR
     Ok(Isometry3::from_parts(Translation3::new(tr.x, tr.y, tr.z), unit))
 }
 
+/// The transform message of a rigid pose: `child`'s frame in `parent`'s, stamped `stamp_ns`
+/// (what robot_state_publisher sends; the inverse of [`transform_to_isometry`]).
+pub fn isometry_to_transform(parent: &str, child: &str, iso: &Isometry3<f64>, stamp_ns: i64) -> TransformStamped {
+    use crate::msgs::{Header, Quaternion as Q, Time, Transform, Vector3};
+    let t = iso.translation.vector;
+    let q = iso.rotation.quaternion();
+    TransformStamped {
+        header: Header { stamp: Time::from_nanos(stamp_ns), frame_id: parent.into() },
+        child_frame_id: child.into(),
+        transform: Transform { translation: Vector3 { x: t.x, y: t.y, z: t.z }, rotation: Q { x: q.i, y: q.j, z: q.k, w: q.w } },
+    }
+}
+
 /// Whether a held transform is newer than an arriving one only by being stamped ahead of the
 /// clock, while the arriving one is stamped at or before it. A stamp ahead of the clock is a
 /// claim about the future (clocks apart, a wrong or post-dated stamp): it must not make the
