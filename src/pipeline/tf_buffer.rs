@@ -120,10 +120,20 @@ impl TfRejected {
     }
 
     /// Whether the refused transform was the newest word on its child frame, so that the pose
-    /// held for that frame is superseded: everything but an older arrival and refusals for
-    /// room (a frame not held has no pose to supersede).
+    /// held for that frame is superseded: a well-formed transform of the frame whose values were
+    /// refused. Not an older arrival, not a refusal for room (a frame not held has no pose to
+    /// supersede), and not a transform whose frame ids are malformed (empty, over-long, its own
+    /// parent): such a message says nothing reliable about the frame it names.
     fn supersedes(&self) -> bool {
-        !matches!(self, TfRejected::OutOfOrder { .. } | TfRejected::NotNeeded { .. } | TfRejected::BufferFull { .. })
+        !matches!(
+            self,
+            TfRejected::OutOfOrder { .. }
+                | TfRejected::NotNeeded { .. }
+                | TfRejected::BufferFull { .. }
+                | TfRejected::EmptyFrameId { .. }
+                | TfRejected::FrameIdTooLong { .. }
+                | TfRejected::SelfTransform { .. }
+        )
     }
 }
 
@@ -856,6 +866,26 @@ mod tests {
             assert!(b.insert(t, false).is_err(), "{t:?}");
         }
         assert_eq!(b.lookup("a").unwrap().pose.translation.x, 1.0);
+    }
+
+    /// Review finding: a refusal for the frame ids (an empty parent, a parent too long, a
+    /// transform to itself) was counted as superseding the held transform without marking it,
+    /// so an update was published with nothing changed. Such a message says nothing reliable
+    /// about its child: neither counted nor marked now. A refused value is both.
+    #[test]
+    fn a_refused_frame_id_neither_counts_nor_marks_a_superseded_transform() {
+        for bad_parent in ["", "a", &"p".repeat(MAX_FRAME_ID_BYTES + 1)] {
+            let mut b = TfBuffer::new("world");
+            b.insert(&tf("world", "a", [1.0, 0.0, 0.0], ID, 1), false).unwrap();
+            let u = b.apply_at(&TFMessage { transforms: vec![tf(bad_parent, "a", [0.0; 3], ID, 2)] }, false, None);
+            assert_eq!((u.rejected_count, u.superseded), (1, 0), "{bad_parent:.8}: {u:?}");
+            assert!(b.lookup("a").unwrap().superseded.is_none(), "{bad_parent:.8}");
+        }
+        let mut b = TfBuffer::new("world");
+        b.insert(&tf("world", "a", [1.0, 0.0, 0.0], ID, 1), false).unwrap();
+        let u = b.apply_at(&TFMessage { transforms: vec![tf("world", "a", [f64::NAN, 0.0, 0.0], ID, 2)] }, false, None);
+        assert_eq!((u.rejected_count, u.superseded), (1, 1), "{u:?}");
+        assert!(b.lookup("a").unwrap().superseded.as_ref().is_some_and(|s| s.frame == "a"));
     }
 
     /// Beyond the coordinate range but not overflowing: held, and refused only where a pose is
