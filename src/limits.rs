@@ -41,6 +41,16 @@ pub fn shown_name(name: &str) -> String {
     clip_text(name, SHOWN_NAME_BYTES)
 }
 
+/// The first `shown` names of a list, each as [`shown_name`] quotes it, and how many more there
+/// are: a description from the network can have 100 000 links, and the message goes to a log.
+pub fn shown_names(names: &[String], shown: usize) -> String {
+    let mut out: Vec<String> = names.iter().take(shown).map(|n| shown_name(n)).collect();
+    if names.len() > shown {
+        out.push(format!("and {} more", names.len() - shown));
+    }
+    out.join(", ")
+}
+
 /// Why a coordinate was refused.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum CoordinateError {

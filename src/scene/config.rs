@@ -272,14 +272,9 @@ pub enum ConfigError {
     NothingToMonitor { origin: String },
 }
 
-/// The first 40 names of a list, each cut at 80 characters, and how many more there are: a
-/// description from the network can have 100 000 links, and the message goes to the log.
+/// The first 40 names of a list (see [`crate::limits::shown_names`]).
 fn name_list(names: &[String]) -> String {
-    let mut out: Vec<String> = names.iter().take(40).map(|n| crate::limits::shown_name(n)).collect();
-    if names.len() > 40 {
-        out.push(format!("and {} more", names.len() - 40));
-    }
-    out.join(", ")
+    crate::limits::shown_names(names, 40)
 }
 
 impl SceneConfig {

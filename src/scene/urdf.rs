@@ -69,12 +69,8 @@ pub enum UrdfError {
 }
 
 /// The first 10 names of a list (each clipped), and how many more there are.
-pub(crate) fn clip_list(names: &[String]) -> String {
-    let mut out: Vec<String> = names.iter().take(10).map(|n| format!("{:?}", shown_name(n))).collect();
-    if names.len() > 10 {
-        out.push(format!("and {} more", names.len() - 10));
-    }
-    out.join(", ")
+fn clip_list(names: &[String]) -> String {
+    crate::limits::shown_names(names, 10)
 }
 
 /// A parsed and checked URDF.

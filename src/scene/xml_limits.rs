@@ -94,7 +94,7 @@ impl XmlLimits {
             if depth > self.max_depth {
                 return Err(XmlLimitError::TooDeep {
                     line: doc.text_pos_at(n.range().start).row,
-                    element: n.tag_name().name().chars().take(80).collect(),
+                    element: crate::limits::shown_name(n.tag_name().name()),
                     limit: self.max_depth,
                 });
             }
