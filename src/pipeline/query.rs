@@ -65,10 +65,10 @@ pub enum RequestLimitError {
     #[error("the request is {bytes} bytes; at most {MAX_QUERY_REQUEST_BYTES} bytes")]
     RequestTooLarge { bytes: usize },
     #[error(
-        "the reply would be {bytes} bytes; at most {limit} bytes, one datagram of this network (RustDDS 0.15 \
-         delivers no fragmented service reply): ask for fewer pairs"
+        "the reply would be {bytes} bytes for {pairs} pairs; at most {limit} bytes, one datagram of this network \
+         (RustDDS 0.15 delivers no fragmented service reply): ask for at most {fit} pairs at a time"
     )]
-    ReplyTooLarge { bytes: usize, limit: usize },
+    ReplyTooLarge { bytes: usize, limit: usize, pairs: usize, fit: usize },
 }
 
 /// The name lists of a request, with the field names the errors give.
@@ -150,7 +150,13 @@ pub fn answer_within(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>, rep
     let limit = reply_limit.min(MAX_REPLY_BYTES);
     let resp = answer_bounded(monitor, req, now);
     match crate::bag::cdr::try_encode(&resp) {
-        Ok(bytes) if bytes.len() > limit => failure(RequestLimitError::ReplyTooLarge { bytes: bytes.len(), limit }.to_string()),
+        Ok(bytes) if bytes.len() > limit => {
+            // Pairs cost about the same each (their names differ little): scale down, rounding
+            // down, so the count given fits.
+            let pairs = resp.distances.pairs.len();
+            let fit = (pairs as u128 * limit as u128 / bytes.len() as u128) as usize;
+            failure(RequestLimitError::ReplyTooLarge { bytes: bytes.len(), limit, pairs, fit: fit.saturating_sub(1) }.to_string())
+        }
         Ok(_) => resp,
         Err(e) => failure(format!("internal error: the reply cannot be encoded: {e}")),
     }
