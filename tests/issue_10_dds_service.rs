@@ -53,8 +53,7 @@ fn client(node: &mut Node, rt: &tokio::runtime::Runtime) -> Client<Req, Resp> {
             qos,
         )
         .expect("query_distances client");
-    rt.block_on(async { tokio::time::timeout(MATCH_TIMEOUT, c.wait_for_service(node)).await })
-        .unwrap_or_else(|_| panic!("timeout ({MATCH_TIMEOUT:?}) waiting for the service {SERVICE}"));
+    wait_for_service(node, &c, rt, MATCH_TIMEOUT, SERVICE);
     c
 }
 

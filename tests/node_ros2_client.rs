@@ -369,9 +369,7 @@ impl Peer {
             .create_client::<Q, R>(mapping, &topic_name(service), &ServiceTypeName::new(ty.0, ty.1), qos.clone(), qos)
             .unwrap_or_else(|e| panic!("client of {service}: {e:?}"));
         let node = &self.node;
-        self.rt
-            .block_on(async { tokio::time::timeout(MATCH_TIMEOUT, c.wait_for_service(node)).await })
-            .unwrap_or_else(|_| panic!("timeout ({MATCH_TIMEOUT:?}) waiting for the service {service} ({mapping:?} mapping) to be matched"));
+        wait_for_service(node, &c, &self.rt, MATCH_TIMEOUT, &format!("{service} ({mapping:?} mapping)"));
         c
     }
 

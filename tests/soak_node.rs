@@ -275,8 +275,7 @@ fn soak_node_rss_flat_under_mixed_flood() {
         .collect();
     for f in &flooded {
         wait_publishers(&peer, &f.distances, 1, MATCH_TIMEOUT, &format!("/{}/distances", f.name));
-        rt.block_on(async { tokio::time::timeout(MATCH_TIMEOUT, f.client.wait_for_service(&peer)).await })
-            .unwrap_or_else(|_| panic!("the service of {} was not matched within {MATCH_TIMEOUT:?}", f.name));
+        wait_for_service(&peer, &f.client, &rt, MATCH_TIMEOUT, &format!("of {}", f.name));
     }
     wait_subscribers(&peer, &tf_pub, 2, MATCH_TIMEOUT, "/tf (both nodes)");
     wait_subscribers(&peer, &js_pub, 1, MATCH_TIMEOUT, "/joint_states (the joint-state node)");

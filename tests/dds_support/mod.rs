@@ -36,7 +36,7 @@ use std::time::{Duration, Instant};
 use link_distance_monitor::msgs::{
     Header, PairDistance, PairDistanceArray, Point, Quaternion, TFMessage, Time, Transform, TransformStamped, Vector3,
 };
-use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, Subscription};
+use ros2_client::{Client, Context, Message, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, Subscription};
 use rustdds::DomainParticipantBuilder;
 use serde_json::{json, Value};
 
@@ -347,6 +347,20 @@ pub fn wait_subscribers<M: serde::Serialize>(node: &Node, publisher: &Publisher<
 /// Waits until `subscription` has at least `n` matched publishers.
 pub fn wait_publishers<M: 'static>(node: &Node, subscription: &Subscription<M>, n: usize, timeout: Duration, what: &str) {
     wait_for(timeout, &format!("{n} publisher(s) matching {what}"), || (subscription.get_publisher_count(node) >= n).then_some(()));
+}
+
+/// Waits until `client`'s service is matched both ways, within `timeout`.
+///
+/// Why not one `Client::wait_for_service`: ros2-client 0.12 reads the match state once, then
+/// wakes only on a graph event declaring a *new* remote entity. When the server's endpoints were
+/// discovered before the client existed (a test that waited for topics first), its match comes
+/// with no such event and the wait never ends (seen in CI: 20 s timeout while matched). Short
+/// waits in a loop re-read the state each time.
+pub fn wait_for_service<Q: Message + 'static, R: Message + 'static>(node: &Node, client: &Client<Q, R>, rt: &tokio::runtime::Runtime, timeout: Duration, what: &str) {
+    let deadline = Instant::now() + timeout;
+    while rt.block_on(async { tokio::time::timeout(Duration::from_millis(250), client.wait_for_service(node)).await }).is_err() {
+        assert!(Instant::now() < deadline, "timeout ({timeout:?}) waiting for the service {what} to be matched");
+    }
 }
 
 /// Next sample of `subscription` (decode errors are returned as `Err`), within `timeout`.
