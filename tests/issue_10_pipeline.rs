@@ -2,8 +2,11 @@
 //! 10 and 11 for TF), each named after the bug it reproduces. The replay cases read fixture bags
 //! written by Python `rosbags` (scripts/make_fixture_bags.py: future_stamped_link, zero_stamps).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
+
+mod pipeline_support;
+use pipeline_support::{demo_scene, repo, rsp_messages};
 
 use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform as transform;
 use link_distance_monitor::geometry::exhaustive_distance;
@@ -12,37 +15,11 @@ use link_distance_monitor::pipeline::tf_buffer::{MAX_FRAME_ID_BYTES, MAX_HELD_TR
 use link_distance_monitor::pipeline::{JointStateError, Monitor, MonitorSettings, PairOutcome, Snapshot, TfBuffer, TfRejected};
 use link_distance_monitor::replay::run::{replay, ReplayObserver, ReplayOptions};
 use link_distance_monitor::scene::kinematics::JointKind;
-use link_distance_monitor::scene::{BodyId, LinkPoses, RobotModel, Scene};
+use link_distance_monitor::scene::{BodyId, LinkPoses, Scene};
 use nalgebra::Isometry3;
 
 const S: i64 = 1_000_000_000;
 const MS: i64 = 1_000_000;
-
-fn repo(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
-}
-
-fn demo_scene() -> Arc<Scene> {
-    Arc::new(Scene::load(Some(&repo("robots/demo/demo_arm.urdf")), &repo("config/demo_pairs.yaml")).expect("demo scene"))
-}
-
-/// `(static, dynamic)` TF messages for link poses, one transform per URDF joint, as
-/// robot_state_publisher sends them.
-fn rsp_messages(poses: &LinkPoses, ns: i64) -> (TFMessage, TFMessage) {
-    let urdf = RobotModel::from_file(repo("robots/demo/demo_arm.urdf")).unwrap();
-    let (mut stat, mut dynamic) = (TFMessage::default(), TFMessage::default());
-    for j in &urdf.robot.joints {
-        let (p, c) = (&j.parent.link, &j.child.link);
-        let rel = poses.get(p).unwrap().inverse() * poses.get(c).unwrap();
-        let t = transform(p, c, &rel, ns);
-        if matches!(j.joint_type, urdf_rs::JointType::Fixed) {
-            stat.transforms.push(t);
-        } else {
-            dynamic.transforms.push(t);
-        }
-    }
-    (stat, dynamic)
-}
 
 fn poses_at(scene: &Scene, q: &[f64]) -> LinkPoses {
     scene.kinematics().unwrap().forward(q).unwrap()

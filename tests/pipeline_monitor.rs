@@ -6,6 +6,9 @@
 
 use std::sync::Arc;
 
+mod pipeline_support;
+use pipeline_support::{demo_scene, rsp_messages};
+
 use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform as transform;
 use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus};
 use link_distance_monitor::msgs::{
@@ -16,32 +19,6 @@ use link_distance_monitor::scene::{BodyId, LinkPoses, Scene};
 use nalgebra::Isometry3;
 use rand::{Rng, SeedableRng};
 
-fn repo(p: &str) -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
-}
-
-fn demo_scene() -> Arc<Scene> {
-    Arc::new(Scene::load(Some(&repo("robots/demo/demo_arm.urdf")), &repo("config/demo_pairs.yaml")).expect("demo scene"))
-}
-
-/// `(static, dynamic)` TF messages for link poses, one transform per URDF joint.
-fn rsp_messages(scene: &Scene, poses: &LinkPoses, ns: i64) -> (TFMessage, TFMessage) {
-    let urdf = link_distance_monitor::scene::RobotModel::from_file(repo("robots/demo/demo_arm.urdf")).unwrap();
-    let (mut stat, mut dynamic) = (TFMessage::default(), TFMessage::default());
-    for j in &urdf.robot.joints {
-        let (p, c) = (&j.parent.link, &j.child.link);
-        let rel = poses.get(p).unwrap().inverse() * poses.get(c).unwrap();
-        let t = transform(p, c, &rel, ns);
-        if matches!(j.joint_type, urdf_rs::JointType::Fixed) {
-            stat.transforms.push(t);
-        } else {
-            dynamic.transforms.push(t);
-        }
-    }
-    let _ = scene;
-    (stat, dynamic)
-}
-
 /// A monitor on the demo robot with every joint at `q`, its transforms taken as
 /// robot_state_publisher sends them, stamped `stamp_ns`; also the poses and the dynamic message.
 fn monitor_with_poses(max_pose_age: f64, q: f64, stamp_ns: i64) -> (Arc<Scene>, Monitor, LinkPoses, TFMessage) {
@@ -49,7 +26,7 @@ fn monitor_with_poses(max_pose_age: f64, q: f64, stamp_ns: i64) -> (Arc<Scene>, 
     let mut m = Monitor::new(scene.clone(), MonitorSettings { max_pose_age, ..Default::default() });
     let k = scene.kinematics().unwrap();
     let poses = k.forward(&vec![q; k.joint_names().len()]).unwrap();
-    let (stat, dynamic) = rsp_messages(&scene, &poses, stamp_ns);
+    let (stat, dynamic) = rsp_messages(&poses, stamp_ns);
     m.apply_tf(&stat, true);
     m.apply_tf(&dynamic, false);
     (scene, m, poses, dynamic)
@@ -87,7 +64,7 @@ fn tracked_distances_equal_the_exhaustive_oracle() {
         let poses = k.forward(&q).unwrap();
         // Stamps from 10 ms on: a /tf transform stamped 0 is refused as undated.
         let ns = (step + 1) * 10_000_000;
-        let (stat, dynamic) = rsp_messages(&scene, &poses, ns);
+        let (stat, dynamic) = rsp_messages(&poses, ns);
         if step == 0 {
             assert_eq!(m.apply_tf(&stat, true).rejected, vec![]);
             assert!(!m.poses_complete(), "no dynamic transforms yet");
@@ -134,7 +111,7 @@ fn stale_and_missing_poses_are_reported_never_a_silent_distance() {
     let k = scene.kinematics().unwrap();
     let q = vec![0.3; k.joint_names().len()];
     let poses = k.forward(&q).unwrap();
-    let (stat, dynamic) = rsp_messages(&scene, &poses, 1_000_000_000);
+    let (stat, dynamic) = rsp_messages(&poses, 1_000_000_000);
     // Nothing yet: every pair says pose missing, with NaN numbers on the wire.
     // Nothing received yet: every pair with a moving link says pose missing, with NaN numbers
     // on the wire. (The root link is the fixed frame and `world` obstacles sit in it, so the
@@ -332,7 +309,7 @@ fn joint_state_input_and_every_query_source_agree_with_tf() {
     let k = scene.kinematics().unwrap();
     let q: Vec<f64> = vec![0.4, -0.7, 1.1, 0.3, 0.01, 0.01][..k.joint_names().len()].to_vec();
     let poses = k.forward(&q).unwrap();
-    let (stat, dynamic) = rsp_messages(&scene, &poses, 1);
+    let (stat, dynamic) = rsp_messages(&poses, 1);
     let mut tf = Monitor::new(scene.clone(), MonitorSettings { max_pose_age: 0.0, ..Default::default() });
     tf.apply_tf(&stat, true);
     tf.apply_tf(&dynamic, false);
