@@ -6,13 +6,13 @@
 //! reads robot descriptions (URDF, meshes, the pairs config) into link hulls, pairs and kinematics.
 
 pub mod bag;
+pub mod cli;
 pub mod geometry;
 pub mod input_file;
 pub mod limits;
 pub mod msgs;
 pub mod pipeline;
 pub mod ros;
-pub mod query_command;
 pub mod replay;
 pub mod scene;
 mod yaml;

@@ -25,7 +25,7 @@ use link_distance_monitor::msgs::{
     Header, JointState, Point, Pose, QueryDistancesRequest, Quaternion, StringMsg, TFMessage, Time,
 };
 use link_distance_monitor::pipeline::{query, EvalTime, Monitor, MonitorSettings, PoseInput, Snapshot};
-use link_distance_monitor::query_command::{run_query, QueryOptions};
+use link_distance_monitor::cli::query::{run_query, QueryOptions};
 use link_distance_monitor::replay::run::{replay, ReplayObserver, ReplayOptions};
 use link_distance_monitor::ros::node::Clock;
 use link_distance_monitor::scene::config::SceneConfig;

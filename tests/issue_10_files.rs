@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use link_distance_monitor::query_command::{run_query, QueryOptions};
+use link_distance_monitor::cli::query::{run_query, QueryOptions};
 use link_distance_monitor::scene::{PackageSearch, RobotModel, SceneConfig};
 use serde_json::Value;
 

@@ -8,9 +8,9 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use link_distance_monitor::geometry::QueryParams;
 use link_distance_monitor::input_file::{check_regular, InputFileError, SpecialFile};
-use link_distance_monitor::query_command::{run_query, QueryOptions};
-use link_distance_monitor::scene::export::ExportFormat;
-use link_distance_monitor::scene::hull_command::{run_hull_command, HullCommandOptions};
+use link_distance_monitor::cli::query::{run_query, QueryOptions};
+use link_distance_monitor::cli::export::ExportFormat;
+use link_distance_monitor::cli::hull::{run_hull_command, HullCommandOptions};
 
 #[derive(Parser)]
 #[command(name = "link_distance", version, about = "Exact distances between robot links and obstacles (QLDPA): the ROS 2 node, its demo, bag replay, hulls and queries")]
@@ -181,8 +181,8 @@ fn main() -> ExitCode {
                 eprintln!("error: --speed must be a positive number, got {speed}");
                 return ExitCode::from(2);
             }
-            let opts = link_distance_monitor::ros::demo::DemoOptions { bag, urdf, config, speed, no_isolation, domain };
-            match link_distance_monitor::ros::demo::run_demo(&opts) {
+            let opts = link_distance_monitor::cli::demo::DemoOptions { bag, urdf, config, speed, no_isolation, domain };
+            match link_distance_monitor::cli::demo::run_demo(&opts) {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(e) => {
                     eprintln!("error: {e}");
@@ -195,7 +195,7 @@ fn main() -> ExitCode {
             tf_static_topic, joint_states, fixed_frame, max_pose_age, max_future_stamp, no_warm_start, quiet,
         } => {
             use link_distance_monitor::pipeline::MonitorSettings;
-            use link_distance_monitor::replay::command::{run_replay_command, ReplayCommand};
+            use link_distance_monitor::cli::replay::{run_replay_command, ReplayCommand};
             use link_distance_monitor::replay::run::ReplayOptions;
             let cmd = ReplayCommand {
                 urdf,

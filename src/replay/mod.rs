@@ -1,6 +1,5 @@
 //! Offline replay of recorded pose bags through the node's own pipeline.
 
-pub mod command;
 pub mod plot;
 pub mod run;
 pub mod summary;

@@ -2,7 +2,6 @@
 
 pub mod args;
 pub mod dds;
-pub mod demo;
 pub mod isolation;
 pub mod latency;
 pub mod launch;

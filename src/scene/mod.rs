@@ -19,8 +19,6 @@
 
 pub mod cloud;
 pub mod config;
-pub mod export;
-pub mod hull_command;
 pub mod kinematics;
 pub mod mesh;
 pub mod pairs;

@@ -6,7 +6,7 @@ use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 use super::export::{file_name, write_hull, ExportFormat};
-use super::{BodyId, CollisionSource, Scene, SceneError, SimplifyReport};
+use crate::scene::{BodyId, CollisionSource, PairOrigin, Scene, SceneError, SimplifyReport};
 use crate::geometry::ConvexPolyhedron;
 
 /// Options of the `hull` command.
@@ -158,9 +158,9 @@ pub fn print_summary(scene: &Scene, out: &mut impl Write) -> io::Result<()> {
     };
     for pair in scene.pairs() {
         let why = match &pair.origin {
-            super::PairOrigin::Explicit => "explicit".to_string(),
-            super::PairOrigin::Group(g) => format!("group {g}"),
-            super::PairOrigin::Obstacle => "obstacle".to_string(),
+            PairOrigin::Explicit => "explicit".to_string(),
+            PairOrigin::Group(g) => format!("group {g}"),
+            PairOrigin::Obstacle => "obstacle".to_string(),
         };
         writeln!(out, "  {} -- {}  ({why})", name(pair.a), name(pair.b))?;
     }

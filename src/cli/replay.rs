@@ -1,4 +1,4 @@
-//! `link_distance replay`: the command-line face of [`super::run::replay`] — progress on stderr,
+//! `link_distance replay`: the command-line face of [`crate::replay::run::replay`] — progress on stderr,
 //! the summary on stdout, and the optional CSV, JSON summary and plot files.
 
 use std::io::Write;
@@ -10,7 +10,7 @@ use crate::pipeline::monitor::{exit_name, plain_name};
 use crate::pipeline::{PairOutcome, Snapshot};
 use crate::scene::Scene;
 
-use super::run::{replay, ReplayError, ReplayObserver, ReplayOptions, ReplayReport};
+use crate::replay::run::{replay, ReplayError, ReplayObserver, ReplayOptions, ReplayReport};
 
 /// Options beyond the replay itself.
 #[derive(Clone, Debug)]
@@ -40,7 +40,7 @@ pub enum ReplayCommandError {
     #[error("{path}: {source}")]
     Io { path: String, source: std::io::Error },
     #[error(transparent)]
-    Plot(#[from] super::plot::PlotError),
+    Plot(#[from] crate::replay::plot::PlotError),
 }
 
 struct Observer {
@@ -156,7 +156,7 @@ pub fn run_replay_command(cmd: &ReplayCommand, out: &mut dyn Write) -> Result<Re
     }
     if let Some(p) = &cmd.plot {
         let title = format!("{}: closest pairs in {}", scene.robot_name(), cmd.replay.bag.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned()));
-        super::plot::plot_closest(&report.summary, cmd.plot_pairs, &title, p)?;
+        crate::replay::plot::plot_closest(&report.summary, cmd.plot_pairs, &title, p)?;
         writeln!(out, "plot: {}", p.display()).map_err(io("stdout"))?;
     }
     if let Some(p) = &cmd.csv {

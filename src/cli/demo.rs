@@ -18,11 +18,11 @@ use crate::pipeline::{MonitorSettings, Snapshot};
 use crate::replay::run::{replay, ReplayObserver, ReplayOptions};
 use crate::scene::Scene;
 
-use super::dds::{make_context, DiscoveryScope};
-use super::isolation::{ensure_private_network, Isolation};
-use super::latency::LatencyStats;
-use super::node::{run_node, Clock, NodeConfig, Topics};
-use super::params::NodeParams;
+use crate::ros::dds::{make_context, DiscoveryScope};
+use crate::ros::isolation::{ensure_private_network, Isolation};
+use crate::ros::latency::LatencyStats;
+use crate::ros::node::{run_node, Clock, NodeConfig, Topics};
+use crate::ros::params::NodeParams;
 
 /// Options of the demo.
 #[derive(Clone, Debug)]
@@ -47,7 +47,7 @@ pub enum DemoError {
     #[error(transparent)]
     Scene(#[from] crate::scene::SceneError),
     #[error(transparent)]
-    Node(#[from] super::node::NodeError),
+    Node(#[from] crate::ros::node::NodeError),
     #[error(transparent)]
     Replay(#[from] crate::replay::run::ReplayError),
 }
