@@ -582,7 +582,7 @@ fn cdr_seeds() -> Vec<Vec<u8>> {
     v.push(tagged(TAG_CLOCK, &cdr::encode(&Clock { clock: Time { sec: 1_700_000_000, nanosec: 5 } })));
     let scene = demo_scene();
     let pair = &scene.pairs()[0];
-    let (a, b) = (link_distance_monitor::pipeline::monitor::plain_name(&scene.body_name(pair.a)), link_distance_monitor::pipeline::monitor::plain_name(&scene.body_name(pair.b)));
+    let (a, b) = (scene.body_name(pair.a).plain().to_string(), scene.body_name(pair.b).plain().to_string());
     let k = scene.kinematics().expect("demo kinematics");
     let links: Vec<String> = k.link_names().to_vec();
     let requests = [

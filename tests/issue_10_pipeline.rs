@@ -139,7 +139,7 @@ fn bug_huge_translation_gave_an_inf_distance_with_status_touching() {
                 assert!(res.distance.is_finite(), "{offset}: {r:?}");
                 assert!(!hangs_below(&scene, r.pair, &["shoulder", "upper_arm", "forearm", "wrist", "finger_left", "finger_right"]), "{r:?}");
             } else if held {
-                assert!(matches!(&r.outcome, PairOutcome::PoseMissing { reason, .. } if reason.contains("coordinate range") && reason.contains("shoulder")), "{offset}: {r:?}");
+                assert!(matches!(&r.outcome, PairOutcome::PoseMissing { reason, .. } if reason.to_string().contains("coordinate range") && reason.to_string().contains("shoulder")), "{offset}: {r:?}");
             } else {
                 assert!(matches!(&r.outcome, PairOutcome::PoseSuperseded { frame, .. } if frame == "shoulder"), "{offset}: {r:?}");
             }
@@ -182,7 +182,7 @@ fn bug_huge_translation_gave_an_inf_distance_with_status_touching() {
     };
     assert_eq!(m.apply_tf_at(&far, false, t0).rejected_count, 0);
     let snap = m.evaluate(t0);
-    let beyond: Vec<_> = snap.pairs.iter().filter(|r| matches!(&r.outcome, PairOutcome::PoseMissing { reason, .. } if reason.contains("coordinate range"))).collect();
+    let beyond: Vec<_> = snap.pairs.iter().filter(|r| matches!(&r.outcome, PairOutcome::PoseMissing { reason, .. } if reason.to_string().contains("coordinate range"))).collect();
     assert!(!beyond.is_empty(), "{snap:?}");
     assert!(snap.pairs.iter().all(|r| r.result().is_none_or(|x| x.distance.is_finite() && x.distance < 1e7)), "{snap:?}");
 

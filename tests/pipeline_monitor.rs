@@ -380,7 +380,6 @@ fn bad_queries_get_a_failure_naming_the_problem() {
 /// how many pairs fit, and that many do.
 #[test]
 fn an_oversized_reply_says_how_many_pairs_fit() {
-    use link_distance_monitor::pipeline::monitor::plain_name;
     let scene = demo_scene();
     let m = Monitor::new(scene.clone(), MonitorSettings::default());
     let limit = 2_000;
@@ -389,7 +388,7 @@ fn an_oversized_reply_says_how_many_pairs_fit() {
     let fit: usize = all.message.split("ask for at most ").nth(1).and_then(|t| t.split(' ').next()).and_then(|n| n.parse().ok()).unwrap_or_else(|| panic!("{}", all.message));
     assert!(fit >= 1 && fit < scene.pairs().len(), "{fit}: {}", all.message);
     let names = |k: usize| -> (Vec<String>, Vec<String>) {
-        scene.pairs()[..k].iter().map(|p| (plain_name(&scene.body_name(p.a)), plain_name(&scene.body_name(p.b)))).unzip()
+        scene.pairs()[..k].iter().map(|p| (scene.body_name(p.a).plain().to_string(), scene.body_name(p.b).plain().to_string())).unzip()
     };
     let (pairs_a, pairs_b) = names(fit);
     let r = query::answer_within(&m, &Req { pairs_a, pairs_b, ..Default::default() }, 0, limit);

@@ -571,8 +571,7 @@ fn check_output_bag(name: &str, robot: Robot, joint_states: bool, markers: bool)
         for (p, r) in m.pairs.iter().zip(&snap.pairs) {
             let what = format!("{ctx}: message {i} {} / {}", r.body_a, r.body_b);
             let x = r.result().unwrap_or_else(|| panic!("{what}: not computed"));
-            let name = |n: &link_distance_monitor::scene::BodyName| link_distance_monitor::pipeline::monitor::plain_name(n);
-            assert_eq!((p.body_a.as_str(), p.body_b.as_str()), (name(&r.body_a).as_str(), name(&r.body_b).as_str()), "{what}");
+            assert_eq!((p.body_a.as_str(), p.body_b.as_str()), (r.body_a.plain(), r.body_b.plain()), "{what}");
             let code = match kind(x.status) {
                 "separated" => PairDistance::STATUS_SEPARATED,
                 "touching" => PairDistance::STATUS_TOUCHING,

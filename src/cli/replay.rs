@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use crate::bag::Progress;
-use crate::pipeline::monitor::{exit_name, plain_name};
+use crate::pipeline::output::exit_name;
 use crate::pipeline::{PairOutcome, Snapshot};
 use crate::scene::Scene;
 
@@ -70,8 +70,8 @@ impl ReplayObserver for Observer {
                     t,
                     (t - first) as f64 * 1e-9,
                     s.stamp_ns as f64 * 1e-9,
-                    plain_name(&r.body_a),
-                    plain_name(&r.body_b),
+                    r.body_a.plain(),
+                    r.body_b.plain(),
                     x.distance,
                     x.status.wire_name(),
                     exit_name(x.exit),
@@ -83,13 +83,8 @@ impl ReplayObserver for Observer {
                     x.point_b.z
                 ),
                 other => {
-                    let status = match other {
-                        PairOutcome::PoseMissing { .. } => "pose_missing",
-                        PairOutcome::PoseStale { .. } => "pose_stale",
-                        PairOutcome::PoseSuperseded { .. } => "pose_superseded",
-                        PairOutcome::NotComputed { .. } | PairOutcome::Computed { .. } => "not_computed",
-                    };
-                    format!("{},{},{:.9},{},{},,{status},,,,,,,\n", t, (t - first) as f64 * 1e-9, s.stamp_ns as f64 * 1e-9, plain_name(&r.body_a), plain_name(&r.body_b))
+                    let status = other.exit_name();
+                    format!("{},{},{:.9},{},{},,{status},,,,,,,\n", t, (t - first) as f64 * 1e-9, s.stamp_ns as f64 * 1e-9, r.body_a.plain(), r.body_b.plain())
                 }
             };
             if let Err(e) = w.write_all(row.as_bytes()) {

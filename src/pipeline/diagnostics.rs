@@ -4,7 +4,8 @@
 
 use crate::msgs::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
 
-use super::monitor::{exit_name, plain_name, PairOutcome, Snapshot};
+use super::monitor::{PairOutcome, Snapshot};
+use super::output::exit_name;
 
 /// Node-wide figures reported with the per-pair statuses.
 #[derive(Clone, Debug, Default)]
@@ -34,7 +35,7 @@ pub fn diagnostics(snapshot: &Snapshot, name_prefix: &str, warn_distance: f64, f
     let mut status = Vec::with_capacity(snapshot.pairs.len() + 1);
     let mut worst = DiagnosticStatus::OK;
     for r in &snapshot.pairs {
-        let (a, b) = (plain_name(&r.body_a), plain_name(&r.body_b));
+        let (a, b) = (r.body_a.plain(), r.body_b.plain());
         let mut values = vec![kv("pose_age_s", format!("{:.6}", r.pose_age)), kv("approximation_error_m", r.approximation_error)];
         let (level, message) = match &r.outcome {
             PairOutcome::Computed { result, warm_started } => {
@@ -66,7 +67,7 @@ pub fn diagnostics(snapshot: &Snapshot, name_prefix: &str, warn_distance: f64, f
             Some(i) => {
                 let r = &snapshot.pairs[i];
                 let d = r.result().map_or(f64::NAN, |x| x.distance);
-                format!("{} pairs, closest {} / {} at {d:.4} m", snapshot.pairs.len(), plain_name(&r.body_a), plain_name(&r.body_b))
+                format!("{} pairs, closest {} / {} at {d:.4} m", snapshot.pairs.len(), r.body_a.plain(), r.body_b.plain())
             }
             None => format!("{} pairs, none computed", snapshot.pairs.len()),
         },

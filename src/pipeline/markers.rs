@@ -5,7 +5,7 @@ use crate::geometry::{ConvexPolyhedron, FaceId};
 use crate::msgs::{ColorRGBA, Duration, Header, Marker, MarkerArray, Point, Pose, Quaternion, Time, Vector3};
 use crate::scene::{BodyId, Scene};
 
-use super::monitor::{plain_name, PairOutcome, Snapshot};
+use super::monitor::{PairOutcome, Snapshot};
 
 /// Namespace of the witness-line markers (`id` = pair index).
 pub const LINES_NS: &str = "distances";
@@ -46,7 +46,7 @@ pub fn witness_markers(snapshot: &Snapshot, max_distance: f64, line_width: f64) 
                     m.scale = Vector3 { x: line_width, y: 0.0, z: 0.0 };
                     m.color = distance_color(result.distance, max_distance);
                     m.points = vec![point(&result.point_a), point(&result.point_b)];
-                    m.text = format!("{} - {}: {:.4} m", plain_name(&r.body_a), plain_name(&r.body_b), result.distance);
+                    m.text = format!("{} - {}: {:.4} m", r.body_a.plain(), r.body_b.plain(), result.distance);
                 }
                 _ => m.action = Marker::DELETE,
             }

@@ -10,6 +10,7 @@ pub mod query;
 pub mod tf_buffer;
 
 pub use monitor::{
-    EvalTime, JointStateError, Monitor, MonitorSettings, PairOutcome, PairReport, PairSelectionError, PoseInput, Snapshot,
+    EvalTime, JointStateError, Monitor, MonitorSettings, PairOutcome, PairReport, PairSelectionError, PoseError, PoseInput,
+    PosesUnavailable, Snapshot,
 };
 pub use tf_buffer::{LookupError, StampRange, StampedPose, Superseded, TfBuffer, TfRejected, TfUpdate};

@@ -4,6 +4,9 @@
 //! This is the one pipeline behind the ROS node, the offline bag replay and the query service,
 //! so all three give the same numbers for the same poses. It does no I/O and knows no clock: the
 //! caller passes "now" (wall or ROS time in the node, the message's bag time in a replay).
+//!
+//! It also decides which pose messages yield output ([`Monitor::update_due`],
+//! [`Snapshot::has_output`]), so the node and the replay publish the same updates.
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -11,7 +14,7 @@ use std::time::{Duration, Instant};
 
 use nalgebra::Isometry3;
 
-use crate::geometry::{qldpa_distance, ContactStatus, DistanceResult, Exit, QueryParams, WarmStart};
+use crate::geometry::{qldpa_distance, DistanceResult, QueryParams, WarmStart};
 use crate::msgs::{JointState, TFMessage};
 use crate::scene::kinematics::JointKind;
 use crate::scene::{BodyId, BodyName, KinematicsError, Scene};
@@ -98,16 +101,40 @@ pub enum PairOutcome {
     /// The distance was computed.
     Computed { result: DistanceResult, warm_started: bool },
     /// A body's frame has no pose.
-    PoseMissing { frame: String, reason: String },
+    PoseMissing { frame: String, reason: PoseError },
     /// A body's pose is older than `max_pose_age` (`age` > 0), or stamped more than
     /// `max_future_stamp` ahead of the clock (`age` < 0: clock skew or a wrong stamp).
     PoseStale { frame: String, age: f64 },
     /// The poses could not be formed (e.g. joint positions the kinematics refused).
-    NotComputed { reason: String },
+    NotComputed { reason: PosesUnavailable },
     /// A body's pose is superseded: the newest transform of `frame` (on its chain to the fixed
     /// frame) was refused, so the pose held is no longer where the frame is. On the wire a
     /// `pose_stale` with exit `pose_superseded`; `PairReport::pose_age` is the held pose's age.
+    /// `reason` is the TF buffer's account of the refusal ([`Superseded::reason`]).
     PoseSuperseded { frame: String, reason: String },
+}
+
+/// Why a body has no usable pose in the fixed frame.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PoseError {
+    /// The TF buffer cannot give its frame's pose.
+    #[error(transparent)]
+    Lookup(#[from] LookupError),
+    /// Each transform was within the coordinate range, but their composition is not: the
+    /// geometry's rounding would exceed the distances it reports there.
+    #[error("its pose in {fixed_frame:?} is at {position:?}: {error}")]
+    OutOfRange { fixed_frame: String, position: [f64; 3], error: CoordinateError },
+}
+
+/// Why no pair could be evaluated: the link poses of the current input could not be formed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PosesUnavailable {
+    /// The robot has no usable kinematics, or it refused the joint positions.
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    /// Joint-state input, and no message has given this joint a position yet.
+    #[error("no /joint_states position received yet for joint {joint:?}")]
+    NoJointPosition { joint: String },
 }
 
 /// One monitored pair at one instant.
@@ -145,6 +172,17 @@ pub struct Snapshot {
     /// Index in `pairs` of the smallest computed distance.
     pub closest: Option<usize>,
     pub compute_time: Duration,
+}
+
+impl Snapshot {
+    /// Whether this snapshot is output (published, written to a bag) when it follows a pose
+    /// update: when one pair has a distance, or says its pose was superseded. The other pairs
+    /// carry their status, so a frame that never appears costs its own pairs only; a snapshot
+    /// with neither would say nothing a consumer can act on. (The node's watchdog and its
+    /// fixed-rate publishing output every snapshot they make: silence is what they replace.)
+    pub fn has_output(&self) -> bool {
+        self.pairs.iter().any(|r| r.result().is_some() || matches!(r.outcome, PairOutcome::PoseSuperseded { .. }))
+    }
 }
 
 /// A request for pairs that are not monitored.
@@ -185,7 +223,7 @@ pub struct Monitor {
     joints: HashMap<String, f64>,
     /// Stamp of the newest `/joint_states` message (whatever its value: a clock reset or a
     /// looping bag must not leave a stamp from the future behind). One stamp for all joints:
-    /// per-joint ages would need each link's own joints, see the closing note of session 4.
+    /// a per-joint age would need, for each link, the joints on its chain to the root.
     joint_stamp_ns: Option<i64>,
     warm: Vec<Option<WarmStart>>,
     pair_names: Vec<(String, String)>,
@@ -208,7 +246,7 @@ impl Monitor {
         let pair_names = scene
             .pairs()
             .iter()
-            .map(|p| (plain_name(&scene.body_name(p.a)), plain_name(&scene.body_name(p.b))))
+            .map(|p| (scene.body_name(p.a).plain().to_string(), scene.body_name(p.b).plain().to_string()))
             .collect();
         // The frames the scene looks up: link frames, obstacle frames and the root link (placed
         // by TF under joint-state input); the TF buffer keeps these and their ancestors first.
@@ -339,6 +377,16 @@ impl Monitor {
         })
     }
 
+    /// Whether the TF update `u`, of a `/tf` message (or, `is_static`, a `/tf_static` one),
+    /// calls for a new snapshot. A transform taken does, except that static transforms alone do
+    /// only once they complete the poses (robot_state_publisher latches `/tf_static` before the
+    /// first `/tf`: no half-empty output for it). A refusal that superseded a held pose always
+    /// does: its pairs must say so now, not leave the last output looking current. A
+    /// `/joint_states` message [`Self::apply_joint_state`] took always calls for one.
+    pub fn update_due(&self, u: &TfUpdate, is_static: bool) -> bool {
+        u.superseded > 0 || (u.accepted > 0 && (!is_static || self.poses_complete()))
+    }
+
     /// Distances of every monitored pair at the current poses; updates the warm starts.
     pub fn evaluate(&mut self, now: impl Into<EvalTime>) -> Snapshot {
         let at: EvalTime = now.into();
@@ -422,15 +470,15 @@ impl Monitor {
 
     /// The poses that replace the buffer for the current input: none for TF, all links for
     /// joint states.
-    fn current_overrides(&self) -> Result<Overrides, String> {
+    fn current_overrides(&self) -> Result<Overrides, PosesUnavailable> {
         match self.settings.input {
             PoseInput::Tf => Ok(HashMap::new()),
             PoseInput::JointStates => {
-                let k = self.scene.kinematics().map_err(|e| e.to_string())?;
+                let k = self.scene.kinematics().map_err(|e| e.clone())?;
                 if let Some(missing) = k.joint_names().iter().find(|n| !self.joints.contains_key(*n)) {
-                    return Err(format!("no /joint_states position received yet for joint {missing:?}"));
+                    return Err(PosesUnavailable::NoJointPosition { joint: missing.clone() });
                 }
-                self.fk_overrides(&self.joints, self.joint_stamp_ns.map(StampRange::at)).map_err(|e| e.to_string())
+                Ok(self.fk_overrides(&self.joints, self.joint_stamp_ns.map(StampRange::at))?)
             }
         }
     }
@@ -454,7 +502,7 @@ impl Monitor {
 
     /// Pose of a frame: given, else from the buffer; `world` that TF does not know is the root
     /// link's frame (the scene's convention for obstacles).
-    fn frame_pose(&self, frame: &str, o: &Overrides) -> Result<FramePose, String> {
+    fn frame_pose(&self, frame: &str, o: &Overrides) -> Result<FramePose, LookupError> {
         if let Some(p) = o.get(frame) {
             return Ok(p.clone());
         }
@@ -463,7 +511,7 @@ impl Monitor {
             Err(LookupError::Unknown { .. }) if frame == "world" && !self.root_link.is_empty() => {
                 self.frame_pose(&self.root_link.clone(), o)
             }
-            Err(e) => Err(e.to_string()),
+            Err(e) => Err(e),
         }
     }
 
@@ -481,13 +529,14 @@ impl Monitor {
     /// against the coordinate range where it entered; a composition of many can still leave
     /// it, and is refused here rather than handed to the geometry, whose rounding would then
     /// exceed the distances it reports.
-    fn body_pose(&self, id: BodyId, o: &Overrides) -> Result<FramePose, (String, String)> {
+    fn body_pose(&self, id: BodyId, o: &Overrides) -> Result<FramePose, (String, PoseError)> {
         let (frame, origin) = self.body_frame(id);
-        let (pose, stamps, superseded) = self.frame_pose(&frame, o).map_err(|e| (frame.clone(), e))?;
+        let (pose, stamps, superseded) = self.frame_pose(&frame, o).map_err(|e| (frame.clone(), e.into()))?;
         let pose = pose * origin;
         let t = pose.translation.vector;
-        if let Err(e) = check_coordinates([t.x, t.y, t.z]) {
-            return Err((frame, format!("its pose in {:?} is at {:?}: {e}", self.fixed_frame, [t.x, t.y, t.z])));
+        if let Err(error) = check_coordinates([t.x, t.y, t.z]) {
+            let position = [t.x, t.y, t.z];
+            return Err((frame, PoseError::OutOfRange { fixed_frame: self.fixed_frame.clone(), position, error }));
         }
         Ok((pose, stamps, superseded))
     }
@@ -513,67 +562,59 @@ impl Monitor {
         let mut oldest: Option<i64> = None;
         let (max_age, max_ahead) = (self.settings.max_pose_age, self.settings.max_future_stamp);
         // Each body's pose once per evaluation: a link is in many pairs.
-        let mut body_poses: HashMap<BodyId, Result<FramePose, (String, String)>> = HashMap::new();
+        let mut body_poses: HashMap<BodyId, Result<FramePose, (String, PoseError)>> = HashMap::new();
         for &i in pairs {
             let p = &self.scene.pairs()[i];
             let (body_a, body_b) = (self.scene.body_name(p.a), self.scene.body_name(p.b));
             let approximation_error = self.scene.approximation_error(p.a) + self.scene.approximation_error(p.b);
-            let mut report = PairReport { pair: i, body_a, body_b, outcome: PairOutcome::NotComputed { reason: String::new() }, pose_age: 0.0, approximation_error };
+            let mut pose_age = 0.0;
             let mut pose_of = |id: BodyId| body_poses.entry(id).or_insert_with(|| self.body_pose(id, o)).clone();
             let poses = (pose_of(p.a), pose_of(p.b));
-            let ((pa, sa, supa), (pb, sb, supb)) = match poses {
-                (Err((frame, reason)), _) | (_, Err((frame, reason))) => {
-                    report.outcome = PairOutcome::PoseMissing { frame, reason };
-                    reports.push(report);
-                    next_warm.push(None);
-                    continue;
-                }
-                (Ok(a), Ok(b)) => (a, b),
-            };
-            let stamps = StampRange::merge_opt(sa, sb);
-            if let Some(s) = stamps {
-                oldest = Some(oldest.map_or(s.oldest, |o: i64| o.min(s.oldest)));
-            }
-            if let (EvalTime::At(now), Some(both)) = (at, stamps) {
-                let age = |s: i64| now.saturating_sub(s) as f64 * 1e-9;
-                // Seconds from the oldest transform used; a small negative age (clocks a little
-                // apart, a pose stamped just ahead of the last /clock) reads as 0.
-                report.pose_age = age(both.oldest).max(0.0);
-                // Too old, else stamped too far ahead; the frame named is the body whose
-                // transforms hold that stamp.
-                let stale = if max_age > 0.0 && age(both.oldest) > max_age {
-                    Some((age(both.oldest), if sa.is_some_and(|s| s.oldest == both.oldest) { p.a } else { p.b }))
-                } else if max_ahead > 0.0 && age(both.newest) < -max_ahead {
-                    Some((age(both.newest), if sa.is_some_and(|s| s.newest == both.newest) { p.a } else { p.b }))
-                } else {
-                    None
+            let (outcome, warm) = 'pair: {
+                let ((pa, sa, supa), (pb, sb, supb)) = match poses {
+                    (Err((frame, reason)), _) | (_, Err((frame, reason))) => break 'pair (PairOutcome::PoseMissing { frame, reason }, None),
+                    (Ok(a), Ok(b)) => (a, b),
                 };
-                if let Some((age, body)) = stale {
-                    let frame = self.body_frame(body).0;
-                    report.pose_age = age;
-                    report.outcome = PairOutcome::PoseStale { frame, age };
-                    reports.push(report);
-                    next_warm.push(None);
-                    continue;
+                let stamps = StampRange::merge_opt(sa, sb);
+                if let Some(s) = stamps {
+                    oldest = Some(oldest.map_or(s.oldest, |o: i64| o.min(s.oldest)));
                 }
-                if supa.is_some() || supb.is_some() {
-                    // The true age of what is held, ahead of the clock included.
-                    report.pose_age = age(both.oldest);
+                if let (EvalTime::At(now), Some(both)) = (at, stamps) {
+                    let age = |s: i64| now.saturating_sub(s) as f64 * 1e-9;
+                    // Seconds from the oldest transform used; a small negative age (clocks a little
+                    // apart, a pose stamped just ahead of the last /clock) reads as 0.
+                    pose_age = age(both.oldest).max(0.0);
+                    // Too old, else stamped too far ahead; the frame named is the body whose
+                    // transforms hold that stamp.
+                    let stale = if max_age > 0.0 && age(both.oldest) > max_age {
+                        Some((age(both.oldest), if sa.is_some_and(|s| s.oldest == both.oldest) { p.a } else { p.b }))
+                    } else if max_ahead > 0.0 && age(both.newest) < -max_ahead {
+                        Some((age(both.newest), if sa.is_some_and(|s| s.newest == both.newest) { p.a } else { p.b }))
+                    } else {
+                        None
+                    };
+                    if let Some((age, body)) = stale {
+                        let frame = self.body_frame(body).0;
+                        pose_age = age;
+                        break 'pair (PairOutcome::PoseStale { frame, age }, None);
+                    }
+                    if supa.is_some() || supb.is_some() {
+                        // The true age of what is held, ahead of the clock included.
+                        pose_age = age(both.oldest);
+                    }
                 }
-            }
-            // A pose whose newest transform was refused is not where the body is: no distance
-            // from it, whatever its stamp says (issue 10, item 1).
-            if let Some(Superseded { frame, reason }) = supa.or(supb) {
-                report.outcome = PairOutcome::PoseSuperseded { frame, reason };
-                reports.push(report);
-                next_warm.push(None);
-                continue;
-            }
-            let w = if self.settings.warm_start { self.warm[i] } else { None };
-            let result = qldpa_distance(self.scene.hull(p.a), &pa, self.scene.hull(p.b), &pb, &self.settings.params, w);
-            next_warm.push(Some(WarmStart::from(&result)));
-            report.outcome = PairOutcome::Computed { result, warm_started: w.is_some() };
-            reports.push(report);
+                // A pose whose newest transform was refused is not where the body is: no distance
+                // from it, whatever its stamp says (issue 10, item 1).
+                if let Some(Superseded { frame, reason }) = supa.or(supb) {
+                    break 'pair (PairOutcome::PoseSuperseded { frame, reason }, None);
+                }
+                let w = if self.settings.warm_start { self.warm[i] } else { None };
+                let result = qldpa_distance(self.scene.hull(p.a), &pa, self.scene.hull(p.b), &pb, &self.settings.params, w);
+                let next = WarmStart::from(&result);
+                (PairOutcome::Computed { result, warm_started: w.is_some() }, Some(next))
+            };
+            reports.push(PairReport { pair: i, body_a, body_b, outcome, pose_age, approximation_error });
+            next_warm.push(warm);
         }
         let closest = reports
             .iter()
@@ -591,7 +632,7 @@ impl Monitor {
         (snap, next_warm)
     }
 
-    fn not_computed(&self, pairs: &[usize], at: EvalTime, reason: String) -> Snapshot {
+    fn not_computed(&self, pairs: &[usize], at: EvalTime, reason: PosesUnavailable) -> Snapshot {
         let reports = pairs
             .iter()
             .map(|&i| {
@@ -607,35 +648,5 @@ impl Monitor {
             })
             .collect();
         Snapshot { stamp_ns: at.stamp_ns(), frame_id: self.fixed_frame.clone(), pairs: reports, closest: None, compute_time: Duration::ZERO }
-    }
-}
-
-/// A body's name without its kind.
-pub fn plain_name(n: &BodyName) -> String {
-    match n {
-        BodyName::Link(s) | BodyName::Obstacle(s) => s.clone(),
-    }
-}
-
-/// The wire name of an exit (`global_minimum`, `common_point`, ...).
-pub fn exit_name(e: Exit) -> &'static str {
-    match e {
-        Exit::GlobalMinimum => "global_minimum",
-        Exit::CommonPoint => "common_point",
-        Exit::Containment => "containment",
-        Exit::SwapConverged => "swap_converged",
-        Exit::Exhaustive => "exhaustive",
-        Exit::IterationLimit => "iteration_limit",
-    }
-}
-
-/// Wire status of a computed result.
-pub fn status_code(s: ContactStatus) -> u8 {
-    use crate::msgs::PairDistance as P;
-    match s {
-        ContactStatus::Separated => P::STATUS_SEPARATED,
-        ContactStatus::Touching => P::STATUS_TOUCHING,
-        ContactStatus::Overlapping => P::STATUS_OVERLAPPING,
-        ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => P::STATUS_CONTAINED,
     }
 }

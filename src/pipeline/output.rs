@@ -1,10 +1,11 @@
-//! [`Snapshot`] → `PairDistanceArray`, the one place results become messages.
+//! [`Snapshot`] → `PairDistanceArray`, the one place results become messages, and the wire
+//! names of statuses and exits that the diagnostics, the replay summary and its CSV share.
 
 use crate::msgs::{Header, PairDistance, PairDistanceArray, Point, Time, Vector3};
-use crate::geometry::ContactStatus;
+use crate::geometry::{ContactStatus, Exit};
 use crate::scene::BodyName;
 
-use super::monitor::{exit_name, plain_name, status_code, PairOutcome, PairReport, Snapshot};
+use super::monitor::{PairOutcome, PairReport, Snapshot};
 
 const NAN_POINT: Point = Point { x: f64::NAN, y: f64::NAN, z: f64::NAN };
 const NAN_VECTOR: Vector3 = Vector3 { x: f64::NAN, y: f64::NAN, z: f64::NAN };
@@ -17,8 +18,8 @@ fn is_obstacle(n: &BodyName) -> bool {
 /// NaN and `status` says why (never a silent 0).
 pub fn pair_to_msg(r: &PairReport) -> PairDistance {
     let mut m = PairDistance {
-        body_a: plain_name(&r.body_a),
-        body_b: plain_name(&r.body_b),
+        body_a: r.body_a.plain().to_string(),
+        body_b: r.body_b.plain().to_string(),
         body_a_is_obstacle: is_obstacle(&r.body_a),
         body_b_is_obstacle: is_obstacle(&r.body_b),
         approximation_error: r.approximation_error,
@@ -34,7 +35,6 @@ pub fn pair_to_msg(r: &PairReport) -> PairDistance {
             m.status = status_code(result.status);
             m.a_inside_b = result.status == ContactStatus::ContainedAInB;
             m.exact = result.is_exact();
-            m.exit = exit_name(result.exit).to_string();
             m.distance = result.distance;
             m.point_a = Point { x: result.point_a.x, y: result.point_a.y, z: result.point_a.z };
             m.point_b = Point { x: result.point_b.x, y: result.point_b.y, z: result.point_b.z };
@@ -45,24 +45,35 @@ pub fn pair_to_msg(r: &PairReport) -> PairDistance {
             m.descent_steps = result.stats.descent_steps;
             m.warm_started = *warm_started;
         }
-        PairOutcome::PoseMissing { .. } => {
-            m.status = PairDistance::STATUS_POSE_MISSING;
-            m.exit = "pose_missing".into();
-        }
-        PairOutcome::PoseStale { .. } => {
-            m.status = PairDistance::STATUS_POSE_STALE;
-            m.exit = "pose_stale".into();
-        }
-        PairOutcome::NotComputed { .. } => {
-            m.status = PairDistance::STATUS_NOT_COMPUTED;
-            m.exit = "not_computed".into();
-        }
-        PairOutcome::PoseSuperseded { .. } => {
-            m.status = PairDistance::STATUS_POSE_STALE;
-            m.exit = "pose_superseded".into();
-        }
+        PairOutcome::PoseMissing { .. } => m.status = PairDistance::STATUS_POSE_MISSING,
+        PairOutcome::PoseStale { .. } | PairOutcome::PoseSuperseded { .. } => m.status = PairDistance::STATUS_POSE_STALE,
+        PairOutcome::NotComputed { .. } => m.status = PairDistance::STATUS_NOT_COMPUTED,
     }
+    m.exit = r.outcome.exit_name().to_string();
     m
+}
+
+/// The wire name of an exit (`global_minimum`, `common_point`, ...).
+pub fn exit_name(e: Exit) -> &'static str {
+    match e {
+        Exit::GlobalMinimum => "global_minimum",
+        Exit::CommonPoint => "common_point",
+        Exit::Containment => "containment",
+        Exit::SwapConverged => "swap_converged",
+        Exit::Exhaustive => "exhaustive",
+        Exit::IterationLimit => "iteration_limit",
+    }
+}
+
+/// Wire status of a computed result.
+pub fn status_code(s: ContactStatus) -> u8 {
+    use crate::msgs::PairDistance as P;
+    match s {
+        ContactStatus::Separated => P::STATUS_SEPARATED,
+        ContactStatus::Touching => P::STATUS_TOUCHING,
+        ContactStatus::Overlapping => P::STATUS_OVERLAPPING,
+        ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => P::STATUS_CONTAINED,
+    }
 }
 
 impl Snapshot {
@@ -78,6 +89,18 @@ impl Snapshot {
 }
 
 impl PairOutcome {
+    /// The `exit` of this pair's message: the algorithm's exit when computed, else why not
+    /// (`pose_missing`, `pose_stale`, `pose_superseded`, `not_computed`).
+    pub fn exit_name(&self) -> &'static str {
+        match self {
+            PairOutcome::Computed { result, .. } => exit_name(result.exit),
+            PairOutcome::PoseMissing { .. } => "pose_missing",
+            PairOutcome::PoseStale { .. } => "pose_stale",
+            PairOutcome::NotComputed { .. } => "not_computed",
+            PairOutcome::PoseSuperseded { .. } => "pose_superseded",
+        }
+    }
+
     /// A one-line reason for a pair without a distance (for logs and diagnostics).
     pub fn reason(&self) -> Option<String> {
         match self {
@@ -88,7 +111,7 @@ impl PairOutcome {
                 -age
             )),
             PairOutcome::PoseStale { frame, age } => Some(format!("pose of frame {frame:?} is {age:.3} s old")),
-            PairOutcome::NotComputed { reason } => Some(reason.clone()),
+            PairOutcome::NotComputed { reason } => Some(reason.to_string()),
             PairOutcome::PoseSuperseded { frame, reason } => Some(format!(
                 "pose of frame {frame:?} is superseded: its newest transform was refused ({reason}), so the pose held is not where it is"
             )),

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use crate::bag::{cdr, Bag, BagError, McapBagWriter, Progress, TopicFilter};
 use crate::msgs::{JointState, MarkerArray, PairDistanceArray, RosMessage, TFMessage};
 use crate::pipeline::markers::witness_markers;
-use crate::pipeline::{Monitor, MonitorSettings, PairOutcome, PoseInput};
+use crate::pipeline::{Monitor, MonitorSettings, PoseInput};
 use crate::scene::Scene;
 
 use super::summary::{DroppedInputs, ReplaySummary};
@@ -175,8 +175,8 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
         };
         report.messages += 1;
         let t0 = Instant::now();
-        let is_static = m.topic == opts.tf_static_topic;
-        let updated = if Some(&m.topic) == opts.joint_states_topic.as_ref() {
+        // Whether the message calls for a snapshot, by the monitor's rule (the node's too).
+        let due = if Some(&m.topic) == opts.joint_states_topic.as_ref() {
             match cdr::decode::<JointState>(&m.data) {
                 Ok(js) => match monitor.apply_joint_state(&js) {
                     Ok(ignored) => {
@@ -211,15 +211,15 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
                 Ok(tf) => {
                     // The bag's clock is the log time: a transform stamped ahead of it is ordered as
                     // if stamped then, as the node does with its clock.
-                    let u = monitor.apply_tf_at(&tf, m.topic == opts.tf_static_topic, m.log_time_ns);
+                    let is_static = m.topic == opts.tf_static_topic;
+                    let u = monitor.apply_tf_at(&tf, is_static, m.log_time_ns);
                     for r in &u.rejected {
                         if rejected < LISTED_DECODE_ERRORS as u64 {
                             rejected += 1;
                             warnings.push(format!("{bag_name}: pose message #{} (in read order) on {} at {} ns: {r}", m.index + 1, m.topic, m.log_time_ns));
                         }
                     }
-                    // A refusal that superseded a held pose changes the pairs: an update says so.
-                    u.accepted > 0 || u.superseded > 0
+                    monitor.update_due(&u, is_static)
                 }
                 Err(e) => {
                     decode_errors += 1;
@@ -230,13 +230,10 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
                 }
             }
         };
-        // A static transform alone is an update only once it completes the poses (robot_state_publisher
-        // latches /tf_static before the first /tf: no half-empty array for it).
-        let snap = if updated && (!is_static || monitor.poses_complete()) {
-            // Same rule as the node: one evaluation, kept when a pair has a distance (or says its
-            // pose was superseded); one without is counted, and the first named.
+        let snap = if due {
+            // One evaluation, kept when it has output; one without is counted, and the first named.
             let snap = monitor.evaluate(m.log_time_ns);
-            let kept = snap.pairs.iter().any(|r| r.result().is_some() || matches!(r.outcome, PairOutcome::PoseSuperseded { .. }));
+            let kept = snap.has_output();
             if !kept {
                 without_distance += 1;
                 if without_distance == 1 {

@@ -7,7 +7,6 @@ use std::collections::BTreeMap;
 use nalgebra::Point3;
 
 use crate::msgs::PairDistance;
-use crate::pipeline::monitor::plain_name;
 use crate::pipeline::{PairOutcome, Snapshot};
 
 /// Points kept per pair for the plot; past it, neighbours are merged keeping the minimum, so a
@@ -159,16 +158,13 @@ impl ReplaySummary {
         let t_s = (t_ns - first) as f64 * 1e-9;
         for r in &snap.pairs {
             let Some(p) = self.pairs.get_mut(r.pair) else { continue };
-            debug_assert_eq!(p.body_a, plain_name(&r.body_a));
+            debug_assert_eq!(p.body_a, r.body_a.plain());
             if let Some((t_prev, true)) = p.last {
                 p.time_below += ((t_ns - t_prev) as f64 * 1e-9).max(0.0);
             }
             let status = match &r.outcome {
-                PairOutcome::Computed { result, .. } => PairDistance::status_name(crate::pipeline::monitor::status_code(result.status)),
-                PairOutcome::PoseMissing { .. } => "pose_missing",
-                PairOutcome::PoseStale { .. } => "pose_stale",
-                PairOutcome::NotComputed { .. } => "not_computed",
-                PairOutcome::PoseSuperseded { .. } => "pose_superseded",
+                PairOutcome::Computed { result, .. } => PairDistance::status_name(crate::pipeline::output::status_code(result.status)),
+                other => other.exit_name(),
             };
             *p.statuses.entry(status).or_insert(0) += 1;
             let below = match r.result() {

@@ -303,9 +303,7 @@ fn take_tf(
             }
             let u = monitor.apply_tf_at(&msg, false, now);
             log_tf_update(&u, monitor, summary, log, node, topic);
-            // A refusal that superseded a held pose changes the pairs too: they must say so now,
-            // not keep the last published distances looking current.
-            u.accepted > 0 || u.superseded > 0
+            monitor.update_due(&u, false)
         }
         Err(e) => {
             summary.undecodable_messages += 1;
@@ -600,8 +598,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                     Ok((msg, _)) => {
                         let u = monitor.apply_tf_at(&msg, true, now_ns(&sim_now));
                         log_tf_update(&u, &monitor, &mut summary, &mut log, &node, &t.tf_static);
-                        // Static transforms alone publish only once they complete the poses.
-                        if (u.accepted > 0 && monitor.poses_complete()) || u.superseded > 0 { evaluate_now = Some(received); }
+                        if monitor.update_due(&u, true) { evaluate_now = Some(received); }
                     }
                     Err(e) => {
                         summary.undecodable_messages += 1;
@@ -716,7 +713,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
                     if let Some(snap) = &last_snapshot {
                         if let Some(i) = snap.closest {
                             let r = &snap.pairs[i];
-                            println!("{:.1} Hz, closest {} / {}: {:.4} m", rate, crate::pipeline::monitor::plain_name(&r.body_a), crate::pipeline::monitor::plain_name(&r.body_b), r.result().map_or(f64::NAN, |x| x.distance));
+                            println!("{:.1} Hz, closest {} / {}: {:.4} m", rate, r.body_a.plain(), r.body_b.plain(), r.result().map_or(f64::NAN, |x| x.distance));
                         }
                     }
                 }
@@ -726,11 +723,9 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
             if live.params.publish_rate > 0.0 {
                 pending_since.get_or_insert(received);
             } else {
-                // One evaluation; published as soon as one pair has a distance (the others carry
-                // their status), so a frame that never appears costs its own pairs only.
                 let snap = monitor.evaluate(now_ns(&sim_now));
                 warn_future_stamps(&mut log, &node, &snap);
-                if snap.pairs.iter().any(|r| r.result().is_some() || matches!(r.outcome, PairOutcome::PoseSuperseded { .. })) {
+                if snap.has_output() {
                     if let Err(e) = publish(&snap, &mut summary, Some(received), live.markers()) {
                         log.log_throttled(Some(&node), LogLevel::Error, "publish", &format!("cannot publish: {e}"));
                     }

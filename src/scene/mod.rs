@@ -56,6 +56,15 @@ pub enum BodyName {
     Obstacle(String),
 }
 
+impl BodyName {
+    /// The name without its kind (how messages and reports name a body).
+    pub fn plain(&self) -> &str {
+        match self {
+            BodyName::Link(s) | BodyName::Obstacle(s) => s,
+        }
+    }
+}
+
 impl std::fmt::Display for BodyName {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
