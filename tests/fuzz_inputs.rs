@@ -27,7 +27,7 @@ use link_distance_monitor::msgs::{
 use link_distance_monitor::pipeline::{query, EvalTime, Monitor, MonitorSettings, PoseInput, Snapshot};
 use link_distance_monitor::cli::query::{run_query, QueryOptions};
 use link_distance_monitor::replay::run::{replay, ReplayObserver, ReplayOptions};
-use link_distance_monitor::ros::node::Clock;
+use link_distance_monitor::msgs::Clock;
 use link_distance_monitor::scene::config::SceneConfig;
 use link_distance_monitor::scene::mesh::{mesh_points_from_bytes, MeshFormat, MeshLimits};
 use link_distance_monitor::scene::resolve::PackageSearch;

@@ -164,11 +164,13 @@ fn standard_messages_match_the_jazzy_definitions_of_rosbags() {
     all.extend(layouts::<msgs::Log>());
     all.extend(layouts::<msgs::StringMsg>());
     all.extend(layouts::<msgs::Pose>());
+    all.extend(layouts::<msgs::Clock>());
     let types = [
         "builtin_interfaces/msg/Time",
         "builtin_interfaces/msg/Duration",
         "std_msgs/msg/Header",
         "std_msgs/msg/String",
+        "rosgraph_msgs/msg/Clock",
         "std_msgs/msg/ColorRGBA",
         "geometry_msgs/msg/Vector3",
         "geometry_msgs/msg/Point",

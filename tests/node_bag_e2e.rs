@@ -98,7 +98,7 @@ fn check_bag(test: &str, domain: u16, bag: &Path) {
     // Every live update has an offline twin with the same distances.
     //
     // Not asserted: one live update per pose message with difference exactly 0. The node
-    // coalesces /tf messages that wait while it computes (src/ros/node.rs, MAX_COALESCED): at 8x
+    // coalesces /tf messages that wait while it computes (src/ros/node/mod.rs, MAX_COALESCED): at 8x
     // some pose messages get no evaluation of their own — how many depends on scheduling — and
     // the next evaluation warm-starts from an older update than the offline replay does, which
     // can move a result by rounding (seen: 2.2e-16 m). So the count is bounded, not equal, and
@@ -129,7 +129,7 @@ fn bundled_bag_over_dds_matches_offline_replay() {
 
 #[test]
 fn comparison_line_parser_reads_the_demo_format() {
-    // The parser itself (no DDS): the format printed by src/ros/demo.rs.
+    // The parser itself (no DDS): the format printed by src/cli/demo.rs.
     let (n, m, d) = parse_comparison("x\ndemo: 399 of 401 live updates matched an offline update by stamp; largest distance difference 1.5e-3 m\n");
     assert_eq!((n, m, d), (399, 401, 1.5e-3));
     let (_, _, d) = parse_comparison("demo: 5 of 5 live updates matched an offline update by stamp; largest distance difference 0e0 m");

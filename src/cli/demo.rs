@@ -21,7 +21,8 @@ use crate::scene::Scene;
 use crate::ros::dds::{make_context, DiscoveryScope};
 use crate::ros::isolation::{ensure_private_network, Isolation};
 use crate::ros::latency::LatencyStats;
-use crate::ros::node::{run_node, Clock, NodeConfig, Topics};
+use crate::msgs::Clock;
+use crate::ros::node::{run_node, NodeConfig, Topics};
 use crate::ros::params::NodeParams;
 
 /// Options of the demo.

@@ -11,6 +11,7 @@ pub const DEFINITIONS: &[(&str, &str)] = &[
     ("builtin_interfaces/msg/Time", "int32 sec\nuint32 nanosec\n"),
     ("builtin_interfaces/msg/Duration", "int32 sec\nuint32 nanosec\n"),
     ("std_msgs/msg/Header", "builtin_interfaces/Time stamp\nstring frame_id\n"),
+    ("rosgraph_msgs/msg/Clock", "builtin_interfaces/Time clock\n"),
     ("std_msgs/msg/String", "string data\n"),
     ("std_msgs/msg/ColorRGBA", "float32 r\nfloat32 g\nfloat32 b\nfloat32 a\n"),
     ("geometry_msgs/msg/Vector3", "float64 x\nfloat64 y\nfloat64 z\n"),

@@ -44,6 +44,7 @@ macro_rules! ros_message {
 ros_message! {
     Time => "builtin_interfaces/msg/Time",
     Header => "std_msgs/msg/Header",
+    Clock => "rosgraph_msgs/msg/Clock",
     StringMsg => "std_msgs/msg/String",
     Point => "geometry_msgs/msg/Point",
     Pose => "geometry_msgs/msg/Pose",

@@ -37,6 +37,13 @@ impl Time {
     }
 }
 
+/// `rosgraph_msgs/msg/Clock` (`/clock`: the simulated time the node reads when `use_sim_time` is
+/// true, and the demo publishes from its bag).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Clock {
+    pub clock: Time,
+}
+
 /// `builtin_interfaces/msg/Duration`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Duration {

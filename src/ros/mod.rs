@@ -5,5 +5,6 @@ pub mod dds;
 pub mod isolation;
 pub mod latency;
 pub mod launch;
+pub mod log;
 pub mod node;
 pub mod params;
