@@ -394,3 +394,37 @@ fn an_oversized_reply_says_how_many_pairs_fit() {
     let r = query::answer_within(&m, &Req { pairs_a, pairs_b, ..Default::default() }, 0, limit);
     assert!(r.success, "{fit} pairs were said to fit: {}", r.message);
 }
+
+/// The rule the node and the replay share for which pose messages yield output: a `/tf`
+/// message that took a transform, a `/tf_static` one only once the poses are complete, and any
+/// refusal that superseded a held pose; the snapshot is output when a pair has a distance or a
+/// superseded pose.
+#[test]
+fn which_pose_messages_yield_output() {
+    let scene = demo_scene();
+    let mut m = Monitor::new(scene.clone(), MonitorSettings { max_pose_age: 0.0, ..Default::default() });
+    let k = scene.kinematics().unwrap();
+    let poses = k.forward(&vec![0.2; k.joint_names().len()]).unwrap();
+    let t0 = 1_700_000_000_000_000_000;
+    let (stat, dynamic) = rsp_messages(&poses, t0);
+    let u = m.apply_tf_at(&stat, true, t0);
+    assert!(u.accepted > 0 && !m.poses_complete(), "{u:?}");
+    assert!(!m.update_due(&u, true), "static transforms alone, the poses incomplete: {u:?}");
+    assert!(m.update_due(&u, false), "the same transforms on /tf");
+    let u = m.apply_tf_at(&dynamic, false, t0);
+    assert!(m.update_due(&u, false) && m.poses_complete(), "{u:?}");
+    assert!(m.evaluate(t0).has_output());
+    let u = m.apply_tf_at(&TFMessage { transforms: vec![] }, false, t0);
+    assert!(!m.update_due(&u, false), "nothing taken: {u:?}");
+    // Undated transforms of held frames are refused and supersede them: due on either topic.
+    let (_, mut undated) = rsp_messages(&poses, t0 + 1_000_000);
+    for t in &mut undated.transforms {
+        t.header.stamp = Time { sec: 0, nanosec: 0 };
+    }
+    let u = m.apply_tf_at(&undated, false, t0 + 1_000_000);
+    assert!(u.accepted == 0 && u.superseded > 0, "{u:?}");
+    assert!(m.update_due(&u, false) && m.update_due(&u, true));
+    let snap = m.evaluate(t0 + 1_000_000);
+    assert!(snap.has_output(), "{snap:?}");
+    assert!(snap.pairs.iter().any(|r| matches!(r.outcome, PairOutcome::PoseSuperseded { .. })), "{snap:?}");
+}
