@@ -10,7 +10,10 @@ use super::output::exit_name;
 /// Node-wide figures reported with the per-pair statuses.
 #[derive(Clone, Debug, Default)]
 pub struct NodeFigures {
+    /// Distance arrays published so far.
     pub updates: u64,
+    /// Distance arrays published per second, measured over the last 5 s (the node's
+    /// `ros::rate::RateMeter`).
     pub publish_rate_hz: f64,
     pub latency_p50_s: f64,
     pub latency_p99_s: f64,

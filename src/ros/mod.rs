@@ -8,3 +8,4 @@ pub mod launch;
 pub mod log;
 pub mod node;
 pub mod params;
+pub mod rate;

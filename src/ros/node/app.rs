@@ -17,6 +17,7 @@ use crate::pipeline::markers::{hull_markers, witness_markers};
 use crate::pipeline::{query, EvalTime, Monitor, MonitorSettings, PairOutcome, PoseInput, Snapshot, TfUpdate};
 use crate::ros::log::Logger;
 use crate::ros::params::ParamValue;
+use crate::ros::rate::RateMeter;
 use crate::scene::Scene;
 
 /// The node once its robot is loaded.
@@ -29,6 +30,8 @@ pub(super) struct NodeApp<'a> {
     monitor: Monitor,
     live: Live,
     summary: NodeSummary,
+    /// Distance arrays published per second (`/diagnostics`).
+    rate: RateMeter,
     /// The last `/clock` (with `use_sim_time`).
     sim_now: Option<i64>,
     last_snapshot: Option<Snapshot>,
@@ -82,6 +85,7 @@ impl<'a> NodeApp<'a> {
             monitor,
             live: Live::new(cfg),
             summary: NodeSummary::default(),
+            rate: RateMeter::new(),
             sim_now: None,
             last_snapshot: None,
             last_publish: Instant::now(),
@@ -304,7 +308,7 @@ impl<'a> NodeApp<'a> {
             let tf = self.monitor.tf_buffer();
             let figures = NodeFigures {
                 updates: self.summary.published,
-                publish_rate_hz: 0.0,
+                publish_rate_hz: self.rate.rate_hz(Instant::now()),
                 latency_p50_s: self.summary.latency.quantile(0.5).as_secs_f64(),
                 latency_p99_s: self.summary.latency.quantile(0.99).as_secs_f64(),
                 rejected_transforms: self.summary.rejected_transforms,
@@ -380,6 +384,7 @@ impl<'a> NodeApp<'a> {
             self.summary.latency.record(r.elapsed());
         }
         self.summary.published += 1;
+        self.rate.record(Instant::now());
         if let Some(max_distance) = self.live.markers() {
             self.ep.markers.publish(witness_markers(snap, max_distance, 0.005)).map_err(|e| format!("{e:?}"))?;
         }
