@@ -101,12 +101,12 @@ pub enum PairOutcome {
     /// The distance was computed.
     Computed { result: DistanceResult, warm_started: bool },
     /// A body's frame has no pose.
-    PoseMissing { frame: String, reason: PoseError },
+    PoseMissing { frame: String, reason: PoseMissingReason },
     /// A body's pose is older than `max_pose_age` (`age` > 0), or stamped more than
     /// `max_future_stamp` ahead of the clock (`age` < 0: clock skew or a wrong stamp).
     PoseStale { frame: String, age: f64 },
     /// The poses could not be formed (e.g. joint positions the kinematics refused).
-    NotComputed { reason: PosesUnavailable },
+    NotComputed { reason: NotComputedReason },
     /// A body's pose is superseded: the newest transform of `frame` (on its chain to the fixed
     /// frame) was refused, so the pose held is no longer where the frame is. On the wire a
     /// `pose_stale` with exit `pose_superseded`; `PairReport::pose_age` is the held pose's age.
@@ -116,7 +116,7 @@ pub enum PairOutcome {
 
 /// Why a body has no usable pose in the fixed frame.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum PoseError {
+pub enum PoseMissingReason {
     /// The TF buffer cannot give its frame's pose.
     #[error(transparent)]
     Lookup(#[from] LookupError),
@@ -128,7 +128,7 @@ pub enum PoseError {
 
 /// Why no pair could be evaluated: the link poses of the current input could not be formed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum PosesUnavailable {
+pub enum NotComputedReason {
     /// The robot has no usable kinematics, or it refused the joint positions.
     #[error(transparent)]
     Kinematics(#[from] KinematicsError),
@@ -470,13 +470,13 @@ impl Monitor {
 
     /// The poses that replace the buffer for the current input: none for TF, all links for
     /// joint states.
-    fn current_overrides(&self) -> Result<Overrides, PosesUnavailable> {
+    fn current_overrides(&self) -> Result<Overrides, NotComputedReason> {
         match self.settings.input {
             PoseInput::Tf => Ok(HashMap::new()),
             PoseInput::JointStates => {
                 let k = self.scene.kinematics().map_err(|e| e.clone())?;
                 if let Some(missing) = k.joint_names().iter().find(|n| !self.joints.contains_key(*n)) {
-                    return Err(PosesUnavailable::NoJointPosition { joint: missing.clone() });
+                    return Err(NotComputedReason::NoJointPosition { joint: missing.clone() });
                 }
                 Ok(self.fk_overrides(&self.joints, self.joint_stamp_ns.map(StampRange::at))?)
             }
@@ -529,14 +529,14 @@ impl Monitor {
     /// against the coordinate range where it entered; a composition of many can still leave
     /// it, and is refused here rather than handed to the geometry, whose rounding would then
     /// exceed the distances it reports.
-    fn body_pose(&self, id: BodyId, o: &Overrides) -> Result<FramePose, (String, PoseError)> {
+    fn body_pose(&self, id: BodyId, o: &Overrides) -> Result<FramePose, (String, PoseMissingReason)> {
         let (frame, origin) = self.body_frame(id);
         let (pose, stamps, superseded) = self.frame_pose(&frame, o).map_err(|e| (frame.clone(), e.into()))?;
         let pose = pose * origin;
         let t = pose.translation.vector;
         if let Err(error) = check_coordinates([t.x, t.y, t.z]) {
             let position = [t.x, t.y, t.z];
-            return Err((frame, PoseError::OutOfRange { fixed_frame: self.fixed_frame.clone(), position, error }));
+            return Err((frame, PoseMissingReason::OutOfRange { fixed_frame: self.fixed_frame.clone(), position, error }));
         }
         Ok((pose, stamps, superseded))
     }
@@ -562,7 +562,7 @@ impl Monitor {
         let mut oldest: Option<i64> = None;
         let (max_age, max_ahead) = (self.settings.max_pose_age, self.settings.max_future_stamp);
         // Each body's pose once per evaluation: a link is in many pairs.
-        let mut body_poses: HashMap<BodyId, Result<FramePose, (String, PoseError)>> = HashMap::new();
+        let mut body_poses: HashMap<BodyId, Result<FramePose, (String, PoseMissingReason)>> = HashMap::new();
         for &i in pairs {
             let p = &self.scene.pairs()[i];
             let (body_a, body_b) = (self.scene.body_name(p.a), self.scene.body_name(p.b));
@@ -632,7 +632,7 @@ impl Monitor {
         (snap, next_warm)
     }
 
-    fn not_computed(&self, pairs: &[usize], at: EvalTime, reason: PosesUnavailable) -> Snapshot {
+    fn not_computed(&self, pairs: &[usize], at: EvalTime, reason: NotComputedReason) -> Snapshot {
         let reports = pairs
             .iter()
             .map(|&i| {

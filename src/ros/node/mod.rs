@@ -119,7 +119,7 @@ pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output
     let log = Logger::new(&cfg.node_name, cfg.log_level);
     let ctx = make_context(cfg.domain_id, cfg.discovery)?;
     let (options, param_rx) = node_options(&cfg);
-    let node_err = |e| NodeError::Create { what: "node", name: cfg.node_name.clone(), message: format!("{e:?}") };
+    let node_err = |message: String| NodeError::Create { what: "node", name: cfg.node_name.clone(), message };
     let node_name = NodeName::new(&cfg.namespace, &cfg.node_name).map_err(|e| node_err(format!("{e:?}")))?;
     let mut node = ctx.new_node(node_name, options).map_err(|e| node_err(format!("{e:?}")))?;
     let ep = Endpoints::create(&mut node, &cfg)?;
