@@ -25,9 +25,9 @@ use link_distance_monitor::msgs::{
     Header, JointState, Point, Pose, QueryDistancesRequest, Quaternion, StringMsg, TFMessage, Time,
 };
 use link_distance_monitor::pipeline::{query, EvalTime, Monitor, MonitorSettings, PoseInput, Snapshot};
-use link_distance_monitor::query_command::{run_query, QueryOptions};
+use link_distance_monitor::cli::query::{run_query, QueryOptions};
 use link_distance_monitor::replay::run::{replay, ReplayObserver, ReplayOptions};
-use link_distance_monitor::ros::node::Clock;
+use link_distance_monitor::msgs::Clock;
 use link_distance_monitor::scene::config::SceneConfig;
 use link_distance_monitor::scene::mesh::{mesh_points_from_bytes, MeshFormat, MeshLimits};
 use link_distance_monitor::scene::resolve::PackageSearch;
@@ -582,7 +582,7 @@ fn cdr_seeds() -> Vec<Vec<u8>> {
     v.push(tagged(TAG_CLOCK, &cdr::encode(&Clock { clock: Time { sec: 1_700_000_000, nanosec: 5 } })));
     let scene = demo_scene();
     let pair = &scene.pairs()[0];
-    let (a, b) = (link_distance_monitor::pipeline::monitor::plain_name(&scene.body_name(pair.a)), link_distance_monitor::pipeline::monitor::plain_name(&scene.body_name(pair.b)));
+    let (a, b) = (scene.body_name(pair.a).plain().to_string(), scene.body_name(pair.b).plain().to_string());
     let k = scene.kinematics().expect("demo kinematics");
     let links: Vec<String> = k.link_names().to_vec();
     let requests = [

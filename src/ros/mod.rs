@@ -2,9 +2,10 @@
 
 pub mod args;
 pub mod dds;
-pub mod demo;
 pub mod isolation;
 pub mod latency;
 pub mod launch;
+pub mod log;
 pub mod node;
 pub mod params;
+pub mod rate;

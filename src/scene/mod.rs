@@ -19,8 +19,6 @@
 
 pub mod cloud;
 pub mod config;
-pub mod export;
-pub mod hull_command;
 pub mod kinematics;
 pub mod mesh;
 pub mod pairs;
@@ -56,6 +54,15 @@ pub use urdf::{RobotModel, UrdfError, UrdfSource};
 pub enum BodyName {
     Link(String),
     Obstacle(String),
+}
+
+impl BodyName {
+    /// The name without its kind (how messages and reports name a body).
+    pub fn plain(&self) -> &str {
+        match self {
+            BodyName::Link(s) | BodyName::Obstacle(s) => s,
+        }
+    }
 }
 
 impl std::fmt::Display for BodyName {
