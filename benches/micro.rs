@@ -2,14 +2,19 @@
 //! libraries is `examples/bench_report.rs` (docs/benchmarks.md); these track regressions.
 //!
 //!     cargo bench --bench micro
+//!     cargo bench --bench micro -- 'polygon cases'   (the polygon distance per loop size)
 
+use std::f64::consts::TAU;
 use std::hint::black_box;
+use std::time::Duration;
 
-use criterion::{criterion_group, criterion_main, Criterion};
-use link_distance_monitor::geometry::polygon::polygon_distance;
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use link_distance_monitor::geometry::polygon::{polygon_distance, segment_segment};
 use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, rigid_motion};
 use link_distance_monitor::geometry::{convex_hull, project_point, qldpa_distance, Plane, QueryParams, WarmStart};
-use nalgebra::{Isometry3, Point3, Vector3};
+use nalgebra::{Isometry3, Point3, Rotation3, Unit, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 fn polygons(c: &mut Criterion) {
     let tri_a = [Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 0.0), Point3::new(0.0, 1.0, 0.0)];
@@ -28,6 +33,90 @@ fn polygons(c: &mut Criterion) {
     let up = Plane { normal: Vector3::z(), offset: 0.0 };
     let up_b = Plane { normal: Vector3::z(), offset: 0.3 };
     c.bench_function("polygon_distance 32-gon stacked", |b| b.iter(|| polygon_distance(black_box(&g_a), &up, black_box(&g_b), &up_b)));
+}
+
+/// A vertex loop with its plane (a zero normal for points and segments).
+type Loop = (Vec<Point3<f64>>, Plane);
+
+/// A random direction, uniform on the sphere (rejection from the cube).
+fn random_direction(rng: &mut ChaCha8Rng) -> Vector3<f64> {
+    let mut v = Vector3::zeros();
+    while !(0.1..=1.0).contains(&v.norm()) {
+        v = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+    }
+    v.normalize()
+}
+
+/// A random convex loop of `k` vertices around `centre`: sorted random angles on an ellipse of
+/// semi-axes up to `size`, in a random plane.
+fn random_loop(rng: &mut ChaCha8Rng, k: usize, centre: Vector3<f64>, size: f64) -> Loop {
+    let normal = random_direction(rng);
+    let e1 = normal.cross(&if normal.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() }).normalize();
+    let e2 = normal.cross(&e1);
+    let (rx, ry) = (size * rng.random_range(0.2..1.0), size * rng.random_range(0.2..1.0));
+    let mut angles: Vec<f64> = (0..k).map(|_| rng.random_range(0.0..TAU)).collect();
+    angles.sort_by(f64::total_cmp);
+    let pts = angles.iter().map(|t| Point3::from(centre + e1 * (rx * t.cos()) + e2 * (ry * t.sin()))).collect();
+    let n = if k >= 3 { e1.cross(&e2) } else { Vector3::zeros() };
+    (pts, Plane { normal: n, offset: n.dot(&centre) })
+}
+
+/// A regular `k`-gon of radius `r` in the plane `z`, centred at `(cx, cy)`, rotated by `rot`.
+fn regular_loop(k: usize, z: f64, r: f64, phase: f64, (cx, cy): (f64, f64), rot: &Rotation3<f64>) -> Loop {
+    let pts = (0..k).map(|i| rot * Point3::new(cx + r * (phase + TAU * i as f64 / k as f64).cos(), cy + r * (phase + TAU * i as f64 / k as f64).sin(), z)).collect();
+    let n = rot * Vector3::z();
+    (pts, Plane { normal: n, offset: z })
+}
+
+/// The polygon distance by loop size and configuration: random convex loops with centres 2.5
+/// apart (disjoint) or 0.6 apart (a mix of crossing and disjoint), 256 pairs per case so that
+/// branch prediction does not learn one configuration; stacked parallel caps and coplanar
+/// side-by-side caps; and `segment_segment` alone. Throughput is in calls.
+fn polygon_cases(c: &mut Criterion) {
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let mut group = c.benchmark_group("polygon cases");
+    group.warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(2));
+    let pts: Vec<Point3<f64>> = (0..64).map(|_| Point3::from(random_direction(&mut rng) * rng.random_range(0.0..1.7))).collect();
+    group.throughput(Throughput::Elements(64));
+    group.bench_function("segment_segment", |bch| {
+        bch.iter(|| (0..64).map(|k| segment_segment(black_box(&pts[k]), &pts[(k + 1) & 63], &pts[(k + 7) & 63], &pts[(k + 9) & 63]).4).sum::<f64>())
+    });
+    let random: &[(&str, usize, usize, f64)] = &[
+        ("tri-tri", 3, 3, 2.5),
+        ("quad-quad", 4, 4, 2.5),
+        ("6-gon vs 6-gon", 6, 6, 2.5),
+        ("32-gon vs 32-gon", 32, 32, 2.5),
+        ("64-gon vs 64-gon", 64, 64, 2.5),
+        ("100-gon vs 100-gon", 100, 100, 2.5),
+        ("tri-tri crossing mix", 3, 3, 0.6),
+        ("quad-quad crossing mix", 4, 4, 0.6),
+        ("64 vs 64 crossing mix", 64, 64, 0.6),
+        ("tri vs 64-gon", 3, 64, 2.5),
+        ("segment vs 64-gon", 2, 64, 2.5),
+        ("point vs 64-gon", 1, 64, 2.5),
+    ];
+    let mut cases: Vec<(String, Vec<(Loop, Loop)>)> = Vec::new();
+    for &(name, ka, kb, d) in random {
+        let pairs = (0..256)
+            .map(|_| {
+                let a = random_loop(&mut rng, ka, Vector3::zeros(), 1.0);
+                let centre = random_direction(&mut rng) * d;
+                (a, random_loop(&mut rng, kb, centre, 1.0))
+            })
+            .collect();
+        cases.push((name.to_string(), pairs));
+    }
+    let rot = Rotation3::from_axis_angle(&Unit::new_normalize(Vector3::new(0.3, 0.5, 0.8)), 0.7);
+    for k in [4usize, 32, 64] {
+        let base = regular_loop(k, 0.0, 1.0, 0.0, (0.0, 0.0), &rot);
+        cases.push((format!("stacked {k}-gons"), vec![(base.clone(), regular_loop(k, 0.5, 0.8, 0.1, (0.1, 0.0), &rot))]));
+        cases.push((format!("coplanar side-by-side {k}-gons"), vec![(base, regular_loop(k, 0.0, 1.0, 0.1, (2.3, 0.4), &rot))]));
+    }
+    for (name, pairs) in &cases {
+        group.throughput(Throughput::Elements(pairs.len() as u64));
+        group.bench_function(name.as_str(), |bch| bch.iter(|| pairs.iter().map(|(a, b)| polygon_distance(black_box(&a.0), &a.1, black_box(&b.0), &b.1).dist_sq).sum::<f64>()));
+    }
+    group.finish();
 }
 
 fn queries(c: &mut Criterion) {
@@ -57,5 +146,5 @@ fn hulls(c: &mut Criterion) {
     c.bench_function("convex_hull 1000 points on a sphere", |b| b.iter(|| convex_hull(black_box(&pts)).unwrap()));
 }
 
-criterion_group!(benches, polygons, queries, hulls);
+criterion_group!(benches, polygons, polygon_cases, queries, hulls);
 criterion_main!(benches);

@@ -5,10 +5,11 @@
 //! world, [`nalgebra::Isometry3`]) and compute in A's local frame; results are in the world frame.
 
 pub mod certificate;
-pub mod contact;
+pub(crate) mod contact;
 pub mod exhaustive;
 pub mod hull;
-pub mod pair;
+pub(crate) mod numerics;
+pub(crate) mod pair;
 pub mod polygon;
 pub mod polyhedron;
 pub mod projection;

@@ -14,6 +14,8 @@
 
 use nalgebra::{Point3, Vector3};
 
+use super::numerics::{loop_mean, newell_normal};
+
 /// Index of a vertex of a [`ConvexPolyhedron`].
 pub type VertexId = u32;
 /// Index of a face of a [`ConvexPolyhedron`].
@@ -206,27 +208,14 @@ impl ConvexPolyhedron {
             let plane = match kind {
                 BodyKind::Point | BodyKind::Segment => Plane { normal: Vector3::zeros(), offset: 0.0 },
                 _ => {
-                    // Newell's method on coordinates relative to the face centroid: the products
-                    // then carry rounding of the face's size, not of its distance from the
-                    // origin, which keeps long thin faces far from the origin accurate.
-                    let mut c: Vector3<f64> = Vector3::zeros();
-                    for &v in f {
-                        c += vertices[v as usize].coords;
-                    }
-                    let c = c / f.len() as f64;
-                    let mut n: Vector3<f64> = Vector3::zeros();
-                    for i in 0..f.len() {
-                        let p = vertices[f[i] as usize].coords - c;
-                        let q = vertices[f[(i + 1) % f.len()] as usize].coords - c;
-                        n.x += (p.y - q.y) * (p.z + q.z);
-                        n.y += (p.z - q.z) * (p.x + q.x);
-                        n.z += (p.x - q.x) * (p.y + q.y);
-                    }
-                    let len = n.norm();
-                    if !(len > 0.0) || !len.is_finite() {
+                    // Relative to the face's vertex mean: the products then carry rounding of
+                    // the face's size, not of its distance from the origin, which keeps long
+                    // thin faces far from the origin accurate.
+                    let vertex = |i: usize| vertices[f[i] as usize].coords;
+                    let c = loop_mean(f.len(), vertex);
+                    let Some(n) = newell_normal(f.len(), vertex, &c) else {
                         return Err(TopologyError::DegenerateNormal { face: fi });
-                    }
-                    let n = n / len;
+                    };
                     Plane { normal: n, offset: n.dot(&c) }
                 }
             };
@@ -557,12 +546,6 @@ impl ConvexPolyhedron {
                 self.face(f).iter().all(|&v| check(v))
             }
         }
-    }
-
-    /// `max_x dir · x` over the body by hill climbing (see [`Self::support_vertex_from`]).
-    pub fn support_value(&self, dir: &Vector3<f64>) -> f64 {
-        let (v, _) = self.support_vertex(dir);
-        dir.dot(&self.vertices[v as usize].coords)
     }
 
     /// Brute-force `max dir · x` over all vertices; for tests and for small bodies.
