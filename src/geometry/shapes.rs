@@ -44,26 +44,6 @@ pub fn parallelepiped(hx: f64, hy: f64, hz: f64) -> ConvexPolyhedron {
     )
 }
 
-/// Sheared box: the parallelepiped spanned by `e1, e2, e3` from `origin`.
-pub fn parallelepiped_spanned(origin: Point3<f64>, e1: Vector3<f64>, e2: Vector3<f64>, e3: Vector3<f64>) -> ConvexPolyhedron {
-    let mut e3 = e3;
-    if e1.cross(&e2).dot(&e3) < 0.0 {
-        e3 = -e3;
-    }
-    let v: Vec<Point3<f64>> = (0..8)
-        .map(|i| {
-            origin
-                + if i & 1 == 0 { Vector3::zeros() } else { e1 }
-                + if i & 2 == 0 { Vector3::zeros() } else { e2 }
-                + if i & 4 == 0 { Vector3::zeros() } else { e3 }
-        })
-        .collect();
-    build(
-        v,
-        vec![vec![0, 2, 3, 1], vec![4, 5, 7, 6], vec![0, 1, 5, 4], vec![2, 6, 7, 3], vec![0, 4, 6, 2], vec![1, 3, 7, 5]],
-    )
-}
-
 /// The paper's reference icosahedron, scaled by `s`.
 pub fn icosahedron(s: f64) -> ConvexPolyhedron {
     let t = PAPER_T;
