@@ -38,7 +38,7 @@ pub fn certify(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPolyhedr
     // World-frame witness points carry rounding of the world coordinates' magnitude (a body at
     // 1e6 has points accurate to ~1e-10), on top of the pair's own tolerance.
     let world = result.point_a.coords.amax().max(result.point_b.coords.amax()) + pose_a.translation.vector.amax() + pose_b.translation.vector.amax();
-    let tol = CERTIFICATE_SLACK * (frame.tol + ROUNDING_FACTOR * world);
+    let tol = CERTIFICATE_SLACK * (frame.tol() + ROUNDING_FACTOR * world);
     let mut stats = QueryStats::default();
     let inv = pose_a.inverse();
     let pa = inv * result.point_a;
@@ -87,7 +87,7 @@ pub fn certify(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPolyhedr
                     return fail(upper, 0.0, "normal does not point from A's witness to B's".into());
                 }
             }
-            let lower = frame_support_b(&frame, &(-u), &mut stats) * -1.0 - frame_support_a(&frame, &u, &mut stats);
+            let lower = -frame_support_b(&frame, &(-u), &mut stats) - frame_support_a(&frame, &u, &mut stats);
             if upper - lower > tol {
                 return fail(upper, lower, format!("not optimal: |a - b| = {upper:e} but the slab along the normal only proves {lower:e}"));
             }

@@ -25,18 +25,18 @@ const MAX_AXES: usize = 512;
 
 /// What a common point of the two bodies turned out to be.
 #[derive(Clone, Copy, Debug)]
-pub struct CommonPointVerdict {
-    pub status: ContactStatus,
+pub(crate) struct CommonPointVerdict {
+    pub(crate) status: ContactStatus,
     /// Normal from A to B in A's frame (touching only; zero otherwise).
-    pub normal: Vector3<f64>,
+    pub(crate) normal: Vector3<f64>,
     /// A common point in A's frame: `p` itself, or for containment a vertex of the inner body.
-    pub point: Point3<f64>,
+    pub(crate) point: Point3<f64>,
 }
 
 /// Classifies a common point `p` (A's frame) of the two bodies. `face_a` / `face_b` are faces
 /// containing `p` when `on_boundary` is true (p lies on both boundaries); otherwise `p` is known to
 /// be inside one body and only containment versus overlap is decided.
-pub fn classify_common_point(
+pub(crate) fn classify_common_point(
     frame: &PairFrame<'_>,
     p: &Point3<f64>,
     face_a: FaceId,
@@ -49,10 +49,10 @@ pub fn classify_common_point(
             return CommonPointVerdict { status: ContactStatus::Touching, normal, point: *p };
         }
     }
-    if let Some(v) = inside_all(frame.b, frame.a, |q| frame.to_a(q), frame.tol, stats) {
+    if let Some(v) = inside_all(frame.b(), frame.a(), |q| frame.to_a(q), frame.tol(), stats) {
         return CommonPointVerdict { status: ContactStatus::ContainedBInA, normal: Vector3::zeros(), point: frame.to_a(&v) };
     }
-    if let Some(v) = inside_all(frame.a, frame.b, |q| frame.to_b(q), frame.tol, stats) {
+    if let Some(v) = inside_all(frame.a(), frame.b(), |q| frame.to_b(q), frame.tol(), stats) {
         return CommonPointVerdict { status: ContactStatus::ContainedAInB, normal: Vector3::zeros(), point: v };
     }
     CommonPointVerdict { status: ContactStatus::Overlapping, normal: Vector3::zeros(), point: *p }
@@ -60,7 +60,7 @@ pub fn classify_common_point(
 
 /// When every vertex of `inner` (mapped into `outer`'s frame by `map`) lies in `outer`, returns
 /// one of them (in `inner`'s frame). Stops at the first vertex outside.
-pub fn inside_all(
+pub(crate) fn inside_all(
     inner: &ConvexPolyhedron,
     outer: &ConvexPolyhedron,
     map: impl Fn(&Point3<f64>) -> Point3<f64>,
@@ -80,12 +80,12 @@ pub fn inside_all(
 }
 
 /// A separating plane normal (A frame, from A to B) at the common boundary point `p`, if one
-/// exists to rounding: an axis `u` whose slab `min_B u·y - max_A u·x` is at least `-4 tol`, the
-/// same test the exhaustive oracle applies to every axis. See [`axis_search`] for where the
+/// exists to rounding: an axis `u` whose slab `min_B u·y - max_A u·x` is at least minus the
+/// touching tolerance (`4 tol`), the same test the exhaustive oracle applies to every axis. See [`axis_search`] for where the
 /// candidates come from.
 fn separating_axis_at(frame: &PairFrame<'_>, p: &Point3<f64>, face_a: FaceId, face_b: FaceId, stats: &mut QueryStats) -> Option<Vector3<f64>> {
-    let target = -4.0 * frame.tol;
-    let search = AxisSearch { pa: p, face_a, pb_local: &frame.to_b(p), face_b, witness_gap: None, max_tilt: f64::INFINITY, target, align_tol: 0.0, give_up_below: -NEAR_CONTACT * frame.tol };
+    let target = -frame.touching_tol();
+    let search = AxisSearch { pa: p, face_a, pb_local: &frame.to_b(p), face_b, witness_gap: None, max_tilt: f64::INFINITY, target, align_tol: 0.0, give_up_below: -NEAR_CONTACT * frame.tol() };
     let best = axis_search(frame, &search, None, stats);
     best.reached.then_some(best.axis)
 }
@@ -101,17 +101,17 @@ const MAX_SUPPORT_ROUNDS: usize = 8;
 
 /// A candidate axis (unit, A frame) with its slab and the vertices supporting each body along it.
 #[derive(Clone, Copy, Debug)]
-pub struct SlabAxis {
-    pub axis: Vector3<f64>,
+pub(crate) struct SlabAxis {
+    pub(crate) axis: Vector3<f64>,
     /// `min_B u·y - max_A u·x` (A frame).
-    pub slab: f64,
+    pub(crate) slab: f64,
     /// The axis meets the search's target: for [`best_slab_normal`], its slab proves the
     /// distance to rounding and `b - a` follows it.
-    pub reached: bool,
+    pub(crate) reached: bool,
     /// Vertex of A maximising `u·x`.
-    pub support_a: VertexId,
+    pub(crate) support_a: VertexId,
     /// Vertex of B minimising `u·y`.
-    pub support_b: VertexId,
+    pub(crate) support_b: VertexId,
 }
 
 fn widest_slab(frame: &PairFrame<'_>, axes: Vec<Vector3<f64>>, reaches: &dyn Fn(&Vector3<f64>, f64) -> bool, stats: &mut QueryStats) -> Option<SlabAxis> {
@@ -121,13 +121,13 @@ fn widest_slab(frame: &PairFrame<'_>, axes: Vec<Vector3<f64>>, reaches: &dyn Fn(
 /// The slab along `u`, the support climbs starting at `starts` (A's vertex, B's) or at the
 /// direction-map hints.
 fn slab_axis(frame: &PairFrame<'_>, u: Vector3<f64>, starts: Option<(VertexId, VertexId)>, reaches: &dyn Fn(&Vector3<f64>, f64) -> bool, stats: &mut QueryStats) -> SlabAxis {
-    let u_b = frame.a_to_b.rotation * -u;
+    let u_b = frame.dir_to_b(&-u);
     let ((va, steps_a), (vb, steps_b)) = match starts {
-        Some((sa, sb)) => (frame.a.support_vertex_from(&u, sa), frame.b.support_vertex_from(&u_b, sb)),
-        None => (frame.a.support_vertex(&u), frame.b.support_vertex(&u_b)),
+        Some((sa, sb)) => (frame.a().support_vertex_from(&u, sa), frame.b().support_vertex_from(&u_b, sb)),
+        None => (frame.a().support_vertex(&u), frame.b().support_vertex(&u_b)),
     };
     stats.walk_steps += (steps_a + steps_b) as u32;
-    let slab = u.dot(&frame.to_a(frame.b.vertex(vb)).coords) - u.dot(&frame.a.vertex(va).coords);
+    let slab = u.dot(&frame.to_a(frame.b().vertex(vb)).coords) - u.dot(&frame.a().vertex(va).coords);
     SlabAxis { axis: u, slab, reached: reaches(&u, slab), support_a: va, support_b: vb }
 }
 
@@ -148,13 +148,16 @@ fn vertex_pair_axes(frame: &PairFrame<'_>, va: VertexId, vb: VertexId) -> Vec<Ve
 /// (face normals, edge cross products, the witness direction with an edge component removed);
 /// this picks, among those within `max_tilt` of the witness direction, the one whose slab
 /// `min_B u·y - max_A u·x` is largest. Two support queries per candidate.
-pub fn best_slab_normal(frame: &PairFrame<'_>, pa: &Point3<f64>, face_a: FaceId, pb: &Point3<f64>, face_b: FaceId, initial: &Vector3<f64>, max_tilt: f64, stats: &mut QueryStats) -> SlabAxis {
+// The two witness points with their faces, the start axis, the tilt bound and the counters: one
+// search, whose inputs do not form a type of their own.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn best_slab_normal(frame: &PairFrame<'_>, pa: &Point3<f64>, face_a: FaceId, pb: &Point3<f64>, face_b: FaceId, initial: &Vector3<f64>, max_tilt: f64, stats: &mut QueryStats) -> SlabAxis {
     let gap = pb - pa;
     // A slab this wide proves the distance to rounding, and `b - a` must follow the normal to
     // the points' rounding: a slab short by `8 tol` still admits normals tilted by
     // `sqrt(16 tol / d)`, far more than the witness points allow.
-    let target = gap.norm() - 8.0 * frame.tol;
-    let search = AxisSearch { pa, face_a, pb_local: &frame.to_b(pb), face_b, witness_gap: Some(&gap), max_tilt, target, align_tol: 16.0 * frame.tol, give_up_below: f64::NEG_INFINITY };
+    let target = gap.norm() - 8.0 * frame.tol();
+    let search = AxisSearch { pa, face_a, pb_local: &frame.to_b(pb), face_b, witness_gap: Some(&gap), max_tilt, target, align_tol: 16.0 * frame.tol(), give_up_below: f64::NEG_INFINITY };
     axis_search(frame, &search, Some(initial), stats)
 }
 
@@ -193,11 +196,11 @@ const WIDENING: [f64; 4] = [1.0, 16.0, 256.0, 4096.0];
 /// every loop is bounded by the fixed radius list and round count.
 fn axis_search(frame: &PairFrame<'_>, search: &AxisSearch<'_>, initial: Option<&Vector3<f64>>, stats: &mut QueryStats) -> SlabAxis {
     let witness = search.witness_gap.map(normalize_or_zero);
-    let compatible = |u: &Vector3<f64>| witness.map_or(true, |w| (u - w).norm() <= search.max_tilt);
-    let reaches = |u: &Vector3<f64>, slab: f64| slab >= search.target && search.witness_gap.map_or(true, |g| (g - u * g.norm()).norm() <= search.align_tol);
+    let compatible = |u: &Vector3<f64>| witness.is_none_or(|w| (u - w).norm() <= search.max_tilt);
+    let reaches = |u: &Vector3<f64>, slab: f64| slab >= search.target && search.witness_gap.is_none_or(|g| (g - u * g.norm()).norm() <= search.align_tol);
     // The initial axis usually proves the answer: its support climbs start at the witness
     // faces, so then they only read those vertices' neighbours.
-    let starts = (frame.a.face(search.face_a)[0], frame.b.face(search.face_b)[0]);
+    let starts = (frame.a().face(search.face_a)[0], frame.b().face(search.face_b)[0]);
     let mut best = initial.map(|u| slab_axis(frame, *u, Some(starts), &reaches, stats));
     let reached = |b: &Option<SlabAxis>| b.as_ref().is_some_and(|b| b.reached);
     let mut read: Vec<(Feature, Feature)> = Vec::with_capacity(WIDENING.len());
@@ -205,8 +208,8 @@ fn axis_search(frame: &PairFrame<'_>, search: &AxisSearch<'_>, initial: Option<&
         if reached(&best) {
             break;
         }
-        let r = k * frame.feature_tol;
-        let features = (classify_on_face(frame.a, search.face_a, search.pa, r), classify_on_face(frame.b, search.face_b, search.pb_local, r));
+        let r = k * frame.feature_tol();
+        let features = (classify_on_face(frame.a(), search.face_a, search.pa, r), classify_on_face(frame.b(), search.face_b, search.pb_local, r));
         if read.contains(&features) {
             continue;
         }
@@ -238,26 +241,20 @@ fn wider(x: Option<SlabAxis>, y: Option<SlabAxis>) -> Option<SlabAxis> {
     }
 }
 
-/// Lower bound on the distance from the slab between the bodies along unit `u` (A frame).
-pub fn slab(frame: &PairFrame<'_>, u: &Vector3<f64>, stats: &mut QueryStats) -> f64 {
-    -frame_support_b(frame, &(-u), stats) - frame_support_a(frame, u, stats)
-}
-
 /// Candidate separating normals (A frame) from feature `feat_a` of A (on `face_a`) and feature
 /// `feat_b` of B (on `face_b`): face normals (B's negated), cross products of edges (both signs),
 /// and, when `witness` is given, the witness direction with each edge's component removed.
 fn candidate_axes(frame: &PairFrame<'_>, face_a: FaceId, feat_a: Feature, face_b: FaceId, feat_b: Feature, witness: Option<&Vector3<f64>>) -> Vec<Vector3<f64>> {
-    let (a, b) = (frame.a, frame.b);
-    let rot = frame.b_to_a.rotation;
+    let (a, b) = (frame.a(), frame.b());
     let mut axes: Vec<Vector3<f64>> = Vec::with_capacity(32);
     for f in faces_of_feature_iter(a, face_a, feat_a) {
         axes.push(a.plane(f).normal);
     }
     for g in faces_of_feature_iter(b, face_b, feat_b) {
-        axes.push(-(rot * b.plane(g).normal));
+        axes.push(-frame.dir_to_a(&b.plane(g).normal));
     }
     let edges_a = feature_edges(a, feat_a);
-    let edges_b: Vec<Vector3<f64>> = feature_edges(b, feat_b).iter().map(|e| rot * e).collect();
+    let edges_b: Vec<Vector3<f64>> = feature_edges(b, feat_b).iter().map(|e| frame.dir_to_a(e)).collect();
     'outer: for ea in &edges_a {
         for eb in &edges_b {
             let c = normalize_or_zero(&ea.cross(eb));
@@ -291,16 +288,16 @@ fn feature_edges(body: &ConvexPolyhedron, feature: Feature) -> Vec<Vector3<f64>>
 }
 
 /// `max_{x in A} u · x` with `u` in A's frame.
-pub fn frame_support_a(frame: &PairFrame<'_>, u: &Vector3<f64>, stats: &mut QueryStats) -> f64 {
-    let (v, steps) = frame.a.support_vertex(u);
+pub(crate) fn frame_support_a(frame: &PairFrame<'_>, u: &Vector3<f64>, stats: &mut QueryStats) -> f64 {
+    let (v, steps) = frame.a().support_vertex(u);
     stats.walk_steps += steps as u32;
-    u.dot(&frame.a.vertex(v).coords)
+    u.dot(&frame.a().vertex(v).coords)
 }
 
 /// `max_{x in B} u · x` with `u` and `x` in A's frame.
-pub fn frame_support_b(frame: &PairFrame<'_>, u: &Vector3<f64>, stats: &mut QueryStats) -> f64 {
-    let u_b = frame.a_to_b.rotation * u;
-    let (v, steps) = frame.b.support_vertex(&u_b);
+pub(crate) fn frame_support_b(frame: &PairFrame<'_>, u: &Vector3<f64>, stats: &mut QueryStats) -> f64 {
+    let u_b = frame.dir_to_b(u);
+    let (v, steps) = frame.b().support_vertex(&u_b);
     stats.walk_steps += steps as u32;
-    u.dot(&frame.to_a(frame.b.vertex(v)).coords)
+    u.dot(&frame.to_a(frame.b().vertex(v)).coords)
 }

@@ -10,6 +10,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::contact::classify_common_point;
 use super::pair::{normalize_or_zero, PairFrame};
+use super::polygon::PolygonDistance;
 use super::polyhedron::{BodyKind, ConvexPolyhedron};
 use super::result::{ContactStatus, DistanceResult, Exit, QueryStats};
 
@@ -20,11 +21,11 @@ const BRUTE_FORCE_BUDGET: usize = 50_000_000;
 pub fn exhaustive_distance(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPolyhedron, pose_b: &Isometry3<f64>) -> DistanceResult {
     let mut frame = PairFrame::new(a, pose_a, b, pose_b);
     let mut stats = QueryStats::default();
-    let mut best: Option<(u32, u32, super::polygon::PolygonDistance)> = None;
+    let mut best: Option<(u32, u32, PolygonDistance)> = None;
     for f in 0..a.num_faces() as u32 {
         for g in 0..b.num_faces() as u32 {
             let pd = frame.face_distance(f, g, &mut stats);
-            if best.map_or(true, |(_, _, bp)| pd.dist_sq < bp.dist_sq) {
+            if best.is_none_or(|(_, _, bp)| pd.dist_sq < bp.dist_sq) {
                 best = Some((f, g, pd));
             }
         }
@@ -32,17 +33,17 @@ pub fn exhaustive_distance(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &Co
     let Some((fa, fb, pd)) = best else {
         unreachable!("every body has at least one face")
     };
-    let tol = frame.tol;
-    let contact = |status: ContactStatus, p: Point3<f64>, normal: Vector3<f64>, stats: QueryStats| {
+    let (tol, touching) = (frame.tol(), frame.touching_tol());
+    let contact = |frame: &PairFrame<'_>, status: ContactStatus, p: Point3<f64>, normal: Vector3<f64>, stats: QueryStats| {
         let exit = Exit::Exhaustive;
         frame.contact_result(status, &p, &normal, fa, fb, exit, stats)
     };
 
     // Touching first (a plane through the contact separates), as QLDPA decides it.
     let distance = pd.dist_sq.sqrt();
-    if pd.intersecting || distance <= 4.0 * tol {
+    if pd.intersecting || distance <= touching {
         let verdict = match brute_force_separation(&frame) {
-            Some((sep, u)) if sep >= -4.0 * tol => Some((ContactStatus::Touching, u)),
+            Some((sep, u)) if sep >= -touching => Some((ContactStatus::Touching, u)),
             Some(_) => Some((ContactStatus::Overlapping, Vector3::zeros())),
             None => None,
         };
@@ -52,20 +53,20 @@ pub fn exhaustive_distance(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &Co
         });
         if status == ContactStatus::Touching {
             if pd.intersecting {
-                return contact(status, pd.point_a, normal, stats);
+                return contact(&frame, status, pd.point_a, normal, stats);
             }
             return frame.pair_result(status, &pd.point_a, &pd.point_b, Some(normal), fa, fb, Exit::Exhaustive, stats);
         }
     }
     // Containment: every vertex of one body inside the other (brute force over face planes).
     if a.kind() == BodyKind::Solid && b.vertices().iter().all(|v| a.max_face_height(&frame.to_a(v)) <= tol) {
-        return contact(ContactStatus::ContainedBInA, frame.to_a(b.vertex(0)), Vector3::zeros(), stats);
+        return contact(&frame, ContactStatus::ContainedBInA, frame.to_a(b.vertex(0)), Vector3::zeros(), stats);
     }
     if b.kind() == BodyKind::Solid && a.vertices().iter().all(|v| b.max_face_height(&frame.to_b(v)) <= tol) {
-        return contact(ContactStatus::ContainedAInB, *a.vertex(0), Vector3::zeros(), stats);
+        return contact(&frame, ContactStatus::ContainedAInB, *a.vertex(0), Vector3::zeros(), stats);
     }
-    if pd.intersecting || distance <= 4.0 * tol {
-        return contact(ContactStatus::Overlapping, pd.point_a, Vector3::zeros(), stats);
+    if pd.intersecting || distance <= touching {
+        return contact(&frame, ContactStatus::Overlapping, pd.point_a, Vector3::zeros(), stats);
     }
     frame.pair_result(ContactStatus::Separated, &pd.point_a, &pd.point_b, None, fa, fb, Exit::Exhaustive, stats)
 }
@@ -74,7 +75,7 @@ pub fn exhaustive_distance(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &Co
 /// of both bodies, cross products of all edge pairs), scanning every vertex; A's frame. `None` when
 /// the bodies are too large for the budget.
 fn brute_force_separation(frame: &PairFrame<'_>) -> Option<(f64, Vector3<f64>)> {
-    let (a, b) = (frame.a, frame.b);
+    let (a, b) = (frame.a(), frame.b());
     let verts_a: Vec<Point3<f64>> = a.vertices().to_vec();
     let verts_b: Vec<Point3<f64>> = b.vertices().iter().map(|v| frame.to_a(v)).collect();
     let edges = |body: &ConvexPolyhedron, pts: &[Point3<f64>]| -> Vec<Vector3<f64>> {
@@ -99,7 +100,7 @@ fn brute_force_separation(frame: &PairFrame<'_>) -> Option<(f64, Vector3<f64>)> 
         axes.push(a.plane(f).normal);
     }
     for g in 0..b.num_faces() as u32 {
-        axes.push(-(frame.b_to_a.rotation * b.plane(g).normal));
+        axes.push(-frame.dir_to_a(&b.plane(g).normal));
     }
     for x in &ea {
         for y in &eb {
@@ -121,7 +122,7 @@ fn brute_force_separation(frame: &PairFrame<'_>) -> Option<(f64, Vector3<f64>)> 
         let max_a = verts_a.iter().map(|p| u.dot(&p.coords)).fold(f64::NEG_INFINITY, f64::max);
         let min_b = verts_b.iter().map(|p| u.dot(&p.coords)).fold(f64::INFINITY, f64::min);
         let sep = min_b - max_a;
-        if best.map_or(true, |(s, _)| sep > s) {
+        if best.is_none_or(|(s, _)| sep > s) {
             best = Some((sep, u));
         }
     }

@@ -1,5 +1,6 @@
 //! The few numeric kernels the geometry would otherwise write several times: Newell's normal of a
-//! vertex loop and the nearest point of a segment to a point.
+//! vertex loop, the nearest point of a segment to a point, and the multiples of a rounding
+//! tolerance, each named for the decision it makes.
 //!
 //! The kernels take their points through a closure (`vertex(i)`, `i < k`) so that a loop can be a
 //! slice of points or a list of indices into a point table, in nalgebra or array coordinates:
@@ -7,6 +8,22 @@
 //! are inlined; nothing is allocated.
 
 use nalgebra::{Point3, Vector3};
+
+/// Distances at or below this multiple of a pair's rounding tolerance are contact: the bodies
+/// touch to rounding (a separating slab may then be short by as much), and a local proof of a
+/// positive distance is not attempted.
+pub const TOUCHING: f64 = 4.0;
+
+/// Radius (in multiples of the rounding tolerance) within which a witness point is read as lying
+/// on a vertex or an edge of its face when a result is assembled or proven: the features that
+/// fix its normal.
+pub const WITNESS_FEATURE: f64 = 16.0;
+
+/// Radius (in multiples of the rounding tolerance) within which a point is read as lying on a
+/// vertex or an edge when choosing the faces to scan next. Classifying generously only costs a
+/// few extra polygon distances (a face is scanned that need not be), while classifying too
+/// tightly could skip a face that matters; so the margin is wide.
+pub const FEATURE_CLASSIFICATION: f64 = 1024.0;
 
 /// Vertex mean of the loop `vertex(0), ..., vertex(k - 1)` (`k >= 1`): the sum divided by `k`.
 #[inline]

@@ -6,6 +6,7 @@
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
+use super::numerics::{point_segment, FEATURE_CLASSIFICATION, TOUCHING, WITNESS_FEATURE};
 use super::polygon::{closest_point_on_polygon, polygon_distance, PolygonDistance};
 use super::polyhedron::{BodyKind, ConvexPolyhedron, FaceId, Feature, Plane, VertexId, ROUNDING_FACTOR};
 use super::result::{ContactStatus, DistanceResult, Exit, QueryStats};
@@ -18,33 +19,27 @@ const SMALL_FACE: usize = 32;
 /// [`PairFrame::pair_result_with_features`]).
 const MAX_POLISH: usize = 4;
 
-/// Ratio between the tolerance used to classify where a witness point lies (vertex, edge, face
-/// interior) and the rounding tolerance. Classifying generously only costs a few extra polygon
-/// distances (a face is scanned that need not be), while classifying too tightly could skip a
-/// face that matters; so the margin is wide.
-const FEATURE_TOLERANCE_FACTOR: f64 = 1024.0;
-
 /// Two bodies placed in the world, seen from A's local frame.
-pub struct PairFrame<'a> {
-    pub a: &'a ConvexPolyhedron,
-    pub b: &'a ConvexPolyhedron,
+pub(crate) struct PairFrame<'a> {
+    a: &'a ConvexPolyhedron,
+    b: &'a ConvexPolyhedron,
     /// A's local frame to world.
-    pub pose_a: Isometry3<f64>,
+    pose_a: Isometry3<f64>,
     /// B's local frame to A's local frame.
-    pub b_to_a: Isometry3<f64>,
+    b_to_a: Isometry3<f64>,
     /// A's local frame to B's local frame.
-    pub a_to_b: Isometry3<f64>,
+    a_to_b: Isometry3<f64>,
     /// Rounding tolerance of the pair (absolute, A frame): coordinates of both bodies in A's frame
     /// are at most `a.magnitude() + b.magnitude() + |t_ab|`.
-    pub tol: f64,
-    /// Tolerance for feature classification of witness points.
-    pub feature_tol: f64,
+    tol: f64,
+    /// Scratch for one face of B transformed into A's frame: faces of up to [`SMALL_FACE`]
+    /// vertices use the array, larger ones the vector (allocated at most once per frame).
     small: [Point3<f64>; SMALL_FACE],
     large: Vec<Point3<f64>>,
 }
 
 impl<'a> PairFrame<'a> {
-    pub fn new(a: &'a ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &'a ConvexPolyhedron, pose_b: &Isometry3<f64>) -> Self {
+    pub(crate) fn new(a: &'a ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &'a ConvexPolyhedron, pose_b: &Isometry3<f64>) -> Self {
         let b_to_a = pose_a.inv_mul(pose_b);
         let a_to_b = b_to_a.inverse();
         let magnitude = a.magnitude().max(a.size()) + b.magnitude().max(b.size()) + b_to_a.translation.vector.norm();
@@ -56,24 +51,81 @@ impl<'a> PairFrame<'a> {
             b_to_a,
             a_to_b,
             tol,
-            feature_tol: FEATURE_TOLERANCE_FACTOR * tol,
             small: [Point3::origin(); SMALL_FACE],
             large: Vec::new(),
         }
     }
 
+    /// Body A (its local frame is the frame of every computation).
+    #[inline]
+    pub(crate) fn a(&self) -> &'a ConvexPolyhedron {
+        self.a
+    }
+
+    /// Body B.
+    #[inline]
+    pub(crate) fn b(&self) -> &'a ConvexPolyhedron {
+        self.b
+    }
+
+    /// Rounding tolerance of the pair (absolute, A frame): what "on a plane" means for it.
+    #[inline]
+    pub(crate) fn tol(&self) -> f64 {
+        self.tol
+    }
+
+    /// Distances at or below this are contact to rounding (see [`TOUCHING`]).
+    #[inline]
+    pub(crate) fn touching_tol(&self) -> f64 {
+        TOUCHING * self.tol
+    }
+
+    /// Radius within which a witness point lies on a vertex or an edge when a result is
+    /// assembled or proven (see [`WITNESS_FEATURE`]).
+    #[inline]
+    pub(crate) fn witness_feature_tol(&self) -> f64 {
+        WITNESS_FEATURE * self.tol
+    }
+
+    /// Radius within which a point lies on a vertex or an edge when choosing the faces to scan
+    /// (see [`FEATURE_CLASSIFICATION`]).
+    #[inline]
+    pub(crate) fn feature_tol(&self) -> f64 {
+        FEATURE_CLASSIFICATION * self.tol
+    }
+
+    /// Rotates a direction of B's frame into A's frame.
+    #[inline]
+    pub(crate) fn dir_to_a(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        self.b_to_a.rotation * v
+    }
+
+    /// Rotates a direction of A's frame into B's frame.
+    #[inline]
+    pub(crate) fn dir_to_b(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        self.a_to_b.rotation * v
+    }
+
     /// Plane of B's face `g`, expressed in A's frame.
     #[inline]
-    pub fn plane_b_in_a(&self, g: FaceId) -> Plane {
+    pub(crate) fn plane_b_in_a(&self, g: FaceId) -> Plane {
         let pl = self.b.plane(g);
         let normal = self.b_to_a.rotation * pl.normal;
         Plane { normal, offset: pl.offset + normal.dot(&self.b_to_a.translation.vector) }
     }
 
     /// Exact distance between face `f` of A and face `g` of B, in A's frame.
-    pub fn face_distance(&mut self, f: FaceId, g: FaceId, stats: &mut QueryStats) -> PolygonDistance {
+    pub(crate) fn face_distance(&mut self, f: FaceId, g: FaceId, stats: &mut QueryStats) -> PolygonDistance {
         stats.polygon_distances += 1;
+        let a = self.a;
         let plane_b = self.plane_b_in_a(g);
+        let pts_b = self.face_b_in_a(g);
+        polygon_distance(a.face_points(f), a.plane(f), pts_b, &plane_b)
+    }
+
+    /// The vertices of B's face `g` in A's frame, in the frame's scratch buffer.
+    #[inline]
+    fn face_b_in_a(&mut self, g: FaceId) -> &[Point3<f64>] {
         let pts_b = self.b.face_points(g);
         let n = pts_b.len();
         let iso = self.b_to_a;
@@ -87,14 +139,14 @@ impl<'a> PairFrame<'a> {
         for (dst, src) in buf.iter_mut().zip(pts_b) {
             *dst = iso * src;
         }
-        polygon_distance(self.a.face_points(f), self.a.plane(f), buf, &plane_b)
+        buf
     }
 
     /// Reciprocal visibility of faces `f` (of A) and `g` (of B) given their nearest pair `pd`:
     /// `n_A · (b - a) >= 0` and `n_B · (a - b) >= 0`, to rounding. Faces of point and segment
     /// bodies have a zero normal and count as visible from everywhere.
     #[inline]
-    pub fn reciprocally_visible(&self, f: FaceId, g: FaceId, pd: &PolygonDistance) -> bool {
+    pub(crate) fn reciprocally_visible(&self, f: FaceId, g: FaceId, pd: &PolygonDistance) -> bool {
         let d = pd.point_b - pd.point_a;
         let na = self.a.plane(f).normal;
         let nb = self.b_to_a.rotation * self.b.plane(g).normal;
@@ -103,20 +155,20 @@ impl<'a> PairFrame<'a> {
 
     /// Transforms a point of A's frame into B's frame.
     #[inline]
-    pub fn to_b(&self, p: &Point3<f64>) -> Point3<f64> {
+    pub(crate) fn to_b(&self, p: &Point3<f64>) -> Point3<f64> {
         self.a_to_b * p
     }
 
     /// Transforms a point of B's frame into A's frame.
     #[inline]
-    pub fn to_a(&self, p: &Point3<f64>) -> Point3<f64> {
+    pub(crate) fn to_a(&self, p: &Point3<f64>) -> Point3<f64> {
         self.b_to_a * p
     }
 }
 
 /// The lowest-dimensional feature of face `f` of `body` (local frame) within `tol` of `p`:
 /// a vertex, an edge, or the face itself.
-pub fn classify_on_face(body: &ConvexPolyhedron, f: FaceId, p: &Point3<f64>, tol: f64) -> Feature {
+pub(crate) fn classify_on_face(body: &ConvexPolyhedron, f: FaceId, p: &Point3<f64>, tol: f64) -> Feature {
     let ids = body.face(f);
     let pts = body.face_points(f);
     let tol_sq = tol * tol;
@@ -125,7 +177,7 @@ pub fn classify_on_face(body: &ConvexPolyhedron, f: FaceId, p: &Point3<f64>, tol
     let mut best: Option<(f64, Feature)> = None;
     for (i, q) in pts.iter().enumerate() {
         let d = (p - q).norm_squared();
-        if d <= tol_sq && best.map_or(true, |(bd, _)| d < bd) {
+        if d <= tol_sq && best.is_none_or(|(bd, _)| d < bd) {
             best = Some((d, Feature::Vertex(ids[i])));
         }
     }
@@ -136,8 +188,8 @@ pub fn classify_on_face(body: &ConvexPolyhedron, f: FaceId, p: &Point3<f64>, tol
         let m = if pts.len() == 2 { 1 } else { pts.len() };
         for i in 0..m {
             let j = (i + 1) % pts.len();
-            let d = point_segment_dist_sq(p, &pts[i], &pts[j]);
-            if d <= tol_sq && best.map_or(true, |(bd, _)| d < bd) {
+            let (_, _, d) = point_segment(p, &pts[i], &pts[j]);
+            if d <= tol_sq && best.is_none_or(|(bd, _)| d < bd) {
                 let (u, v) = (ids[i], ids[j]);
                 best = Some((d, Feature::Edge(u.min(v), u.max(v))));
             }
@@ -148,7 +200,7 @@ pub fn classify_on_face(body: &ConvexPolyhedron, f: FaceId, p: &Point3<f64>, tol
 
 /// Faces of `body` that contain `feature` (a feature of face `f`), `f` included: all faces at a
 /// vertex, the two faces of an edge, or the face alone. No allocation.
-pub fn faces_of_feature_iter<'b>(body: &'b ConvexPolyhedron, f: FaceId, feature: Feature) -> FeatureFaces<'b> {
+pub(crate) fn faces_of_feature_iter<'b>(body: &'b ConvexPolyhedron, f: FaceId, feature: Feature) -> FeatureFaces<'b> {
     match feature {
         Feature::Vertex(v) => FeatureFaces::Slice(body.vertex_faces(v).iter()),
         Feature::Edge(u, v) => {
@@ -173,7 +225,7 @@ pub fn faces_of_feature_iter<'b>(body: &'b ConvexPolyhedron, f: FaceId, feature:
 }
 
 /// Iterator over the faces containing a feature.
-pub enum FeatureFaces<'b> {
+pub(crate) enum FeatureFaces<'b> {
     Slice(std::slice::Iter<'b, FaceId>),
     Two([FaceId; 2], usize),
 }
@@ -197,23 +249,15 @@ impl Iterator for FeatureFaces<'_> {
     }
 }
 
-#[inline]
-pub fn point_segment_dist_sq(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
-    let ab = b - a;
-    let len_sq = ab.norm_squared();
-    let t = if len_sq > 0.0 { ((p - a).dot(&ab) / len_sq).clamp(0.0, 1.0) } else { 0.0 };
-    (p - (a + ab * t)).norm_squared()
-}
-
 /// Nearest point of face `f` of `body` to `p` (local frame) and the squared distance.
 #[inline]
-pub fn closest_on_face(body: &ConvexPolyhedron, f: FaceId, p: &Point3<f64>) -> (Point3<f64>, f64) {
+pub(crate) fn closest_on_face(body: &ConvexPolyhedron, f: FaceId, p: &Point3<f64>) -> (Point3<f64>, f64) {
     closest_point_on_polygon(p, body.face_points(f), body.plane(f))
 }
 
 /// Unit vector or zero.
 #[inline]
-pub fn normalize_or_zero(v: &Vector3<f64>) -> Vector3<f64> {
+pub(crate) fn normalize_or_zero(v: &Vector3<f64>) -> Vector3<f64> {
     let n = v.norm();
     if n > 0.0 && n.is_finite() {
         v / n
@@ -224,7 +268,9 @@ pub fn normalize_or_zero(v: &Vector3<f64>) -> Vector3<f64> {
 
 impl PairFrame<'_> {
     /// Result with distance 0 at the common point `p` (A frame); `normal` (A frame) may be zero.
-    pub fn contact_result(&self, status: ContactStatus, p: &Point3<f64>, normal: &Vector3<f64>, fa: FaceId, fb: FaceId, exit: Exit, stats: QueryStats) -> DistanceResult {
+    // Every field of the result but the distance: a struct for them would be the result itself.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn contact_result(&self, status: ContactStatus, p: &Point3<f64>, normal: &Vector3<f64>, fa: FaceId, fb: FaceId, exit: Exit, stats: QueryStats) -> DistanceResult {
         let w = self.pose_a * p;
         DistanceResult {
             distance: 0.0,
@@ -235,8 +281,8 @@ impl PairFrame<'_> {
             exit,
             face_a: fa,
             face_b: fb,
-            feature_a: classify_on_face(self.a, fa, p, self.feature_tol),
-            feature_b: classify_on_face(self.b, fb, &self.to_b(p), self.feature_tol),
+            feature_a: classify_on_face(self.a, fa, p, self.feature_tol()),
+            feature_b: classify_on_face(self.b, fb, &self.to_b(p), self.feature_tol()),
             stats,
         }
     }
@@ -245,15 +291,16 @@ impl PairFrame<'_> {
     /// `normal` when given (a separating-plane normal found for touching bodies), else the
     /// witness direction refined with the witness features (see [`Self::refined_normal`]).
     #[allow(clippy::too_many_arguments)]
-    pub fn pair_result(&self, status: ContactStatus, pa: &Point3<f64>, pb: &Point3<f64>, normal: Option<Vector3<f64>>, fa: FaceId, fb: FaceId, exit: Exit, stats: QueryStats) -> DistanceResult {
-        let feature_a = classify_on_face(self.a, fa, pa, 16.0 * self.tol);
-        let feature_b = classify_on_face(self.b, fb, &self.to_b(pb), 16.0 * self.tol);
+    pub(crate) fn pair_result(&mut self, status: ContactStatus, pa: &Point3<f64>, pb: &Point3<f64>, normal: Option<Vector3<f64>>, fa: FaceId, fb: FaceId, exit: Exit, stats: QueryStats) -> DistanceResult {
+        let feature_a = classify_on_face(self.a, fa, pa, self.witness_feature_tol());
+        let feature_b = classify_on_face(self.b, fb, &self.to_b(pb), self.witness_feature_tol());
         self.pair_result_with_features(status, pa, pb, normal, (fa, feature_a), (fb, feature_b), exit, stats)
     }
 
-    /// [`Self::pair_result`] with the witness features already classified (16 × tolerance).
+    /// [`Self::pair_result`] with the witness features already classified
+    /// ([`Self::witness_feature_tol`]).
     #[allow(clippy::too_many_arguments)]
-    pub fn pair_result_with_features(&self, status: ContactStatus, pa: &Point3<f64>, pb: &Point3<f64>, normal: Option<Vector3<f64>>, (fa, feature_a): (FaceId, Feature), (fb, feature_b): (FaceId, Feature), exit: Exit, stats: QueryStats) -> DistanceResult {
+    pub(crate) fn pair_result_with_features(&mut self, status: ContactStatus, pa: &Point3<f64>, pb: &Point3<f64>, normal: Option<Vector3<f64>>, (fa, feature_a): (FaceId, Feature), (fb, feature_b): (FaceId, Feature), exit: Exit, stats: QueryStats) -> DistanceResult {
         if let Some(n) = normal {
             return self.assemble(status, pa, pb, n, (fa, feature_a), (fb, feature_b), exit, stats);
         }
@@ -283,29 +330,29 @@ impl PairFrame<'_> {
             }
             let Some((pd, f, g)) = self.nearest_faces_at(best.support_a, best.support_b) else { break };
             let d = pd.dist_sq.sqrt();
-            if pd.intersecting || d >= dist || d <= 4.0 * self.tol {
+            if pd.intersecting || d >= dist || d <= self.touching_tol() {
                 break;
             }
             (pa, pb, fa, fb) = (pd.point_a, pd.point_b, f, g);
-            feature_a = classify_on_face(self.a, f, &pa, 16.0 * self.tol);
-            feature_b = classify_on_face(self.b, g, &self.to_b(&pb), 16.0 * self.tol);
+            feature_a = classify_on_face(self.a, f, &pa, self.witness_feature_tol());
+            feature_b = classify_on_face(self.b, g, &self.to_b(&pb), self.witness_feature_tol());
             normal = self.refined_normal(&(pb - pa), feature_a, feature_b);
         }
         self.assemble(status, &pa, &pb, normal, (fa, feature_a), (fb, feature_b), exit, stats)
     }
 
     /// The nearest pair among the faces of A at vertex `va` and the faces of B at vertex `vb`
-    /// (A frame), with the faces.
-    fn nearest_faces_at(&self, va: VertexId, vb: VertexId) -> Option<(PolygonDistance, FaceId, FaceId)> {
+    /// (A frame), with the faces. Each face of B is transformed once, into the frame's scratch
+    /// buffer.
+    fn nearest_faces_at(&mut self, va: VertexId, vb: VertexId) -> Option<(PolygonDistance, FaceId, FaceId)> {
+        let (a, b) = (self.a, self.b);
         let mut best: Option<(PolygonDistance, FaceId, FaceId)> = None;
-        let mut pts_b: Vec<Point3<f64>> = Vec::new();
-        for &g in self.b.vertex_faces(vb) {
-            pts_b.clear();
-            pts_b.extend(self.b.face_points(g).iter().map(|p| self.b_to_a * p));
+        for &g in b.vertex_faces(vb) {
             let plane_b = self.plane_b_in_a(g);
-            for &f in self.a.vertex_faces(va) {
-                let pd = polygon_distance(self.a.face_points(f), self.a.plane(f), &pts_b, &plane_b);
-                if best.as_ref().map_or(true, |(b, _, _)| pd.dist_sq < b.dist_sq) {
+            let pts_b = self.face_b_in_a(g);
+            for &f in a.vertex_faces(va) {
+                let pd = polygon_distance(a.face_points(f), a.plane(f), pts_b, &plane_b);
+                if best.as_ref().is_none_or(|(b, _, _)| pd.dist_sq < b.dist_sq) {
                     best = Some((pd, f, g));
                 }
             }
@@ -339,7 +386,7 @@ impl PairFrame<'_> {
     /// one edge a direction perpendicular to it. The refined normal is used only when it lies
     /// within the rounding uncertainty of `d / |d|` (a few ulps of the coordinates over the
     /// distance): a witness feature misread on a sliver face must not tilt the normal.
-    pub fn refined_normal(&self, d: &Vector3<f64>, feature_a: Feature, feature_b: Feature) -> Vector3<f64> {
+    pub(crate) fn refined_normal(&self, d: &Vector3<f64>, feature_a: Feature, feature_b: Feature) -> Vector3<f64> {
         let u0 = normalize_or_zero(d);
         if u0 == Vector3::zeros() {
             return u0;

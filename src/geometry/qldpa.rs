@@ -13,11 +13,12 @@
 //! - **V, projection** (one swap-algorithm step): `bp = π_B(a)`, `ap = π_A(bp)`; an RV pair among the
 //!   faces containing `ap` and `bp` returns to II; `|a - ap| < EPS` ends with the swap criterion;
 //!   otherwise `a <- t a + (1 - t) ap` and repeat.
+//!
 //! Every loop is bounded; the result names the exit that ended it.
 //!
 //! Formula (3) (distance = least face-pair distance) fails when one body contains the other; a
 //! positive face-pair minimum is therefore followed by a containment test, and every common point
-//! found on the way is classified exactly (see [`super::contact`]).
+//! found on the way is classified exactly (see `contact.rs`).
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
@@ -64,7 +65,7 @@ struct Qldpa<'a, 'p> {
 
 impl Qldpa<'_, '_> {
     fn run(&mut self, warm: Option<WarmStart>) -> DistanceResult {
-        let mut next = match warm.filter(|w| (w.face_a as usize) < self.frame.a.num_faces() && (w.face_b as usize) < self.frame.b.num_faces()) {
+        let mut next = match warm.filter(|w| (w.face_a as usize) < self.frame.a().num_faces() && (w.face_b as usize) < self.frame.b().num_faces()) {
             Some(w) => self.enter(w.face_a, w.face_b),
             None => self.start(),
         };
@@ -86,7 +87,7 @@ impl Qldpa<'_, '_> {
 
     /// Step I with the paper's start strategy (Section 4.1).
     fn start(&mut self) -> Next {
-        let (a, b) = (self.frame.a, self.frame.b);
+        let (a, b) = (self.frame.a(), self.frame.b());
         let cp = *a.centroid();
         let cq = self.frame.to_a(b.centroid());
         let s = cq - cp;
@@ -95,7 +96,7 @@ impl Qldpa<'_, '_> {
             return Next::Done(self.common_point(&cp, 0, 0, false, Exit::CommonPoint));
         }
         // v0: vertex of B minimising v · s (hill climbing in B's frame).
-        let s_b = self.frame.a_to_b.rotation * s;
+        let s_b = self.frame.dir_to_b(&s);
         let (v0, steps) = b.support_vertex(&(-s_b));
         self.stats.walk_steps += steps as u32;
         let v0_a = self.frame.to_a(b.vertex(v0));
@@ -111,7 +112,7 @@ impl Qldpa<'_, '_> {
         // A0: a face containing p with r · n <= 0, i.e. facing v0 (the most facing one).
         let fa = most_facing(a, faces_of_feature_iter(a, proj.face, proj.feature), &(-r)).unwrap_or(proj.face);
         // B0: a face containing v0, preferably with r · n_B >= 0 (the most facing one).
-        let r_b = self.frame.a_to_b.rotation * r;
+        let r_b = self.frame.dir_to_b(&r);
         let fb0 = most_facing(b, b.vertex_faces(v0).iter().copied(), &r_b).unwrap_or(b.vertex_faces(v0)[0]);
         if !self.params.polish_start {
             return self.enter(fa, fb0);
@@ -130,7 +131,7 @@ impl Qldpa<'_, '_> {
             return Next::Done(self.common_point(&q_a, p2.face, q.face, true, Exit::CommonPoint));
         }
         let dq = q_a - p2.point;
-        let dq_b = self.frame.a_to_b.rotation * dq;
+        let dq_b = self.frame.dir_to_b(&dq);
         let fb = most_facing(b, faces_of_feature_iter(b, q.face, q.feature), &(-dq_b)).unwrap_or(q.face);
         let fa = most_facing(a, faces_of_feature_iter(a, p2.face, p2.feature), &dq).unwrap_or(p2.face);
         self.enter(fa, fb)
@@ -168,21 +169,21 @@ impl Qldpa<'_, '_> {
         if !self.params.slab_proof {
             return None;
         }
-        let (a, b) = (self.frame.a, self.frame.b);
+        let (a, b) = (self.frame.a(), self.frame.b());
         let pd = &pair.pd;
         let d = pd.point_b - pd.point_a;
-        if d.norm() <= 4.0 * self.frame.tol {
+        if d.norm() <= self.frame.touching_tol() {
             return None;
         }
-        let tol = self.frame.tol;
+        let tol = self.frame.tol();
         let b_local = self.frame.to_b(&pd.point_b);
-        let feat_a = classify_on_face(a, pair.fa, &pd.point_a, 16.0 * tol);
-        let feat_b = classify_on_face(b, pair.fb, &b_local, 16.0 * tol);
+        let feat_a = classify_on_face(a, pair.fa, &pd.point_a, self.frame.witness_feature_tol());
+        let feat_b = classify_on_face(b, pair.fb, &b_local, self.frame.witness_feature_tol());
         let u = self.frame.refined_normal(&d, feat_a, feat_b);
         if !a.feature_supports(feat_a, &u, &pd.point_a, tol) {
             return None;
         }
-        let u_b = self.frame.a_to_b.rotation * (-u);
+        let u_b = self.frame.dir_to_b(&(-u));
         if !b.feature_supports(feat_b, &u_b, &b_local, tol) {
             return None;
         }
@@ -224,18 +225,15 @@ impl Qldpa<'_, '_> {
         Next::Done(self.finish_separated(&cur, Exit::GlobalMinimum))
     }
 
-    /// Keeps `cand` if it improves on the current distance by more than rounding. Moves that gain
-    /// less than the pair tolerance are noise: taking them could cycle between a WVD pair and the
-    /// RV pair its projection leads back to, and refusing them costs at most that tolerance.
     /// Steps II (`Side::B`: faces of B next to the current one, against A's face) and III
     /// (`Side::A`). Returns the query's end when a candidate pair intersects.
     fn scan_neighbours(&mut self, cur: &FacePair, side: Side, best_rv: &mut Option<FacePair>, best_non_rv: &mut Option<FacePair>) -> Option<Next> {
         let (body, own, witness) = match side {
-            Side::A => (self.frame.a, cur.fa, cur.pd.point_a),
-            Side::B => (self.frame.b, cur.fb, self.frame.to_b(&cur.pd.point_b)),
+            Side::A => (self.frame.a(), cur.fa, cur.pd.point_a),
+            Side::B => (self.frame.b(), cur.fb, self.frame.to_b(&cur.pd.point_b)),
         };
         let candidates = if self.params.prune_neighbors {
-            let feature = classify_on_face(body, own, &witness, self.frame.feature_tol);
+            let feature = classify_on_face(body, own, &witness, self.frame.feature_tol());
             CandidateFaces::Feature(faces_of_feature_iter(body, own, feature))
         } else {
             CandidateFaces::All(body.face_neighbors(own).iter())
@@ -257,20 +255,23 @@ impl Qldpa<'_, '_> {
         None
     }
 
+    /// Keeps `cand` if it improves on the current distance by more than rounding. Moves that gain
+    /// less than the pair tolerance are noise: taking them could cycle between a WVD pair and the
+    /// RV pair its projection leads back to, and refusing them costs at most that tolerance.
     fn consider(&self, cand: FacePair, d_cur_sq: f64, best_rv: &mut Option<FacePair>, best_non_rv: &mut Option<FacePair>) {
         let d_cur = d_cur_sq.sqrt();
-        if d_cur <= self.frame.tol || cand.pd.dist_sq.sqrt() >= d_cur - self.frame.tol {
+        if d_cur <= self.frame.tol() || cand.pd.dist_sq.sqrt() >= d_cur - self.frame.tol() {
             return;
         }
         let slot = if self.frame.reciprocally_visible(cand.fa, cand.fb, &cand.pd) { best_rv } else { best_non_rv };
-        if slot.map_or(true, |s| cand.pd.dist_sq < s.pd.dist_sq) {
+        if slot.is_none_or(|s| cand.pd.dist_sq < s.pd.dist_sq) {
             *slot = Some(cand);
         }
     }
 
     /// Step V: swap-algorithm steps from the point `a` of `pair` until an RV face pair appears.
     fn project(&mut self, pair: FacePair) -> Next {
-        let (a_body, b_body) = (self.frame.a, self.frame.b);
+        let (a_body, b_body) = (self.frame.a(), self.frame.b());
         let mut x = pair.pd.point_a;
         let mut start_a = pair.fa;
         let mut start_b = pair.fb;
@@ -302,7 +303,7 @@ impl Qldpa<'_, '_> {
                     if pd.dist_sq < best.pd.dist_sq {
                         best = cand;
                     }
-                    if self.frame.reciprocally_visible(f, g, &pd) && rv.map_or(true, |r| pd.dist_sq < r.pd.dist_sq) {
+                    if self.frame.reciprocally_visible(f, g, &pd) && rv.is_none_or(|r| pd.dist_sq < r.pd.dist_sq) {
                         rv = Some(cand);
                     }
                 }
@@ -311,7 +312,7 @@ impl Qldpa<'_, '_> {
                 return Next::Descend(p);
             }
             let step = (x - ap.point).norm();
-            if step < self.params.eps.max(self.frame.tol) {
+            if step < self.params.eps.max(self.frame.tol()) {
                 return Next::Done(self.finish_separated(&best, Exit::SwapConverged));
             }
             let t = self.params.t;
@@ -322,7 +323,7 @@ impl Qldpa<'_, '_> {
 
     fn project_a(&mut self, x_a: &Point3<f64>, start: Option<FaceId>) -> Projection {
         self.stats.projections += 1;
-        let p = project_point(self.frame.a, x_a, start, self.frame.tol, self.frame.feature_tol);
+        let p = project_point(self.frame.a(), x_a, start, self.frame.tol(), self.frame.feature_tol());
         self.stats.walk_steps += p.steps;
         p
     }
@@ -331,7 +332,7 @@ impl Qldpa<'_, '_> {
     fn project_b(&mut self, x_a: &Point3<f64>, start: Option<FaceId>) -> Projection {
         self.stats.projections += 1;
         let x_b = self.frame.to_b(x_a);
-        let p = project_point(self.frame.b, &x_b, start, self.frame.tol, self.frame.feature_tol);
+        let p = project_point(self.frame.b(), &x_b, start, self.frame.tol(), self.frame.feature_tol());
         self.stats.walk_steps += p.steps;
         p
     }
@@ -346,10 +347,10 @@ impl Qldpa<'_, '_> {
     /// Result for a face pair at positive distance: containment test, then the separated (or, at
     /// rounding-level distance, touching) result.
     fn finish_separated(&mut self, pair: &FacePair, exit: Exit) -> DistanceResult {
-        let (a, b) = (self.frame.a, self.frame.b);
+        let (a, b) = (self.frame.a(), self.frame.b());
         let pd = &pair.pd;
         let distance = pd.dist_sq.sqrt();
-        let touching = distance <= 4.0 * self.frame.tol;
+        let touching = distance <= self.frame.touching_tol();
         let mut normal_a = None;
         let mut status = ContactStatus::Separated;
         if touching {
@@ -368,12 +369,12 @@ impl Qldpa<'_, '_> {
         // (with boundaries apart, one body is inside the other iff any of its points is), each
         // from the face next to it so the hill climb is short.
         if exit != Exit::GlobalMinimum && status == ContactStatus::Separated {
-            let (b_in_a, _, s1) = contains_point(a, &pd.point_b, Some(pair.fa), self.frame.tol);
+            let (b_in_a, _, s1) = contains_point(a, &pd.point_b, Some(pair.fa), self.frame.tol());
             self.stats.walk_steps += s1;
             if b_in_a && a.kind() == BodyKind::Solid {
                 return self.common_point(&pd.point_b, pair.fa, pair.fb, false, Exit::Containment);
             }
-            let (a_in_b, _, s2) = contains_point(b, &self.frame.to_b(&pd.point_a), Some(pair.fb), self.frame.tol);
+            let (a_in_b, _, s2) = contains_point(b, &self.frame.to_b(&pd.point_a), Some(pair.fb), self.frame.tol());
             self.stats.walk_steps += s2;
             if a_in_b && b.kind() == BodyKind::Solid {
                 return self.common_point(&pd.point_a, pair.fa, pair.fb, false, Exit::Containment);

@@ -15,9 +15,9 @@ use super::result::{ContactStatus, DistanceResult, Exit, QueryParams, QueryStats
 /// Uses `params.eps`, `params.t` and `params.max_swap_iterations`; the iteration count is in
 /// `stats.swap_iterations`.
 pub fn swap_distance(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPolyhedron, pose_b: &Isometry3<f64>, params: &QueryParams) -> DistanceResult {
-    let frame = PairFrame::new(a, pose_a, b, pose_b);
+    let mut frame = PairFrame::new(a, pose_a, b, pose_b);
     let mut stats = QueryStats::default();
-    let (tol, ftol) = (frame.tol, frame.feature_tol);
+    let (tol, ftol) = (frame.tol(), frame.feature_tol());
 
     let common = |frame: &PairFrame<'_>, p: Point3<f64>, fa: u32, fb: u32, stats: &mut QueryStats| {
         let v = classify_common_point(frame, &p, fa, fb, true, stats);
@@ -60,7 +60,7 @@ pub fn swap_distance(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPo
         }
     }
     let (pa, pb) = last;
-    if (pb - pa).norm() <= 4.0 * tol {
+    if (pb - pa).norm() <= frame.touching_tol() {
         // The iterates met to rounding: decide touching or overlapping (and the normal) as for
         // a common point, keeping the swap exit (the result is still not exact).
         let mid = Point3::from((pa.coords + pb.coords) * 0.5);
