@@ -594,56 +594,10 @@ impl ConvexPolyhedron {
         }
         vol / 6.0
     }
-
-    /// Full topology check: closed (every edge in exactly two faces, opposite directions),
-    /// Euler's formula, planar faces, outward normals, convexity (every vertex below every face
-    /// plane within `slack` times the body's tolerance). O(V·F): for tests and start-up checks.
-    pub fn validate(&self, slack: f64) -> Result<(), TopologyError> {
-        let tol = self.tolerance * slack.max(1.0);
-        match self.kind {
-            BodyKind::Point | BodyKind::Segment => return Ok(()),
-            BodyKind::Polygon => {
-                let (f0, f1) = (self.face(0), self.face(1));
-                let rev: Vec<u32> = f1.iter().rev().copied().collect();
-                let same = (0..f0.len()).any(|s| (0..f0.len()).all(|i| f0[(i + s) % f0.len()] == rev[i]));
-                if f0.len() != f1.len() || !same {
-                    return Err(TopologyError::FaceCount { kind: self.kind, expected: "two opposite copies of one polygon", got: 2 });
-                }
-            }
-            BodyKind::Solid => {
-                let v = self.vertices.len();
-                let e = self.num_edges();
-                let f = self.num_faces();
-                let chi = v as i64 - e as i64 + f as i64;
-                if chi != 2 {
-                    return Err(TopologyError::Euler { v, e, f, chi });
-                }
-            }
-        }
-        for f in 0..self.num_faces() {
-            let plane = self.planes[f];
-            for &vid in self.face(f as u32) {
-                let h = plane.height(&self.vertices[vid as usize]);
-                if h.abs() > tol {
-                    return Err(TopologyError::NotPlanar { face: f, vertex: vid, height: h, tolerance: tol });
-                }
-            }
-            if self.kind == BodyKind::Solid {
-                let hc = plane.height(&self.centroid);
-                if hc >= 0.0 {
-                    return Err(TopologyError::InwardNormal { face: f, height: hc });
-                }
-                for (vi, p) in self.vertices.iter().enumerate() {
-                    let h = plane.height(p);
-                    if h > tol {
-                        return Err(TopologyError::NotConvex { face: f, vertex: vi, height: h, tolerance: tol });
-                    }
-                }
-            }
-        }
-        Ok(())
-    }
 }
+
+mod validation;
+pub(crate) use validation::Slack;
 
 /// Cube map of directions to hill-climbing start points: each of the 6 cube faces is split into
 /// `grid × grid` cells; a cell stores the support vertex and the ray face of its centre direction.

@@ -15,7 +15,7 @@ const REGION_SLACK: f64 = 2.0;
 /// orientation is not used to refuse merging it into a neighbouring face.
 const SLIVER_FACTOR: f64 = 16.0;
 
-/// [`plane_angle_error`] for a loop in working coordinates.
+/// [`ConvexPolyhedron::plane_angle_error`] for a loop in working coordinates.
 fn loop_angle_error(pts: &[V3], ids: &[u32]) -> f64 {
     let k = ids.len();
     let c = scale(

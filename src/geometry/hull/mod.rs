@@ -24,8 +24,9 @@
 //!    disappear, and vertices that lie within `tol` of an edge between two faces are removed
 //!    (Douglas–Peucker on the chain shared by the two faces).
 //! 7. **Checks** (`validation`): the result is checked like [`ConvexPolyhedron::validate`] with
-//!    slack 4 (Euler, planarity, convexity, outward normals); if a variant fails, a more
-//!    conservative one is tried (no edge simplification, exact merging only, no merging at all).
+//!    slack 4 (Euler, planarity, convexity, outward normals), each face also granted its plane
+//!    error (below); if a variant fails, a more conservative one is tried (no edge
+//!    simplification, exact merging only, no merging at all).
 //!
 //! Every vertex of the result is a bitwise copy of an input point, and every input point lies
 //! within a small multiple of the tolerance of the hull.
@@ -34,8 +35,8 @@
 //! normal is off by about `eps * magnitude * perimeter / area` radians. For a face much longer
 //! than wide (a rotated 1 x 0.001 rod, a needle triangle of a thin plate) that error exceeds
 //! the fixed tolerance of `validate`, although the face is exact. The checks here grant each
-//! face that numerical error (`plane_angle_error`); such hulls are returned (they are the
-//! exact hull) even though `validate(4.0)` may reject them.
+//! face that numerical error ([`ConvexPolyhedron::plane_angle_error`]); such hulls are returned
+//! (they are the exact hull) even though `validate(4.0)` may reject them.
 
 mod dimension;
 mod error;

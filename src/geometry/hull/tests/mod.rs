@@ -13,10 +13,9 @@ use rand_chacha::ChaCha8Rng;
 use std::collections::HashSet;
 use std::time::Instant;
 
-use crate::geometry::polyhedron::{BodyKind, ConvexPolyhedron, ROUNDING_FACTOR};
+use crate::geometry::polyhedron::{BodyKind, ConvexPolyhedron, Slack, ROUNDING_FACTOR};
 
 use super::input::binary_exponent;
-use super::validation::{body_excess, plane_angle_error};
 use super::vec3::{cross_accurate, dot, norm, segment_distance, sub, V3};
 use super::{convex_hull, HullError};
 
@@ -126,7 +125,8 @@ fn polygon_distance(poly: &ConvexPolyhedron, q: &Point3<f64>, s: f64) -> f64 {
 /// Every property a hull must have: vertices are bitwise input points, every input point is
 /// inside within `CONTAIN` tolerances, and the body validates: strictly with
 /// `validate(4.0)` when `strict`, otherwise up to the numerical error of each face's float
-/// plane (skinny faces, see `plane_angle_error`). Large hulls are checked on a sample.
+/// plane (skinny faces, see `ConvexPolyhedron::plane_angle_error`). Large hulls are checked on a
+/// sample.
 fn check_with(points: &[Point3<f64>], poly: &ConvexPolyhedron, strict: bool) {
     let tol = cloud_tol(points);
     let (v, f) = (poly.num_vertices(), poly.num_faces());
@@ -134,7 +134,9 @@ fn check_with(points: &[Point3<f64>], poly: &ConvexPolyhedron, strict: bool) {
         poly.validate(4.0)
             .unwrap_or_else(|e| panic!("validate failed: {e} ({:?}, V {v} F {f})", poly.kind()));
     }
-    let excess = body_excess(poly).unwrap_or_else(|e| panic!("invalid body: {e}"));
+    let excess = poly
+        .check(Slack::with_plane_error(f64::INFINITY))
+        .unwrap_or_else(|e| panic!("invalid body: {e}"));
     assert!(excess <= 4.0, "excess {excess} (V {v} F {f})");
     let inputs: HashSet<[u64; 3]> = points
         .iter()
@@ -157,7 +159,7 @@ fn check_with(points: &[Point3<f64>], poly: &ConvexPolyhedron, strict: bool) {
         .map(|fi| {
             let ids = poly.face(fi);
             let c = ids.iter().fold(Vector3::zeros(), |acc, &w| acc + poly.vertex(w).coords) / ids.len() as f64;
-            (plane_angle_error(poly.vertices(), ids), Point3::from(c))
+            (poly.plane_angle_error(fi), Point3::from(c))
         })
         .collect();
     let cost = match poly.kind() {
