@@ -196,3 +196,44 @@ impl ConvexPolyhedron {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The unit cube with vertex 7 lifted by `lift` along z: three faces bent by `lift`.
+    fn bent_cube(lift: f64) -> ConvexPolyhedron {
+        let mut v: Vec<Point3<f64>> = (0..8)
+            .map(|i| Point3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
+            .collect();
+        v[7].z += lift;
+        let faces = vec![
+            vec![0, 2, 3, 1],
+            vec![4, 5, 7, 6],
+            vec![0, 1, 5, 4],
+            vec![2, 6, 7, 3],
+            vec![0, 4, 6, 2],
+            vec![1, 3, 7, 5],
+        ];
+        ConvexPolyhedron::from_faces(BodyKind::Solid, v, &faces).unwrap()
+    }
+
+    #[test]
+    fn validate_accepts_exactly_up_to_the_measured_excess() {
+        assert_eq!(bent_cube(0.0).check(Slack::fixed(1.0)), Ok(0.0));
+        let tol = bent_cube(0.0).tolerance();
+        let bent = bent_cube(20.0 * tol);
+        let excess = bent.check(Slack::fixed(f64::INFINITY)).unwrap();
+        assert!(excess > 1.0 && excess < 20.0, "excess {excess}");
+        for slack in [1.0, 2.0, 4.0, 8.0, 16.0, 64.0] {
+            assert_eq!(bent.validate(slack).is_ok(), excess <= slack, "slack {slack}, excess {excess}");
+        }
+        assert!(matches!(
+            bent.validate(1.0),
+            Err(TopologyError::NotPlanar { .. } | TopologyError::NotConvex { .. })
+        ));
+        // Granting each face its plane error can only lower the excess.
+        let granted = bent.check(Slack::with_plane_error(f64::INFINITY)).unwrap();
+        assert!(granted <= excess, "{granted} > {excess}");
+    }
+}
