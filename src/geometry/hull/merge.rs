@@ -7,15 +7,17 @@ use super::quickhull::TriMesh;
 use super::vec3::{add, coord3, cross, cross_accurate, dot, newell, norm, scale, sub, V3};
 use super::NONE;
 
-/// Slack (in tolerances) within which a merged face must be planar: tighter than
-/// [`CHECK_SLACK`], so merging never uses up the room skinny faces need.
+/// Slack (in tolerances) within which a merged face must be planar: tighter than the
+/// `CHECK_SLACK` of the finished body (`validation`), so merging never uses up the room skinny
+/// faces need.
 const REGION_SLACK: f64 = 2.0;
 
 /// A triangle whose height is below this many tolerances has an unreliable float normal: its
 /// orientation is not used to refuse merging it into a neighbouring face.
 const SLIVER_FACTOR: f64 = 16.0;
 
-/// [`ConvexPolyhedron::plane_angle_error`] for a loop in working coordinates.
+/// [`ConvexPolyhedron::plane_angle_error`](crate::geometry::ConvexPolyhedron::plane_angle_error)
+/// for a loop in working coordinates.
 fn loop_angle_error(pts: &[V3], ids: &[u32]) -> f64 {
     let k = ids.len();
     let c = scale(

@@ -35,7 +35,7 @@
 //! normal is off by about `eps * magnitude * perimeter / area` radians. For a face much longer
 //! than wide (a rotated 1 x 0.001 rod, a needle triangle of a thin plate) that error exceeds
 //! the fixed tolerance of `validate`, although the face is exact. The checks here grant each
-//! face that numerical error ([`ConvexPolyhedron::plane_angle_error`]); such hulls are returned
+//! face that numerical error (`ConvexPolyhedron::plane_angle_error`); such hulls are returned
 //! (they are the exact hull) even though `validate(4.0)` may reject them.
 
 mod dimension;
