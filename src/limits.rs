@@ -9,6 +9,11 @@
 //! exact. Within [`MAX_COORDINATE_M`] the rounding of a composed pose stays near 1e-10 m, far
 //! below any clearance a robot cares about; beyond it an input is refused where it enters, never
 //! turned into a status.
+//!
+//! Rotations come as quaternions (TF transforms, query poses, `query` command lines) and are
+//! judged by one rule, [`unit_quaternion`], with tf2's tolerance.
+
+use nalgebra::{Quaternion, UnitQuaternion};
 
 /// Largest accepted magnitude of a coordinate, in metres: of a translation (TF, joint origin,
 /// obstacle or query pose), of a mesh vertex after scaling, of a primitive's dimension.
@@ -82,6 +87,28 @@ pub fn check_coordinates(values: [f64; 3]) -> Result<[f64; 3], CoordinateError> 
     Ok(values)
 }
 
+/// tf2 rejects a quaternion whose squared norm is further than this from 1
+/// (`tf2::BufferCore::setTransform`, "TF_DENORMALIZED_QUATERNION"). The same bound holds for
+/// every rotation the monitor is handed, so a pose that TF would take is taken everywhere.
+pub const QUATERNION_NORM_TOLERANCE: f64 = 0.01;
+
+/// A quaternion that is not a rotation: its squared norm is further than
+/// [`QUATERNION_NORM_TOLERANCE`] from 1, or not a number.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NotUnitQuaternion {
+    pub norm_squared: f64,
+}
+
+/// The rotation of the quaternion `x y z w` (ROS order), normalised: recorded and hand-written
+/// rotations are often slightly off unit length. Each caller names the refused field itself.
+pub fn unit_quaternion(x: f64, y: f64, z: f64, w: f64) -> Result<UnitQuaternion<f64>, NotUnitQuaternion> {
+    let norm_squared = x * x + y * y + z * z + w * w;
+    if norm_squared.is_nan() || (norm_squared - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
+        return Err(NotUnitQuaternion { norm_squared });
+    }
+    Ok(UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -104,5 +131,18 @@ mod tests {
         assert!(matches!(check_coordinate(f64::NAN), Err(CoordinateError::NotFinite { .. })));
         assert!(matches!(check_coordinate(f64::NEG_INFINITY), Err(CoordinateError::NotFinite { .. })));
         assert!(matches!(check_coordinates([0.0, f64::NAN, 0.0]), Err(CoordinateError::NotFinite { .. })));
+    }
+
+    #[test]
+    fn quaternions_within_tf2s_tolerance_are_normalised_others_refused() {
+        let q = unit_quaternion(0.0, 0.0, 0.0, 1.004).unwrap();
+        assert!((q.quaternion().norm() - 1.0).abs() < 1e-15 && q.angle() == 0.0);
+        assert!(unit_quaternion(0.0, 0.0, 0.0, 1.006).is_err(), "squared norm 1.012");
+        assert_eq!(unit_quaternion(0.0, 0.0, 0.0, 0.0), Err(NotUnitQuaternion { norm_squared: 0.0 }));
+        assert_eq!(unit_quaternion(0.0, 0.0, 2.0, 0.0), Err(NotUnitQuaternion { norm_squared: 4.0 }));
+        assert!(unit_quaternion(f64::NAN, 0.0, 0.0, 1.0).is_err());
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        let yaw = unit_quaternion(0.0, 0.0, s, s).unwrap();
+        assert!((yaw.angle() - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
     }
 }

@@ -14,13 +14,14 @@
 use std::io::{BufRead, Read, Write};
 use std::time::Instant;
 
-use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Point3, Translation3};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use crate::geometry::{self, certify, convex_hull, ConvexPolyhedron, DistanceResult, Method, QueryParams};
 use crate::limits::check_coordinate;
 use crate::limits::shown_name;
+use crate::limits::unit_quaternion;
 
 /// Longest accepted input line, in bytes (16 MiB: about a million vertices).
 ///
@@ -184,8 +185,8 @@ fn build_body(body: &BodyIn, name: &str) -> Result<ConvexPolyhedron, String> {
     convex_hull(&pts).map_err(|e| format!("body {name:?}: {e}"))
 }
 
-/// Parses `[x, y, z, qx, qy, qz, qw]` (ROS order). Quaternions within 1e-3 of unit length are
-/// normalised (recorded data is often slightly off); anything else is an error.
+/// Parses `[x, y, z, qx, qy, qz, qw]` (ROS order). A quaternion is normalised when tf2 would take
+/// it ([`crate::limits::unit_quaternion`]); anything else is an error.
 pub fn parse_pose(pose: Option<&[f64]>, name: &str) -> Result<Isometry3<f64>, String> {
     let Some(p) = pose else { return Ok(Isometry3::identity()) };
     if p.len() != 7 {
@@ -197,12 +198,11 @@ pub fn parse_pose(pose: Option<&[f64]>, name: &str) -> Result<Isometry3<f64>, St
     for (i, axis) in ["x", "y", "z"].iter().enumerate() {
         check_coordinate(p[i]).map_err(|e| format!("{name}[{i}] (translation {axis}): {e}"))?;
     }
-    let q = Quaternion::new(p[6], p[3], p[4], p[5]);
-    let norm = q.norm();
-    if (norm - 1.0).abs() > 1e-3 {
-        return Err(format!("{name} quaternion (x, y, z, w) = ({}, {}, {}, {}) has norm {norm}, expected 1", p[3], p[4], p[5], p[6]));
-    }
-    Ok(Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]), UnitQuaternion::from_quaternion(q)))
+    let q = unit_quaternion(p[3], p[4], p[5], p[6]).map_err(|e| {
+        let norm = e.norm_squared.sqrt();
+        format!("{name} quaternion (x, y, z, w) = ({}, {}, {}, {}) has norm {norm}, expected 1", p[3], p[4], p[5], p[6])
+    })?;
+    Ok(Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]), q))
 }
 
 /// Runs the command over `input`, writing one line per non-empty input line to `out`.

@@ -11,13 +11,12 @@
 //! item 12: a request for 1e5 pairs was answered with a ~19 MB reply that never reached the
 //! client, and a 1 MB pair name came back whole in the error message and in the log.
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Translation3};
 
-use crate::limits::{clip_text, shown_name};
+use crate::limits::{clip_text, shown_name, unit_quaternion};
 use crate::msgs::{Pose, QueryDistancesRequest as Req, QueryDistancesResponse as Resp};
 
 use super::monitor::{EvalTime, Monitor};
-use super::tf_buffer::QUATERNION_NORM_TOLERANCE;
 
 /// Most pairs one request may name (`pairs_a`, `pairs_b`), and most pairs one reply may hold
 /// (an empty request on a scene with more monitored pairs is refused too: ask for a subset).
@@ -121,17 +120,13 @@ pub fn pose_to_isometry(name: &str, p: &Pose) -> Result<Isometry3<f64>, String> 
     if let Err(e) = crate::limits::check_coordinates([t.x, t.y, t.z]) {
         return Err(format!("link_poses: the position of {name:?}: {e}"));
     }
-    let n2 = q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w;
-    if (n2 - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
-        return Err(format!(
-            "link_poses: the orientation of {name:?} is not a unit quaternion (x y z w = {} {} {} {}, squared norm {n2})",
-            q.x, q.y, q.z, q.w
-        ));
-    }
-    Ok(Isometry3::from_parts(
-        Translation3::new(t.x, t.y, t.z),
-        UnitQuaternion::from_quaternion(Quaternion::new(q.w, q.x, q.y, q.z)),
-    ))
+    let rotation = unit_quaternion(q.x, q.y, q.z, q.w).map_err(|e| {
+        format!(
+            "link_poses: the orientation of {name:?} is not a unit quaternion (x y z w = {} {} {} {}, squared norm {})",
+            q.x, q.y, q.z, q.w, e.norm_squared
+        )
+    })?;
+    Ok(Isometry3::from_parts(Translation3::new(t.x, t.y, t.z), rotation))
 }
 
 /// Answers one request at time `now` with a reply of at most [`MAX_REPLY_BYTES`]: see

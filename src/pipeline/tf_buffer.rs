@@ -3,7 +3,8 @@
 //!
 //! Unlike tf2 it keeps no history: the monitor always evaluates the newest poses, so a time
 //! cache would only cost memory. What tf2 guarantees and we keep: a transform whose rotation is
-//! not a unit quaternion (beyond tf2's own tolerance), or that holds NaN or infinity, is rejected
+//! not a unit quaternion (beyond tf2's own tolerance,
+//! [`QUATERNION_NORM_TOLERANCE`](crate::limits::QUATERNION_NORM_TOLERANCE)), or that holds NaN or infinity, is rejected
 //! and the previous one stays; a lookup's time is the oldest stamp among the dynamic transforms
 //! it used (static transforms never age). The newest is kept too: a transform stamped ahead of
 //! the clock must not hide behind older ones on the same chain.
@@ -21,14 +22,10 @@
 use std::cell::Cell;
 use std::collections::{BTreeMap, HashMap, HashSet};
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Translation3};
 
-use crate::limits::{shown_name, CoordinateError, MAX_COORDINATE_M};
+use crate::limits::{shown_name, unit_quaternion, CoordinateError, MAX_COORDINATE_M};
 use crate::msgs::{TransformStamped, TFMessage};
-
-/// tf2 rejects a quaternion whose squared norm is further than this from 1
-/// (`tf2::BufferCore::setTransform`, "TF_DENORMALIZED_QUATERNION").
-pub const QUATERNION_NORM_TOLERANCE: f64 = 0.01;
 
 /// An older transform than the one held, by at most this much, is an out-of-order arrival and is
 /// dropped; older by more, it is taken as the publisher's clock having jumped back (a restarted
@@ -282,12 +279,10 @@ pub fn transform_to_isometry(t: &TransformStamped) -> Result<Isometry3<f64>, TfR
         let error = CoordinateError::OutOfRange { value: translation.into_iter().fold(0.0, |m, v| v.abs().max(m)), limit: MAX_HELD_TRANSLATION_M };
         return Err(TfRejected::OutOfRange { parent, child, translation, error });
     }
-    let norm_squared = rotation.iter().map(|v| v * v).sum::<f64>();
-    if (norm_squared - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
+    let unit = unit_quaternion(q.x, q.y, q.z, q.w).map_err(|e| {
         let (parent, child) = names();
-        return Err(TfRejected::NotUnitQuaternion { parent, child, rotation, norm_squared });
-    }
-    let unit = UnitQuaternion::from_quaternion(Quaternion::new(q.w, q.x, q.y, q.z));
+        TfRejected::NotUnitQuaternion { parent, child, rotation, norm_squared: e.norm_squared }
+    })?;
     Ok(Isometry3::from_parts(Translation3::new(tr.x, tr.y, tr.z), unit))
 }
 
