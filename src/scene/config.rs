@@ -310,18 +310,6 @@ impl SceneConfig {
         Ok(cfg)
     }
 
-    /// A config with explicit pairs only (defaults elsewhere): for code that builds scenes
-    /// without a file.
-    pub fn with_pairs(pairs: &[(&str, &str)]) -> Self {
-        SceneConfig {
-            pairs: pairs.iter().map(|(a, b)| [a.to_string(), b.to_string()]).collect(),
-            use_ros_env: true,
-            tolerance: default_tolerance(),
-            origin: "<config>".into(),
-            ..Default::default()
-        }
-    }
-
     /// `path` resolved against the config's folder.
     pub fn resolve_path(&self, path: &Path) -> PathBuf {
         match &self.base_dir {

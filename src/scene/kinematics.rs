@@ -198,7 +198,6 @@ struct KJoint {
     axis: Unit<Vector3<f64>>,
     /// Position source: an independent variable index with `multiplier · q + offset`.
     source: Option<(usize, f64, f64)>,
-    limits: (f64, f64),
 }
 
 /// A URDF kinematic tree ready to evaluate.
@@ -336,7 +335,6 @@ impl Kinematics {
                 origin: pose_from_urdf(&j.origin),
                 axis,
                 source: sources[ji],
-                limits: (j.limit.lower, j.limit.upper),
             });
         }
         let joint_by_name = joints.iter().enumerate().map(|(i, j)| (j.name.clone(), i)).collect();
@@ -436,11 +434,6 @@ impl Kinematics {
             return Err(KinematicsError::Missing { missing });
         }
         self.forward(&q)
-    }
-
-    /// Limits of joint `name` as written in the URDF (0, 0 when absent).
-    pub fn urdf_limits(&self, name: &str) -> Option<(f64, f64)> {
-        self.joint_by_name.get(name).map(|&i| self.joints[i].limits)
     }
 }
 
