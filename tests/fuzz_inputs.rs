@@ -12,6 +12,7 @@
 //! `LDM_FUZZ_SECONDS=600` runs each target longer. See docs/fuzzing.md.
 
 mod fuzz_support;
+mod scene_support;
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
@@ -20,7 +21,7 @@ use std::time::Instant;
 use fuzz_support::mutate::{mutate_bytes, mutate_text, Nesting};
 use fuzz_support::{fixture, repo, work_dir, Outcome, Target};
 use link_distance_monitor::bag::{cdr, Bag, TopicFilter};
-use link_distance_monitor::geometry::{convex_hull, DistanceResult, QueryParams};
+use link_distance_monitor::geometry::{convex_hull, DistanceResult};
 use link_distance_monitor::msgs::{
     Header, JointState, Point, Pose, QueryDistancesRequest, Quaternion, StringMsg, TFMessage, Time,
 };
@@ -120,8 +121,8 @@ fn search_of(cfg: &SceneConfig) -> PackageSearch {
     PackageSearch::new(cfg.package_paths.iter().map(|p| cfg.resolve_path(p)).collect())
 }
 
-/// Every pair of the scene at the zero configuration (links without kinematics: identity).
-fn scene_distances(what: &str, scene: &Scene) -> Outcome {
+/// Every pair of the scene at the zero configuration, through the pipeline's monitor.
+fn scene_distances(what: &str, scene: Scene) -> Outcome {
     let k = match scene.kinematics() {
         Ok(k) => k,
         Err(e) => return Outcome::Rejected(format!("no kinematics: {e}")),
@@ -131,9 +132,9 @@ fn scene_distances(what: &str, scene: &Scene) -> Outcome {
         Ok(p) => p,
         Err(e) => return Outcome::Rejected(format!("forward kinematics: {e}")),
     };
-    match scene.pair_distances(&poses, &QueryParams::default()) {
+    match scene_support::monitor_distances(&Arc::new(scene), &poses) {
         Ok(rs) => check_results(what, &rs),
-        Err(e) => Outcome::Rejected(format!("pose: {e:?}")),
+        Err(e) => Outcome::Rejected(format!("pose: {e}")),
     }
 }
 
@@ -230,7 +231,7 @@ fn check_urdf(b: &[u8]) -> Outcome {
     };
     let cfg = all_links_config();
     match Scene::build_with_srdf(&model, cfg, &[], &search_of(cfg)) {
-        Ok(scene) => scene_distances("URDF", &scene),
+        Ok(scene) => scene_distances("URDF", scene),
         Err(e) => Outcome::Rejected(format!("scene: {e}")),
     }
 }
@@ -259,7 +260,7 @@ fn check_srdf(b: &[u8]) -> Outcome {
     };
     let cfg = demo_config();
     match Scene::build_with_srdf(demo_model(), cfg, &disabled, &search_of(cfg)) {
-        Ok(scene) => scene_distances("SRDF", &scene),
+        Ok(scene) => scene_distances("SRDF", scene),
         Err(e) => Outcome::Rejected(format!("scene: {e}")),
     }
 }
@@ -287,7 +288,7 @@ fn check_config(b: &[u8]) -> Outcome {
         Err(e) => return Outcome::Rejected(format!("config: {e}")),
     };
     match Scene::build(demo_model(), &cfg, &search_of(&cfg)) {
-        Ok(scene) => scene_distances("config", &scene),
+        Ok(scene) => scene_distances("config", scene),
         Err(e) => Outcome::Rejected(format!("scene: {e}")),
     }
 }
@@ -651,7 +652,7 @@ fn check_cdr(b: &[u8]) -> Outcome {
             TAG_ROBOT_DESCRIPTION => {
                 let msg: StringMsg = decode(body)?;
                 match Scene::load_urdf_xml(&msg.data, &demo_config_path(), &[]) {
-                    Ok(scene) => scene_distances("/robot_description", &scene),
+                    Ok(scene) => scene_distances("/robot_description", scene),
                     Err(e) => Outcome::Rejected(format!("URDF: {e}")),
                 }
             }

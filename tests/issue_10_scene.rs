@@ -8,7 +8,6 @@ mod scene_support;
 use std::sync::mpsc;
 use std::time::Duration;
 
-use link_distance_monitor::geometry::QueryParams;
 use link_distance_monitor::scene::{
     mesh, Kinematics, KinematicsError, MeshError, MeshLimits, PackageSearch, PrimitiveError, RobotModel, Scene, SceneConfig,
     SceneError,
@@ -139,9 +138,9 @@ fn bug_offset_1e14_gap_0_009375_reported_0_025_separated_exact() {
     assert!(k.forward_from(&[0.0], &nalgebra::Isometry3::translation(1e14, 0.0, 0.0)).is_err());
 
     // Within the range, the same gap comes out right.
-    let scene = build(&far("1e5"), PAIR).unwrap();
+    let scene = std::sync::Arc::new(build(&far("1e5"), PAIR).unwrap());
     let poses = scene.kinematics().unwrap().forward(&[]).unwrap();
-    let d = &scene.pair_distances(&poses, &QueryParams::default()).unwrap()[0];
+    let d = &sup::monitor_distances(&scene, &poses).unwrap()[0];
     assert!((d.distance - gap).abs() < 1e-9, "at 1e5 m the gap {gap} came out {}", d.distance);
 }
 

@@ -1,10 +1,15 @@
-//! Distances between scene bodies: QLDPA on the demo arm's pairs agrees with the exhaustive
-//! oracle, never exceeds the distance between the true collision points, and for the ball
-//! obstacle (a sphere primitive) lies within its stated error below the true clearance.
+//! Distances between scene bodies, as the pipeline's monitor computes them: QLDPA on the demo
+//! arm's pairs agrees with the exhaustive oracle, never exceeds the distance between the true
+//! collision points, and for the ball obstacle (a sphere primitive) lies within its stated error
+//! below the true clearance.
 
 mod scene_support;
 
-use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus, QueryParams};
+use std::sync::Arc;
+
+use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus};
+use link_distance_monitor::msgs::{Header, JointState, Time};
+use link_distance_monitor::pipeline::{Monitor, MonitorSettings, PairOutcome, PoseInput};
 use link_distance_monitor::scene::{
     link_collision_points, simplify::distance_to_hull, BodyId, BuildOptions, MeshCache, RobotModel, Scene, SceneConfig,
 };
@@ -12,10 +17,10 @@ use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
 use scene_support as sup;
 
-fn demo() -> (Scene, RobotModel, SceneConfig) {
+fn demo() -> (Arc<Scene>, RobotModel, SceneConfig) {
     let cfg = SceneConfig::from_file(sup::demo_config()).unwrap();
     let model = RobotModel::from_file(sup::demo_urdf()).unwrap();
-    (Scene::build(&model, &cfg, &sup::demo_search()).unwrap(), model, cfg)
+    (Arc::new(Scene::build(&model, &cfg, &sup::demo_search()).unwrap()), model, cfg)
 }
 
 #[test]
@@ -30,8 +35,10 @@ fn pair_distances_agree_with_the_oracle_and_are_conservative() {
         .map(|l| link_collision_points(&model, &l.name, &sup::demo_search(), &opts, &cache).unwrap().points)
         .collect();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-    let params = QueryParams::default();
-    let mut previous = None;
+    // Joint states in, each update warm-started from the previous one's results (staleness off:
+    // the stamps are made up).
+    let settings = MonitorSettings { input: PoseInput::JointStates, max_pose_age: 0.0, max_future_stamp: 0.0, ..Default::default() };
+    let mut monitor = Monitor::new(scene.clone(), settings);
     for step in 0..25 {
         let q: Vec<f64> = k
             .joint_limits()
@@ -39,8 +46,15 @@ fn pair_distances_agree_with_the_oracle_and_are_conservative() {
             .map(|&(lo, hi)| if lo.is_finite() && hi > lo { rng.random_range(lo..=hi) } else { rng.random_range(-3.0..3.0) })
             .collect();
         let poses = k.forward(&q).unwrap();
-        let results = scene.pair_distances_warm(&poses, &params, previous.as_deref()).unwrap();
-        for (pair, r) in scene.pairs().iter().zip(&results) {
+        let ns = (step + 1) * 10_000_000;
+        let header = Header { stamp: Time::from_nanos(ns), frame_id: String::new() };
+        monitor.apply_joint_state(&JointState { header, name: k.joint_names().to_vec(), position: q, ..Default::default() }).unwrap();
+        let snapshot = monitor.evaluate(ns);
+        assert_eq!(snapshot.pairs.len(), scene.pairs().len());
+        for report in &snapshot.pairs {
+            let pair = &scene.pairs()[report.pair];
+            let PairOutcome::Computed { result: r, warm_started } = &report.outcome else { panic!("step {step}: {report:?}") };
+            assert_eq!(*warm_started, step > 0, "step {step}: warm start from the previous update");
             let (pa, pb) = (scene.body_pose(pair.a, &poses).unwrap(), scene.body_pose(pair.b, &poses).unwrap());
             let oracle = exhaustive_distance(scene.hull(pair.a), &pa, scene.hull(pair.b), &pb);
             let what = format!("step {step} {} -- {}", scene.body_name(pair.a), scene.body_name(pair.b));
@@ -58,7 +72,6 @@ fn pair_distances_agree_with_the_oracle_and_are_conservative() {
                 assert!(r.distance <= best + 1e-12, "{what}: hull distance {} > point distance {best}", r.distance);
             }
         }
-        previous = Some(results);
     }
 }
 
@@ -74,7 +87,7 @@ fn sphere_obstacle_distance_is_within_its_error_below_the_true_clearance() {
     for _ in 0..30 {
         let q: Vec<f64> = (0..5).map(|i| if i == 4 { 0.01 } else { rng.random_range(-1.5..1.5) }).collect();
         let poses = k.forward(&q).unwrap();
-        let results = scene.pair_distances(&poses, &QueryParams::default()).unwrap();
+        let results = sup::monitor_distances(&scene, &poses).unwrap();
         for (pair, r) in scene.pairs().iter().zip(&results) {
             let (BodyId::Obstacle(o), BodyId::Link(l)) = (pair.a, pair.b) else { continue };
             if o != ball {
@@ -97,10 +110,10 @@ fn sphere_obstacle_distance_is_within_its_error_below_the_true_clearance() {
 fn closed_gripper_fingers_touch() {
     let cfg = SceneConfig::from_yaml("pairs: [[finger_left, finger_right]]", None, "t.yaml").unwrap();
     let model = RobotModel::from_file(sup::demo_urdf()).unwrap();
-    let scene = Scene::build(&model, &cfg, &sup::demo_search()).unwrap();
+    let scene = Arc::new(Scene::build(&model, &cfg, &sup::demo_search()).unwrap());
     let k = scene.kinematics().unwrap();
-    let closed = scene.pair_distances(&k.forward(&[0.0, 0.0, 0.0, 0.0, 0.0]).unwrap(), &QueryParams::default()).unwrap();
+    let closed = sup::monitor_distances(&scene, &k.forward(&[0.0, 0.0, 0.0, 0.0, 0.0]).unwrap()).unwrap();
     assert!(closed[0].distance.abs() < 1e-12 && closed[0].status == ContactStatus::Touching, "{:?}", closed[0]);
-    let open = scene.pair_distances(&k.forward(&[0.0, 0.0, 0.0, 0.0, 0.015]).unwrap(), &QueryParams::default()).unwrap();
+    let open = sup::monitor_distances(&scene, &k.forward(&[0.0, 0.0, 0.0, 0.0, 0.015]).unwrap()).unwrap();
     assert!((open[0].distance - 0.03).abs() < 1e-9, "{}", open[0].distance);
 }

@@ -38,7 +38,7 @@ use std::time::{Duration, Instant};
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
-use crate::geometry::{convex_hull, qldpa_distance, BodyKind, ConvexPolyhedron, DistanceResult, QueryParams, WarmStart};
+use crate::geometry::{convex_hull, BodyKind, ConvexPolyhedron};
 use crate::limits::{check_coordinate, CoordinateError};
 
 pub use config::{ConfigError, GroupConfig, LinkSet, ObstacleConfig, OriginConfig, SceneConfig, ShapeConfig, SimplifyConfig};
@@ -756,50 +756,18 @@ impl Scene {
         }
     }
 
-    /// World pose of a body, or the error naming it.
-    pub fn require_pose(&self, id: BodyId, poses: &LinkPoses) -> Result<Isometry3<f64>, PoseError> {
-        self.body_pose(id, poses).ok_or_else(|| PoseError {
-            body: self.body_name(id),
-            frame: match id {
-                BodyId::Link(i) => self.links[i].name.clone(),
-                BodyId::Obstacle(i) => self.obstacles[i].frame.clone(),
-            },
-        })
-    }
-
-    /// QLDPA distance of every monitored pair (in [`Self::pairs`] order) at `poses`.
-    pub fn pair_distances(&self, poses: &LinkPoses, params: &QueryParams) -> Result<Vec<DistanceResult>, PoseError> {
-        self.pair_distances_warm(poses, params, None)
-    }
-
-    /// As [`Self::pair_distances`], each query warm-started from `previous[i]` (the results of
-    /// the previous configuration) when given.
-    pub fn pair_distances_warm(
-        &self,
-        poses: &LinkPoses,
-        params: &QueryParams,
-        previous: Option<&[DistanceResult]>,
-    ) -> Result<Vec<DistanceResult>, PoseError> {
-        let mut out = Vec::with_capacity(self.pairs.len());
-        for (i, p) in self.pairs.iter().enumerate() {
-            let (pa, pb) = (self.require_pose(p.a, poses)?, self.require_pose(p.b, poses)?);
-            let warm = previous.and_then(|r| r.get(i)).map(WarmStart::from);
-            out.push(qldpa_distance(self.hull(p.a), &pa, self.hull(p.b), &pb, params, warm));
-        }
-        Ok(out)
-    }
-
     /// World pose of a body given the link poses (obstacles in `world` are at their origin; those
-    /// in a link frame follow the link). `None` if a needed link is missing from `poses`.
-    pub fn body_pose(&self, id: BodyId, poses: &LinkPoses) -> Option<Isometry3<f64>> {
+    /// in a link frame follow the link), or the body and the frame that has no pose.
+    pub fn body_pose(&self, id: BodyId, poses: &LinkPoses) -> Result<Isometry3<f64>, PoseError> {
+        let missing = |frame: &str| PoseError { body: self.body_name(id), frame: frame.to_string() };
         match id {
-            BodyId::Link(i) => poses.get(&self.links[i].name).copied(),
+            BodyId::Link(i) => poses.get(&self.links[i].name).copied().ok_or_else(|| missing(&self.links[i].name)),
             BodyId::Obstacle(i) => {
                 let o = &self.obstacles[i];
                 match poses.get(&o.frame) {
-                    Some(p) => Some(p * o.origin),
-                    None if o.frame == "world" => Some(o.origin),
-                    None => None,
+                    Some(p) => Ok(p * o.origin),
+                    None if o.frame == "world" => Ok(o.origin),
+                    None => Err(missing(&o.frame)),
                 }
             }
         }

@@ -1,15 +1,16 @@
 //! Shared support of the scene tests: paths of the repository, the Python test environment
 //! (Pinocchio and example-robot-data, made by `bash scripts/setup-python.sh`), scratch folders,
-//! and mesh writers for bad-input fixtures.
+//! mesh writers for bad-input fixtures, and a scene's distances as the pipeline computes them.
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
-use link_distance_monitor::geometry::ConvexPolyhedron;
-use link_distance_monitor::scene::PackageSearch;
-use nalgebra::Point3;
+use link_distance_monitor::geometry::{ConvexPolyhedron, DistanceResult};
+use link_distance_monitor::pipeline::{EvalTime, Monitor, MonitorSettings};
+use link_distance_monitor::scene::{LinkPoses, PackageSearch, Scene};
+use nalgebra::{Isometry3, Point3};
 
 /// The repository root.
 pub fn repo() -> PathBuf {
@@ -168,4 +169,19 @@ pub fn check_hull_against_points(what: &str, hull: &ConvexPolyhedron, points: &[
             assert!(near <= 1e-12 * (1.0 + v.coords.norm()), "{what}: hull vertex {v:?} is not an input point (nearest {near:e})");
         }
     }
+}
+
+/// Distances of every monitored pair of `scene` with its links at `poses`, as the pipeline
+/// computes them (`Monitor::query_link_poses`: cold queries, in `Scene::pairs` order), or the
+/// first pair without a distance and why.
+pub fn monitor_distances(scene: &Arc<Scene>, poses: &LinkPoses) -> Result<Vec<DistanceResult>, String> {
+    let monitor = Monitor::new(scene.clone(), MonitorSettings::default());
+    let given: Vec<(String, Isometry3<f64>)> = poses.iter().map(|(n, p)| (n.to_string(), *p)).collect();
+    let all: Vec<usize> = (0..scene.pairs().len()).collect();
+    let snapshot = monitor.query_link_poses(&all, &given, EvalTime::ClockNotStarted);
+    snapshot
+        .pairs
+        .iter()
+        .map(|r| r.result().cloned().ok_or_else(|| format!("{} -- {}: {:?}", r.body_a, r.body_b, r.outcome)))
+        .collect()
 }
