@@ -141,7 +141,7 @@ fn e_tried(e: &SceneError) -> Vec<PathBuf> {
 #[test]
 fn empty_and_degenerate_meshes() {
     let (e, s) = err_pair("empty_mesh");
-    assert!(matches!(&e, SceneError::Mesh { source: MeshError::Empty, .. }), "{s}");
+    assert!(matches!(&e, SceneError::Mesh { source, .. } if matches!(**source, MeshError::Empty)), "{s}");
     assert!(s.contains("empty_mesh.stl") && s.contains("no triangles"), "{s}");
     for (link, points) in [("flat_plate", 4), ("single_triangle", 3)] {
         let (e, s) = err_pair(link);
@@ -170,18 +170,18 @@ fn empty_and_degenerate_meshes() {
 #[test]
 fn unsupported_format_and_corrupt_files() {
     let (e, s) = err_pair("unsupported_format");
-    assert!(matches!(&e, SceneError::Mesh { source: MeshError::Unsupported { .. }, .. }), "{s}");
+    assert!(matches!(&e, SceneError::Mesh { source, .. } if matches!(**source, MeshError::Unsupported { .. })), "{s}");
     assert!(s.contains(".ply") && s.contains(".stl, .dae, .obj"), "{s}");
     let (e, s) = err_pair("truncated_collada");
-    assert!(matches!(&e, SceneError::Mesh { source: MeshError::Parse { format: "COLLADA", .. }, .. }), "{s}");
+    assert!(matches!(&e, SceneError::Mesh { source, .. } if matches!(**source, MeshError::Parse { format: "COLLADA", .. })), "{s}");
     let (e, s) = err_pair("truncated_binary");
-    assert!(matches!(&e, SceneError::Mesh { source: MeshError::Parse { .. } | MeshError::Empty, .. }), "{s}");
+    assert!(matches!(&e, SceneError::Mesh { source, .. } if matches!(**source, MeshError::Parse { .. } | MeshError::Empty)), "{s}");
 }
 
 #[test]
 fn nan_in_a_mesh_is_refused_with_its_place() {
     let (e, s) = err_pair("nan_vertex");
-    assert!(matches!(&e, SceneError::Mesh { source: MeshError::NonFinite { triangle: 1, .. }, .. }), "{s}");
+    assert!(matches!(&e, SceneError::Mesh { source, .. } if matches!(**source, MeshError::NonFinite { triangle: 1, .. })), "{s}");
     assert!(s.contains("nan_vertex.stl") && s.contains("not finite"), "{s}");
     // ASCII STL with "nan" written out.
     let d = sup::scratch("nan_ascii");

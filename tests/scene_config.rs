@@ -4,8 +4,6 @@
 
 mod scene_support;
 
-use std::path::PathBuf;
-
 use link_distance_monitor::scene::{
     BodyId, PackageSearch, ResolveError, RobotModel, Scene, SceneConfig, SceneError, SourceGeometry,
 };
@@ -95,7 +93,7 @@ fn urdf_from_a_string_with_and_without_a_base_folder() {
     Scene::build(&model, &c, &sup::demo_search()).unwrap();
     let model = RobotModel::from_xml(&xml, None).unwrap();
     let e = Scene::build(&model, &c, &sup::demo_search()).unwrap_err();
-    assert!(matches!(&e, SceneError::MeshNotFound { reason: ResolveError::NoBaseDir, .. }), "{e}");
+    assert!(matches!(&e, SceneError::MeshNotFound { reason, .. } if matches!(**reason, ResolveError::NoBaseDir)), "{e}");
     assert!(e.to_string().contains("upper_arm") && e.to_string().contains("meshes/upper_arm.obj"), "{e}");
 }
 
@@ -153,5 +151,5 @@ fn load_takes_the_urdf_from_the_command_line_or_the_config() {
     std::fs::write(&c, "use_ros_env: false\npairs: [[shoulder, base_link]]\n").unwrap();
     let e = Scene::load(Some(&sup::demo_urdf()), &c).unwrap_err();
     assert!(e.to_string().contains("package://demo_arm/meshes/shoulder.stl"), "{e}");
-    Scene::load_with(Some(&sup::demo_urdf()), &c, &[PathBuf::from(sup::repo().join("robots/demo"))]).unwrap();
+    Scene::load_with(Some(&sup::demo_urdf()), &c, &[sup::repo().join("robots/demo")]).unwrap();
 }

@@ -181,20 +181,21 @@ fn geometry_points(
                 element,
                 uri: filename.clone(),
                 tried: reason.tried().to_vec(),
-                reason,
+                reason: Box::new(reason),
             })?;
             let (m, _) = ctx.cache.get(&path, &opts.limits).map_err(|source| SceneError::Mesh {
                 body: body.clone(),
                 element,
                 uri: filename.clone(),
                 path: path.clone(),
-                source,
+                source: Box::new(source),
             })?;
             let s = Vector3::from(scale);
             let mut points = Vec::with_capacity(m.points.len());
             for p in &m.points {
                 let v = [p[0] as f64 * s.x, p[1] as f64 * s.y, p[2] as f64 * s.z];
                 if let Some(source) = v.iter().find_map(|&c| check_coordinate(c).err()) {
+                    let source = Box::new(source);
                     return Err(SceneError::MeshRange { body: body.clone(), element, uri: filename.clone(), scale, vertex: v, source });
                 }
                 points.push(Point3::from(v));

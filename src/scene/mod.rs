@@ -78,6 +78,9 @@ impl std::fmt::Display for BodyName {
 }
 
 /// Why a scene could not be built.
+///
+/// The causes of a mesh element's errors are boxed: those variants carry the body, element and
+/// URI besides, and every `Result` of the build would otherwise be as large as the largest.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     #[error(transparent)]
@@ -89,9 +92,9 @@ pub enum SceneError {
     #[error("no URDF given: pass --urdf or set `urdf:` in the config {config}")]
     NoUrdf { config: String },
     #[error("{body}: collision {element}: mesh {uri:?}: {reason}")]
-    MeshNotFound { body: BodyName, element: usize, uri: String, tried: Vec<PathBuf>, reason: ResolveError },
+    MeshNotFound { body: BodyName, element: usize, uri: String, tried: Vec<PathBuf>, reason: Box<ResolveError> },
     #[error("{body}: collision {element}: mesh {uri:?} ({}): {source}", path.display())]
-    Mesh { body: BodyName, element: usize, uri: String, path: PathBuf, source: MeshError },
+    Mesh { body: BodyName, element: usize, uri: String, path: PathBuf, source: Box<MeshError> },
     #[error("{body}: collision {element}: mesh {uri:?} has an invalid scale {scale:?} (must be finite and non-zero)")]
     Scale { body: BodyName, element: usize, uri: String, scale: [f64; 3] },
     #[error("{body}: collision {element}: {source}")]
@@ -101,7 +104,7 @@ pub enum SceneError {
     #[error("{body}: collision {element}: origin {attribute}: {source}")]
     OriginRange { body: BodyName, element: usize, attribute: &'static str, source: CoordinateError },
     #[error("{body}: collision {element}: mesh {uri:?} scaled by {scale:?} has vertex {vertex:?}: {source}")]
-    MeshRange { body: BodyName, element: usize, uri: String, scale: [f64; 3], vertex: [f64; 3], source: CoordinateError },
+    MeshRange { body: BodyName, element: usize, uri: String, scale: [f64; 3], vertex: [f64; 3], source: Box<CoordinateError> },
     #[error("{body}: origin {attribute} in frame {frame:?}: {source}")]
     PlacementRange { body: BodyName, frame: String, attribute: &'static str, source: CoordinateError },
     #[error("the URDF's joints cannot place the links: {0}")]
