@@ -90,9 +90,12 @@ fn tf_rows(msg: &TFMessage) -> Vec<Value> {
         .collect()
 }
 
+/// The rows of a TF message's transforms (`None` for other messages).
+type TfRows = Option<Vec<Value>>;
+
 /// Per topic, the sequence of (time, crc, tf rows) — compared per topic because readers may
 /// break ties between topics at equal times differently.
-fn by_topic(items: impl Iterator<Item = (String, i64, u32, Option<Vec<Value>>)>) -> BTreeMap<String, Vec<(i64, u32, Option<Vec<Value>>)>> {
+fn by_topic(items: impl Iterator<Item = (String, i64, u32, TfRows)>) -> BTreeMap<String, Vec<(i64, u32, TfRows)>> {
     let mut map: BTreeMap<String, Vec<_>> = BTreeMap::new();
     for (topic, t, crc, tf) in items {
         map.entry(topic).or_default().push((t, crc, tf));
@@ -225,7 +228,11 @@ fn the_demo_bag_is_sixteen_seconds_at_100_hz_with_definitions() {
     assert!(def.contains("\nMSG: geometry_msgs/TransformStamped\n"), "{def}");
     let t = std::time::Instant::now();
     let mut msgs = bag.messages(&TopicFilter::all());
-    let n = msgs.by_ref().map(|m| m.unwrap()).count();
+    let mut n = 0;
+    for m in msgs.by_ref() {
+        m.unwrap();
+        n += 1;
+    }
     assert_eq!(n, 3203);
     let p = msgs.progress();
     assert_eq!((p.messages_read, p.messages_total, p.fraction()), (3203, Some(3203), Some(1.0)));

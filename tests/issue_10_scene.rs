@@ -110,19 +110,19 @@ fn bug_offset_1e14_gap_0_009375_reported_0_025_separated_exact() {
         )
     };
     // Every path that places a body is covered: the URDF chain ...
-    let e = build(&far("1e14"), PAIR).err().expect("a joint 1e14 m out must be refused");
+    let e = build(&far("1e14"), PAIR).expect_err("a joint 1e14 m out must be refused");
     let s = e.to_string();
     assert!(s.contains("\"to_a\"") && s.contains("origin xyz") && s.contains("1e14"), "{s}");
 
     // ... a collision element's origin ...
     let urdf = sup::one_body_urdf(r#"<collision><origin xyz="1e14 0 0"/><geometry><box size="0.1 0.1 0.1"/></geometry></collision>"#);
-    let e = build(&urdf, "pairs: [[base, body]]").err().expect("a collision origin 1e14 m out must be refused");
+    let e = build(&urdf, "pairs: [[base, body]]").expect_err("a collision origin 1e14 m out must be refused");
     assert!(matches!(&e, SceneError::OriginRange { attribute: "xyz", .. }), "{e}");
     assert!(e.to_string().contains("link \"body\": collision 0"), "{e}");
 
     // ... a config obstacle's pose ...
     let yaml = "obstacles:\n  - {name: wall, frame: world, origin: {xyz: [1.0e14, 0, 0]}, geometry: {box: {size: [1, 1, 1]}}, against: [a]}";
-    let e = build(&two_links("fixed", r#"<origin xyz="0.2 0 0"/>"#, ""), yaml).err().expect("an obstacle 1e14 m out must be refused");
+    let e = build(&two_links("fixed", r#"<origin xyz="0.2 0 0"/>"#, ""), yaml).expect_err("an obstacle 1e14 m out must be refused");
     assert!(matches!(&e, SceneError::PlacementRange { attribute: "xyz", .. }) && e.to_string().contains("obstacle \"wall\""), "{e}");
 
     // ... and links that joint positions would move out of range (a prismatic joint).
@@ -152,7 +152,7 @@ fn bug_mesh_scale_out_of_range_accepted() {
         r#"<collision><geometry><mesh filename="{}" scale="1e14 1e14 1e14"/></geometry></collision>"#,
         path.display()
     ));
-    let e = build(&urdf, "pairs: [[base, body]]").err().expect("a mesh scaled to 1e13 m must be refused");
+    let e = build(&urdf, "pairs: [[base, body]]").expect_err("a mesh scaled to 1e13 m must be refused");
     assert!(matches!(&e, SceneError::MeshRange { .. }), "{e}");
     assert!(e.to_string().contains("link \"body\"") && e.to_string().contains("coordinate range"), "{e}");
 }
@@ -252,7 +252,7 @@ fn bug_sphere_mesh_of_distinct_points_ran_minutes_over_4_gb() {
     // The limit is the config's: raised, the same mesh builds.
     let small = sphere_cloud_stl("issue10_cloud_small", 30_000);
     let urdf = sup::one_body_urdf(&format!(r#"<collision><geometry><mesh filename="{}"/></geometry></collision>"#, small.display()));
-    let e = build(&urdf, "limits: {max_hull_points: 20000}\npairs: [[base, body]]").err().expect("over a lowered limit");
+    let e = build(&urdf, "limits: {max_hull_points: 20000}\npairs: [[base, body]]").expect_err("over a lowered limit");
     assert!(matches!(e, SceneError::TooManyHullPoints { limit: 20000, .. }), "{e}");
     assert!(build(&urdf, "limits: {max_hull_points: 40000}\npairs: [[base, body]]").is_ok());
 }

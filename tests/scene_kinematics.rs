@@ -23,7 +23,7 @@ fn configurations(k: &Kinematics, n: usize, seed: u64) -> Vec<Vec<f64>> {
             k.joint_limits()
                 .iter()
                 .map(|&(lo, hi)| {
-                    let (lo, hi) = if lo.is_finite() && hi.is_finite() && hi > lo { (lo, hi) } else { (-3.14159, 3.14159) };
+                    let (lo, hi) = if lo.is_finite() && hi.is_finite() && hi > lo { (lo, hi) } else { (-std::f64::consts::PI, std::f64::consts::PI) };
                     rng.random_range(lo..=hi)
                 })
                 .collect(),

@@ -102,7 +102,7 @@ fn the_config_simplifies_and_reports_the_bound() {
     let scene = Scene::build(&model, &cfg, &sup::demo_search()).unwrap();
     for (l, e) in scene.links().iter().zip(exact.links()) {
         let r = l.simplification.as_ref().unwrap();
-        assert!(l.hull.num_vertices() <= 20.max(e.hull.num_vertices().min(20)) || r.kept_exact.is_some(), "{}", l.name);
+        assert!(l.hull.num_vertices() <= 20 || r.kept_exact.is_some(), "{}", l.name);
         // The error adds up: primitives' error plus the simplification bound.
         assert!((l.approximation_error - (e.approximation_error + r.bound)).abs() < 1e-15, "{}", l.name);
         for v in e.hull.vertices() {

@@ -188,6 +188,10 @@ fn resolve_sources(
         .collect())
 }
 
+/// The independent joint a moving joint follows, with multiplier and offset: its position is
+/// `multiplier · q + offset` where `q` is the named joint's.
+pub type JointSource<'a> = (&'a str, f64, f64);
+
 #[derive(Clone, Debug)]
 struct KJoint {
     name: String,
@@ -373,7 +377,7 @@ impl Kinematics {
 
     /// Kind of joint `name` and, for a moving joint, the independent joint it follows with
     /// multiplier and offset (itself with 1 and 0 unless it is a mimic joint).
-    pub fn joint(&self, name: &str) -> Option<(JointKind, Option<(&str, f64, f64)>)> {
+    pub fn joint(&self, name: &str) -> Option<(JointKind, Option<JointSource<'_>>)> {
         let j = &self.joints[*self.joint_by_name.get(name)?];
         Some((j.kind, j.source.map(|(v, m, o)| (self.variables[v].as_str(), m, o))))
     }

@@ -316,7 +316,7 @@ mod tests {
     fn bug_collada_nested_20000_deep_overflowed_the_stack() {
         let n = 20_000;
         let deep = TRIANGLE_DAE.replace("<node>", &"<node>".repeat(n)).replace("</node>", &"</node>".repeat(n));
-        let err = load_dae(&deep).err().expect("refused");
+        let err = load_dae(&deep).expect_err("refused");
         assert!(err.to_string().contains("nested more than 256 deep"), "{err}");
         // At the limit the file is still read.
         let ok_depth = MAX_COLLADA_DEPTH - 8;
@@ -327,7 +327,7 @@ mod tests {
     #[test]
     fn collada_entities_are_refused_before_parsing() {
         let bomb = TRIANGLE_DAE.replacen("<COLLADA", "<!DOCTYPE c [<!ENTITY a \"aaaaaaaaaa\">]>\n<COLLADA", 1);
-        let err = load_dae(&bomb).err().expect("refused");
+        let err = load_dae(&bomb).expect_err("refused");
         assert!(err.to_string().contains("declares an entity"), "{err}");
     }
 }

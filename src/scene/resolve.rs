@@ -23,6 +23,7 @@
 //! - `file://` and absolute paths are taken as they are: xacro writes them
 //!   (`file://$(find pkg)/...`) into descriptions that robot_state_publisher sends. They can name
 //!   only regular files, which must then parse as meshes within the mesh limits.
+//!
 //! Symbolic links inside a package are followed (a `colcon build --symlink-install` share folder
 //! is made of them).
 

@@ -88,7 +88,7 @@ fn intersection_vertices(c: &Point3<f64>, planes: &[(Vector3<f64>, f64)]) -> Opt
     }
     let mut out = Vec::with_capacity(dh.num_faces());
     for pl in dh.planes() {
-        if !(pl.offset > 0.0) {
+        if pl.offset.is_nan() || pl.offset <= 0.0 {
             return None; // the origin is not inside the dual: unbounded
         }
         out.push(c + pl.normal / pl.offset);
@@ -132,7 +132,7 @@ pub fn simplify_hull(h: &ConvexPolyhedron, target: &SimplifyTarget) -> (ConvexPo
         planes.push((e, hi[k] - c[k] + margin));
         planes.push((-e, c[k] - lo[k] + margin));
     }
-    if planes.iter().any(|(_, d)| !(*d > 0.0)) {
+    if planes.iter().any(|(_, d)| d.is_nan() || *d <= 0.0) {
         return keep(h, "degenerate bounding box");
     }
     let mut used = vec![false; h.num_faces()];
@@ -148,9 +148,9 @@ pub fn simplify_hull(h: &ConvexPolyhedron, target: &SimplifyTarget) -> (ConvexPo
         for v in &verts {
             let mut fbest = None;
             let mut hbest = 0.0;
-            for f in 0..h.num_faces() {
+            for (f, &f_used) in used.iter().enumerate() {
                 let ht = h.plane(f as u32).height(v);
-                if ht > hbest && !used[f] {
+                if ht > hbest && !f_used {
                     hbest = ht;
                     fbest = Some(f);
                 }
