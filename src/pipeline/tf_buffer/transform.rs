@@ -15,9 +15,10 @@ use super::TfRejected;
 pub const MAX_FRAME_ID_BYTES: usize = 256;
 
 /// Largest translation a transform may carry to be held at all: beyond it squares overflow.
-/// The coordinate range ([`MAX_COORDINATE_M`](crate::limits::MAX_COORDINATE_M)) is judged where transforms are composed, in
-/// [`TfBuffer::lookup`](super::TfBuffer::lookup): a transform above the common ancestor of a body's frame and the fixed
-/// frame (`earth -> map` at 6.4e6 m, a UTM `map`) is never composed, so it must not be refused.
+/// The coordinate range ([`MAX_COORDINATE_M`](crate::limits::MAX_COORDINATE_M)) is judged where
+/// transforms are composed, in [`TfBuffer::lookup`](super::TfBuffer::lookup): a transform above
+/// the common ancestor of a body's frame and the fixed frame (`earth -> map` at 6.4e6 m, a UTM
+/// `map`) is never composed, so it must not be refused.
 pub const MAX_HELD_TRANSLATION_M: f64 = 1e150;
 
 /// A transform message's rotation and translation as an isometry, or why not.
