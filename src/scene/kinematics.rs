@@ -188,6 +188,10 @@ fn resolve_sources(
         .collect())
 }
 
+/// The independent joint a moving joint follows, with multiplier and offset: its position is
+/// `multiplier · q + offset` where `q` is the named joint's.
+pub type JointSource<'a> = (&'a str, f64, f64);
+
 #[derive(Clone, Debug)]
 struct KJoint {
     name: String,
@@ -198,7 +202,6 @@ struct KJoint {
     axis: Unit<Vector3<f64>>,
     /// Position source: an independent variable index with `multiplier · q + offset`.
     source: Option<(usize, f64, f64)>,
-    limits: (f64, f64),
 }
 
 /// A URDF kinematic tree ready to evaluate.
@@ -336,7 +339,6 @@ impl Kinematics {
                 origin: pose_from_urdf(&j.origin),
                 axis,
                 source: sources[ji],
-                limits: (j.limit.lower, j.limit.upper),
             });
         }
         let joint_by_name = joints.iter().enumerate().map(|(i, j)| (j.name.clone(), i)).collect();
@@ -375,7 +377,7 @@ impl Kinematics {
 
     /// Kind of joint `name` and, for a moving joint, the independent joint it follows with
     /// multiplier and offset (itself with 1 and 0 unless it is a mimic joint).
-    pub fn joint(&self, name: &str) -> Option<(JointKind, Option<(&str, f64, f64)>)> {
+    pub fn joint(&self, name: &str) -> Option<(JointKind, Option<JointSource<'_>>)> {
         let j = &self.joints[*self.joint_by_name.get(name)?];
         Some((j.kind, j.source.map(|(v, m, o)| (self.variables[v].as_str(), m, o))))
     }
@@ -436,11 +438,6 @@ impl Kinematics {
             return Err(KinematicsError::Missing { missing });
         }
         self.forward(&q)
-    }
-
-    /// Limits of joint `name` as written in the URDF (0, 0 when absent).
-    pub fn urdf_limits(&self, name: &str) -> Option<(f64, f64)> {
-        self.joint_by_name.get(name).map(|&i| self.joints[i].limits)
     }
 }
 
