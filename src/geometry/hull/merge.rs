@@ -1,11 +1,13 @@
 //! Stage 6: merging coplanar triangles of the Quickhull surface into convex polygon faces by
 //! region growing.
 
+use nalgebra::Vector3;
 use robust::orient3d;
 
 use super::quickhull::TriMesh;
-use super::vec3::{add, coord3, cross, cross_accurate, dot, newell, norm, scale, sub, V3};
+use super::vec3::{add, coord3, cross, cross_accurate, dot, norm, scale, sub, V3};
 use super::NONE;
+use crate::geometry::numerics::{loop_mean, newell_normal};
 
 /// Slack (in tolerances) within which a merged face must be planar: tighter than the
 /// `CHECK_SLACK` of the finished body (`validation`), so merging never uses up the room skinny
@@ -225,12 +227,14 @@ impl<'a> Merger<'a> {
         if region.len() == 1 {
             return true;
         }
-        let (n, c) = newell(self.pts, lp);
-        let nl = norm(n);
-        if !(nl > 0.0 && nl.is_finite()) {
+        // The plane exactly as `ConvexPolyhedron::from_faces` will compute it (Newell's normal
+        // relative to the vertex mean), so the checks below see the body's own plane.
+        let vertex = |i: usize| Vector3::from(self.pts[lp[i] as usize]);
+        let c = loop_mean(lp.len(), vertex);
+        let Some(n) = newell_normal(lp.len(), vertex, &c) else {
             return false;
-        }
-        let n = scale(n, 1.0 / nl);
+        };
+        let (n, c): (V3, V3) = (n.into(), c.into());
         let offset = dot(n, c);
         let acc = region.iter().fold([0.0; 3], |acc, &t| add(acc, self.cross[t as usize]));
         if dot(acc, n) <= 0.0 {

@@ -1,8 +1,10 @@
 //! Small vector helpers on plain `[f64; 3]` arrays (the hot loops avoid nalgebra's generic
-//! machinery), with the two measures several stages share: point-segment distance and Newell's
-//! normal of a loop.
+//! machinery), and the point-segment distance several stages share.
 
+use nalgebra::Point3;
 use robust::Coord3D;
+
+use crate::geometry::numerics;
 
 pub(super) type V3 = [f64; 3];
 
@@ -63,32 +65,9 @@ pub(super) fn coord3(p: V3) -> Coord3D<f64> {
     }
 }
 
-/// Distance from `p` to the segment `a`-`b` (to `a` if the segment is degenerate).
+/// Distance from `p` to the segment `a`-`b` (to `a` if the segment is degenerate): the one
+/// point-segment kernel of the geometry ([`numerics::point_segment`]) on working coordinates.
+#[inline]
 pub(super) fn segment_distance(p: V3, a: V3, b: V3) -> f64 {
-    let d = sub(b, a);
-    let ap = sub(p, a);
-    let dd = dot(d, d);
-    let t = if dd > 0.0 {
-        (dot(ap, d) / dd).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    norm(sub(ap, scale(d, t)))
-}
-
-/// Newell's normal and vertex mean of a loop, computed exactly as
-/// [`ConvexPolyhedron::from_faces`](crate::geometry::ConvexPolyhedron::from_faces) does, so that
-/// local checks see the planes the body will have.
-pub(super) fn newell(pts: &[V3], ids: &[u32]) -> (V3, V3) {
-    let mut n = [0.0; 3];
-    let mut c = [0.0; 3];
-    for i in 0..ids.len() {
-        let p = pts[ids[i] as usize];
-        let q = pts[ids[(i + 1) % ids.len()] as usize];
-        n[0] += (p[1] - q[1]) * (p[2] + q[2]);
-        n[1] += (p[2] - q[2]) * (p[0] + q[0]);
-        n[2] += (p[0] - q[0]) * (p[1] + q[1]);
-        c = add(c, p);
-    }
-    (n, scale(c, 1.0 / ids.len().max(1) as f64))
+    numerics::point_segment(&Point3::from(p), &Point3::from(a), &Point3::from(b)).2.sqrt()
 }
