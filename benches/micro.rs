@@ -24,15 +24,23 @@ fn polygons(c: &mut Criterion) {
         Plane { normal: n, offset: n.dot(&p[0].coords) }
     };
     let (pa, pb) = (plane(&tri_a), plane(&tri_b));
-    c.bench_function("polygon_distance tri-tri", |b| b.iter(|| polygon_distance(black_box(&tri_a), &pa, black_box(&tri_b), &pb)));
-    let ngon = |k: usize, z: f64, r: f64| (0..k).map(|i| {
-        let t = i as f64 / k as f64 * std::f64::consts::TAU;
-        Point3::new(r * t.cos(), r * t.sin(), z)
-    }).collect::<Vec<_>>();
+    c.bench_function("polygon_distance tri-tri", |b| {
+        b.iter(|| polygon_distance(black_box(&tri_a), &pa, black_box(&tri_b), &pb))
+    });
+    let ngon = |k: usize, z: f64, r: f64| {
+        (0..k)
+            .map(|i| {
+                let t = i as f64 / k as f64 * std::f64::consts::TAU;
+                Point3::new(r * t.cos(), r * t.sin(), z)
+            })
+            .collect::<Vec<_>>()
+    };
     let (g_a, g_b) = (ngon(32, 0.0, 1.0), ngon(32, 0.3, 0.8));
     let up = Plane { normal: Vector3::z(), offset: 0.0 };
     let up_b = Plane { normal: Vector3::z(), offset: 0.3 };
-    c.bench_function("polygon_distance 32-gon stacked", |b| b.iter(|| polygon_distance(black_box(&g_a), &up, black_box(&g_b), &up_b)));
+    c.bench_function("polygon_distance 32-gon stacked", |b| {
+        b.iter(|| polygon_distance(black_box(&g_a), &up, black_box(&g_b), &up_b))
+    });
 }
 
 /// A vertex loop with its plane (a zero normal for points and segments).
@@ -63,7 +71,15 @@ fn random_loop(rng: &mut ChaCha8Rng, k: usize, centre: Vector3<f64>, size: f64) 
 
 /// A regular `k`-gon of radius `r` in the plane `z`, centred at `(cx, cy)`, rotated by `rot`.
 fn regular_loop(k: usize, z: f64, r: f64, phase: f64, (cx, cy): (f64, f64), rot: &Rotation3<f64>) -> Loop {
-    let pts = (0..k).map(|i| rot * Point3::new(cx + r * (phase + TAU * i as f64 / k as f64).cos(), cy + r * (phase + TAU * i as f64 / k as f64).sin(), z)).collect();
+    let pts = (0..k)
+        .map(|i| {
+            rot * Point3::new(
+                cx + r * (phase + TAU * i as f64 / k as f64).cos(),
+                cy + r * (phase + TAU * i as f64 / k as f64).sin(),
+                z,
+            )
+        })
+        .collect();
     let n = rot * Vector3::z();
     (pts, Plane { normal: n, offset: z })
 }
@@ -76,10 +92,17 @@ fn polygon_cases(c: &mut Criterion) {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut group = c.benchmark_group("polygon cases");
     group.warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(2));
-    let pts: Vec<Point3<f64>> = (0..64).map(|_| Point3::from(random_direction(&mut rng) * rng.random_range(0.0..1.7))).collect();
+    let pts: Vec<Point3<f64>> =
+        (0..64).map(|_| Point3::from(random_direction(&mut rng) * rng.random_range(0.0..1.7))).collect();
     group.throughput(Throughput::Elements(64));
     group.bench_function("segment_segment", |bch| {
-        bch.iter(|| (0..64).map(|k| segment_segment(black_box(&pts[k]), &pts[(k + 1) & 63], &pts[(k + 7) & 63], &pts[(k + 9) & 63]).4).sum::<f64>())
+        bch.iter(|| {
+            (0..64)
+                .map(|k| {
+                    segment_segment(black_box(&pts[k]), &pts[(k + 1) & 63], &pts[(k + 7) & 63], &pts[(k + 9) & 63]).4
+                })
+                .sum::<f64>()
+        })
     });
     let random: &[(&str, usize, usize, f64)] = &[
         ("tri-tri", 3, 3, 2.5),
@@ -109,12 +132,25 @@ fn polygon_cases(c: &mut Criterion) {
     let rot = Rotation3::from_axis_angle(&Unit::new_normalize(Vector3::new(0.3, 0.5, 0.8)), 0.7);
     for k in [4usize, 32, 64] {
         let base = regular_loop(k, 0.0, 1.0, 0.0, (0.0, 0.0), &rot);
-        cases.push((format!("stacked {k}-gons"), vec![(base.clone(), regular_loop(k, 0.5, 0.8, 0.1, (0.1, 0.0), &rot))]));
-        cases.push((format!("coplanar side-by-side {k}-gons"), vec![(base, regular_loop(k, 0.0, 1.0, 0.1, (2.3, 0.4), &rot))]));
+        cases.push((
+            format!("stacked {k}-gons"),
+            vec![(base.clone(), regular_loop(k, 0.5, 0.8, 0.1, (0.1, 0.0), &rot))],
+        ));
+        cases.push((
+            format!("coplanar side-by-side {k}-gons"),
+            vec![(base, regular_loop(k, 0.0, 1.0, 0.1, (2.3, 0.4), &rot))],
+        ));
     }
     for (name, pairs) in &cases {
         group.throughput(Throughput::Elements(pairs.len() as u64));
-        group.bench_function(name.as_str(), |bch| bch.iter(|| pairs.iter().map(|(a, b)| polygon_distance(black_box(&a.0), &a.1, black_box(&b.0), &b.1).dist_sq).sum::<f64>()));
+        group.bench_function(name.as_str(), |bch| {
+            bch.iter(|| {
+                pairs
+                    .iter()
+                    .map(|(a, b)| polygon_distance(black_box(&a.0), &a.1, black_box(&b.0), &b.1).dist_sq)
+                    .sum::<f64>()
+            })
+        });
     }
     group.finish();
 }
@@ -130,7 +166,9 @@ fn queries(c: &mut Criterion) {
     let ico = icosahedron(0.5);
     let x = Point3::new(1.3, -0.4, 0.8);
     let tol = ico.tolerance();
-    c.bench_function("project_point icosahedron", |b| b.iter(|| project_point(&ico, black_box(&x), None, tol, 1024.0 * tol)));
+    c.bench_function("project_point icosahedron", |b| {
+        b.iter(|| project_point(&ico, black_box(&x), None, tol, 1024.0 * tol))
+    });
     let _ = Isometry3::<f64>::identity();
 }
 

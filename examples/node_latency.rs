@@ -134,8 +134,12 @@ impl Robot {
             let pc = (j.parent.link.clone(), j.child.link.clone());
             match j.joint_type {
                 urdf_rs::JointType::Fixed => fixed.push(pc),
-                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous | urdf_rs::JointType::Prismatic => movable.push(pc),
-                ref other => return Err(format!("joint {:?} of type {other:?} is not supported by this benchmark", j.name)),
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous | urdf_rs::JointType::Prismatic => {
+                    movable.push(pc)
+                }
+                ref other => {
+                    return Err(format!("joint {:?} of type {other:?} is not supported by this benchmark", j.name))
+                }
             }
         }
         let freqs = [0.11, 0.17, 0.23, 0.31, 0.5, 0.37, 0.29, 0.13];
@@ -144,7 +148,11 @@ impl Robot {
             .iter()
             .enumerate()
             .map(|(i, &(lo, hi))| {
-                let (c, a) = if lo.is_finite() && hi.is_finite() { (0.5 * (lo + hi), 0.45 * (hi - lo)) } else { (0.0, std::f64::consts::PI) };
+                let (c, a) = if lo.is_finite() && hi.is_finite() {
+                    (0.5 * (lo + hi), 0.45 * (hi - lo))
+                } else {
+                    (0.0, std::f64::consts::PI)
+                };
                 (c, a, freqs[i % freqs.len()], 0.7 * i as f64)
             })
             .collect();
@@ -239,7 +247,12 @@ struct Cpu {
 
 /// Who a thread belongs to: the node (its runtime threads, named here, and the DDS threads that
 /// appeared when the node started), or the harness (everything else).
-fn classify_cpu(before: &HashMap<u32, (String, u64)>, after: &HashMap<u32, (String, u64)>, harness_tids: &HashSet<u32>, tick: f64) -> Cpu {
+fn classify_cpu(
+    before: &HashMap<u32, (String, u64)>,
+    after: &HashMap<u32, (String, u64)>,
+    harness_tids: &HashSet<u32>,
+    tick: f64,
+) -> Cpu {
     let mut c = Cpu::default();
     for (tid, (name, t1)) in after {
         let t0 = before.get(tid).map_or(0, |x| x.1);
@@ -348,7 +361,11 @@ struct RunResult {
 
 fn qos(reliable: bool, transient_local: bool, depth: usize) -> QosProfile {
     let q = QosProfile::subscription_default().history(History::KeepLast { depth });
-    let q = if reliable { q.reliability(Reliability::Reliable { when_full: WhenFull::DEFAULT }) } else { q.reliability(Reliability::BestEffort) };
+    let q = if reliable {
+        q.reliability(Reliability::Reliable { when_full: WhenFull::DEFAULT })
+    } else {
+        q.reliability(Reliability::BestEffort)
+    };
     q.durability(if transient_local { Durability::TransientLocal } else { Durability::Volatile })
 }
 
@@ -397,7 +414,13 @@ fn node_config(spec: &RunSpec, urdf: &Path, config: &Path, diagnostics_rate: f64
         },
         urdf_file: Some(urdf.to_path_buf()),
         config_file: config.to_path_buf(),
-        params: NodeParams { publish_markers: spec.markers, marker_hulls: true, warn_distance: 0.05, diagnostics_rate, ..NodeParams::default() },
+        params: NodeParams {
+            publish_markers: spec.markers,
+            marker_hulls: true,
+            warn_distance: 0.05,
+            diagnostics_rate,
+            ..NodeParams::default()
+        },
         log_level: LogLevel::Info,
         declared_parameters: Vec::new(),
         print_status: false,
@@ -473,7 +496,10 @@ fn receiver_thread(
     std::thread::Builder::new()
         .name("bench-rx".into())
         .spawn(move || {
-            let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| format!("receiver runtime: {e}"))?;
+            let rt = tokio::runtime::Builder::new_current_thread()
+                .enable_all()
+                .build()
+                .map_err(|e| format!("receiver runtime: {e}"))?;
             rt.block_on(async move {
                 let mut replies = Vec::with_capacity(1 << 16);
                 let stream = sub.async_stream();
@@ -514,10 +540,19 @@ fn join_bounded<T>(rx: &mpsc::Receiver<T>, what: &str) -> Result<T, String> {
 }
 
 fn loadavg() -> String {
-    std::fs::read_to_string("/proc/loadavg").map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" ")).unwrap_or_default()
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_default()
 }
 
-fn run_one(spec: &RunSpec, args: &Args, robot: &Arc<Robot>, urdf: &Path, config: &Path, tick: f64) -> Result<RunResult, String> {
+fn run_one(
+    spec: &RunSpec,
+    args: &Args,
+    robot: &Arc<Robot>,
+    urdf: &Path,
+    config: &Path,
+    tick: f64,
+) -> Result<RunResult, String> {
     println!(
         "== {}: {:.0} Hz /tf, markers {}, warm-up {:.1} s, measured {:.1} s, domain {}",
         spec.label,
@@ -531,17 +566,27 @@ fn run_one(spec: &RunSpec, args: &Args, robot: &Arc<Robot>, urdf: &Path, config:
     // The harness participant: /tf and /tf_static publishers, distances subscription.
     let ctx = make_context(spec.domain, DiscoveryScope::Localhost).map_err(|e| e.to_string())?;
     let mut bench = ctx
-        .new_node(NodeName::new("/", "node_latency_bench").map_err(|e| format!("{e:?}"))?, NodeOptions::new().enable_rosout(false).start_parameter_services(false))
+        .new_node(
+            NodeName::new("/", "node_latency_bench").map_err(|e| format!("{e:?}"))?,
+            NodeOptions::new().enable_rosout(false).start_parameter_services(false),
+        )
         .map_err(|e| format!("cannot create the harness node: {e:?}"))?;
-    let tf_topic = bench.create_topic(&topic_name(TF)?, type_name::<TFMessage>(), &qos(true, false, 100)).map_err(|e| format!("topic {TF}: {e}"))?;
-    let tf_static_topic =
-        bench.create_topic(&topic_name(TF_STATIC)?, type_name::<TFMessage>(), &qos(true, true, 1)).map_err(|e| format!("topic {TF_STATIC}: {e}"))?;
+    let tf_topic = bench
+        .create_topic(&topic_name(TF)?, type_name::<TFMessage>(), &qos(true, false, 100))
+        .map_err(|e| format!("topic {TF}: {e}"))?;
+    let tf_static_topic = bench
+        .create_topic(&topic_name(TF_STATIC)?, type_name::<TFMessage>(), &qos(true, true, 1))
+        .map_err(|e| format!("topic {TF_STATIC}: {e}"))?;
     let dist_topic = bench
         .create_topic(&topic_name(DISTANCES)?, type_name::<PairDistanceArray>(), &qos(true, false, 1000))
         .map_err(|e| format!("topic {DISTANCES}: {e}"))?;
     let tf_pub = bench.create_publisher::<TFMessage>(&tf_topic, None).map_err(|e| format!("publisher {TF}: {e}"))?;
-    let tf_static_pub = bench.create_publisher::<TFMessage>(&tf_static_topic, None).map_err(|e| format!("publisher {TF_STATIC}: {e}"))?;
-    let dist_sub = bench.create_subscription::<PairDistanceArray>(&dist_topic, None).map_err(|e| format!("subscription {DISTANCES}: {e}"))?;
+    let tf_static_pub = bench
+        .create_publisher::<TFMessage>(&tf_static_topic, None)
+        .map_err(|e| format!("publisher {TF_STATIC}: {e}"))?;
+    let dist_sub = bench
+        .create_subscription::<PairDistanceArray>(&dist_topic, None)
+        .map_err(|e| format!("subscription {DISTANCES}: {e}"))?;
     let spinner = bench.spinner().map_err(|e| format!("harness spinner: {e}"))?;
     let (spin_done_tx, spin_done) = mpsc::channel();
     std::thread::Builder::new()
@@ -584,9 +629,15 @@ fn run_one(spec: &RunSpec, args: &Args, robot: &Arc<Robot>, urdf: &Path, config:
             Err(_) => None,
         }
     };
-    let matched = wait_until(MATCH_TIMEOUT, &format!("the node's subscriptions to {TF} and {TF_STATIC} and its {DISTANCES} publisher to match the harness"), || {
-        tf_pub.get_subscription_count(&bench) >= 1 && tf_static_pub.get_subscription_count(&bench) >= 1 && dist_sub.get_publisher_count(&bench) >= 1
-    });
+    let matched = wait_until(
+        MATCH_TIMEOUT,
+        &format!("the node's subscriptions to {TF} and {TF_STATIC} and its {DISTANCES} publisher to match the harness"),
+        || {
+            tf_pub.get_subscription_count(&bench) >= 1
+                && tf_static_pub.get_subscription_count(&bench) >= 1
+                && dist_sub.get_publisher_count(&bench) >= 1
+        },
+    );
     if let Err(e) = matched {
         let _ = shutdown_tx.send(());
         return Err(node_failed(&node_done).unwrap_or(e));
@@ -606,7 +657,11 @@ fn run_one(spec: &RunSpec, args: &Args, robot: &Arc<Robot>, urdf: &Path, config:
     let publisher = publisher_thread(robot.clone(), tf_pub, period_ns.clone(), sent.clone(), stop.clone());
 
     // Priming at the base rate until the node answers.
-    let primed = wait_until(FIRST_REPLY_TIMEOUT, &format!("the first PairDistanceArray on {DISTANCES} after {TF} started"), || received.load(Ordering::Relaxed) > 0);
+    let primed = wait_until(
+        FIRST_REPLY_TIMEOUT,
+        &format!("the first PairDistanceArray on {DISTANCES} after {TF} started"),
+        || received.load(Ordering::Relaxed) > 0,
+    );
     if let Err(e) = primed {
         stop.store(true, Ordering::Relaxed);
         let _ = publisher.join();
@@ -658,7 +713,10 @@ fn run_one(spec: &RunSpec, args: &Args, robot: &Arc<Robot>, urdf: &Path, config:
             let _ = rx_stop_tx.send(());
             return Err(e);
         }
-        let wake = [win_end, next_progress, if cpu_before.is_none() { win_start } else { win_end }].into_iter().min().unwrap_or(win_end);
+        let wake = [win_end, next_progress, if cpu_before.is_none() { win_start } else { win_end }]
+            .into_iter()
+            .min()
+            .unwrap_or(win_end);
         std::thread::sleep(wake.saturating_duration_since(Instant::now()).min(Duration::from_millis(100)));
     }
     let cpu_after = (thread_times(), process_ticks().unwrap_or(0), Instant::now());
@@ -771,9 +829,14 @@ fn run_one(spec: &RunSpec, args: &Args, robot: &Arc<Robot>, urdf: &Path, config:
 
 fn machine() -> (String, usize, String) {
     let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
-    let model = cpuinfo.lines().find_map(|l| l.strip_prefix("model name").and_then(|r| r.split_once(':')).map(|(_, v)| v.trim().to_string())).unwrap_or_else(|| "unknown".into());
+    let model = cpuinfo
+        .lines()
+        .find_map(|l| l.strip_prefix("model name").and_then(|r| r.split_once(':')).map(|(_, v)| v.trim().to_string()))
+        .unwrap_or_else(|| "unknown".into());
     let cores = cpuinfo.lines().filter(|l| l.starts_with("processor")).count();
-    let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease").map(|s| s.trim().to_string()).unwrap_or_else(|_| "unknown".into());
+    let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease")
+        .map(|s| s.trim().to_string())
+        .unwrap_or_else(|_| "unknown".into());
     (model, cores, kernel)
 }
 
@@ -804,12 +867,28 @@ fn fmt_us(v: f64) -> String {
 }
 
 fn q_row(name: &str, q: &Quantiles) -> String {
-    format!("| {name} | {} | {} | {} | {} | {} | {} |", q.n, fmt_us(q.p50), fmt_us(q.p90), fmt_us(q.p99), fmt_us(q.p999), fmt_us(q.max))
+    format!(
+        "| {name} | {} | {} | {} | {} | {} | {} |",
+        q.n,
+        fmt_us(q.p50),
+        fmt_us(q.p90),
+        fmt_us(q.p99),
+        fmt_us(q.p999),
+        fmt_us(q.max)
+    )
 }
 
 fn node_row(l: &link_distance_monitor::ros::latency::LatencyStats) -> String {
     let us = |q: f64| l.quantile(q).as_secs_f64() * 1e6;
-    format!("| node-internal (receipt → distances published)¹ | {} | {} | {} | {} | {} | {} |", l.count(), fmt_us(us(0.5)), fmt_us(us(0.9)), fmt_us(us(0.99)), fmt_us(us(0.999)), fmt_us(us(1.0)))
+    format!(
+        "| node-internal (receipt → distances published)¹ | {} | {} | {} | {} | {} | {} |",
+        l.count(),
+        fmt_us(us(0.5)),
+        fmt_us(us(0.9)),
+        fmt_us(us(0.99)),
+        fmt_us(us(0.999)),
+        fmt_us(us(1.0))
+    )
 }
 
 fn run_section(r: &RunResult) -> String {
@@ -822,7 +901,11 @@ fn run_section(r: &RunResult) -> String {
         s.rate,
         if s.markers { "on" } else { "off" },
         fmt_secs(s.measure.as_secs_f64()),
-        if s.warmup.is_zero() { " from the first overload message (no warm-up)".to_string() } else { format!(" after {} s warm-up", fmt_secs(s.warmup.as_secs_f64())) }
+        if s.warmup.is_zero() {
+            " from the first overload message (no warm-up)".to_string()
+        } else {
+            format!(" after {} s warm-up", fmt_secs(s.warmup.as_secs_f64()))
+        }
     );
     o += "| latency (µs) | samples | p50 | p90 | p99 | p99.9 | max |\n|---|---:|---:|---:|---:|---:|---:|\n";
     o += &q_row("end-to-end (before /tf publish → distances received)", &r.e2e_us);
@@ -841,23 +924,41 @@ fn run_section(r: &RunResult) -> String {
         answered,
         100.0 * answered as f64 / r.sent_window.max(1) as f64
     );
-    o += &format!("| … lost or coalesced | {} ({:.2} %) |\n", r.unanswered_window, 100.0 * r.unanswered_window as f64 / r.sent_window.max(1) as f64);
+    o += &format!(
+        "| … lost or coalesced | {} ({:.2} %) |\n",
+        r.unanswered_window,
+        100.0 * r.unanswered_window as f64 / r.sent_window.max(1) as f64
+    );
     o += &format!(
         "| whole run: /tf sent / received by the node / distances published by the node / received by the harness | {} / {} / {} / {} |\n",
         r.sent_total, r.node.tf_messages, r.node.published, r.received_total
     );
-    o += &format!("| distances messages not matching a sent stamp (static-TF, watchdog or repeats) | {} |\n", r.unmatched_replies);
+    o += &format!(
+        "| distances messages not matching a sent stamp (static-TF, watchdog or repeats) | {} |\n",
+        r.unmatched_replies
+    );
     o += &format!("| pairs per message (fewest with a distance) | {} ({}) |\n", r.pairs_per_msg, r.min_computed);
-    o += &format!("| rejected transforms / undecodable messages (node) | {} / {} |\n\n", r.node.rejected_transforms, r.node.undecodable_messages);
+    o += &format!(
+        "| rejected transforms / undecodable messages (node) | {} / {} |\n\n",
+        r.node.rejected_transforms, r.node.undecodable_messages
+    );
     let c = &r.cpu;
     let pct = |x: f64| 100.0 * x / r.window_wall_s;
     let per = |x: f64| if answered > 0 { x / answered as f64 * 1e6 } else { f64::NAN };
     o += "| CPU over the window | % of one core | µs CPU per answered update |\n|---|---:|---:|\n";
     o += &format!("| whole process (/proc/self/stat) | {:.1} | {} |\n", pct(c.process), fmt_us(per(c.process)));
-    o += &format!("| node: runtime threads (node task, its spinner) | {:.1} | {} |\n", pct(c.node_runtime), fmt_us(per(c.node_runtime)));
+    o += &format!(
+        "| node: runtime threads (node task, its spinner) | {:.1} | {} |\n",
+        pct(c.node_runtime),
+        fmt_us(per(c.node_runtime))
+    );
     o += &format!("| node: its DDS participant's threads | {:.1} | {} |\n", pct(c.node_dds), fmt_us(per(c.node_dds)));
     o += &format!("| node total | {:.1} | {} |\n", pct(c.node), fmt_us(per(c.node)));
-    o += &format!("| harness (publisher, receiver, its DDS participant) | {:.1} | {} |\n\n", pct(c.harness), fmt_us(per(c.harness)));
+    o += &format!(
+        "| harness (publisher, receiver, its DDS participant) | {:.1} | {} |\n\n",
+        pct(c.harness),
+        fmt_us(per(c.harness))
+    );
     o += &format!(
         "Machine over the window (all processes, /proc/stat): {:.1} % of all {} cores busy, of which this process {:.1} %; steal {:.1} %. Load average (1/5/15 min) before / after the run: {} / {}.\n\n",
         r.machine_busy_pct,
@@ -889,8 +990,13 @@ fn report(args: &Args, runs: &[RunResult], config: &Path, tick: f64) -> String {
         if cmdline.is_empty() { String::new() } else { format!(" -- {}", cmdline.join(" ")) }
     );
     o += &format!("- Date: {}\n", utc_now());
-    o += &format!("- Machine: {model}, {cores} cores (shared with other work: see the load averages), Linux {kernel}\n");
-    o += &format!("- Scene: `{}` (demo arm, {} monitored pairs), rustc/profile: release\n", config.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(), runs.first().map_or(0, |r| r.pairs_per_msg));
+    o +=
+        &format!("- Machine: {model}, {cores} cores (shared with other work: see the load averages), Linux {kernel}\n");
+    o += &format!(
+        "- Scene: `{}` (demo arm, {} monitored pairs), rustc/profile: release\n",
+        config.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),
+        runs.first().map_or(0, |r| r.pairs_per_msg)
+    );
     o += &format!(
         "- Setup: one process, in a private network namespace (only `lo`), loopback-only RustDDS participants (ros2-client 0.12 / RustDDS 0.15): \
          the node (`run_node` on a multi-threaded tokio runtime, `publish_rate: 0` = publish on every complete update, diagnostics {} Hz, \
@@ -956,7 +1062,11 @@ fn report(args: &Args, runs: &[RunResult], config: &Path, tick: f64) -> String {
         let range = |v: Vec<f64>| -> String {
             let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
             let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            if v.is_empty() { "–".into() } else { format!("{lo:.0}–{hi:.0} %") }
+            if v.is_empty() {
+                "–".into()
+            } else {
+                format!("{lo:.0}–{hi:.0} %")
+            }
         };
         let (ok, bad): (Vec<&&RunResult>, Vec<&&RunResult>) = main_runs.iter().partition(|r| r.e2e_us.p99 < 1000.0);
         if !ok.is_empty() && !bad.is_empty() {
@@ -1026,18 +1136,29 @@ fn run(args: &Args) -> Result<(), String> {
     if args.repeat == 0 || args.repeat > 50 || args.domain as u32 + 2 * args.repeat + 1 > 232 {
         return Err("--repeat must be 1..=50 and --domain + 2·repeat + 1 at most 232 (ROS domain ids)".into());
     }
-    if !(args.rate > 0.0 && args.seconds > 0.0 && args.warmup >= 0.0 && args.burst_rate > 0.0 && args.burst_seconds >= 0.0) {
-        return Err("--rate, --seconds and --burst-rate must be positive; --warmup and --burst-seconds not negative".into());
+    if !(args.rate > 0.0
+        && args.seconds > 0.0
+        && args.warmup >= 0.0
+        && args.burst_rate > 0.0
+        && args.burst_seconds >= 0.0)
+    {
+        return Err(
+            "--rate, --seconds and --burst-rate must be positive; --warmup and --burst-seconds not negative".into()
+        );
     }
     println!("node_latency: private network namespace, interfaces {:?}", interfaces());
     let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let config = args.config.clone().unwrap_or_else(|| repo.join("config/bench_50_pairs.yaml"));
-    let scene = Scene::load(None, &config).map_err(|e| format!("cannot load the scene of {}: {e}", config.display()))?;
+    let scene =
+        Scene::load(None, &config).map_err(|e| format!("cannot load the scene of {}: {e}", config.display()))?;
     let urdf = {
         // The config's `urdf:` entry, relative to the config's folder.
         let text = std::fs::read_to_string(&config).map_err(|e| format!("cannot read {}: {e}", config.display()))?;
         let v: serde_norway::Value = serde_norway::from_str(&text).map_err(|e| format!("{}: {e}", config.display()))?;
-        let rel = v.get("urdf").and_then(|u| u.as_str()).ok_or_else(|| format!("{} has no `urdf:` entry", config.display()))?;
+        let rel = v
+            .get("urdf")
+            .and_then(|u| u.as_str())
+            .ok_or_else(|| format!("{} has no `urdf:` entry", config.display()))?;
         config.parent().unwrap_or(Path::new(".")).join(rel)
     };
     let robot = Arc::new(Robot::load(&scene, &urdf)?);
@@ -1111,4 +1232,3 @@ fn run(args: &Args) -> Result<(), String> {
     }
     Ok(())
 }
-

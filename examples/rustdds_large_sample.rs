@@ -33,7 +33,11 @@ fn main() {
     let (rcvbuf, sizes) = args.split_first().expect("usage: rustdds_large_sample RCVBUF SIZE...");
     let lo = [IpAddr::from([127, 0, 0, 1])];
     let dp_w = DomainParticipantBuilder::new(77).with_only_networks(lo).build().expect("writer participant");
-    let dp_r = DomainParticipantBuilder::new(77).with_only_networks(lo).socket_receive_buffer_size(*rcvbuf).build().expect("reader participant");
+    let dp_r = DomainParticipantBuilder::new(77)
+        .with_only_networks(lo)
+        .socket_receive_buffer_size(*rcvbuf)
+        .build()
+        .expect("reader participant");
     let qos = QosPolicyBuilder::new()
         .reliability(Reliability::Reliable { max_blocking_time: rustdds::Duration::from_secs(1) })
         .history(History::KeepLast { depth: 10 })
@@ -41,7 +45,8 @@ fn main() {
     let tw = dp_w.create_topic("blob".into(), "Blob".into(), &qos, TopicKind::NoKey).expect("topic");
     let tr = dp_r.create_topic("blob".into(), "Blob".into(), &qos, TopicKind::NoKey).expect("topic");
     let writer = dp_w.create_publisher(&qos).unwrap().create_datawriter_no_key_cdr::<Blob>(&tw, None).expect("writer");
-    let mut reader = dp_r.create_subscriber(&qos).unwrap().create_datareader_no_key_cdr::<Blob>(&tr, None).expect("reader");
+    let mut reader =
+        dp_r.create_subscriber(&qos).unwrap().create_datareader_no_key_cdr::<Blob>(&tr, None).expect("reader");
     // Matched both ways once a probe gets through.
     let t0 = Instant::now();
     loop {
@@ -62,7 +67,9 @@ fn main() {
                 writer_guid: rustdds::GUID::GUID_UNKNOWN,
                 sequence_number: rustdds::SequenceNumber::new(i64::from(seq) + 1),
             };
-            writer.write_with_options(big, rustdds::WriteOptionsBuilder::new().related_sample_identity(rsi).build()).expect("write");
+            writer
+                .write_with_options(big, rustdds::WriteOptionsBuilder::new().related_sample_identity(rsi).build())
+                .expect("write");
         } else {
             writer.write(big, None).expect("write");
         }

@@ -116,7 +116,11 @@ pub fn read_bounded(path: &Path, limit: u64, what: &'static str) -> Result<Vec<u
 /// As [`read_bounded`], for a text file that must be UTF-8.
 pub fn read_bounded_text(path: &Path, limit: u64, what: &'static str) -> Result<String, InputFileError> {
     let bytes = read_bounded(path, limit, what)?;
-    String::from_utf8(bytes).map_err(|e| InputFileError::NotUtf8 { what, path: path.to_path_buf(), offset: e.utf8_error().valid_up_to() })
+    String::from_utf8(bytes).map_err(|e| InputFileError::NotUtf8 {
+        what,
+        path: path.to_path_buf(),
+        offset: e.utf8_error().valid_up_to(),
+    })
 }
 
 #[cfg(test)]
@@ -144,7 +148,10 @@ mod tests {
         let err = read_bounded(&path, 4, "config").unwrap_err();
         assert!(matches!(err, InputFileError::TooLarge { bytes: 5, limit: 4, .. }), "{err}");
         std::fs::write(&path, [0xffu8, 0xfe]).unwrap();
-        assert!(matches!(read_bounded_text(&path, 5, "config").unwrap_err(), InputFileError::NotUtf8 { offset: 0, .. }));
+        assert!(matches!(
+            read_bounded_text(&path, 5, "config").unwrap_err(),
+            InputFileError::NotUtf8 { offset: 0, .. }
+        ));
         let link = dir.join("zero");
         let _ = std::fs::remove_file(&link);
         std::os::unix::fs::symlink("/dev/zero", &link).unwrap();

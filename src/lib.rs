@@ -12,7 +12,7 @@ pub mod input_file;
 pub mod limits;
 pub mod msgs;
 pub mod pipeline;
-pub mod ros;
 pub mod replay;
+pub mod ros;
 pub mod scene;
 mod yaml;

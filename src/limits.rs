@@ -126,7 +126,10 @@ mod tests {
     fn range_edges() {
         assert_eq!(check_coordinate(0.0), Ok(0.0));
         assert_eq!(check_coordinate(-MAX_COORDINATE_M), Ok(-MAX_COORDINATE_M));
-        assert!(matches!(check_coordinate(MAX_COORDINATE_M * (1.0 + f64::EPSILON)), Err(CoordinateError::OutOfRange { .. })));
+        assert!(matches!(
+            check_coordinate(MAX_COORDINATE_M * (1.0 + f64::EPSILON)),
+            Err(CoordinateError::OutOfRange { .. })
+        ));
         assert!(matches!(check_coordinate(1e308), Err(CoordinateError::OutOfRange { .. })));
         assert!(matches!(check_coordinate(f64::NAN), Err(CoordinateError::NotFinite { .. })));
         assert!(matches!(check_coordinate(f64::NEG_INFINITY), Err(CoordinateError::NotFinite { .. })));

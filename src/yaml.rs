@@ -226,7 +226,11 @@ fn c_strtod_whole(s: &str) -> Option<f64> {
     let lower = body.to_ascii_lowercase();
     let magnitude = if lower == "inf" || lower == "infinity" {
         return Some(if negative { f64::NEG_INFINITY } else { f64::INFINITY });
-    } else if lower == "nan" || (lower.starts_with("nan(") && lower.ends_with(')') && lower[4..lower.len() - 1].chars().all(|c| c.is_ascii_alphanumeric() || c == '_')) {
+    } else if lower == "nan"
+        || (lower.starts_with("nan(")
+            && lower.ends_with(')')
+            && lower[4..lower.len() - 1].chars().all(|c| c.is_ascii_alphanumeric() || c == '_'))
+    {
         return Some(if negative { -f64::NAN } else { f64::NAN });
     } else if let Some(hex) = lower.strip_prefix("0x") {
         hex_float(hex)?
@@ -285,7 +289,9 @@ fn hex_float(s: &str) -> Option<f64> {
         None => (s, None),
     };
     let (int_part, frac_part) = mantissa.split_once('.').unwrap_or((mantissa, ""));
-    if int_part.len() + frac_part.len() == 0 || !int_part.chars().chain(frac_part.chars()).all(|c| c.is_ascii_hexdigit()) {
+    if int_part.len() + frac_part.len() == 0
+        || !int_part.chars().chain(frac_part.chars()).all(|c| c.is_ascii_hexdigit())
+    {
         return None;
     }
     let mut value = 0f64;
@@ -413,13 +419,18 @@ impl EventParser {
                 unsafe_sys::YAML_SCALAR_EVENT => {
                     let data = (*e).data.scalar;
                     let bytes = std::slice::from_raw_parts(data.value, data.length as usize);
-                    let str_tag = !data.tag.is_null()
-                        && CStr::from_ptr(data.tag.cast()).to_bytes() == b"tag:yaml.org,2002:str";
+                    let str_tag =
+                        !data.tag.is_null() && CStr::from_ptr(data.tag.cast()).to_bytes() == b"tag:yaml.org,2002:str";
                     let typed = !matches!(
                         data.style,
                         unsafe_sys::YAML_SINGLE_QUOTED_SCALAR_STYLE | unsafe_sys::YAML_DOUBLE_QUOTED_SCALAR_STYLE
                     );
-                    EventKind::Scalar(Scalar { value: String::from_utf8_lossy(bytes).into_owned(), typed, str_tag, line })
+                    EventKind::Scalar(Scalar {
+                        value: String::from_utf8_lossy(bytes).into_owned(),
+                        typed,
+                        str_tag,
+                        line,
+                    })
                 }
                 _ => EventKind::StreamEnd,
             };

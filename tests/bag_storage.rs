@@ -10,7 +10,9 @@ use std::path::{Path, PathBuf};
 use bag_support as sup;
 use link_distance_monitor::bag::cdr::{self, CdrError};
 use link_distance_monitor::bag::writer::concat_definitions;
-use link_distance_monitor::bag::{metadata, Bag, BagError, Compression, McapBagWriter, RawMessage, Storage, TopicFilter};
+use link_distance_monitor::bag::{
+    metadata, Bag, BagError, Compression, McapBagWriter, RawMessage, Storage, TopicFilter,
+};
 use proptest::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -81,10 +83,17 @@ fn tf_rows(msg: &TFMessage) -> Vec<Value> {
         .iter()
         .map(|x| {
             serde_json::json!([
-                x.header.stamp.sec, x.header.stamp.nanosec, x.header.frame_id, x.child_frame_id,
-                x.transform.translation.x.to_bits(), x.transform.translation.y.to_bits(),
-                x.transform.translation.z.to_bits(), x.transform.rotation.x.to_bits(),
-                x.transform.rotation.y.to_bits(), x.transform.rotation.z.to_bits(), x.transform.rotation.w.to_bits()
+                x.header.stamp.sec,
+                x.header.stamp.nanosec,
+                x.header.frame_id,
+                x.child_frame_id,
+                x.transform.translation.x.to_bits(),
+                x.transform.translation.y.to_bits(),
+                x.transform.translation.z.to_bits(),
+                x.transform.rotation.x.to_bits(),
+                x.transform.rotation.y.to_bits(),
+                x.transform.rotation.z.to_bits(),
+                x.transform.rotation.w.to_bits()
             ])
         })
         .collect()
@@ -121,7 +130,8 @@ fn every_fixture_opens_and_counts_equal_metadata() {
         let last = msgs.iter().map(|m| m.log_time_ns).max().unwrap();
         assert_eq!(bag.start_time(), Some(first), "{name}");
         assert_eq!(bag.duration(), Some(last - first), "{name}");
-        let facts: Value = serde_json::from_str(&std::fs::read_to_string(sup::fixture(name).join("fixture.json")).unwrap()).unwrap();
+        let facts: Value =
+            serde_json::from_str(&std::fs::read_to_string(sup::fixture(name).join("fixture.json")).unwrap()).unwrap();
         assert_eq!(first, facts["start_ns"].as_i64().unwrap(), "{name}");
     }
 }
@@ -142,9 +152,8 @@ fn decoded_transforms_equal_what_rosbags_reads() {
             assert_eq!(th["transient_local"], t.transient_local, "{name} {}", t.name);
         }
         let ours = by_topic(read_all(&bag).into_iter().map(|m| {
-            let tf = (m.type_name == "tf2_msgs/msg/TFMessage").then(|| {
-                tf_rows(&cdr::decode::<TFMessage>(&m.data).unwrap_or_else(|e| panic!("{name}: {e}")))
-            });
+            let tf = (m.type_name == "tf2_msgs/msg/TFMessage")
+                .then(|| tf_rows(&cdr::decode::<TFMessage>(&m.data).unwrap_or_else(|e| panic!("{name}: {e}"))));
             (m.topic, m.log_time_ns, crc32(&m.data), tf)
         }));
         let theirs = by_topic(theirs["messages"].as_array().unwrap().iter().map(|m| {
@@ -176,7 +185,8 @@ fn decoded_transforms_equal_what_rosbags_reads() {
 fn header_stamps_are_log_times_and_frames_follow_the_urdf() {
     for name in ["demo_mcap_zstd", "panda_sqlite3"] {
         let bag = Bag::open(sup::fixture(name)).unwrap();
-        let facts: Value = serde_json::from_str(&std::fs::read_to_string(sup::fixture(name).join("fixture.json")).unwrap()).unwrap();
+        let facts: Value =
+            serde_json::from_str(&std::fs::read_to_string(sup::fixture(name).join("fixture.json")).unwrap()).unwrap();
         let movable = facts["movable_joints"].as_array().unwrap().len();
         let fixed = facts["fixed_joints"].as_array().unwrap().len();
         for m in bag.messages(&TopicFilter::topics(["/tf", "/tf_static"])) {
@@ -209,7 +219,10 @@ fn single_files_open_without_metadata() {
         assert_eq!(single.duration(), with_meta.duration(), "{file}");
         for t in with_meta.topics() {
             let s = single.topic(&t.name).unwrap_or_else(|| panic!("{file}: no {}", t.name));
-            assert_eq!((&s.type_name, s.message_count, s.transient_local), (&t.type_name, t.message_count, t.transient_local));
+            assert_eq!(
+                (&s.type_name, s.message_count, s.transient_local),
+                (&t.type_name, t.message_count, t.transient_local)
+            );
         }
         assert_eq!(read_all(&single), read_all(&with_meta), "{file}");
     }
@@ -245,7 +258,8 @@ fn topic_filter_selects_topics_in_file_order() {
     let bag = Bag::open(sup::fixture("panda_mcap")).unwrap();
     let all = read_all(&bag);
     let only: Vec<RawMessage> = bag.messages(&TopicFilter::topics(["/joint_states"])).map(Result::unwrap).collect();
-    let expected: Vec<_> = all.iter().filter(|m| m.topic == "/joint_states").map(|m| (&m.data, m.log_time_ns)).collect();
+    let expected: Vec<_> =
+        all.iter().filter(|m| m.topic == "/joint_states").map(|m| (&m.data, m.log_time_ns)).collect();
     assert_eq!(only.iter().map(|m| (&m.data, m.log_time_ns)).collect::<Vec<_>>(), expected);
     assert!(only.windows(2).all(|w| w[0].index + 1 == w[1].index));
 }
@@ -253,7 +267,8 @@ fn topic_filter_selects_topics_in_file_order() {
 #[test]
 fn truncated_tail_yields_the_messages_before_the_cut_then_one_error() {
     let path = sup::fixture("truncated_tail.mcap");
-    let facts: Value = serde_json::from_str(&std::fs::read_to_string(sup::fixture("truncated_tail.json")).unwrap()).unwrap();
+    let facts: Value =
+        serde_json::from_str(&std::fs::read_to_string(sup::fixture("truncated_tail.json")).unwrap()).unwrap();
     let cut = facts["cut_at"].as_u64().unwrap();
     assert_eq!(std::fs::metadata(&path).unwrap().len(), cut);
     let bag = Bag::open(&path).unwrap();
@@ -544,11 +559,13 @@ fn bad_paths_and_files_are_clear_errors() {
     let d = write_meta(&dir, "bad_yaml", |_| "rosbag2_bagfile_information: [unclosed".into());
     let e = open_err(&d);
     assert!(matches!(e, BagError::Metadata { .. }) && e.to_string().contains("metadata.yaml"), "{e}");
-    let d = write_meta(&dir, "unknown_storage", |m| m.replace("storage_identifier: mcap", "storage_identifier: rosbag_v1"));
+    let d =
+        write_meta(&dir, "unknown_storage", |m| m.replace("storage_identifier: mcap", "storage_identifier: rosbag_v1"));
     let e = open_err(&d);
     assert!(matches!(&e, BagError::UnknownStorage { storage_id, .. } if storage_id == "rosbag_v1"), "{e}");
     let d = write_meta(&dir, "lz4_file", |m| {
-        m.replace("compression_format: ''", "compression_format: lz4").replace("compression_mode: ''", "compression_mode: file")
+        m.replace("compression_format: ''", "compression_format: lz4")
+            .replace("compression_mode: ''", "compression_mode: file")
     });
     assert!(matches!(open_err(&d), BagError::UnsupportedCompression { .. }));
     let d = write_meta(&dir, "missing_file", |m| m.replace("- demo_mcap_zstd.mcap", "- demo_mcap_zstd_1.mcap"));
@@ -628,7 +645,8 @@ fn panda_pairs_config_loads_with_the_venv_robot() {
         .unwrap();
     let share = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim()).join("cmeel.prefix/share");
     let urdf = share.join("example-robot-data/robots/panda_description/urdf/panda.urdf");
-    let scene = Scene::load_with(Some(&urdf), &sup::fixture("panda_pairs.yaml"), &[share]).unwrap_or_else(|e| panic!("{e}"));
+    let scene =
+        Scene::load_with(Some(&urdf), &sup::fixture("panda_pairs.yaml"), &[share]).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(scene.pairs().len(), 7 + 6);
     assert!(scene.obstacle("table").is_some());
 }

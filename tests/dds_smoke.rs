@@ -10,8 +10,8 @@ use std::time::Duration;
 
 use dds_support::*;
 use link_distance_monitor::msgs::{
-    Header, PairDistance, PairDistanceArray, Point, Quaternion, RosMessage, TFMessage, Time, Transform, TransformStamped,
-    Vector3,
+    Header, PairDistance, PairDistanceArray, Point, Quaternion, RosMessage, TFMessage, Time, Transform,
+    TransformStamped, Vector3,
 };
 use ros2_client::{
     qos::{Durability, History},
@@ -66,10 +66,31 @@ fn assert_tf_equal(got: &TFMessage, want: &TFMessage) {
         assert_eq!(g.header, w.header, "transform {i}: header");
         assert_eq!(g.child_frame_id, w.child_frame_id, "transform {i}: child_frame_id");
         let (gt, wt) = (&g.transform, &w.transform);
-        let gv = [gt.translation.x, gt.translation.y, gt.translation.z, gt.rotation.x, gt.rotation.y, gt.rotation.z, gt.rotation.w];
-        let wv = [wt.translation.x, wt.translation.y, wt.translation.z, wt.rotation.x, wt.rotation.y, wt.rotation.z, wt.rotation.w];
+        let gv = [
+            gt.translation.x,
+            gt.translation.y,
+            gt.translation.z,
+            gt.rotation.x,
+            gt.rotation.y,
+            gt.rotation.z,
+            gt.rotation.w,
+        ];
+        let wv = [
+            wt.translation.x,
+            wt.translation.y,
+            wt.translation.z,
+            wt.rotation.x,
+            wt.rotation.y,
+            wt.rotation.z,
+            wt.rotation.w,
+        ];
         for (k, (a, b)) in gv.iter().zip(wv).enumerate() {
-            assert!(same_f64(*a, b), "transform {i}: float #{k}: {a:e} vs {b:e} (bits {:x} vs {:x})", a.to_bits(), b.to_bits());
+            assert!(
+                same_f64(*a, b),
+                "transform {i}: float #{k}: {a:e} vs {b:e} (bits {:x} vs {:x})",
+                a.to_bits(),
+                b.to_bits()
+            );
         }
     }
 }
@@ -218,7 +239,9 @@ fn rust_burst_to_cyclone_after_sync() {
         let t = TransformStamped { child_frame_id: format!("burst/{i}"), ..Default::default() };
         publisher.publish(TFMessage { transforms: vec![t] }).expect("publish");
     }
-    let burst = |s: &[Value]| -> Vec<String> { tf_read_by_cyclone(s).into_iter().map(|m| m.transforms[0].child_frame_id.clone()).collect() };
+    let burst = |s: &[Value]| -> Vec<String> {
+        tf_read_by_cyclone(s).into_iter().map(|m| m.transforms[0].child_frame_id.clone()).collect()
+    };
     peer.wait_samples(DATA_TIMEOUT, &format!("{n} burst samples at the Cyclone reader"), |s| burst(s).len() >= n);
     let got = burst(peer.samples());
     let want: Vec<String> = (0..n).map(|i| format!("burst/{i}")).collect();
@@ -270,11 +293,16 @@ fn cyclone_pair_distance_array_to_rust() {
     wait_publishers(&node, &sub, 1, MATCH_TIMEOUT, "the Rust distances subscription (Cyclone writer)");
     let want = tricky_distances();
     let empty = PairDistanceArray { closest_index: -1, ..Default::default() };
-    let sent = peer.publish("distances", vec![pair_distance_array_to_json(&want), pair_distance_array_to_json(&empty)], Duration::ZERO);
+    let sent = peer.publish(
+        "distances",
+        vec![pair_distance_array_to_json(&want), pair_distance_array_to_json(&empty)],
+        Duration::ZERO,
+    );
     assert_pair_distance_arrays_equal(&pair_distance_array_from_json(&sent[0]), &want);
     let got = take_within(&sub, DATA_TIMEOUT, "the PairDistanceArray from Cyclone").expect("decode PairDistanceArray");
     assert_pair_distance_arrays_equal(&got, &want);
-    let got = take_within(&sub, DATA_TIMEOUT, "the empty PairDistanceArray from Cyclone").expect("decode PairDistanceArray");
+    let got =
+        take_within(&sub, DATA_TIMEOUT, "the empty PairDistanceArray from Cyclone").expect("decode PairDistanceArray");
     assert_pair_distance_arrays_equal(&got, &empty);
     peer.quit();
 }
@@ -289,14 +317,21 @@ fn rust_pair_distance_array_to_cyclone() {
     let publisher = node.create_publisher::<PairDistanceArray>(&t, Some(distances_qos())).expect("publisher");
     peer.wait_matched("distances", "sub", 1, MATCH_TIMEOUT);
     wait_subscribers(&node, &publisher, 1, MATCH_TIMEOUT, "the Rust distances publisher (Cyclone reader)");
-    let probe = PairDistanceArray { header: Header { frame_id: PROBE.into(), ..Default::default() }, ..Default::default() };
+    let probe =
+        PairDistanceArray { header: Header { frame_id: PROBE.into(), ..Default::default() }, ..Default::default() };
     let is_probe = |v: &Value| v["header"]["frame_id"] == PROBE;
     peer.sync_reader(&publisher, &probe, is_probe, MATCH_TIMEOUT);
     let want = tricky_distances();
     publisher.publish(want.clone()).expect("publish");
-    peer.wait_samples(DATA_TIMEOUT, "the PairDistanceArray at the Cyclone reader", |s| s.iter().any(|s| !is_probe(&s["data"])));
-    let got: Vec<PairDistanceArray> =
-        peer.samples().iter().filter(|s| !is_probe(&s["data"])).map(|s| pair_distance_array_from_json(&s["data"])).collect();
+    peer.wait_samples(DATA_TIMEOUT, "the PairDistanceArray at the Cyclone reader", |s| {
+        s.iter().any(|s| !is_probe(&s["data"]))
+    });
+    let got: Vec<PairDistanceArray> = peer
+        .samples()
+        .iter()
+        .filter(|s| !is_probe(&s["data"]))
+        .map(|s| pair_distance_array_from_json(&s["data"]))
+        .collect();
     assert_pair_distance_arrays_equal(&got[0], &want);
     peer.quit();
 }
@@ -328,7 +363,8 @@ fn cyclone_garbage_reaches_a_rust_reader_as_a_decode_error() {
         }],
     };
     peer.publish("tf", vec![tf_to_peer_input(&valid)], Duration::ZERO);
-    let got = take_within(&sub, DATA_TIMEOUT, "the valid TF sample after the garbage").expect("decode TF after garbage");
+    let got =
+        take_within(&sub, DATA_TIMEOUT, "the valid TF sample after the garbage").expect("decode TF after garbage");
     assert_tf_equal(&got, &valid);
     peer.quit();
 }

@@ -21,14 +21,14 @@ use std::time::Instant;
 use fuzz_support::mutate::{mutate_bytes, mutate_text, Nesting};
 use fuzz_support::{fixture, repo, work_dir, Outcome, Target};
 use link_distance_monitor::bag::{cdr, Bag, TopicFilter};
+use link_distance_monitor::cli::query::{run_query, QueryOptions};
 use link_distance_monitor::geometry::{convex_hull, DistanceResult};
+use link_distance_monitor::msgs::Clock;
 use link_distance_monitor::msgs::{
-    Header, JointState, Point, Pose, QueryDistancesRequest, Quaternion, StringMsg, TFMessage, Time,
+    Header, JointState, Point, Pose, Quaternion, QueryDistancesRequest, StringMsg, TFMessage, Time,
 };
 use link_distance_monitor::pipeline::{query, EvalTime, Monitor, MonitorSettings, PoseInput, Snapshot};
-use link_distance_monitor::cli::query::{run_query, QueryOptions};
 use link_distance_monitor::replay::run::{replay, ReplayObserver, ReplayOptions};
-use link_distance_monitor::msgs::Clock;
 use link_distance_monitor::scene::config::SceneConfig;
 use link_distance_monitor::scene::mesh::{mesh_points_from_bytes, MeshFormat, MeshLimits};
 use link_distance_monitor::scene::resolve::PackageSearch;
@@ -47,7 +47,8 @@ const XML_NESTING: &[Nesting] = &[
     Nesting { open: "<visual><geometry>", close: "</geometry></visual>" },
 ];
 const JSON_NESTING: &[Nesting] = &[Nesting { open: "[", close: "]" }, Nesting { open: "{\"a\":", close: "}" }];
-const YAML_NESTING: &[Nesting] = &[Nesting { open: "[", close: "]" }, Nesting { open: "{a: ", close: "}" }, Nesting { open: "- ", close: "" }];
+const YAML_NESTING: &[Nesting] =
+    &[Nesting { open: "[", close: "]" }, Nesting { open: "{a: ", close: "}" }, Nesting { open: "- ", close: "" }];
 
 fn text(b: &[u8]) -> Result<&str, Outcome> {
     std::str::from_utf8(b).map_err(|e| Outcome::Rejected(format!("not UTF-8: {e}")))
@@ -102,7 +103,9 @@ fn demo_config_path() -> PathBuf {
 
 fn demo_scene() -> Arc<Scene> {
     static SCENE: OnceLock<Arc<Scene>> = OnceLock::new();
-    SCENE.get_or_init(|| Arc::new(Scene::load(Some(&demo_urdf_path()), &demo_config_path()).expect("the demo scene"))).clone()
+    SCENE
+        .get_or_init(|| Arc::new(Scene::load(Some(&demo_urdf_path()), &demo_config_path()).expect("the demo scene")))
+        .clone()
 }
 
 fn demo_model() -> &'static RobotModel {
@@ -177,14 +180,21 @@ fn check_query(b: &[u8]) -> Outcome {
             match e.as_str() {
                 // Issue 10 item 2: a bad input must be refused at the input, not found out as an
                 // internal error after the computation.
-                Some(s) if s.contains("internal error") => return Outcome::Wrong(format!("an internal error instead of a refusal: {s}")),
-                Some(s) if !s.trim().is_empty() => first_error.get_or_insert_with(|| s.chars().take(300).collect::<String>()),
+                Some(s) if s.contains("internal error") => {
+                    return Outcome::Wrong(format!("an internal error instead of a refusal: {s}"))
+                }
+                Some(s) if !s.trim().is_empty() => {
+                    first_error.get_or_insert_with(|| s.chars().take(300).collect::<String>())
+                }
                 _ => return Outcome::Wrong(format!("an error answer without a message: {l}")),
             };
         } else {
             let d = v.get("distance").and_then(|d| d.as_f64());
             if !d.is_some_and(|d| d.is_finite() && d >= 0.0) || v.get("status").and_then(|s| s.as_str()).is_none() {
-                return Outcome::Wrong(format!("an answer without a finite distance and a status: {}", &l[..l.len().min(400)]));
+                return Outcome::Wrong(format!(
+                    "an answer without a finite distance and a status: {}",
+                    &l[..l.len().min(400)]
+                ));
             }
         }
     }
@@ -491,7 +501,9 @@ fn check_bag(b: &[u8]) -> Outcome {
     match replay(demo_scene(), &opts, &mut obs) {
         Ok(r) => match obs.0 {
             Some(m) => Outcome::Wrong(m),
-            None if r.updates > r.messages => Outcome::Wrong(format!("{} updates from {} messages", r.updates, r.messages)),
+            None if r.updates > r.messages => {
+                Outcome::Wrong(format!("{} updates from {} messages", r.updates, r.messages))
+            }
             None => Outcome::Accepted,
         },
         Err(e) => Outcome::Rejected(format!("replay: {e}")),
@@ -563,11 +575,18 @@ fn joint_state_seed() -> JointState {
     let k = demo_scene().kinematics().expect("demo kinematics").clone();
     let names = k.joint_names().to_vec();
     let position = (0..names.len()).map(|i| 0.1 * i as f64).collect();
-    JointState { header: Header { stamp: Time { sec: 100, nanosec: 5 }, frame_id: String::new() }, name: names, position, ..Default::default() }
+    JointState {
+        header: Header { stamp: Time { sec: 100, nanosec: 5 }, frame_id: String::new() },
+        name: names,
+        position,
+        ..Default::default()
+    }
 }
 
 fn demo_urdf_as_published() -> String {
-    std::fs::read_to_string(demo_urdf_path()).expect("demo URDF").replace("filename=\"meshes/", "filename=\"package://demo_arm/meshes/")
+    std::fs::read_to_string(demo_urdf_path())
+        .expect("demo URDF")
+        .replace("filename=\"meshes/", "filename=\"package://demo_arm/meshes/")
 }
 
 fn pose(x: f64, y: f64, z: f64) -> Pose {
@@ -638,8 +657,16 @@ fn check_cdr(b: &[u8]) -> Outcome {
                 let up = m.apply_tf(&msg, tag == TAG_TF_STATIC);
                 let _ = up;
                 let now = first_stamp_ns(&msg).max(now);
-                let largest = msg.transforms.iter().map(|t| t.transform.translation).flat_map(|v| [v.x, v.y, v.z]).fold(0.0f64, |a, v| a.max(v.abs()));
-                with_note(check_snapshot("/tf", &m.evaluate(now)), &format!("largest translation in the message: {largest:e} m"))
+                let largest = msg
+                    .transforms
+                    .iter()
+                    .map(|t| t.transform.translation)
+                    .flat_map(|v| [v.x, v.y, v.z])
+                    .fold(0.0f64, |a, v| a.max(v.abs()));
+                with_note(
+                    check_snapshot("/tf", &m.evaluate(now)),
+                    &format!("largest translation in the message: {largest:e} m"),
+                )
             }
             TAG_JOINT_STATE => {
                 let msg: JointState = decode(body)?;
@@ -665,8 +692,15 @@ fn check_cdr(b: &[u8]) -> Outcome {
                 let req: QueryDistancesRequest = decode(body)?;
                 let (m, now) = fed_monitor(PoseInput::Tf);
                 let resp = query::answer(&m, &req, now);
-                let largest = req.link_poses.iter().flat_map(|p| [p.position.x, p.position.y, p.position.z]).fold(0.0f64, |a, v| a.max(v.abs()));
-                let note = format!("largest link_poses coordinate in the request: {largest:e} m; joint positions {:?}", req.joint_positions);
+                let largest = req
+                    .link_poses
+                    .iter()
+                    .flat_map(|p| [p.position.x, p.position.y, p.position.z])
+                    .fold(0.0f64, |a, v| a.max(v.abs()));
+                let note = format!(
+                    "largest link_poses coordinate in the request: {largest:e} m; joint positions {:?}",
+                    req.joint_positions
+                );
                 if !resp.success {
                     if resp.message.trim().is_empty() {
                         Outcome::Wrong("a failed query without a message".into())

@@ -52,7 +52,11 @@ fn bug_mcap_channel_string_length_allocated_gigabytes() {
         Err(_) => Vec::new(),
     };
     let peak = fuzz_support::alloc::disarm() - base;
-    assert!(peak < 64 << 20, "opening a 60-byte MCAP file allocated {:.1} MiB at the peak", peak as f64 / (1 << 20) as f64);
+    assert!(
+        peak < 64 << 20,
+        "opening a 60-byte MCAP file allocated {:.1} MiB at the peak",
+        peak as f64 / (1 << 20) as f64
+    );
     // And the damage is reported, naming the record, not passed over.
     let reported = match &opened {
         Err(e) => e.to_string(),
@@ -66,7 +70,10 @@ fn bug_mcap_channel_string_length_allocated_gigabytes() {
             s
         }
     };
-    assert!(reported.contains("topic") && reported.contains("opcode 0x04"), "the damage is not reported clearly: {reported:?}");
+    assert!(
+        reported.contains("topic") && reported.contains("opcode 0x04"),
+        "the damage is not reported clearly: {reported:?}"
+    );
 }
 
 /// The same Channel record in the summary section of an otherwise valid file (the demo bag):
@@ -113,7 +120,12 @@ fn check_summary_record_is_refused_cheaply(name: &str, opcode: u8, summary: &[u8
     let base = fuzz_support::alloc::arm(usize::MAX / 2);
     let opened = Bag::open(&path);
     let peak = fuzz_support::alloc::disarm() - base;
-    assert!(peak < 64 << 20, "opening a {}-byte MCAP file allocated {:.1} MiB at the peak", f.len(), peak as f64 / (1 << 20) as f64);
+    assert!(
+        peak < 64 << 20,
+        "opening a {}-byte MCAP file allocated {:.1} MiB at the peak",
+        f.len(),
+        peak as f64 / (1 << 20) as f64
+    );
     let _ = opened;
 }
 

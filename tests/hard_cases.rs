@@ -98,7 +98,14 @@ fn containment_both_ways_and_slight_overlap() {
         }
     }
     // Internal touching: a small cube inside, sharing part of a face with the big one.
-    let c = check_pair(&a, &Isometry3::identity(), &small, &pose([0.0, 0.0, 0.4], [0.0, 0.0, 0.0]), 1e-13, "inner touching");
+    let c = check_pair(
+        &a,
+        &Isometry3::identity(),
+        &small,
+        &pose([0.0, 0.0, 0.4], [0.0, 0.0, 0.0]),
+        1e-13,
+        "inner touching",
+    );
     assert_eq!(c.qldpa.status, ContactStatus::ContainedBInA);
 }
 
@@ -114,18 +121,40 @@ fn large_offsets_and_tiny_bodies() {
         }
     }
     // Vertices themselves far from their frame's origin.
-    let far: Vec<[f64; 3]> = (0..8).map(|i| [1e6 + (i & 1) as f64, 1e6 + ((i >> 1) & 1) as f64, (i >> 2) as f64]).collect();
+    let far: Vec<[f64; 3]> =
+        (0..8).map(|i| [1e6 + (i & 1) as f64, 1e6 + ((i >> 1) & 1) as f64, (i >> 2) as f64]).collect();
     let fa = hull(&far);
-    check_pair(&fa, &Isometry3::identity(), &fa, &pose([0.0, 0.0, 1.0 + 1e-6], [0.0, 0.0, 0.0]), 1e-12, "vertices at 1e6");
+    check_pair(
+        &fa,
+        &Isometry3::identity(),
+        &fa,
+        &pose([0.0, 0.0, 1.0 + 1e-6], [0.0, 0.0, 0.0]),
+        1e-12,
+        "vertices at 1e6",
+    );
     // Bodies of size 1e-4 at gaps of 1e-6 .. 1e-12.
     let t = tetrahedron(1e-4);
     let c4 = cube(1e-4);
     for gap in [1e-6, 1e-9, 1e-12] {
-        let c = check_pair(&c4, &Isometry3::identity(), &c4, &pose([3e-5, 0.0, 2e-4 + gap], [0.0, 0.0, 0.0]), 1e-12, &format!("tiny gap {gap}"));
+        let c = check_pair(
+            &c4,
+            &Isometry3::identity(),
+            &c4,
+            &pose([3e-5, 0.0, 2e-4 + gap], [0.0, 0.0, 0.0]),
+            1e-12,
+            &format!("tiny gap {gap}"),
+        );
         assert_eq!(c.qldpa.status, ContactStatus::Separated, "tiny bodies {gap} apart");
         assert!((c.qldpa.distance - gap).abs() < 1e-18, "{} vs {gap}", c.qldpa.distance);
         for (k, rot) in ROTATIONS.iter().enumerate() {
-            check_pair(&t, &pose([0.0, 0.0, 0.0], *rot), &c4, &pose([1e-4, 2e-4, 3e-4 + gap], [0.1, 0.2, 0.3]), 1e-12, &format!("tiny {gap} {k}"));
+            check_pair(
+                &t,
+                &pose([0.0, 0.0, 0.0], *rot),
+                &c4,
+                &pose([1e-4, 2e-4, 3e-4 + gap], [0.1, 0.2, 0.3]),
+                1e-12,
+                &format!("tiny {gap} {k}"),
+            );
         }
     }
 }
@@ -146,7 +175,14 @@ fn flat_and_needle_bodies() {
             for (k, rot) in ROTATIONS.iter().enumerate() {
                 for dz in [0.0, 0.4, 1.0, 1.5, 2.0 + 1e-9, 3.0] {
                     let pb = pose([0.3, -0.2, dz], *rot);
-                    check_pair(a, &Isometry3::identity(), b, &pb, 1e-12, &format!("degenerate {i}-{j} rot {k} dz {dz}"));
+                    check_pair(
+                        a,
+                        &Isometry3::identity(),
+                        b,
+                        &pb,
+                        1e-12,
+                        &format!("degenerate {i}-{j} rot {k} dz {dz}"),
+                    );
                     n += 1;
                 }
             }
@@ -154,13 +190,34 @@ fn flat_and_needle_bodies() {
     }
     assert_eq!(n, 4 * 4 * 4 * 6);
     // Coplanar flat bodies side by side and overlapping.
-    let c = check_pair(&square, &Isometry3::identity(), &square, &pose([2.5, 0.0, 0.0], [0.0, 0.0, 0.3]), 1e-12, "coplanar apart");
+    let c = check_pair(
+        &square,
+        &Isometry3::identity(),
+        &square,
+        &pose([2.5, 0.0, 0.0], [0.0, 0.0, 0.3]),
+        1e-12,
+        "coplanar apart",
+    );
     assert_eq!(c.qldpa.status, ContactStatus::Separated);
-    check_pair(&square, &Isometry3::identity(), &square, &pose([0.5, 0.0, 0.0], [0.0, 0.0, 0.3]), 1e-12, "coplanar overlapping");
+    check_pair(
+        &square,
+        &Isometry3::identity(),
+        &square,
+        &pose([0.5, 0.0, 0.0], [0.0, 0.0, 0.3]),
+        1e-12,
+        "coplanar overlapping",
+    );
     // A needle through a box, and a needle parallel to a face at 1e-9.
     let c = check_pair(&box_, &Isometry3::identity(), &needle, &Isometry3::identity(), 1e-12, "needle through box");
     assert_eq!(c.qldpa.distance, 0.0);
-    let c = check_pair(&box_, &Isometry3::identity(), &needle, &pose([0.5 + 1e-9, 0.0, 0.0], [0.0, 0.0, 0.0]), 1e-12, "needle along face");
+    let c = check_pair(
+        &box_,
+        &Isometry3::identity(),
+        &needle,
+        &pose([0.5 + 1e-9, 0.0, 0.0], [0.0, 0.0, 0.0]),
+        1e-12,
+        "needle along face",
+    );
     assert!((c.qldpa.distance - 1e-9).abs() < 1e-15);
 }
 
@@ -170,7 +227,13 @@ fn nearly_coplanar_clouds_and_duplicates() {
     let mut pts = Vec::new();
     for i in 0..40 {
         let th = i as f64 * 0.157;
-        let z = if i % 3 == 0 { 1e-9 } else if i % 3 == 1 { -1e-9 } else { 0.0 };
+        let z = if i % 3 == 0 {
+            1e-9
+        } else if i % 3 == 1 {
+            -1e-9
+        } else {
+            0.0
+        };
         pts.push([th.cos(), th.sin(), z]);
     }
     let thin = hull(&pts);
@@ -183,11 +246,25 @@ fn nearly_coplanar_clouds_and_duplicates() {
     let box_ = cube(0.5);
     for (k, rot) in ROTATIONS.iter().enumerate() {
         for dz in [0.5 + 1e-9, 0.52, 0.3, 2.0] {
-            check_pair(&thin, &pose([0.0, 0.0, 0.0], *rot), &box_, &pose([0.1, 0.0, dz], [0.0, 0.0, 0.0]), 1e-12, &format!("thin {k} {dz}"));
+            check_pair(
+                &thin,
+                &pose([0.0, 0.0, 0.0], *rot),
+                &box_,
+                &pose([0.1, 0.0, dz], [0.0, 0.0, 0.0]),
+                1e-12,
+                &format!("thin {k} {dz}"),
+            );
         }
     }
     // Thin against thin, parallel at a gap of 1e-9.
-    let c = check_pair(&thin, &Isometry3::identity(), &thin, &pose([0.2, 0.0, 2e-9 + 1e-9], [0.0, 0.0, 0.0]), 1e-12, "thin-thin");
+    let c = check_pair(
+        &thin,
+        &Isometry3::identity(),
+        &thin,
+        &pose([0.2, 0.0, 2e-9 + 1e-9], [0.0, 0.0, 0.0]),
+        1e-12,
+        "thin-thin",
+    );
     assert!((c.qldpa.distance - 1e-9).abs() < 1e-15, "{}", c.qldpa.distance);
 }
 
@@ -198,7 +275,9 @@ fn replay_contact_fixture(name: &str) -> Vec<ContactStatus> {
     use link_distance_monitor::geometry::exhaustive_distance;
     use nalgebra::Translation3;
     let path = format!("{}/tests/fixtures/{name}.json", env!("CARGO_MANIFEST_DIR"));
-    let fx: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))).expect("fixture JSON");
+    let fx: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}")))
+            .expect("fixture JSON");
     let cases = fx["cases"].as_array().expect("fixture has cases");
     assert!(!cases.is_empty());
     let mut seen = Vec::new();
@@ -235,7 +314,10 @@ fn bug_flat_triangle_past_contact_overlap_vs_touching() {
 #[test]
 fn bug_near_tie_edge_pairs_wrong_normal() {
     let seen = replay_contact_fixture("bug_near_tie_edge_pairs_wrong_normal");
-    assert!(seen.iter().skip(1).step_by(3).all(|s| *s == ContactStatus::Separated), "1e-9 past contact these pairs slide apart: {seen:?}");
+    assert!(
+        seen.iter().skip(1).step_by(3).all(|s| *s == ContactStatus::Separated),
+        "1e-9 past contact these pairs slide apart: {seen:?}"
+    );
 }
 
 /// A near-tie witness pair 1.3e-13 farther than the nearest: the proven normal and b - a disagreed.
@@ -280,8 +362,14 @@ fn bug_swap_overlap_at_large_scale_reported_touching_without_normal() {
         [0.09971378976767642, -0.3582499891414619, -0.1719998647894067],
         [0.0, 0.0, 0.0],
     ];
-    let (ta, ra) = ([-0.41617136255057735, -0.8670518225798535, 1.0114622419094055], [2.3193155768234366, 1.8507591375282828, -0.25343841651752214]);
-    let (tb, rb) = ([-0.20707907210682894, -1.1362324067551046, 2.0272624169481666], [1.171651583709015, 2.595827328007116, -0.4292950164814473]);
+    let (ta, ra) = (
+        [-0.41617136255057735, -0.8670518225798535, 1.0114622419094055],
+        [2.3193155768234366, 1.8507591375282828, -0.25343841651752214],
+    );
+    let (tb, rb) = (
+        [-0.20707907210682894, -1.1362324067551046, 2.0272624169481666],
+        [1.171651583709015, 2.595827328007116, -0.4292950164814473],
+    );
     let (unit, c) = (10f64.powf(5.64300314470059), [0.0, -4.232075545949262, -6.681384239577063]);
     let scaled = |cl: &[[f64; 3]]| hull(&cl.iter().map(|p| p.map(|x| x * unit)).collect::<Vec<_>>());
     let (a, b) = (scaled(&ca), scaled(&cb));

@@ -43,7 +43,8 @@ fn distances_qos() -> QosProfile {
 }
 
 fn distances_topic(node: &Node) -> rustdds::Topic {
-    node.create_topic(&topic_name(DISTANCES), message_type(PairDistanceArray::TYPE_NAME), &distances_qos()).expect("create topic")
+    node.create_topic(&topic_name(DISTANCES), message_type(PairDistanceArray::TYPE_NAME), &distances_qos())
+        .expect("create topic")
 }
 
 /// An array of `n` distinct pairs: every float different (no two fragments carry the same
@@ -76,7 +77,10 @@ fn big_array(n: usize, tag: &str) -> PairDistanceArray {
         })
         .collect();
     PairDistanceArray {
-        header: Header { stamp: Time { sec: 1_700_000_000, nanosec: n as u32 }, frame_id: format!("base_link_{tag}_{n}") },
+        header: Header {
+            stamp: Time { sec: 1_700_000_000, nanosec: n as u32 },
+            frame_id: format!("base_link_{tag}_{n}"),
+        },
         pairs,
         closest_index: 0,
         compute_time: 1e-5 * n as f64,
@@ -98,7 +102,8 @@ fn fragmented_distances_rust_to_cyclone() {
     let publisher = node.create_publisher::<PairDistanceArray>(&t, Some(distances_qos())).expect("publisher");
     peer.wait_matched("distances", "sub", 1, MATCH_TIMEOUT);
     wait_subscribers(&node, &publisher, 1, MATCH_TIMEOUT, "the Rust distances publisher (Cyclone reader)");
-    let probe = PairDistanceArray { header: Header { frame_id: PROBE.into(), ..Default::default() }, ..Default::default() };
+    let probe =
+        PairDistanceArray { header: Header { frame_id: PROBE.into(), ..Default::default() }, ..Default::default() };
     peer.sync_reader(&publisher, &probe, is_probe, MATCH_TIMEOUT);
     let per_pair = link_distance_monitor::bag::cdr::encode(&big_array(1000, "rust")).len() as f64 / 1000.0;
     let sizes: Vec<usize> = match std::env::var("LDM_FRAG_BYTES") {
@@ -112,8 +117,12 @@ fn fragmented_distances_rust_to_cyclone() {
         publisher.publish(want.clone()).expect("publish");
         let what = format!("the {n}-pair PairDistanceArray at the Cyclone reader");
         peer.wait_samples(DATA_TIMEOUT, &what, |s| s.iter().filter(|s| !is_probe(&s["data"])).count() > k);
-        let got: Vec<PairDistanceArray> =
-            peer.samples().iter().filter(|s| !is_probe(&s["data"])).map(|s| pair_distance_array_from_json(&s["data"])).collect();
+        let got: Vec<PairDistanceArray> = peer
+            .samples()
+            .iter()
+            .filter(|s| !is_probe(&s["data"]))
+            .map(|s| pair_distance_array_from_json(&s["data"]))
+            .collect();
         assert_eq!(got.len(), k + 1, "arrays read by Cyclone after the {n}-pair one");
         assert_pair_distance_arrays_equal(&got[k], &want);
         eprintln!("fragmented_distances_rust_to_cyclone: {n} pairs arrived intact");
@@ -215,28 +224,47 @@ fn fragmented_sample_with_related_sample_identity_rust_to_cyclone() {
             rustdds::TopicKind::NoKey,
         )
         .expect("topic");
-    let writer = dp.create_publisher(&qos).unwrap().create_datawriter_no_key_cdr::<PairDistanceArray>(&topic, None).expect("writer");
+    let writer = dp
+        .create_publisher(&qos)
+        .unwrap()
+        .create_datawriter_no_key_cdr::<PairDistanceArray>(&topic, None)
+        .expect("writer");
     peer.wait_matched("distances", "sub", 1, MATCH_TIMEOUT);
     // Sync the volatile Cyclone reader (see CyclonePeer::sync_reader) with small probes.
-    let probe = PairDistanceArray { header: Header { frame_id: PROBE.into(), ..Default::default() }, ..Default::default() };
+    let probe =
+        PairDistanceArray { header: Header { frame_id: PROBE.into(), ..Default::default() }, ..Default::default() };
     wait_for(MATCH_TIMEOUT, "two probes at the Cyclone reader", || {
         writer.write(probe.clone(), None).expect("write probe");
         peer.pump(Duration::from_millis(20));
         (peer.samples().iter().filter(|s| is_probe(&s["data"])).count() >= 2).then_some(())
     });
-    let rsi = rustdds::SampleIdentity { writer_guid: rustdds::GUID::GUID_UNKNOWN, sequence_number: rustdds::SequenceNumber::new(1) };
+    let rsi = rustdds::SampleIdentity {
+        writer_guid: rustdds::GUID::GUID_UNKNOWN,
+        sequence_number: rustdds::SequenceNumber::new(1),
+    };
     let options = || rustdds::WriteOptionsBuilder::new().related_sample_identity(rsi).build();
     for n in [10, 6000] {
         let want = big_array(n, "rsi");
         writer.write_with_options(want.clone(), options()).expect("write with related_sample_identity");
         let what = format!("the {n}-pair array written with a related_sample_identity at the Cyclone reader");
         let frame = want.header.frame_id.clone();
-        peer.wait_samples(Duration::from_secs(20), &what, |s| s.iter().any(|s| s["data"]["header"]["frame_id"] == frame.as_str()));
-        let got = peer.samples().iter().find(|s| s["data"]["header"]["frame_id"] == frame.as_str()).map(|s| pair_distance_array_from_json(&s["data"])).unwrap();
+        peer.wait_samples(Duration::from_secs(20), &what, |s| {
+            s.iter().any(|s| s["data"]["header"]["frame_id"] == frame.as_str())
+        });
+        let got = peer
+            .samples()
+            .iter()
+            .find(|s| s["data"]["header"]["frame_id"] == frame.as_str())
+            .map(|s| pair_distance_array_from_json(&s["data"]))
+            .unwrap();
         assert_pair_distance_arrays_equal(&got, &want);
         eprintln!("fragmented_sample_with_related_sample_identity_rust_to_cyclone: {n} pairs arrived intact");
     }
     let stderr = peer.stderr();
-    assert!(!stderr.contains("malformed"), "the Cyclone peer reported malformed packets:\n{}", &stderr[..stderr.len().min(2000)]);
+    assert!(
+        !stderr.contains("malformed"),
+        "the Cyclone peer reported malformed packets:\n{}",
+        &stderr[..stderr.len().min(2000)]
+    );
     peer.quit();
 }

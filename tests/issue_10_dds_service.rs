@@ -13,8 +13,8 @@ use std::time::{Duration, Instant};
 
 use dds_support::*;
 use link_distance_monitor::msgs::{
-    Header, PairDistanceArray, QueryDistancesRequest as Req, QueryDistancesResponse as Resp, TFMessage, Time, Transform,
-    TransformStamped, Vector3,
+    Header, PairDistanceArray, QueryDistancesRequest as Req, QueryDistancesResponse as Resp, TFMessage, Time,
+    Transform, TransformStamped, Vector3,
 };
 use link_distance_monitor::scene::Scene;
 use ros2_client::qos::{Durability, History};
@@ -61,7 +61,9 @@ fn client(node: &mut Node, rt: &tokio::runtime::Runtime) -> Client<Req, Resp> {
 /// (a request sent before that match is answered into the void).
 fn first_call(rt: &tokio::runtime::Runtime, c: &Client<Req, Resp>, req: Req) -> Resp {
     for _ in 0..10 {
-        if let Ok(Ok(r)) = rt.block_on(async { tokio::time::timeout(Duration::from_secs(2), c.async_call_service(req.clone())).await }) {
+        if let Ok(Ok(r)) =
+            rt.block_on(async { tokio::time::timeout(Duration::from_secs(2), c.async_call_service(req.clone())).await })
+        {
             return r;
         }
     }
@@ -78,20 +80,28 @@ fn call(rt: &tokio::runtime::Runtime, c: &Client<Req, Resp>, req: Req, what: &st
 }
 
 fn one_pair(a: &str, b: &str, n: usize) -> Req {
-    Req { pairs_a: vec![a.to_string(); n], pairs_b: vec![b.to_string(); n], source: Req::SOURCE_CURRENT, ..Default::default() }
+    Req {
+        pairs_a: vec![a.to_string(); n],
+        pairs_b: vec![b.to_string(); n],
+        source: Req::SOURCE_CURRENT,
+        ..Default::default()
+    }
 }
 
 #[test]
 fn bug_oversized_query_never_answered_and_client_stuck() {
     let Some(_iso) = isolated("bug_oversized_query_never_answered_and_client_stuck") else { return };
-    let mut node = NodeProcess::spawn_with_env(&[
-        "node",
-        "--ros-args",
-        "-p",
-        "urdf_file:=robots/demo/demo_arm.urdf",
-        "-p",
-        "config_file:=config/demo_pairs.yaml",
-    ], &rmw_env());
+    let mut node = NodeProcess::spawn_with_env(
+        &[
+            "node",
+            "--ros-args",
+            "-p",
+            "urdf_file:=robots/demo/demo_arm.urdf",
+            "-p",
+            "config_file:=config/demo_pairs.yaml",
+        ],
+        &rmw_env(),
+    );
     node.wait_ready(Duration::from_secs(120));
     let ctx = ros_context();
     let mut peer = spinning_node(&ctx, "issue10_query_client");
@@ -117,7 +127,11 @@ fn bug_oversized_query_never_answered_and_client_stuck() {
     // loopback datagram, which RustDDS would fragment and never deliver: refused, naming it.
     let r = call(&rt, &c, one_pair(&a, &b, 1000), "a request for 1000 pairs");
     assert!(!r.success, "a 1000-pair reply was sent ({} pairs)", r.distances.pairs.len());
-    assert!(r.message.contains("the reply would be") && r.message.contains("at most 60000 bytes"), "1000 pairs: {}", r.message);
+    assert!(
+        r.message.contains("the reply would be") && r.message.contains("at most 60000 bytes"),
+        "1000 pairs: {}",
+        r.message
+    );
 
     // A 1 MB name: refused, the name cut short with the count of bytes left out.
     let huge = "n".repeat(1 << 20);
@@ -131,10 +145,19 @@ fn bug_oversized_query_never_answered_and_client_stuck() {
     let r = call(
         &rt,
         &c,
-        Req { source: Req::SOURCE_JOINT_POSITIONS, joint_names: vec![huge.clone()], joint_positions: vec![0.0], ..Default::default() },
+        Req {
+            source: Req::SOURCE_JOINT_POSITIONS,
+            joint_names: vec![huge.clone()],
+            joint_positions: vec![0.0],
+            ..Default::default()
+        },
         "a joint name of 1 MB",
     );
-    assert!(!r.success && r.message.len() < 4096 && r.message.contains("left out"), "1 MB joint name: {}", &r.message[..r.message.len().min(300)]);
+    assert!(
+        !r.success && r.message.len() < 4096 && r.message.contains("left out"),
+        "1 MB joint name: {}",
+        &r.message[..r.message.len().min(300)]
+    );
 
     // The same client is still answered, and so is a new one.
     let r = call(&rt, &c, one_pair(&b, &a, 3), "the same client after the oversized requests");
@@ -201,21 +224,29 @@ fn query_flood_keeps_tf_answered() {
     let urdf = repo().join("robots/demo/demo_arm.urdf");
     let scene = Scene::load(Some(&urdf), &repo().join("config/demo_pairs.yaml")).expect("demo scene");
     let dof = scene.kinematics().expect("kinematics").joint_names().len();
-    let mut node = NodeProcess::spawn_with_env(&[
-        "node",
-        "--ros-args",
-        "-p",
-        "urdf_file:=robots/demo/demo_arm.urdf",
-        "-p",
-        "config_file:=config/demo_pairs.yaml",
-    ], &rmw_env());
+    let mut node = NodeProcess::spawn_with_env(
+        &[
+            "node",
+            "--ros-args",
+            "-p",
+            "urdf_file:=robots/demo/demo_arm.urdf",
+            "-p",
+            "config_file:=config/demo_pairs.yaml",
+        ],
+        &rmw_env(),
+    );
     node.wait_ready(Duration::from_secs(120));
     let ctx = ros_context();
     let mut peer = spinning_node(&ctx, "issue10_flood_peer");
-    let qos = QosProfile::publisher_default().durability(Durability::Volatile).history(History::KeepLast { depth: 100 });
+    let qos =
+        QosProfile::publisher_default().durability(Durability::Volatile).history(History::KeepLast { depth: 100 });
     let tf_t = peer.create_topic(&topic_name("/tf"), message_type("tf2_msgs/msg/TFMessage"), &qos).expect("tf topic");
     let d_t = peer
-        .create_topic(&topic_name("/link_distance_monitor/distances"), message_type("link_distance_monitor/msg/PairDistanceArray"), &qos)
+        .create_topic(
+            &topic_name("/link_distance_monitor/distances"),
+            message_type("link_distance_monitor/msg/PairDistanceArray"),
+            &qos,
+        )
         .expect("distances topic");
     let tf = peer.create_publisher::<TFMessage>(&tf_t, None).expect("tf publisher");
     let distances = peer.create_subscription::<PairDistanceArray>(&d_t, None).expect("distances subscription");
@@ -235,7 +266,9 @@ fn query_flood_keeps_tf_answered() {
         joint_positions: vec![0.1; dof],
         ..Default::default()
     };
-    let r = match rt.block_on(async { tokio::time::timeout(REPLY_TIMEOUT, c.async_call_service(flood_req.clone())).await }) {
+    let r = match rt
+        .block_on(async { tokio::time::timeout(REPLY_TIMEOUT, c.async_call_service(flood_req.clone())).await })
+    {
         Ok(Ok(r)) => r,
         other => panic!(
             "one {n_pairs}-pair request ({} bytes of CDR): {other:?}\nnode stderr:\n{}",
@@ -243,7 +276,11 @@ fn query_flood_keeps_tf_answered() {
             node.stderr()
         ),
     };
-    assert!(r.success && r.distances.pairs.len() == n_pairs && r.distances.pairs.iter().all(|p| p.has_distance()), "{}", r.message);
+    assert!(
+        r.success && r.distances.pairs.len() == n_pairs && r.distances.pairs.iter().all(|p| p.has_distance()),
+        "{}",
+        r.message
+    );
     eprintln!(
         "query_flood_keeps_tf_answered: one {n_pairs}-pair request ({} bytes of CDR; reply {} bytes): compute_time {:.3} ms",
         link_distance_monitor::bag::cdr::encode(&flood_req).len(),
@@ -296,23 +333,34 @@ fn query_flood_keeps_tf_answered() {
             let _ = first_call(&rt, &c, flood_req.clone());
             while !stop.load(Ordering::Relaxed) {
                 let r = call(&rt, &c, flood_req.clone(), "a flood request");
-                assert!(r.success && r.distances.pairs.len() == flood_req.pairs_a.len(), "flood request: {}", r.message);
+                assert!(
+                    r.success && r.distances.pairs.len() == flood_req.pairs_a.len(),
+                    "flood request: {}",
+                    r.message
+                );
                 answered.fetch_add(1, Ordering::Relaxed);
             }
         })
     };
-    wait_for(Duration::from_secs(30), "the flood client's first answers", || (answered.load(Ordering::Relaxed) >= 3).then_some(()));
+    wait_for(Duration::from_secs(30), "the flood client's first answers", || {
+        (answered.load(Ordering::Relaxed) >= 3).then_some(())
+    });
     let before = answered.load(Ordering::Relaxed);
     let flooded = phase(&format!("{n_pairs}-pair requests back to back"), &distances);
     let during = answered.load(Ordering::Relaxed) - before;
     stop.store(true, Ordering::Relaxed);
     flood.join().expect("the flood client failed");
-    eprintln!("query_flood_keeps_tf_answered: {during} requests of {n_pairs} pairs answered during the flooded phase (3 s)");
+    eprintln!(
+        "query_flood_keeps_tf_answered: {during} requests of {n_pairs} pairs answered during the flooded phase (3 s)"
+    );
     assert!(during > 0, "no request was answered during the flooded phase");
     assert!(!flooded.is_empty(), "no /tf message was answered during the flood");
     node.interrupt_and_check_exit(Duration::from_secs(10));
     let stopped = node.stdout();
-    eprintln!("query_flood_keeps_tf_answered: {}", stopped.lines().find(|l| l.starts_with(STOPPED_PREFIX)).unwrap_or(""));
+    eprintln!(
+        "query_flood_keeps_tf_answered: {}",
+        stopped.lines().find(|l| l.starts_with(STOPPED_PREFIX)).unwrap_or("")
+    );
 }
 
 /// With an Ethernet-sized MTU (1500) on the test's loopback, every reply larger than ~1.4 kB
@@ -326,7 +374,14 @@ fn bug_fragmented_service_reply_never_arrived() {
     let st = std::process::Command::new("ip").args(["link", "set", "lo", "mtu", "1500"]).status().expect("run ip");
     assert!(st.success(), "ip link set lo mtu 1500 (in the test's own network namespace)");
     let mut node = NodeProcess::spawn_with_env(
-        &["node", "--ros-args", "-p", "urdf_file:=robots/demo/demo_arm.urdf", "-p", "config_file:=config/demo_pairs.yaml"],
+        &[
+            "node",
+            "--ros-args",
+            "-p",
+            "urdf_file:=robots/demo/demo_arm.urdf",
+            "-p",
+            "config_file:=config/demo_pairs.yaml",
+        ],
         &rmw_env(),
     );
     node.wait_ready(Duration::from_secs(120));
@@ -338,7 +393,8 @@ fn bug_fragmented_service_reply_never_arrived() {
     let small = first_call(&rt, &c, one_pair("base_link", "upper_arm", 1));
     assert!(small.success && small.distances.pairs.len() == 1, "one pair: {} {}", small.success, small.message);
 
-    let r = call(&rt, &c, Req { source: Req::SOURCE_CURRENT, ..Default::default() }, "every monitored pair at MTU 1500");
+    let r =
+        call(&rt, &c, Req { source: Req::SOURCE_CURRENT, ..Default::default() }, "every monitored pair at MTU 1500");
     assert!(!r.success, "a reply larger than one datagram was sent");
     assert!(r.message.contains("the reply would be") && r.message.contains("at most 1200 bytes"), "{}", r.message);
     let r = call(&rt, &c, one_pair("upper_arm", "base_link", 3), "three pairs after the refusal");

@@ -187,7 +187,8 @@ impl Read for EndlessLine {
 #[test]
 fn bug_query_line_without_newline_grew_without_bound() {
     let mut out = Vec::new();
-    let err = run_query(std::io::BufReader::new(EndlessLine { given: 0 }), &mut out, &QueryOptions::default()).expect_err("too long");
+    let err = run_query(std::io::BufReader::new(EndlessLine { given: 0 }), &mut out, &QueryOptions::default())
+        .expect_err("too long");
     assert!(err.to_string().contains("line 1") && err.to_string().contains("longer than the limit"), "{err}");
 }
 
@@ -208,7 +209,8 @@ fn query_reads_a_fifo_and_answers_bad_utf8_lines_without_stopping() {
     };
     let o = run_bounded(&["query", fifo.to_str().unwrap()], None, ONE_MINUTE);
     writer.join().unwrap();
-    let lines: Vec<Value> = String::from_utf8(o.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let lines: Vec<Value> =
+        String::from_utf8(o.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     assert_eq!(lines.len(), 2, "{}", String::from_utf8_lossy(&o.stderr));
     assert!(lines[0]["error"].as_str().unwrap().contains("line 1: not UTF-8"), "{}", lines[0]);
     assert_eq!(lines[1]["id"], "c");
@@ -228,11 +230,17 @@ fn bug_query_pose_translated_by_1e308_said_internal_error() {
     ]
     .join("\n");
     let o = run_bounded(&["query"], Some(&input), ONE_MINUTE);
-    let lines: Vec<Value> = String::from_utf8(o.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let lines: Vec<Value> =
+        String::from_utf8(o.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     assert_eq!(lines.len(), 4, "{}", String::from_utf8_lossy(&o.stderr));
-    let error = |i: usize| lines[i]["error"].as_str().unwrap_or_else(|| panic!("line {} answered: {}", i + 1, lines[i])).to_string();
+    let error = |i: usize| {
+        lines[i]["error"].as_str().unwrap_or_else(|| panic!("line {} answered: {}", i + 1, lines[i])).to_string()
+    };
     let e = error(0);
-    assert!(e.starts_with("line 1: pose_a[0] (translation x)") && e.contains("beyond the accepted coordinate range"), "{e}");
+    assert!(
+        e.starts_with("line 1: pose_a[0] (translation x)") && e.contains("beyond the accepted coordinate range"),
+        "{e}"
+    );
     assert!(!e.contains("internal error"), "{e}");
     assert!(error(1).starts_with("line 2: pose_b[1] (translation y)"), "{}", error(1));
     assert!(error(2).starts_with("line 3: a.vertices[3][2]"), "{}", error(2));
@@ -250,8 +258,16 @@ fn bug_urdf_from_dev_zero_or_a_fifo_grew_or_blocked() {
     let cfg = pair_config(&dir);
     let fifo = dir.join("robot.urdf");
     mkfifo(&fifo);
-    for (urdf, says) in [(Path::new("/dev/zero"), "is a character device"), (fifo.as_path(), "is a FIFO"), (dir.as_path(), "is a directory")] {
-        let o = run_bounded(&["hull", "--urdf", urdf.to_str().unwrap(), "--config", cfg.to_str().unwrap()], None, ONE_MINUTE);
+    for (urdf, says) in [
+        (Path::new("/dev/zero"), "is a character device"),
+        (fifo.as_path(), "is a FIFO"),
+        (dir.as_path(), "is a directory"),
+    ] {
+        let o = run_bounded(
+            &["hull", "--urdf", urdf.to_str().unwrap(), "--config", cfg.to_str().unwrap()],
+            None,
+            ONE_MINUTE,
+        );
         let e = stderr_of(&o);
         assert_eq!(o.status.code(), Some(1), "{}: {e}", urdf.display());
         assert!(e.contains("URDF") && e.contains(says), "{}: {e}", urdf.display());
@@ -268,7 +284,11 @@ fn bug_srdf_and_config_from_dev_zero_or_a_fifo_grew_or_blocked() {
     for srdf in ["/dev/zero", fifo.to_str().unwrap()] {
         let cfg = dir.join("with_srdf.yaml");
         std::fs::write(&cfg, format!("srdf: {srdf}\npairs: [[a, b]]\n")).unwrap();
-        let o = run_bounded(&["hull", "--urdf", urdf.to_str().unwrap(), "--config", cfg.to_str().unwrap()], None, ONE_MINUTE);
+        let o = run_bounded(
+            &["hull", "--urdf", urdf.to_str().unwrap(), "--config", cfg.to_str().unwrap()],
+            None,
+            ONE_MINUTE,
+        );
         let e = stderr_of(&o);
         assert_eq!(o.status.code(), Some(1), "{srdf}: {e}");
         assert!(e.contains("SRDF") && e.contains("not a regular file"), "{srdf}: {e}");
@@ -305,7 +325,9 @@ fn oversized_input_files_are_refused_with_their_limit() {
     std::fs::write(&big_urdf, format!("{}<!--{}-->", two_box_urdf(""), " ".repeat(4 << 20))).unwrap();
     let e = RobotModel::from_file(&big_urdf).unwrap_err().to_string();
     assert!(e.contains("more than the limit of 4194304 bytes"), "{e}");
-    let e = RobotModel::from_xml(&format!("{}<!--{}-->", two_box_urdf(""), " ".repeat(4 << 20)), None).unwrap_err().to_string();
+    let e = RobotModel::from_xml(&format!("{}<!--{}-->", two_box_urdf(""), " ".repeat(4 << 20)), None)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("more than the limit of 4194304 bytes"), "{e}");
     let big_cfg = dir.join("big.yaml");
     std::fs::write(&big_cfg, format!("pairs: [[a, b]]\n#{}\n", " ".repeat(1 << 20))).unwrap();
@@ -321,7 +343,8 @@ fn bug_urdf_nested_20000_deep_overflowed_the_stack() {
     let cfg = pair_config(&dir);
     let urdf = dir.join("deep.urdf");
     std::fs::write(&urdf, two_box_urdf(&nested(20_000))).unwrap();
-    let o = run_bounded(&["hull", "--urdf", urdf.to_str().unwrap(), "--config", cfg.to_str().unwrap()], None, ONE_MINUTE);
+    let o =
+        run_bounded(&["hull", "--urdf", urdf.to_str().unwrap(), "--config", cfg.to_str().unwrap()], None, ONE_MINUTE);
     let e = stderr_of(&o);
     assert_eq!(o.status.code(), Some(1), "exit 1 with an error, not a signal: {e}");
     assert!(e.contains("line 1: <x> is nested more than 64 elements deep"), "{e}");
@@ -337,7 +360,9 @@ fn urdf_depth_limit_keeps_real_descriptions() {
     assert!(e.contains("nested more than 64 elements deep"), "{e}");
     let demo = std::fs::read_to_string(repo("robots/demo/demo_arm.urdf")).unwrap();
     RobotModel::from_xml(&demo, None).expect("the demo robot");
-    let e = link_distance_monitor::scene::srdf::parse_srdf(&format!("<robot>{}</robot>", nested(100)), "t.srdf").unwrap_err().to_string();
+    let e = link_distance_monitor::scene::srdf::parse_srdf(&format!("<robot>{}</robot>", nested(100)), "t.srdf")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("t.srdf: refused: line 1: <x> is nested more than 64"), "{e}");
 }
 
@@ -345,7 +370,8 @@ fn urdf_depth_limit_keeps_real_descriptions() {
 fn bug_urdf_entity_used_10000_times_took_a_gigabyte() {
     let entity = "A".repeat(100_000);
     let uses: String = (0..10_000).map(|_| "<c v=\"&big;\"/>").collect();
-    let xml = format!("<?xml version=\"1.0\"?>\n<!DOCTYPE robot [<!ENTITY big \"{entity}\">]>\n{}", two_box_urdf(&uses));
+    let xml =
+        format!("<?xml version=\"1.0\"?>\n<!DOCTYPE robot [<!ENTITY big \"{entity}\">]>\n{}", two_box_urdf(&uses));
     let e = RobotModel::from_xml(&xml, None).unwrap_err().to_string();
     assert!(e.contains("line 2: the DTD declares an entity"), "{e}");
     assert!(e.len() < 1000, "the message does not echo the description: {} bytes", e.len());
@@ -373,7 +399,8 @@ fn bug_urdf_of_many_elements_was_read_in_quadratic_time() {
     let urdf = dir.join("wide.urdf");
     let padded = format!("<!--{}--><gazebo>{}</gazebo>", " ".repeat(3_000_000), "<x/>".repeat(90_000));
     std::fs::write(&urdf, two_box_urdf(&padded)).unwrap();
-    let o = run_bounded(&["hull", "--urdf", urdf.to_str().unwrap(), "--config", cfg.to_str().unwrap()], None, ONE_MINUTE);
+    let o =
+        run_bounded(&["hull", "--urdf", urdf.to_str().unwrap(), "--config", cfg.to_str().unwrap()], None, ONE_MINUTE);
     assert_eq!(o.status.code(), Some(0), "{}", stderr_of(&o));
 }
 
@@ -409,7 +436,12 @@ fn bug_package_uri_escaped_the_package_root() {
     let inside = search.resolve("package://kuka/meshes/in.stl", None).expect("a mesh inside the package");
     assert_eq!(inside, dir.join("pkgs/kuka/meshes/in.stl"));
     let abs = format!("package://kuka/{}", outside.display());
-    for uri in ["package://kuka/../../outside/x.stl", "package://../outside/x.stl", "package://kuka/meshes/../../../outside/x.stl", abs.as_str()] {
+    for uri in [
+        "package://kuka/../../outside/x.stl",
+        "package://../outside/x.stl",
+        "package://kuka/meshes/../../../outside/x.stl",
+        abs.as_str(),
+    ] {
         let r = search.resolve(uri, None);
         let e = match r {
             Ok(p) => panic!("{uri} resolved to {} outside the package", p.display()),
@@ -422,7 +454,10 @@ fn bug_package_uri_escaped_the_package_root() {
     let e = search.resolve("../../outside/x.stl", Some(&base)).unwrap_err().to_string();
     assert!(e.contains("would leave its base folder"), "{e}");
     // `..` that stays inside the package is fine.
-    assert_eq!(search.resolve("package://kuka/urdf/../meshes/in.stl", None).unwrap(), dir.join("pkgs/kuka/meshes/in.stl"));
+    assert_eq!(
+        search.resolve("package://kuka/urdf/../meshes/in.stl", None).unwrap(),
+        dir.join("pkgs/kuka/meshes/in.stl")
+    );
 }
 
 #[test]
@@ -431,7 +466,11 @@ fn bug_robot_description_mesh_outside_the_package_was_loaded() {
     // The config's folder is the base of the description's relative paths.
     std::fs::create_dir_all(dir.join("cfg")).unwrap();
     let cfg = dir.join("cfg/pairs.yaml");
-    std::fs::write(&cfg, format!("package_paths: [{}]\nuse_ros_env: false\npairs: [[a, b]]\n", dir.join("pkgs").display())).unwrap();
+    std::fs::write(
+        &cfg,
+        format!("package_paths: [{}]\nuse_ros_env: false\npairs: [[a, b]]\n", dir.join("pkgs").display()),
+    )
+    .unwrap();
     for uri in ["package://kuka/../../outside/x.stl", "../outside/x.stl"] {
         let xml = two_box_urdf("").replace("<box size=\"0.1 0.1 0.1\"/>", &format!("<mesh filename=\"{uri}\"/>"));
         let r = link_distance_monitor::scene::Scene::load_urdf_xml(&xml, &cfg, &[]);
@@ -451,7 +490,9 @@ fn bug_special_mesh_files_were_reported_not_found() {
     mkfifo(&meshes.join("pipe.stl"));
     std::os::unix::fs::symlink("/dev/zero", meshes.join("zero.stl")).unwrap();
     let search = PackageSearch::new(vec![dir.join("pkgs")]);
-    for (file, says) in [("folder.stl", "is a directory"), ("pipe.stl", "is a FIFO"), ("zero.stl", "a symbolic link to /dev/zero")] {
+    for (file, says) in
+        [("folder.stl", "is a directory"), ("pipe.stl", "is a FIFO"), ("zero.stl", "a symbolic link to /dev/zero")]
+    {
         let uri = format!("package://kuka/meshes/{file}");
         let e = search.resolve(&uri, None).unwrap_err().to_string();
         assert!(e.contains(says) && !e.contains("not found"), "{uri}: {e}");
@@ -469,7 +510,9 @@ fn package_xml_fifo_does_not_block_the_search() {
     mkfifo(&other.join("package.xml"));
     let search = PackageSearch::new(vec![other, dir.join("pkgs")]);
     let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || tx.send(search.resolve("package://kuka/meshes/in.stl", None).map_err(|e| e.to_string())).unwrap());
+    std::thread::spawn(move || {
+        tx.send(search.resolve("package://kuka/meshes/in.stl", None).map_err(|e| e.to_string())).unwrap()
+    });
     let r = rx.recv_timeout(ONE_MINUTE).expect("the search finished");
     assert_eq!(r.unwrap(), dir.join("pkgs/kuka/meshes/in.stl"));
 }
@@ -479,9 +522,14 @@ fn scene_error_names_the_special_mesh() {
     let (dir, _) = package_tree("special_scene");
     mkfifo(&dir.join("pkgs/kuka/meshes/pipe.stl"));
     let urdf = dir.join("pkgs/kuka/robot.urdf");
-    std::fs::write(&urdf, two_box_urdf("").replacen("<box size=\"0.1 0.1 0.1\"/>", "<mesh filename=\"meshes/pipe.stl\"/>", 1)).unwrap();
+    std::fs::write(
+        &urdf,
+        two_box_urdf("").replacen("<box size=\"0.1 0.1 0.1\"/>", "<mesh filename=\"meshes/pipe.stl\"/>", 1),
+    )
+    .unwrap();
     let cfg = pair_config(&dir);
-    let o = run_bounded(&["hull", "--urdf", urdf.to_str().unwrap(), "--config", cfg.to_str().unwrap()], None, ONE_MINUTE);
+    let o =
+        run_bounded(&["hull", "--urdf", urdf.to_str().unwrap(), "--config", cfg.to_str().unwrap()], None, ONE_MINUTE);
     let e = stderr_of(&o);
     assert_eq!(o.status.code(), Some(1), "{e}");
     assert!(e.contains("link \"a\": collision 0: mesh \"meshes/pipe.stl\"") && e.contains("is a FIFO"), "{e}");
@@ -490,12 +538,19 @@ fn scene_error_names_the_special_mesh() {
 
 #[test]
 fn bug_config_errors_listed_every_link_of_a_huge_description() {
-    let links: String =
-        (0..5000).map(|i| format!("<link name=\"l{i}\"><collision><geometry><box size=\"1 1 1\"/></geometry></collision></link>")).collect();
-    let joints: String = (1..5000).map(|i| format!("<joint name=\"j{i}\" type=\"fixed\"><parent link=\"l0\"/><child link=\"l{i}\"/></joint>")).collect();
-    let model = RobotModel::from_xml(&format!("<robot name=\"star\">{links}{joints}</robot>"), None).expect("a star of 5000 links");
+    let links: String = (0..5000)
+        .map(|i| {
+            format!("<link name=\"l{i}\"><collision><geometry><box size=\"1 1 1\"/></geometry></collision></link>")
+        })
+        .collect();
+    let joints: String = (1..5000)
+        .map(|i| format!("<joint name=\"j{i}\" type=\"fixed\"><parent link=\"l0\"/><child link=\"l{i}\"/></joint>"))
+        .collect();
+    let model = RobotModel::from_xml(&format!("<robot name=\"star\">{links}{joints}</robot>"), None)
+        .expect("a star of 5000 links");
     let cfg = SceneConfig::from_yaml("pairs: [[l0, nope]]\n", None, "pairs.yaml").unwrap();
-    let e = link_distance_monitor::scene::Scene::build(&model, &cfg, &PackageSearch::default()).unwrap_err().to_string();
+    let e =
+        link_distance_monitor::scene::Scene::build(&model, &cfg, &PackageSearch::default()).unwrap_err().to_string();
     assert!(e.contains("unknown link \"nope\"") && e.contains("and 4960 more"), "{}", &e[..300.min(e.len())]);
     assert!(e.len() < 2000, "{} bytes", e.len());
 }

@@ -18,7 +18,9 @@ fn repo(p: &str) -> std::path::PathBuf {
 
 /// The demo URDF as robot_state_publisher would send it (package:// mesh paths).
 fn demo_urdf_as_published() -> String {
-    std::fs::read_to_string(repo("robots/demo/demo_arm.urdf")).unwrap().replace("filename=\"meshes/", "filename=\"package://demo_arm/meshes/")
+    std::fs::read_to_string(repo("robots/demo/demo_arm.urdf"))
+        .unwrap()
+        .replace("filename=\"meshes/", "filename=\"package://demo_arm/meshes/")
 }
 
 /// The demo URDF with `extra` added inside `<robot>` (and `prolog` before it).
@@ -41,8 +43,10 @@ fn bug_deep_robot_description_aborted_the_node() {
 
     let ctx = ros_context();
     let mut peer = spinning_node(&ctx, "bad_descriptions_peer");
-    let latched = QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: 3 });
-    let rd_topic = peer.create_topic(&topic_name("/robot_description"), message_type("std_msgs/msg/String"), &latched).unwrap();
+    let latched =
+        QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: 3 });
+    let rd_topic =
+        peer.create_topic(&topic_name("/robot_description"), message_type("std_msgs/msg/String"), &latched).unwrap();
     let publisher = peer.create_publisher::<StringMsg>(&rd_topic, None).unwrap();
     for d in [deep, bomb, good] {
         publisher.publish(StringMsg { data: d }).unwrap();
@@ -51,7 +55,10 @@ fn bug_deep_robot_description_aborted_the_node() {
     let ready = node.wait_ready(Duration::from_secs(60));
     assert!(ready.contains("robot \"demo_arm\""), "{ready}");
     let e = node.stderr();
-    assert!(e.contains("is nested more than 64 elements deep"), "the deep description was not refused by its depth:\n{e}");
+    assert!(
+        e.contains("is nested more than 64 elements deep"),
+        "the deep description was not refused by its depth:\n{e}"
+    );
     assert!(e.contains("the DTD declares an entity"), "the entity bomb was not refused:\n{e}");
     assert!(e.len() < 20_000, "the refusals echo the descriptions ({} bytes of stderr)", e.len());
     node.interrupt_and_check_exit(Duration::from_secs(10));

@@ -8,11 +8,13 @@ use std::sync::Arc;
 mod pipeline_support;
 use pipeline_support::{demo_scene, repo, rsp_messages};
 
-use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform as transform;
 use link_distance_monitor::geometry::exhaustive_distance;
 use link_distance_monitor::msgs::{Header, JointState, Quaternion, TFMessage, Time, Vector3};
+use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform as transform;
 use link_distance_monitor::pipeline::tf_buffer::{MAX_FRAME_ID_BYTES, MAX_HELD_TRANSLATION_M, MAX_SPARE_TF_FRAMES};
-use link_distance_monitor::pipeline::{JointStateError, Monitor, MonitorSettings, PairOutcome, Snapshot, TfBuffer, TfRejected};
+use link_distance_monitor::pipeline::{
+    JointStateError, Monitor, MonitorSettings, PairOutcome, Snapshot, TfBuffer, TfRejected,
+};
 use link_distance_monitor::replay::run::{replay, ReplayObserver, ReplayOptions};
 use link_distance_monitor::scene::kinematics::JointKind;
 use link_distance_monitor::scene::{BodyId, LinkPoses, Scene};
@@ -31,8 +33,16 @@ fn assert_matches_oracle(scene: &Scene, snap: &Snapshot, poses: &LinkPoses, what
         let p = &scene.pairs()[r.pair];
         let (pa, pb) = (scene.body_pose(p.a, poses).unwrap(), scene.body_pose(p.b, poses).unwrap());
         let oracle = exhaustive_distance(scene.hull(p.a), &pa, scene.hull(p.b), &pb);
-        let got = r.result().unwrap_or_else(|| panic!("{what}: {:?}/{:?} not computed: {:?}", r.body_a, r.body_b, r.outcome));
-        assert!((got.distance - oracle.distance).abs() <= 1e-9, "{what}: {:?}/{:?}: {} vs oracle {}", r.body_a, r.body_b, got.distance, oracle.distance);
+        let got =
+            r.result().unwrap_or_else(|| panic!("{what}: {:?}/{:?} not computed: {:?}", r.body_a, r.body_b, r.outcome));
+        assert!(
+            (got.distance - oracle.distance).abs() <= 1e-9,
+            "{what}: {:?}/{:?}: {} vs oracle {}",
+            r.body_a,
+            r.body_b,
+            got.distance,
+            oracle.distance
+        );
     }
 }
 
@@ -91,7 +101,12 @@ fn bug_future_stamped_transform_froze_its_link_in_replay() {
         assert_eq!(t_tf, t_js);
         for (x, y) in a.pairs.iter().zip(&b.pairs) {
             let (dx, dy) = (x.result().unwrap().distance, y.result().unwrap().distance);
-            assert!((dx - dy).abs() <= 1e-9, "at {t_tf} ns {:?}/{:?}: TF {dx} vs joint states {dy}", x.body_a, x.body_b);
+            assert!(
+                (dx - dy).abs() <= 1e-9,
+                "at {t_tf} ns {:?}/{:?}: TF {dx} vs joint states {dy}",
+                x.body_a,
+                x.body_b
+            );
             compared += 1;
         }
     }
@@ -130,18 +145,35 @@ fn bug_huge_translation_gave_an_inf_distance_with_status_touching() {
             assert_eq!(u.rejected.len(), 0, "{offset}: {u:?}");
         } else {
             assert_eq!(u.rejected.len(), 1, "{offset}: {u:?}");
-            assert!(matches!(&u.rejected[0], TfRejected::OutOfRange { child, .. } if child == "shoulder"), "{:?}", u.rejected);
+            assert!(
+                matches!(&u.rejected[0], TfRejected::OutOfRange { child, .. } if child == "shoulder"),
+                "{:?}",
+                u.rejected
+            );
             assert!(u.rejected[0].to_string().contains("coordinate range"), "{}", u.rejected[0]);
         }
         let snap = m.evaluate(t0 + 10 * MS);
         for r in &snap.pairs {
             if let Some(res) = r.result() {
                 assert!(res.distance.is_finite(), "{offset}: {r:?}");
-                assert!(!hangs_below(&scene, r.pair, &["shoulder", "upper_arm", "forearm", "wrist", "finger_left", "finger_right"]), "{r:?}");
+                assert!(
+                    !hangs_below(
+                        &scene,
+                        r.pair,
+                        &["shoulder", "upper_arm", "forearm", "wrist", "finger_left", "finger_right"]
+                    ),
+                    "{r:?}"
+                );
             } else if held {
-                assert!(matches!(&r.outcome, PairOutcome::PoseMissing { reason, .. } if reason.to_string().contains("coordinate range") && reason.to_string().contains("shoulder")), "{offset}: {r:?}");
+                assert!(
+                    matches!(&r.outcome, PairOutcome::PoseMissing { reason, .. } if reason.to_string().contains("coordinate range") && reason.to_string().contains("shoulder")),
+                    "{offset}: {r:?}"
+                );
             } else {
-                assert!(matches!(&r.outcome, PairOutcome::PoseSuperseded { frame, .. } if frame == "shoulder"), "{offset}: {r:?}");
+                assert!(
+                    matches!(&r.outcome, PairOutcome::PoseSuperseded { frame, .. } if frame == "shoulder"),
+                    "{offset}: {r:?}"
+                );
             }
         }
     }
@@ -184,11 +216,17 @@ fn bug_huge_translation_gave_an_inf_distance_with_status_touching() {
     let snap = m.evaluate(t0);
     let beyond: Vec<_> = snap.pairs.iter().filter(|r| matches!(&r.outcome, PairOutcome::PoseMissing { reason, .. } if reason.to_string().contains("coordinate range"))).collect();
     assert!(!beyond.is_empty(), "{snap:?}");
-    assert!(snap.pairs.iter().all(|r| r.result().is_none_or(|x| x.distance.is_finite() && x.distance < 1e7)), "{snap:?}");
+    assert!(
+        snap.pairs.iter().all(|r| r.result().is_none_or(|x| x.distance.is_finite() && x.distance < 1e7)),
+        "{snap:?}"
+    );
 
     // Joint positions: refused whole, the last good ones stay.
     let names = scene.kinematics().unwrap().joint_names().to_vec();
-    let mut js = Monitor::new(scene.clone(), MonitorSettings { input: link_distance_monitor::pipeline::PoseInput::JointStates, ..Default::default() });
+    let mut js = Monitor::new(
+        scene.clone(),
+        MonitorSettings { input: link_distance_monitor::pipeline::PoseInput::JointStates, ..Default::default() },
+    );
     let msg = |v: f64| JointState {
         header: Header { stamp: Time::from_nanos(t0), frame_id: String::new() },
         name: names.clone(),
@@ -210,7 +248,10 @@ fn bug_huge_translation_gave_an_inf_distance_with_status_touching() {
     // before any value is judged. A continuous joint at 2e6 rad (a wheel after a day) and
     // another robot's joint at 1e308 leave the message accepted.
     let k = scene.kinematics().unwrap();
-    let continuous = names.iter().position(|n| matches!(k.joint(n), Some((JointKind::Continuous, _)))).expect("the demo arm has a continuous joint");
+    let continuous = names
+        .iter()
+        .position(|n| matches!(k.joint(n), Some((JointKind::Continuous, _))))
+        .expect("the demo arm has a continuous joint");
     let mut m = msg(0.2);
     m.position[continuous] = 2e6;
     m.name.push("other_robot_joint".into());
@@ -256,24 +297,41 @@ fn bug_messages_stamped_zero_or_negative_silently_produced_no_update() {
 fn bug_messages_stamped_zero_silently_produced_no_update_in_replay() {
     let scene = demo_scene();
     let bag = repo("tests/fixtures/bags/zero_stamps");
-    let facts: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(bag.join("fixture.json")).unwrap()).unwrap();
+    let facts: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(bag.join("fixture.json")).unwrap()).unwrap();
     let undated = facts["undated_ticks"].as_array().unwrap().len() as u64;
     let movable = facts["movable_joints"].as_array().unwrap().len() as u64;
     assert!(undated >= 5);
     let (report, updates) = run_replay(&scene, &bag, false);
-    assert_eq!(report.summary.dropped.refused_transforms.get("undated").copied(), Some(undated * movable), "{:?}", report.summary.dropped);
+    assert_eq!(
+        report.summary.dropped.refused_transforms.get("undated").copied(),
+        Some(undated * movable),
+        "{:?}",
+        report.summary.dropped
+    );
     assert!(report.warnings.iter().any(|w| w.contains("stamped 0 ns")), "{:?}", report.warnings);
-    assert!(report.summary.to_text(5).contains(&format!("{} transforms refused (undated)", undated * movable)), "{}", report.summary.to_text(5));
+    assert!(
+        report.summary.to_text(5).contains(&format!("{} transforms refused (undated)", undated * movable)),
+        "{}",
+        report.summary.to_text(5)
+    );
     // Tick 0's transforms are refused with nothing held to supersede: no update for it (they
     // are counted above). Every other tick is an update; the undated ones say which pose is
     // superseded instead of a distance from it.
     assert_eq!(updates.len(), 40, "one update per tick but the first");
-    let superseded = updates.iter().filter(|(_, s)| s.pairs.iter().any(|r| matches!(r.outcome, PairOutcome::PoseSuperseded { .. }))).count();
+    let superseded = updates
+        .iter()
+        .filter(|(_, s)| s.pairs.iter().any(|r| matches!(r.outcome, PairOutcome::PoseSuperseded { .. })))
+        .count();
     assert_eq!(superseded as u64, undated - 1, "{:?}", report.summary.dropped);
 
     let (report, _) = run_replay(&scene, &bag, true);
     assert_eq!(report.summary.dropped.refused_joint_states, undated, "{:?}", report.summary.dropped);
-    assert!(report.warnings.iter().any(|w| w.contains("joint_states: the message is stamped")), "{:?}", report.warnings);
+    assert!(
+        report.warnings.iter().any(|w| w.contains("joint_states: the message is stamped")),
+        "{:?}",
+        report.warnings
+    );
 }
 
 /// Item 10. Before: every frame name ever received was kept (60 000 names: +66 MB), however
@@ -290,7 +348,13 @@ fn bug_tf_buffer_kept_every_frame_name_forever() {
     // Fixed frame "map": map -> odom arrives on /tf_static first, odom -> base_link later.
     let mut m = Monitor::new(scene.clone(), MonitorSettings { fixed_frame: Some("map".into()), ..Default::default() });
     let id = Isometry3::translation(1.0, 2.0, 0.0);
-    let ancestors = TFMessage { transforms: vec![transform("earth", "map", &id, 0), transform("map", "odom", &id, 0), transform("map", "other_robot", &id, 0)] };
+    let ancestors = TFMessage {
+        transforms: vec![
+            transform("earth", "map", &id, 0),
+            transform("map", "odom", &id, 0),
+            transform("map", "other_robot", &id, 0),
+        ],
+    };
     m.apply_tf_at(&ancestors, true, t0);
     m.apply_tf_at(&stat, true, t0);
     // 60 000 names nobody needs, in messages of 10 000 transforms, plus 1 MB names.
@@ -298,15 +362,25 @@ fn bug_tf_buffer_kept_every_frame_name_forever() {
     assert!(spare_before >= 2, "map -> odom and map -> other_robot are not needed yet");
     let mut refused_junk = 0;
     for k in 0..6 {
-        let junk = TFMessage { transforms: (0..10_000).map(|i| transform("odom", &format!("junk_{k}_{i}"), &id, t0)).collect() };
+        let junk = TFMessage {
+            transforms: (0..10_000).map(|i| transform("odom", &format!("junk_{k}_{i}"), &id, t0)).collect(),
+        };
         let u = m.apply_tf_at(&junk, false, t0);
         refused_junk += u.rejected_count;
         assert!(u.rejected.len() <= 16, "refusals listed one by one stay few: {}", u.rejected.len());
     }
     let long = "x".repeat(1 << 20);
-    let u = m.apply_tf_at(&TFMessage { transforms: vec![transform("odom", &long, &id, t0), transform(&long, "odom", &id, t0)] }, false, t0);
+    let u = m.apply_tf_at(
+        &TFMessage { transforms: vec![transform("odom", &long, &id, t0), transform(&long, "odom", &id, t0)] },
+        false,
+        t0,
+    );
     assert_eq!(u.rejected_count, 2);
-    assert!(u.rejected.iter().all(|r| matches!(r, TfRejected::FrameIdTooLong { .. }) && r.to_string().len() < 400), "{:?}", u.rejected.iter().map(|r| r.to_string().len()).collect::<Vec<_>>());
+    assert!(
+        u.rejected.iter().all(|r| matches!(r, TfRejected::FrameIdTooLong { .. }) && r.to_string().len() < 400),
+        "{:?}",
+        u.rejected.iter().map(|r| r.to_string().len()).collect::<Vec<_>>()
+    );
     // The robot's own transforms arrive only now.
     let base = TFMessage { transforms: vec![transform("odom", "base_link", &id, t0)] };
     assert_eq!(m.apply_tf_at(&base, false, t0).rejected_count, 0);
@@ -314,7 +388,11 @@ fn bug_tf_buffer_kept_every_frame_name_forever() {
     let held = m.tf_buffer().frames().count();
     assert!(held <= MAX_SPARE_TF_FRAMES + 20, "{held} frames held");
     assert!(m.tf_buffer().frames().all(|f| f.len() <= MAX_FRAME_ID_BYTES));
-    assert_eq!(refused_junk, 60_000 - (MAX_SPARE_TF_FRAMES - spare_before), "every junk frame beyond the spare room refused");
+    assert_eq!(
+        refused_junk,
+        60_000 - (MAX_SPARE_TF_FRAMES - spare_before),
+        "every junk frame beyond the spare room refused"
+    );
     assert_eq!(m.tf_buffer().refused_counts().get("not_needed").copied(), Some(refused_junk as u64));
     // map -> odom, latched before anything proved it needed, is still there: the poses resolve.
     // (Distances do not depend on the frame they are expressed in.)
@@ -330,7 +408,9 @@ fn bug_tf_buffer_kept_every_frame_name_forever() {
 #[test]
 fn bug_tf_chain_of_n_frames_took_quadratic_work() {
     let chain = |n: usize, ns: i64| TFMessage {
-        transforms: (0..n).map(|i| transform(&format!("f{i}"), &format!("f{}", i + 1), &Isometry3::translation(1e-3, 0.0, 0.0), ns)).collect(),
+        transforms: (0..n)
+            .map(|i| transform(&format!("f{i}"), &format!("f{}", i + 1), &Isometry3::translation(1e-3, 0.0, 0.0), ns))
+            .collect(),
     };
     let work_for = |n: usize, top_down: bool| {
         let mut b = TfBuffer::for_frames("f0", [format!("f{n}")]);
@@ -363,7 +443,11 @@ impl ReplayObserver for Capture {
     }
 }
 
-fn run_replay(scene: &Arc<Scene>, bag: &Path, joint_states: bool) -> (link_distance_monitor::replay::run::ReplayReport, Vec<(i64, Snapshot)>) {
+fn run_replay(
+    scene: &Arc<Scene>,
+    bag: &Path,
+    joint_states: bool,
+) -> (link_distance_monitor::replay::run::ReplayReport, Vec<(i64, Snapshot)>) {
     let opts = ReplayOptions {
         bag: bag.to_path_buf(),
         out: None,

@@ -8,11 +8,11 @@ mod scene_support;
 use std::sync::mpsc;
 use std::time::Duration;
 
-use link_distance_monitor::scene::{
-    mesh, Kinematics, KinematicsError, MeshError, MeshLimits, PackageSearch, PrimitiveError, RobotModel, Scene, SceneConfig,
-    SceneError,
-};
 use link_distance_monitor::scene::primitives::MAX_CYLINDER_POINTS;
+use link_distance_monitor::scene::{
+    mesh, Kinematics, KinematicsError, MeshError, MeshLimits, PackageSearch, PrimitiveError, RobotModel, Scene,
+    SceneConfig, SceneError,
+};
 use scene_support as sup;
 
 /// Runs `f` on its own thread and fails the test if it has not returned within `limit` (the
@@ -58,15 +58,28 @@ fn bug_urdf_joint_values_nan_inf_1e308_accepted_silently() {
         ("fixed", r#"<origin xyz="0 0 0.2" rpy="-inf 0 0"/>"#.into(), "origin rpy"),
         ("revolute", format!(r#"<origin xyz="0 0 0.2"/><axis xyz="0 nan 1"/>{limit}"#), "axis xyz"),
         ("revolute", format!(r#"<origin xyz="0 0 0.2"/><axis xyz="0 0 1e300"/>{limit}"#), "axis xyz"),
-        ("prismatic", r#"<origin xyz="0 0 0.2"/><axis xyz="0 0 1"/><limit lower="nan" upper="1" effort="1" velocity="1"/>"#.into(), "limit lower"),
-        ("prismatic", r#"<origin xyz="0 0 0.2"/><axis xyz="0 0 1"/><limit lower="0" upper="1e300" effort="1" velocity="1"/>"#.into(), "limit upper"),
+        (
+            "prismatic",
+            r#"<origin xyz="0 0 0.2"/><axis xyz="0 0 1"/><limit lower="nan" upper="1" effort="1" velocity="1"/>"#
+                .into(),
+            "limit lower",
+        ),
+        (
+            "prismatic",
+            r#"<origin xyz="0 0 0.2"/><axis xyz="0 0 1"/><limit lower="0" upper="1e300" effort="1" velocity="1"/>"#
+                .into(),
+            "limit upper",
+        ),
     ];
     for (kind, inner, attribute) in cases {
         let urdf = two_links(kind, &inner, "");
         let e = build(&urdf, PAIR).err().unwrap_or_else(|| panic!("{kind} joint with {inner} was accepted"));
         let s = e.to_string();
         assert!(matches!(&e, SceneError::Kinematics(k) if k.is_invalid_value()), "{inner}: {s}");
-        assert!(s.contains("\"j_bad\"") && s.contains(attribute), "{inner}: the message must name the joint and {attribute}: {s}");
+        assert!(
+            s.contains("\"j_bad\"") && s.contains(attribute),
+            "{inner}: the message must name the joint and {attribute}: {s}"
+        );
     }
 
     // Mimic multiplier and offset: the mimic joint is named.
@@ -115,15 +128,22 @@ fn bug_offset_1e14_gap_0_009375_reported_0_025_separated_exact() {
     assert!(s.contains("\"to_a\"") && s.contains("origin xyz") && s.contains("1e14"), "{s}");
 
     // ... a collision element's origin ...
-    let urdf = sup::one_body_urdf(r#"<collision><origin xyz="1e14 0 0"/><geometry><box size="0.1 0.1 0.1"/></geometry></collision>"#);
+    let urdf = sup::one_body_urdf(
+        r#"<collision><origin xyz="1e14 0 0"/><geometry><box size="0.1 0.1 0.1"/></geometry></collision>"#,
+    );
     let e = build(&urdf, "pairs: [[base, body]]").expect_err("a collision origin 1e14 m out must be refused");
     assert!(matches!(&e, SceneError::OriginRange { attribute: "xyz", .. }), "{e}");
     assert!(e.to_string().contains("link \"body\": collision 0"), "{e}");
 
     // ... a config obstacle's pose ...
     let yaml = "obstacles:\n  - {name: wall, frame: world, origin: {xyz: [1.0e14, 0, 0]}, geometry: {box: {size: [1, 1, 1]}}, against: [a]}";
-    let e = build(&two_links("fixed", r#"<origin xyz="0.2 0 0"/>"#, ""), yaml).expect_err("an obstacle 1e14 m out must be refused");
-    assert!(matches!(&e, SceneError::PlacementRange { attribute: "xyz", .. }) && e.to_string().contains("obstacle \"wall\""), "{e}");
+    let e = build(&two_links("fixed", r#"<origin xyz="0.2 0 0"/>"#, ""), yaml)
+        .expect_err("an obstacle 1e14 m out must be refused");
+    assert!(
+        matches!(&e, SceneError::PlacementRange { attribute: "xyz", .. })
+            && e.to_string().contains("obstacle \"wall\""),
+        "{e}"
+    );
 
     // ... and links that joint positions would move out of range (a prismatic joint).
     let prismatic = two_links(
@@ -171,14 +191,21 @@ fn bug_sphere_tolerance_1e_9_never_ended_memory_grew() {
     })
     .unwrap();
     let body = scene.link("body").unwrap();
-    assert!(body.collision_points <= MAX_CYLINDER_POINTS && body.approximation_error <= 1e-7, "{} {:e}", body.collision_points, body.approximation_error);
+    assert!(
+        body.collision_points <= MAX_CYLINDER_POINTS && body.approximation_error <= 1e-7,
+        "{} {:e}",
+        body.collision_points,
+        body.approximation_error
+    );
     let cases = [
         (r#"<sphere radius="0.1"/>"#, "1e-9"),
         (r#"<capsule radius="0.1" length="0.5"/>"#, "1e-9"),
         (r#"<cylinder radius="0.1" length="0.5"/>"#, "1e-9"),
         (r#"<cylinder radius="0.1" length="0.5"/>"#, "1e-12"),
     ];
-    let tiny = ["1e-12", "1e-300"].into_iter().flat_map(|t| [r#"<sphere radius="0.1"/>"#, r#"<capsule radius="0.1" length="0.5"/>"#].map(|g| (g, t)));
+    let tiny = ["1e-12", "1e-300"]
+        .into_iter()
+        .flat_map(|t| [r#"<sphere radius="0.1"/>"#, r#"<capsule radius="0.1" length="0.5"/>"#].map(|g| (g, t)));
     let tiny_cylinder = [(r#"<cylinder radius="0.1" length="0.5"/>"#, "1e-300")];
     for (geometry, tolerance) in cases.into_iter().chain(tiny).chain(tiny_cylinder) {
         {
@@ -197,10 +224,17 @@ fn bug_sphere_tolerance_1e_9_never_ended_memory_grew() {
         }
     }
     // A huge radius is out of the coordinate range, whatever the tolerance.
-    for geometry in [r#"<sphere radius="1e300"/>"#, r#"<cylinder radius="1e300" length="1"/>"#, r#"<capsule radius="0.1" length="1e300"/>"#] {
+    for geometry in [
+        r#"<sphere radius="1e300"/>"#,
+        r#"<cylinder radius="1e300" length="1"/>"#,
+        r#"<capsule radius="0.1" length="1e300"/>"#,
+    ] {
         let r = within(geometry, Duration::from_secs(60), move || primitive_scene(geometry, "0.001").map(|_| ()));
         let e = r.expect_err(geometry);
-        assert!(matches!(&e, SceneError::Primitive { source: PrimitiveError::Coordinate { .. }, .. }), "{geometry}: {e}");
+        assert!(
+            matches!(&e, SceneError::Primitive { source: PrimitiveError::Coordinate { .. }, .. }),
+            "{geometry}: {e}"
+        );
     }
     // The tolerance the message proposes works.
     let e = primitive_scene(r#"<sphere radius="0.1"/>"#, "1e-9").err().unwrap();
@@ -238,9 +272,13 @@ fn bug_sphere_mesh_of_distinct_points_ran_minutes_over_4_gb() {
     // the old code built a 450 000-vertex hull (about 20 s and 500 MB, growing faster than the
     // points: the issue's 15M points ran for more than 4 minutes and over 4 GB).
     let path = sphere_cloud_stl("issue10_cloud", 450_000);
-    let urdf = sup::one_body_urdf(&format!(r#"<collision><geometry><mesh filename="{}"/></geometry></collision>"#, path.display()));
-    let e = within("the sphere cloud", Duration::from_secs(120), move || build(&urdf, "pairs: [[base, body]]").map(|_| ()))
-        .expect_err("a hull of 450 000 points must be refused under the default limits");
+    let urdf = sup::one_body_urdf(&format!(
+        r#"<collision><geometry><mesh filename="{}"/></geometry></collision>"#,
+        path.display()
+    ));
+    let e =
+        within("the sphere cloud", Duration::from_secs(120), move || build(&urdf, "pairs: [[base, body]]").map(|_| ()))
+            .expect_err("a hull of 450 000 points must be refused under the default limits");
     let limit = MeshLimits::default().max_hull_points;
     match &e {
         SceneError::TooManyHullPoints { points, limit: l, .. } => assert!(*points > limit && *l == limit, "{e}"),
@@ -251,7 +289,10 @@ fn bug_sphere_mesh_of_distinct_points_ran_minutes_over_4_gb() {
 
     // The limit is the config's: raised, the same mesh builds.
     let small = sphere_cloud_stl("issue10_cloud_small", 30_000);
-    let urdf = sup::one_body_urdf(&format!(r#"<collision><geometry><mesh filename="{}"/></geometry></collision>"#, small.display()));
+    let urdf = sup::one_body_urdf(&format!(
+        r#"<collision><geometry><mesh filename="{}"/></geometry></collision>"#,
+        small.display()
+    ));
     let e = build(&urdf, "limits: {max_hull_points: 20000}\npairs: [[base, body]]").expect_err("over a lowered limit");
     assert!(matches!(e, SceneError::TooManyHullPoints { limit: 20000, .. }), "{e}");
     assert!(build(&urdf, "limits: {max_hull_points: 40000}\npairs: [[base, body]]").is_ok());
@@ -273,8 +314,10 @@ fn bug_mesh_fifo_blocked_forever() {
     let ok = std::process::Command::new("mkfifo").arg(&fifo).status().expect("run mkfifo").success();
     assert!(ok, "mkfifo {}", fifo.display());
     let f = fifo.clone();
-    let e = within("a mesh that is a FIFO", Duration::from_secs(30), move || mesh::load_mesh_points(&f, &MeshLimits::default()))
-        .expect_err("a FIFO is not a mesh");
+    let e = within("a mesh that is a FIFO", Duration::from_secs(30), move || {
+        mesh::load_mesh_points(&f, &MeshLimits::default())
+    })
+    .expect_err("a FIFO is not a mesh");
     assert!(e.to_string().contains("FIFO"), "{e}");
     let folder = dir.join("folder.stl");
     std::fs::create_dir_all(&folder).unwrap();
@@ -287,7 +330,11 @@ fn bug_mesh_fifo_blocked_forever() {
 fn chain_urdf(n: usize, mimic_every: usize) -> String {
     let mut s = String::from("<robot name=\"chain\">\n");
     for i in 0..n {
-        let geometry = if i == 0 || i == n - 1 { r#"<collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>"# } else { "" };
+        let geometry = if i == 0 || i == n - 1 {
+            r#"<collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>"#
+        } else {
+            ""
+        };
         s.push_str(&format!("<link name=\"l{i}\">{geometry}</link>\n"));
     }
     for i in 1..n {
@@ -315,8 +362,9 @@ fn bug_urdf_chain_of_10000_links_took_over_30_s() {
     let n = 9_000;
     let urdf = chain_urdf(n, 0);
     let yaml = format!("pairs: [[l0, l{}]]", n - 1);
-    let scene = within("a 9 000-link chain", Duration::from_secs(20), move || build(&urdf, &yaml).map_err(|e| e.to_string()))
-        .unwrap_or_else(|e| panic!("{e}"));
+    let scene =
+        within("a 9 000-link chain", Duration::from_secs(20), move || build(&urdf, &yaml).map_err(|e| e.to_string()))
+            .unwrap_or_else(|e| panic!("{e}"));
     let k = scene.kinematics().unwrap();
     assert_eq!(k.joint_names().len(), n - 1);
     let poses = k.forward(&vec![0.0; n - 1]).unwrap();

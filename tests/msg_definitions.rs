@@ -77,10 +77,16 @@ fn own_interfaces_match_the_msg_and_srv_files() {
         let text = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file)).unwrap();
         check(&l, rust, &definitions::fields(&text), file);
     }
-    let srv = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("srv/QueryDistances.srv")).unwrap();
+    let srv = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("srv/QueryDistances.srv"))
+        .unwrap();
     let (req, resp) = srv.split_once("\n---\n").expect("request --- response");
     check(&layouts::<msgs::QueryDistancesRequest>(), "QueryDistancesRequest", &definitions::fields(req), "srv request");
-    check(&layouts::<msgs::QueryDistancesResponse>(), "QueryDistancesResponse", &definitions::fields(resp), "srv response");
+    check(
+        &layouts::<msgs::QueryDistancesResponse>(),
+        "QueryDistancesResponse",
+        &definitions::fields(resp),
+        "srv response",
+    );
 }
 
 /// `NAME=value` constants of a definition.
@@ -110,7 +116,11 @@ fn own_constants_match_the_files() {
     ];
     assert_eq!(pd, want.iter().map(|(n, v)| (n.to_string(), *v as i64)).collect::<Vec<_>>());
     let q = constants(include_str!("../srv/QueryDistances.srv"));
-    let want = [("SOURCE_CURRENT", Q::SOURCE_CURRENT), ("SOURCE_LINK_POSES", Q::SOURCE_LINK_POSES), ("SOURCE_JOINT_POSITIONS", Q::SOURCE_JOINT_POSITIONS)];
+    let want = [
+        ("SOURCE_CURRENT", Q::SOURCE_CURRENT),
+        ("SOURCE_LINK_POSES", Q::SOURCE_LINK_POSES),
+        ("SOURCE_JOINT_POSITIONS", Q::SOURCE_JOINT_POSITIONS),
+    ];
     assert_eq!(q, want.iter().map(|(n, v)| (n.to_string(), *v as i64)).collect::<Vec<_>>());
 }
 
@@ -119,7 +129,11 @@ fn python() -> std::path::PathBuf {
         return p.into();
     }
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
-    assert!(p.exists(), "no {} : run `bash scripts/setup-python.sh` (it installs rosbags), or set LDM_PYTHON", p.display());
+    assert!(
+        p.exists(),
+        "no {} : run `bash scripts/setup-python.sh` (it installs rosbags), or set LDM_PYTHON",
+        p.display()
+    );
     p
 }
 
@@ -196,8 +210,10 @@ fn standard_messages_match_the_jazzy_definitions_of_rosbags() {
         check(&all, rust_name(short), &reference[t], &format!("{t} (rosbags Jazzy)"));
         // Our schema text for output bags lists the same fields.
         let ours = definitions::fields(definitions::definition(t).unwrap_or_else(|| panic!("no definition of {t}")));
-        let ours: Vec<(String, bool, String)> =
-            ours.into_iter().map(|(ty, a, n)| (definitions::full_type_name(&ty, t.split('/').next().unwrap()), a, n)).collect();
+        let ours: Vec<(String, bool, String)> = ours
+            .into_iter()
+            .map(|(ty, a, n)| (definitions::full_type_name(&ty, t.split('/').next().unwrap()), a, n))
+            .collect();
         let theirs: Vec<(String, bool, String)> = reference[t]
             .iter()
             .map(|(ty, a, n)| {
@@ -209,7 +225,11 @@ fn standard_messages_match_the_jazzy_definitions_of_rosbags() {
             v.into_iter()
                 .map(|(ty, a, n)| {
                     let base = ty.rsplit('/').next().unwrap().to_string();
-                    (if definitions::PRIMITIVES.contains(&base.as_str()) { base } else { ty.replace("/msg/", "/") }, a, n)
+                    (
+                        if definitions::PRIMITIVES.contains(&base.as_str()) { base } else { ty.replace("/msg/", "/") },
+                        a,
+                        n,
+                    )
                 })
                 .collect()
         };
@@ -236,7 +256,13 @@ for name in ["PairDistance", "PairDistanceArray"]:
 print(json.dumps({t: ts.hash_rihs01(t) for t in sys.argv[2:]}))
 "#;
     let types: Vec<&str> = definitions::DEFINITIONS.iter().map(|(t, _)| *t).collect();
-    let o = Command::new(python()).arg("-c").arg(script).arg(env!("CARGO_MANIFEST_DIR")).args(&types).output().expect("run python");
+    let o = Command::new(python())
+        .arg("-c")
+        .arg(script)
+        .arg(env!("CARGO_MANIFEST_DIR"))
+        .args(&types)
+        .output()
+        .expect("run python");
     assert!(o.status.success(), "rosbags hashing failed: {}", String::from_utf8_lossy(&o.stderr));
     let theirs: BTreeMap<String, String> = serde_json::from_slice(&o.stdout).expect("json");
     for t in types {

@@ -61,7 +61,11 @@ fn run_demo(bag: &Path, domain: u16, scratch: &Path) -> String {
     };
     let stdout = std::fs::read_to_string(&out_path).unwrap();
     let stderr = std::fs::read_to_string(&err_path).unwrap();
-    assert!(status.success(), "demo on {} exited with {status}\n--- stdout\n{stdout}\n--- stderr\n{stderr}", bag.display());
+    assert!(
+        status.success(),
+        "demo on {} exited with {status}\n--- stdout\n{stdout}\n--- stderr\n{stderr}",
+        bag.display()
+    );
     assert!(!stderr.contains("panicked"), "demo on {}:\n{stderr}", bag.display());
     stdout
 }
@@ -103,7 +107,11 @@ fn check_bag(test: &str, domain: u16, bag: &Path) {
     // the next evaluation warm-starts from an older update than the offline replay does, which
     // can move a result by rounding (seen: 2.2e-16 m). So the count is bounded, not equal, and
     // the difference is held to rounding level (1e-12 m, far below the 1e-9 m accuracy claim).
-    assert!(live >= 1 && live <= expected, "{}: {live} live updates for {expected} /tf messages (rosbags)\n{stdout}", bag.display());
+    assert!(
+        live >= 1 && live <= expected,
+        "{}: {live} live updates for {expected} /tf messages (rosbags)\n{stdout}",
+        bag.display()
+    );
     assert!(diff <= 1e-12, "{}: live and offline distances differ by up to {diff:e} m\n{stdout}", bag.display());
     let offline = stdout
         .lines()
@@ -130,8 +138,12 @@ fn bundled_bag_over_dds_matches_offline_replay() {
 #[test]
 fn comparison_line_parser_reads_the_demo_format() {
     // The parser itself (no DDS): the format printed by src/cli/demo.rs.
-    let (n, m, d) = parse_comparison("x\ndemo: 399 of 401 live updates matched an offline update by stamp; largest distance difference 1.5e-3 m\n");
+    let (n, m, d) = parse_comparison(
+        "x\ndemo: 399 of 401 live updates matched an offline update by stamp; largest distance difference 1.5e-3 m\n",
+    );
     assert_eq!((n, m, d), (399, 401, 1.5e-3));
-    let (_, _, d) = parse_comparison("demo: 5 of 5 live updates matched an offline update by stamp; largest distance difference 0e0 m");
+    let (_, _, d) = parse_comparison(
+        "demo: 5 of 5 live updates matched an offline update by stamp; largest distance difference 0e0 m",
+    );
     assert_eq!(d, 0.0);
 }

@@ -67,7 +67,10 @@ fn read_joints() -> Vec<JointDef> {
                         * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), rpy[0]),
                 ),
                 axis: Vector3::from(j.axis.xyz.0),
-                mimic: j.mimic.as_ref().map(|m| (m.joint.clone(), m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0))),
+                mimic: j
+                    .mimic
+                    .as_ref()
+                    .map(|m| (m.joint.clone(), m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0))),
             }
         })
         .collect()
@@ -77,9 +80,10 @@ fn read_joints() -> Vec<JointDef> {
 fn joint_transform(j: &JointDef, q: f64) -> Isometry3<f64> {
     use urdf_rs::JointType as T;
     let motion = match j.kind {
-        T::Revolute | T::Continuous => {
-            Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&Unit::new_normalize(j.axis), q))
-        }
+        T::Revolute | T::Continuous => Isometry3::from_parts(
+            Translation3::identity(),
+            UnitQuaternion::from_axis_angle(&Unit::new_normalize(j.axis), q),
+        ),
         T::Prismatic => Isometry3::from_parts(Translation3::from(j.axis.normalize() * q), UnitQuaternion::identity()),
         T::Fixed => Isometry3::identity(),
         ref k => panic!("joint {} of kind {k:?} not handled by this test", j.name),
@@ -218,10 +222,19 @@ impl Expected {
         let found: Vec<usize> = (0..self.scene.pairs().len())
             .filter(|&i| {
                 let sp = &self.scene.pairs()[i];
-                self.body(sp.a) == (p.body_a.clone(), p.body_a_is_obstacle) && self.body(sp.b) == (p.body_b.clone(), p.body_b_is_obstacle)
+                self.body(sp.a) == (p.body_a.clone(), p.body_a_is_obstacle)
+                    && self.body(sp.b) == (p.body_b.clone(), p.body_b_is_obstacle)
             })
             .collect();
-        assert_eq!(found.len(), 1, "pair {} / {} (obstacle flags {} {}) is not one monitored pair of the scene", p.body_a, p.body_b, p.body_a_is_obstacle, p.body_b_is_obstacle);
+        assert_eq!(
+            found.len(),
+            1,
+            "pair {} / {} (obstacle flags {} {}) is not one monitored pair of the scene",
+            p.body_a,
+            p.body_b,
+            p.body_a_is_obstacle,
+            p.body_b_is_obstacle
+        );
         found[0]
     }
 
@@ -229,7 +242,9 @@ impl Expected {
         let sp = &self.scene.pairs()[pair];
         let (a, b) = (self.scene.hull(sp.a), self.scene.hull(sp.b));
         let (pa, pb) = (self.pose(sp.a, cfg), self.pose(sp.b, cfg));
-        let scale = a.size().max(b.size()).max(a.magnitude()).max(b.magnitude()) + pa.translation.vector.norm() + pb.translation.vector.norm();
+        let scale = a.size().max(b.size()).max(a.magnitude()).max(b.magnitude())
+            + pa.translation.vector.norm()
+            + pb.translation.vector.norm();
         (exhaustive_distance(a, &pa, b, &pb), [a, b], [pa, pb], scale)
     }
 }
@@ -252,17 +267,36 @@ fn check_computed(exp: &Expected, p: &PairDistance, pair: usize, cfg: &Config, c
     let (oracle, hulls, poses, scale) = exp.oracle(pair, cfg);
     let tol = REL_TOL * scale;
     let ctx = format!("{ctx}, config {}, pair {} / {}", cfg.label, p.body_a, p.body_b);
-    assert_eq!(p.status, status_code(oracle.status), "{ctx}: status (oracle {:?}, distance {:e})\n{p:?}", oracle.status, oracle.distance);
+    assert_eq!(
+        p.status,
+        status_code(oracle.status),
+        "{ctx}: status (oracle {:?}, distance {:e})\n{p:?}",
+        oracle.status,
+        oracle.distance
+    );
     assert_eq!(p.a_inside_b, oracle.status == ContactStatus::ContainedAInB, "{ctx}: a_inside_b\n{p:?}");
-    assert!((p.distance - oracle.distance).abs() <= tol, "{ctx}: distance {:e} vs oracle {:e} (tol {tol:e})\n{p:?}", p.distance, oracle.distance);
+    assert!(
+        (p.distance - oracle.distance).abs() <= tol,
+        "{ctx}: distance {:e} vs oracle {:e} (tol {tol:e})\n{p:?}",
+        p.distance,
+        oracle.distance
+    );
     assert!(p.exact, "{ctx}: not flagged exact (exit {:?})", p.exit);
     assert!(!p.exit.is_empty(), "{ctx}: empty exit");
     let sp = &exp.scene.pairs()[pair];
     let want_err = exp.scene.approximation_error(sp.a) + exp.scene.approximation_error(sp.b);
-    assert!((p.approximation_error - want_err).abs() <= 1e-12, "{ctx}: approximation_error {} vs {want_err}", p.approximation_error);
+    assert!(
+        (p.approximation_error - want_err).abs() <= 1e-12,
+        "{ctx}: approximation_error {} vs {want_err}",
+        p.approximation_error
+    );
     let dynamic = exp.uses_tf(sp.a) || exp.uses_tf(sp.b);
     if dynamic {
-        assert!(p.pose_age >= 0.0 && p.pose_age <= MAX_POSE_AGE, "{ctx}: pose_age {} outside [0, max_pose_age]", p.pose_age);
+        assert!(
+            p.pose_age >= 0.0 && p.pose_age <= MAX_POSE_AGE,
+            "{ctx}: pose_age {} outside [0, max_pose_age]",
+            p.pose_age
+        );
     } else {
         assert_eq!(p.pose_age, 0.0, "{ctx}: pose_age of a pair that uses only static transforms");
     }
@@ -270,12 +304,22 @@ fn check_computed(exp: &Expected, p: &PairDistance, pair: usize, cfg: &Config, c
     let (wa, wb) = (p3(&p.point_a), p3(&p.point_b));
     let ha = hulls[0].max_face_height(&poses[0].inverse_transform_point(&wa));
     let hb = hulls[1].max_face_height(&poses[1].inverse_transform_point(&wb));
-    assert!(ha <= tol && hb <= tol, "{ctx}: witness points not in their hulls (heights {ha:e}, {hb:e}, tol {tol:e})\n{p:?}");
+    assert!(
+        ha <= tol && hb <= tol,
+        "{ctx}: witness points not in their hulls (heights {ha:e}, {hb:e}, tol {tol:e})\n{p:?}"
+    );
     let gap = (wb - wa).norm();
     match oracle.status {
         ContactStatus::Separated => {
-            assert!(ha >= -tol && hb >= -tol, "{ctx}: witness points not on the hull boundaries ({ha:e}, {hb:e})\n{p:?}");
-            assert!((gap - p.distance).abs() <= tol, "{ctx}: |point_b - point_a| = {gap:e} but distance {:e}", p.distance);
+            assert!(
+                ha >= -tol && hb >= -tol,
+                "{ctx}: witness points not on the hull boundaries ({ha:e}, {hb:e})\n{p:?}"
+            );
+            assert!(
+                (gap - p.distance).abs() <= tol,
+                "{ctx}: |point_b - point_a| = {gap:e} but distance {:e}",
+                p.distance
+            );
             let n = Vector3::new(p.normal.x, p.normal.y, p.normal.z);
             assert!((n.norm() - 1.0).abs() <= 1e-9, "{ctx}: normal not unit: {n:?}");
             assert!((n - (wb - wa) / gap).norm() <= 1e-6, "{ctx}: normal {n:?} not along point_b - point_a");
@@ -286,8 +330,12 @@ fn check_computed(exp: &Expected, p: &PairDistance, pair: usize, cfg: &Config, c
             let hba = hulls[1].max_face_height(&poses[1].inverse_transform_point(&wa));
             assert!(hba <= tol, "{ctx}: common point not in body b ({hba:e})");
         }
-        ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => assert_eq!(p.distance, 0.0, "{ctx}: contained with distance {}", p.distance),
-        ContactStatus::Touching => assert!(gap <= tol.max(p.distance + tol), "{ctx}: touching with witness gap {gap:e}"),
+        ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => {
+            assert_eq!(p.distance, 0.0, "{ctx}: contained with distance {}", p.distance)
+        }
+        ContactStatus::Touching => {
+            assert!(gap <= tol.max(p.distance + tol), "{ctx}: touching with witness gap {gap:e}")
+        }
     }
 }
 
@@ -312,7 +360,14 @@ struct Tally {
 /// Checks one message. `configs[k]` was published with stamp `stamps[k]`; `seen_config` says
 /// whether a message of a configuration was already seen (before that, dynamic pairs may be
 /// POSE_MISSING).
-fn check_message(exp: &Expected, m: &PairDistanceArray, configs: &[Config], stamps: &[i64], tally: &mut Tally, ctx: &str) {
+fn check_message(
+    exp: &Expected,
+    m: &PairDistanceArray,
+    configs: &[Config],
+    stamps: &[i64],
+    tally: &mut Tally,
+    ctx: &str,
+) {
     assert_eq!(m.header.frame_id, FIXED, "{ctx}: header.frame_id");
     assert_eq!(m.pairs.len(), exp.scene.pairs().len(), "{ctx}: number of pairs");
     let indices: BTreeSet<usize> = m.pairs.iter().map(|p| exp.pair_index(p)).collect();
@@ -326,7 +381,13 @@ fn check_message(exp: &Expected, m: &PairDistanceArray, configs: &[Config], stam
         let sp = &exp.scene.pairs()[pair];
         let dynamic = exp.uses_tf(sp.a) || exp.uses_tf(sp.b);
         if !dynamic {
-            assert!(p.has_distance(), "{ctx}: pair {} / {} uses only /tf_static and the URDF, yet status {}", p.body_a, p.body_b, p.status);
+            assert!(
+                p.has_distance(),
+                "{ctx}: pair {} / {} uses only /tf_static and the URDF, yet status {}",
+                p.body_a,
+                p.body_b,
+                p.status
+            );
             check_computed(exp, p, pair, static_cfg, ctx);
             tally.checked_computed += 1;
             continue;
@@ -340,7 +401,13 @@ fn check_message(exp: &Expected, m: &PairDistanceArray, configs: &[Config], stam
                 tally.checked_computed += 1;
             }
             PairDistance::STATUS_POSE_STALE => {
-                assert!(p.pose_age > MAX_POSE_AGE, "{ctx}: pair {} / {} stale with pose_age {} <= max_pose_age", p.body_a, p.body_b, p.pose_age);
+                assert!(
+                    p.pose_age > MAX_POSE_AGE,
+                    "{ctx}: pair {} / {} stale with pose_age {} <= max_pose_age",
+                    p.body_a,
+                    p.body_b,
+                    p.pose_age
+                );
                 assert_eq!(p.exit, "pose_stale", "{ctx}: exit of a stale pair");
                 check_not_computed(p, ctx);
                 stale_here += 1;
@@ -365,14 +432,24 @@ fn check_message(exp: &Expected, m: &PairDistanceArray, configs: &[Config], stam
         }
     }
     // closest_index: the smallest computed distance.
-    let computed: Vec<(usize, f64)> = m.pairs.iter().enumerate().filter(|(_, p)| p.has_distance()).map(|(i, p)| (i, p.distance)).collect();
+    let computed: Vec<(usize, f64)> =
+        m.pairs.iter().enumerate().filter(|(_, p)| p.has_distance()).map(|(i, p)| (i, p.distance)).collect();
     if computed.is_empty() {
         assert_eq!(m.closest_index, -1, "{ctx}: closest_index with no computed pair");
     } else {
         let min = computed.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
-        assert!(m.closest_index >= 0 && (m.closest_index as usize) < m.pairs.len(), "{ctx}: closest_index {} out of range", m.closest_index);
+        assert!(
+            m.closest_index >= 0 && (m.closest_index as usize) < m.pairs.len(),
+            "{ctx}: closest_index {} out of range",
+            m.closest_index
+        );
         let c = &m.pairs[m.closest_index as usize];
-        assert!(c.has_distance() && c.distance == min, "{ctx}: closest_index {} has distance {} but the smallest is {min}", m.closest_index, c.distance);
+        assert!(
+            c.has_distance() && c.distance == min,
+            "{ctx}: closest_index {} has distance {} but the smallest is {min}",
+            m.closest_index,
+            c.distance
+        );
     }
 }
 
@@ -384,7 +461,9 @@ fn stamp_seen(peer: &mut CyclonePeer, stamp: i64) -> bool {
     peer.samples().iter().any(|s| {
         let st = &s["data"]["header"]["stamp"];
         st["sec"].as_i64().unwrap_or(0) * 1_000_000_000 + st["nanosec"].as_i64().unwrap_or(0) == stamp
-            && s["data"]["pairs"].as_array().is_some_and(|ps| ps.iter().all(|p| p["status"].as_u64().is_some_and(|x| x <= 3)))
+            && s["data"]["pairs"]
+                .as_array()
+                .is_some_and(|ps| ps.iter().all(|p| p["status"].as_u64().is_some_and(|x| x <= 3)))
     })
 }
 
@@ -395,7 +474,10 @@ fn node_with_cyclone_peer_matches_oracle_and_survives_faults() {
     let scene = Scene::load(Some(&repo().join(URDF)), &repo().join(CONFIG)).expect("load the demo scene");
     let exp = Expected { dynamic: dynamic_links(&joints), scene };
     assert!(exp.scene.pairs().len() >= 10, "the demo monitors {} pairs", exp.scene.pairs().len());
-    assert!(exp.scene.pairs().iter().any(|p| !exp.uses_tf(p.a) && !exp.uses_tf(p.b)), "the demo has a pair that uses no /tf");
+    assert!(
+        exp.scene.pairs().iter().any(|p| !exp.uses_tf(p.a) && !exp.uses_tf(p.b)),
+        "the demo has a pair that uses no /tf"
+    );
 
     let configs = vec![
         configuration("zero", &joints, &[]),
@@ -409,26 +491,44 @@ fn node_with_cyclone_peer_matches_oracle_and_survives_faults() {
     for c in &configs {
         for i in 0..exp.scene.pairs().len() {
             let (o, _, _, scale) = exp.oracle(i, c);
-            assert!(o.status != ContactStatus::Touching && (o.distance == 0.0 || o.distance > 1e-6 * scale), "config {}: pair {i} is at contact", c.label);
+            assert!(
+                o.status != ContactStatus::Touching && (o.distance == 0.0 || o.distance > 1e-6 * scale),
+                "config {}: pair {i} is at contact",
+                c.label
+            );
             statuses.insert(status_code(o.status));
         }
     }
-    assert!(statuses.contains(&PairDistance::STATUS_SEPARATED) && statuses.len() >= 2, "statuses of the configurations: {statuses:?}");
+    assert!(
+        statuses.contains(&PairDistance::STATUS_SEPARATED) && statuses.len() >= 2,
+        "statuses of the configurations: {statuses:?}"
+    );
 
     let mut peer = CyclonePeer::spawn(&[
-        "--pub", "tf=rt/tf", "--pub", "tf_static=rt/tf_static", "--pub", "garbage_tf=rt/tf",
-        "--sub", &format!("distances={DISTANCES_TOPIC}"),
+        "--pub",
+        "tf=rt/tf",
+        "--pub",
+        "tf_static=rt/tf_static",
+        "--pub",
+        "garbage_tf=rt/tf",
+        "--sub",
+        &format!("distances={DISTANCES_TOPIC}"),
     ]);
     // Latched before the node exists: it must get it from the transient-local writer.
     peer.publish("tf_static", vec![tf_sample(&static_transforms(&joints))], Duration::ZERO);
 
     let mut node = NodeProcess::spawn_with_env(
         &[
-            "node", "--ros-args",
-            "-p", &format!("urdf_file:={URDF}"),
-            "-p", &format!("config_file:={CONFIG}"),
-            "-p", &format!("max_pose_age:={MAX_POSE_AGE}"),
-            "-p", &format!("fixed_frame:={FIXED}"),
+            "node",
+            "--ros-args",
+            "-p",
+            &format!("urdf_file:={URDF}"),
+            "-p",
+            &format!("config_file:={CONFIG}"),
+            "-p",
+            &format!("max_pose_age:={MAX_POSE_AGE}"),
+            "-p",
+            &format!("fixed_frame:={FIXED}"),
         ],
         &[("RMW_IMPLEMENTATION", "rmw_cyclonedds_cpp")],
     );
@@ -444,7 +544,10 @@ fn node_with_cyclone_peer_matches_oracle_and_survives_faults() {
     let sent = peer.publish("tf", configs.iter().map(|c| tf_sample(&c.dynamic)).collect(), period);
     let mut stamps: Vec<i64> = sent.iter().map(published_stamp).collect();
     for (k, &s) in stamps.clone().iter().enumerate() {
-        let what = format!("a distances message with every pair computed, stamped as configuration {} ({s})", configs[k].label);
+        let what = format!(
+            "a distances message with every pair computed, stamped as configuration {} ({s})",
+            configs[k].label
+        );
         wait_for(Duration::from_secs(10), &what, || stamp_seen(&mut peer, s).then_some(()));
     }
     let mut tally = Tally::default();
@@ -457,8 +560,8 @@ fn node_with_cyclone_peer_matches_oracle_and_survives_faults() {
 
     // ---- undecodable payloads under TFMessage's type name
     let garbage = [
-        format!("ffffffff{}", "ab".repeat(60)),        // 2^32-1 transforms in 60 bytes
-        format!("01000000{}", "ff".repeat(60)),        // one transform whose frame_id length is 2^32-1
+        format!("ffffffff{}", "ab".repeat(60)), // 2^32-1 transforms in 60 bytes
+        format!("01000000{}", "ff".repeat(60)), // one transform whose frame_id length is 2^32-1
         // one transform, stamp, frame_id of 4 bytes that are not UTF-8
         "01000000010000000200000005000000fffe80c100".to_string(),
     ];
@@ -483,22 +586,30 @@ fn node_with_cyclone_peer_matches_oracle_and_survives_faults() {
     let mut configs = configs;
     configs.push(recovery);
     stamps.push(rs);
-    wait_for(Duration::from_secs(10), "a distances message of the configuration sent after the faults", || stamp_seen(&mut peer, rs).then_some(()));
+    wait_for(Duration::from_secs(10), "a distances message of the configuration sent after the faults", || {
+        stamp_seen(&mut peer, rs).then_some(())
+    });
 
     // ---- poses stop: pairs that use /tf must go stale on the node's own timer
-    let stale_what = "a distances message with every pair that uses /tf in STATUS_POSE_STALE (after max_pose_age 0.3 s \
+    let stale_what =
+        "a distances message with every pair that uses /tf in STATUS_POSE_STALE (after max_pose_age 0.3 s \
                       without /tf; the node must republish on its own timer)";
     let before_stale = peer.samples().len();
     peer.wait_samples(Duration::from_secs(5), stale_what, |s| {
         s[before_stale..].iter().any(|m| {
-            m["data"]["pairs"].as_array().is_some_and(|ps| ps.iter().any(|p| p["status"] == PairDistance::STATUS_POSE_STALE))
+            m["data"]["pairs"]
+                .as_array()
+                .is_some_and(|ps| ps.iter().any(|p| p["status"] == PairDistance::STATUS_POSE_STALE))
         })
     });
     let received = distances_of(&mut peer, 0);
     let mut tally = Tally::default();
     for (i, m) in received.iter().enumerate() {
         let stamp = m.header.stamp.sec as i64 * 1_000_000_000 + m.header.stamp.nanosec as i64;
-        assert!(!bad_stamps.contains(&stamp), "message {i} is stamped as a rejected transform ({stamp}): the node used it\n{m:?}");
+        assert!(
+            !bad_stamps.contains(&stamp),
+            "message {i} is stamped as a rejected transform ({stamp}): the node used it\n{m:?}"
+        );
         check_message(&exp, m, &configs, &stamps, &mut tally, &format!("message {i}"));
     }
     assert!(tally.configs_seen.contains(&(configs.len() - 1)), "the configuration after the faults was answered");
@@ -508,11 +619,20 @@ fn node_with_cyclone_peer_matches_oracle_and_survives_faults() {
     for p in &last.pairs {
         let sp = &exp.scene.pairs()[exp.pair_index(p)];
         if exp.uses_tf(sp.a) || exp.uses_tf(sp.b) {
-            assert_eq!(p.status, PairDistance::STATUS_POSE_STALE, "last message: pair {} / {} not stale", p.body_a, p.body_b);
+            assert_eq!(
+                p.status,
+                PairDistance::STATUS_POSE_STALE,
+                "last message: pair {} / {} not stale",
+                p.body_a,
+                p.body_b
+            );
         }
     }
     let last_stamp = last.header.stamp.sec as i64 * 1_000_000_000 + last.header.stamp.nanosec as i64;
-    assert_eq!(last_stamp, rs, "the stale message is stamped with the oldest transform used (the last configuration's)");
+    assert_eq!(
+        last_stamp, rs,
+        "the stale message is stamped with the oldest transform used (the last configuration's)"
+    );
     println!(
         "checked {} messages, {} computed pairs against the oracle, {} configurations, {} stale messages",
         received.len(),

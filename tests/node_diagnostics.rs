@@ -8,7 +8,10 @@ mod dds_support;
 
 use std::time::{Duration, Instant};
 
-use dds_support::{isolated, message_type, repo, ros_context, spinning_node, topic_name, wait_for, wait_publishers, wait_subscribers, NodeProcess};
+use dds_support::{
+    isolated, message_type, repo, ros_context, spinning_node, topic_name, wait_for, wait_publishers, wait_subscribers,
+    NodeProcess,
+};
 use link_distance_monitor::msgs::{DiagnosticArray, Header, JointState, Time};
 use link_distance_monitor::scene::Scene;
 use ros2_client::qos::{Durability, History};
@@ -18,7 +21,13 @@ use ros2_client::{QosProfile, Subscription};
 const INPUT_HZ: f64 = 40.0;
 
 fn summary_value(d: &DiagnosticArray, key: &str) -> Option<String> {
-    d.status.iter().find(|s| s.name.ends_with(": summary"))?.values.iter().find(|kv| kv.key == key).map(|kv| kv.value.clone())
+    d.status
+        .iter()
+        .find(|s| s.name.ends_with(": summary"))?
+        .values
+        .iter()
+        .find(|kv| kv.key == key)
+        .map(|kv| kv.value.clone())
 }
 
 /// `publish_rate_hz` of the newest summary waiting on `diag`, if any arrived.
@@ -35,14 +44,19 @@ fn newest_rate(diag: &Subscription<DiagnosticArray>) -> Option<f64> {
 #[test]
 fn diagnostics_report_the_measured_publish_rate() {
     let Some(_iso) = isolated("diagnostics_report_the_measured_publish_rate") else { return };
-    let scene = Scene::load(Some(&repo().join("robots/demo/demo_arm.urdf")), &repo().join("config/demo_pairs.yaml")).expect("demo scene");
+    let scene = Scene::load(Some(&repo().join("robots/demo/demo_arm.urdf")), &repo().join("config/demo_pairs.yaml"))
+        .expect("demo scene");
     let joints: Vec<String> = scene.kinematics().expect("kinematics").joint_names().to_vec();
 
     let ctx = ros_context();
     let mut peer = spinning_node(&ctx, "diagnostics_peer");
-    let volatile = QosProfile::publisher_default().durability(Durability::Volatile).history(History::KeepLast { depth: 100 });
-    let js_topic = peer.create_topic(&topic_name("/joint_states"), message_type("sensor_msgs/msg/JointState"), &volatile).unwrap();
-    let diag_topic = peer.create_topic(&topic_name("/diagnostics"), message_type("diagnostic_msgs/msg/DiagnosticArray"), &volatile).unwrap();
+    let volatile =
+        QosProfile::publisher_default().durability(Durability::Volatile).history(History::KeepLast { depth: 100 });
+    let js_topic =
+        peer.create_topic(&topic_name("/joint_states"), message_type("sensor_msgs/msg/JointState"), &volatile).unwrap();
+    let diag_topic = peer
+        .create_topic(&topic_name("/diagnostics"), message_type("diagnostic_msgs/msg/DiagnosticArray"), &volatile)
+        .unwrap();
     let js_pub = peer.create_publisher::<JointState>(&js_topic, None).unwrap();
     let diag = peer.create_subscription::<DiagnosticArray>(&diag_topic, None).unwrap();
 
@@ -70,8 +84,14 @@ fn diagnostics_report_the_measured_publish_rate() {
             std::thread::sleep(wait);
         }
         let wall = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as i64;
-        let position: Vec<f64> = (0..joints.len()).map(|j| 0.3 + 0.1 * j as f64 + 0.01 * (sent as f64 * 0.1).sin()).collect();
-        let msg = JointState { header: Header { stamp: Time::from_nanos(wall), frame_id: String::new() }, name: joints.clone(), position, ..Default::default() };
+        let position: Vec<f64> =
+            (0..joints.len()).map(|j| 0.3 + 0.1 * j as f64 + 0.01 * (sent as f64 * 0.1).sin()).collect();
+        let msg = JointState {
+            header: Header { stamp: Time::from_nanos(wall), frame_id: String::new() },
+            name: joints.clone(),
+            position,
+            ..Default::default()
+        };
         js_pub.publish(msg).expect("publish /joint_states");
         sent += 1;
         let _ = newest_rate(&diag);
@@ -84,7 +104,9 @@ fn diagnostics_report_the_measured_publish_rate() {
     assert!((rate - sent_hz).abs() <= 0.4 * sent_hz, "publish_rate_hz {rate}, input {sent_hz:.1} Hz");
 
     // Silence: the rate falls to 0 once the window has passed.
-    let zero = wait_for(Duration::from_secs(12), "publish_rate_hz 0 after the input stopped", || newest_rate(&diag).filter(|r| *r == 0.0));
+    let zero = wait_for(Duration::from_secs(12), "publish_rate_hz 0 after the input stopped", || {
+        newest_rate(&diag).filter(|r| *r == 0.0)
+    });
     assert_eq!(zero, 0.0);
     node.interrupt_and_check_exit(Duration::from_secs(10));
 }

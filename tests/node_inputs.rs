@@ -8,7 +8,10 @@ mod dds_support;
 
 use std::time::Duration;
 
-use dds_support::{isolated, message_type, ros_context, spinning_node, take_within, topic_name, wait_publishers, wait_subscribers, NodeProcess};
+use dds_support::{
+    isolated, message_type, ros_context, spinning_node, take_within, topic_name, wait_publishers, wait_subscribers,
+    NodeProcess,
+};
 use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus};
 use link_distance_monitor::msgs::{Header, JointState, PairDistance, PairDistanceArray, StringMsg, Time};
 use link_distance_monitor::scene::Scene;
@@ -22,17 +25,26 @@ fn repo(p: &str) -> std::path::PathBuf {
 #[test]
 fn urdf_from_robot_description_and_poses_from_joint_states() {
     let Some(_iso) = isolated("urdf_from_robot_description_and_poses_from_joint_states") else { return };
-    let scene = Scene::load(Some(&repo("robots/demo/demo_arm.urdf")), &repo("config/demo_pairs.yaml")).expect("demo scene");
+    let scene =
+        Scene::load(Some(&repo("robots/demo/demo_arm.urdf")), &repo("config/demo_pairs.yaml")).expect("demo scene");
     let k = scene.kinematics().expect("kinematics");
 
     let ctx = ros_context();
     let mut peer = spinning_node(&ctx, "inputs_peer");
-    let latched = QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: 1 });
-    let volatile = QosProfile::publisher_default().durability(Durability::Volatile).history(History::KeepLast { depth: 100 });
-    let rd_topic = peer.create_topic(&topic_name("/robot_description"), message_type("std_msgs/msg/String"), &latched).unwrap();
-    let js_topic = peer.create_topic(&topic_name("/joint_states"), message_type("sensor_msgs/msg/JointState"), &volatile).unwrap();
+    let latched =
+        QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: 1 });
+    let volatile =
+        QosProfile::publisher_default().durability(Durability::Volatile).history(History::KeepLast { depth: 100 });
+    let rd_topic =
+        peer.create_topic(&topic_name("/robot_description"), message_type("std_msgs/msg/String"), &latched).unwrap();
+    let js_topic =
+        peer.create_topic(&topic_name("/joint_states"), message_type("sensor_msgs/msg/JointState"), &volatile).unwrap();
     let d_topic = peer
-        .create_topic(&topic_name("/link_distance_monitor/distances"), message_type("link_distance_monitor/msg/PairDistanceArray"), &volatile)
+        .create_topic(
+            &topic_name("/link_distance_monitor/distances"),
+            message_type("link_distance_monitor/msg/PairDistanceArray"),
+            &volatile,
+        )
         .unwrap();
     let rd_pub = peer.create_publisher::<StringMsg>(&rd_topic, None).unwrap();
     let js_pub = peer.create_publisher::<JointState>(&js_topic, None).unwrap();
@@ -60,7 +72,9 @@ fn urdf_from_robot_description_and_poses_from_joint_states() {
     assert!(node.stderr().contains("malformed XML"), "the refusal does not say why: {}", node.stderr());
     // As robot_state_publisher sends it: mesh paths as package:// URIs (the config's
     // package_paths hold the demo_arm package); a relative path has no file to be relative to.
-    let urdf = std::fs::read_to_string(repo("robots/demo/demo_arm.urdf")).unwrap().replace("filename=\"meshes/", "filename=\"package://demo_arm/meshes/");
+    let urdf = std::fs::read_to_string(repo("robots/demo/demo_arm.urdf"))
+        .unwrap()
+        .replace("filename=\"meshes/", "filename=\"package://demo_arm/meshes/");
     assert!(urdf.contains("package://demo_arm/meshes/"), "the demo URDF's mesh paths changed");
     rd_pub.publish(StringMsg { data: urdf }).unwrap();
     let ready = node.wait_ready(Duration::from_secs(30));
@@ -68,7 +82,9 @@ fn urdf_from_robot_description_and_poses_from_joint_states() {
     wait_subscribers(&peer, &js_pub, 1, Duration::from_secs(20), "/joint_states");
     wait_publishers(&peer, &d_sub, 1, Duration::from_secs(20), "/link_distance_monitor/distances");
 
-    for (step, q) in [vec![0.3, -0.4, 0.9, 0.2, 0.01, 0.012], vec![-1.1, 0.7, -0.5, 1.4, 0.0, 0.02]].into_iter().enumerate() {
+    for (step, q) in
+        [vec![0.3, -0.4, 0.9, 0.2, 0.01, 0.012], vec![-1.1, 0.7, -0.5, 1.4, 0.0, 0.02]].into_iter().enumerate()
+    {
         let q: Vec<f64> = q[..k.joint_names().len()].to_vec();
         let stamp = Time { sec: 100 + step as i32, nanosec: 0 };
         // Joint states as joint_state_publisher sends them, plus a joint of another robot
@@ -80,12 +96,18 @@ fn urdf_from_robot_description_and_poses_from_joint_states() {
         names.push("other_robot_joint".into());
         positions.push(3.0);
         js_pub
-            .publish(JointState { header: Header { stamp, frame_id: String::new() }, name: names, position: positions, ..Default::default() })
+            .publish(JointState {
+                header: Header { stamp, frame_id: String::new() },
+                name: names,
+                position: positions,
+                ..Default::default()
+            })
             .unwrap();
         let want_stamp = stamp.as_nanos();
         let msg = (0..50)
             .find_map(|_| {
-                let m = take_within(&d_sub, Duration::from_secs(10), "a distance array after /joint_states").expect("decodes");
+                let m = take_within(&d_sub, Duration::from_secs(10), "a distance array after /joint_states")
+                    .expect("decodes");
                 (m.header.stamp.as_nanos() == want_stamp).then_some(m)
             })
             .unwrap_or_else(|| panic!("no distance array stamped {want_stamp} ns"));
@@ -95,8 +117,21 @@ fn urdf_from_robot_description_and_poses_from_joint_states() {
             let sp = &scene.pairs()[i];
             let (pa, pb) = (scene.body_pose(sp.a, &poses).unwrap(), scene.body_pose(sp.b, &poses).unwrap());
             let o = exhaustive_distance(scene.hull(sp.a), &pa, scene.hull(sp.b), &pb);
-            assert!(p.status <= PairDistance::STATUS_CONTAINED, "step {step} pair {}/{}: status {}", p.body_a, p.body_b, p.status);
-            assert!((p.distance - o.distance).abs() <= 1e-9, "step {step} pair {}/{}: {} vs oracle {}", p.body_a, p.body_b, p.distance, o.distance);
+            assert!(
+                p.status <= PairDistance::STATUS_CONTAINED,
+                "step {step} pair {}/{}: status {}",
+                p.body_a,
+                p.body_b,
+                p.status
+            );
+            assert!(
+                (p.distance - o.distance).abs() <= 1e-9,
+                "step {step} pair {}/{}: {} vs oracle {}",
+                p.body_a,
+                p.body_b,
+                p.distance,
+                o.distance
+            );
             if o.status == ContactStatus::Separated {
                 assert_eq!(p.status, PairDistance::STATUS_SEPARATED, "step {step} pair {}/{}", p.body_a, p.body_b);
             }
@@ -112,7 +147,9 @@ const MALFORMED_URDF: &str = "<robot name='broken'><link name='a'/><joint";
 /// would resolve against the config folder once the URDF is a string: they are given as
 /// package:// URIs, as robot_state_publisher users do.
 fn demo_urdf_as_published() -> String {
-    std::fs::read_to_string(repo("robots/demo/demo_arm.urdf")).unwrap().replace("filename=\"meshes/", "filename=\"package://demo_arm/meshes/")
+    std::fs::read_to_string(repo("robots/demo/demo_arm.urdf"))
+        .unwrap()
+        .replace("filename=\"meshes/", "filename=\"package://demo_arm/meshes/")
 }
 
 /// A peer that published `descriptions` on `/robot_description` (transient local, history as
@@ -127,8 +164,11 @@ struct LatchedDescriptions {
 fn latch_descriptions(descriptions: &[&str]) -> LatchedDescriptions {
     let ctx = ros_context();
     let mut peer = spinning_node(&ctx, "latched_peer");
-    let latched = QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: descriptions.len() });
-    let rd_topic = peer.create_topic(&topic_name("/robot_description"), message_type("std_msgs/msg/String"), &latched).unwrap();
+    let latched = QosProfile::publisher_default()
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: descriptions.len() });
+    let rd_topic =
+        peer.create_topic(&topic_name("/robot_description"), message_type("std_msgs/msg/String"), &latched).unwrap();
     let publisher = peer.create_publisher::<StringMsg>(&rd_topic, None).unwrap();
     for d in descriptions {
         publisher.publish(StringMsg { data: d.to_string() }).unwrap();

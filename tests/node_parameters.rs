@@ -10,7 +10,9 @@ use std::time::{Duration, Instant};
 use dds_support::{isolated, ros_context, spinning_node, wait_for, NodeProcess};
 use futures::FutureExt;
 use ros2_client::qos::History;
-use ros2_client::rcl_interfaces::{GetParametersRequest, GetParametersResponse, SetParametersRequest, SetParametersResponse};
+use ros2_client::rcl_interfaces::{
+    GetParametersRequest, GetParametersResponse, SetParametersRequest, SetParametersResponse,
+};
 use ros2_client::{Name, Parameter, ParameterValue, QosProfile, ServiceMapping, ServiceTypeName};
 
 fn call<Req: ros2_client::Message + Clone + 'static, Resp: ros2_client::Message + 'static>(
@@ -90,7 +92,10 @@ fn parameters_are_set_live_or_refused_with_a_reason() {
         )
         .expect("get_parameters client");
     futures::executor::block_on(async {
-        for (what, w) in [("set_parameters", set.wait_for_service(&node).boxed()), ("get_parameters", get.wait_for_service(&node).boxed())] {
+        for (what, w) in [
+            ("set_parameters", set.wait_for_service(&node).boxed()),
+            ("get_parameters", get.wait_for_service(&node).boxed()),
+        ] {
             let timeout = futures_timer(Duration::from_secs(20));
             futures::pin_mut!(timeout);
             if let futures::future::Either::Right(_) = futures::future::select(w, timeout).await {
@@ -113,9 +118,17 @@ fn parameters_are_set_live_or_refused_with_a_reason() {
     assert_eq!(resp.results.len(), 3, "{:?}", resp.results);
     assert!(resp.results[0].successful, "warn_distance refused: {}", resp.results[0].reason);
     assert!(!resp.results[1].successful, "config_file (read-only) was accepted");
-    assert!(resp.results[1].reason.contains("config_file"), "reason does not name the parameter: {}", resp.results[1].reason);
+    assert!(
+        resp.results[1].reason.contains("config_file"),
+        "reason does not name the parameter: {}",
+        resp.results[1].reason
+    );
     assert!(!resp.results[2].successful, "a negative max_pose_age was accepted");
-    let got = call(&get, GetParametersRequest { names: vec!["warn_distance".into(), "config_file".into()] }, "get_parameters");
+    let got = call(
+        &get,
+        GetParametersRequest { names: vec!["warn_distance".into(), "config_file".into()] },
+        "get_parameters",
+    );
     let values: Vec<ParameterValue> = got.values.into_iter().map(ParameterValue::from).collect();
     assert_eq!(values[0], ParameterValue::Double(0.08));
     assert_eq!(values[1], ParameterValue::String("config/demo_pairs.yaml".into()));

@@ -24,24 +24,28 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use dds_support::*;
-use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform as transform;
 use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus, DistanceResult};
 use link_distance_monitor::msgs::{
     DiagnosticArray, Header, PairDistance, PairDistanceArray, Point, Pose, QueryDistancesRequest as Req,
     QueryDistancesResponse as Resp, TFMessage,
 };
+use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform as transform;
 use link_distance_monitor::ros::dds::DiscoveryScope;
 use link_distance_monitor::ros::node::{run_node, NodeConfig, NodeError, NodeSummary, Topics};
 use link_distance_monitor::ros::params::NodeParams;
 use link_distance_monitor::scene::{BodyId, LinkPoses, Scene};
 use nalgebra::{Isometry3, Point3};
 use ros2_client::log::LogLevel;
-use ros2_client::qos::{Durability, History};
 use ros2_client::parameters::raw;
+use ros2_client::qos::{Durability, History};
 use ros2_client::rcl_interfaces::{
-    GetParametersRequest, GetParametersResponse, ListParametersRequest, ListParametersResponse, SetParametersRequest, SetParametersResponse,
+    GetParametersRequest, GetParametersResponse, ListParametersRequest, ListParametersResponse, SetParametersRequest,
+    SetParametersResponse,
 };
-use ros2_client::{Client, Context, Message, Node, ParameterValue, Publisher, QosProfile, ServiceMapping, ServiceTypeName, Subscription};
+use ros2_client::{
+    Client, Context, Message, Node, ParameterValue, Publisher, QosProfile, ServiceMapping, ServiceTypeName,
+    Subscription,
+};
 use serde::{Deserialize, Serialize};
 
 const URDF: &str = "robots/demo/demo_arm.urdf";
@@ -174,13 +178,28 @@ fn wall_ns() -> i64 {
 fn check_computed(robot: &Robot, p: &PairDistance, pair: usize, poses: &LinkPoses, ctx: &str) {
     let (o, [pa, pb]) = robot.oracle(pair, poses);
     let ctx = format!("{ctx}, pair {} / {}", p.body_a, p.body_b);
-    assert_eq!(p.status, status_code(o.status), "{ctx}: status (oracle {:?}, distance {:e})\n{p:?}", o.status, o.distance);
+    assert_eq!(
+        p.status,
+        status_code(o.status),
+        "{ctx}: status (oracle {:?}, distance {:e})\n{p:?}",
+        o.status,
+        o.distance
+    );
     assert_eq!(p.a_inside_b, o.status == ContactStatus::ContainedAInB, "{ctx}: a_inside_b\n{p:?}");
-    assert!((p.distance - o.distance).abs() <= TOL, "{ctx}: distance {:e} vs oracle {:e}\n{p:?}", p.distance, o.distance);
+    assert!(
+        (p.distance - o.distance).abs() <= TOL,
+        "{ctx}: distance {:e} vs oracle {:e}\n{p:?}",
+        p.distance,
+        o.distance
+    );
     assert!(p.exact, "{ctx}: not flagged exact (exit {:?})", p.exit);
     let sp = &robot.scene.pairs()[pair];
     let want_err = robot.scene.approximation_error(sp.a) + robot.scene.approximation_error(sp.b);
-    assert!((p.approximation_error - want_err).abs() <= 1e-12, "{ctx}: approximation_error {} vs {want_err}", p.approximation_error);
+    assert!(
+        (p.approximation_error - want_err).abs() <= 1e-12,
+        "{ctx}: approximation_error {} vs {want_err}",
+        p.approximation_error
+    );
     let (ha_hull, hb_hull) = (robot.scene.hull(sp.a), robot.scene.hull(sp.b));
     let (wa, wb) = (p3(&p.point_a), p3(&p.point_b));
     let ha = ha_hull.max_face_height(&pa.inverse_transform_point(&wa));
@@ -189,8 +208,15 @@ fn check_computed(robot: &Robot, p: &PairDistance, pair: usize, poses: &LinkPose
     let gap = (wb - wa).norm();
     match o.status {
         ContactStatus::Separated => {
-            assert!(ha >= -TOL && hb >= -TOL, "{ctx}: witness points not on the hull boundaries ({ha:e}, {hb:e})\n{p:?}");
-            assert!((gap - p.distance).abs() <= TOL, "{ctx}: |point_b - point_a| = {gap:e} but distance {:e}", p.distance);
+            assert!(
+                ha >= -TOL && hb >= -TOL,
+                "{ctx}: witness points not on the hull boundaries ({ha:e}, {hb:e})\n{p:?}"
+            );
+            assert!(
+                (gap - p.distance).abs() <= TOL,
+                "{ctx}: |point_b - point_a| = {gap:e} but distance {:e}",
+                p.distance
+            );
             let n = nalgebra::Vector3::new(p.normal.x, p.normal.y, p.normal.z);
             assert!((n.norm() - 1.0).abs() <= 1e-9, "{ctx}: normal not unit: {n:?}");
             assert!((n - (wb - wa) / gap).norm() <= 1e-6, "{ctx}: normal {n:?} not along point_b - point_a");
@@ -203,7 +229,9 @@ fn check_computed(robot: &Robot, p: &PairDistance, pair: usize, poses: &LinkPose
             let hba = hb_hull.max_face_height(&pb.inverse_transform_point(&wa));
             assert!(hba <= TOL, "{ctx}: the common point is not in body b ({hba:e})");
         }
-        ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => assert_eq!(p.distance, 0.0, "{ctx}: contained with distance {}", p.distance),
+        ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => {
+            assert_eq!(p.distance, 0.0, "{ctx}: contained with distance {}", p.distance)
+        }
         ContactStatus::Touching => unreachable!("configurations at contact are refused by assert_clear_of_contact"),
     }
 }
@@ -225,9 +253,18 @@ fn check_closest(m: &PairDistanceArray, ctx: &str) {
         return;
     }
     let min = computed.iter().copied().fold(f64::INFINITY, f64::min);
-    assert!(m.closest_index >= 0 && (m.closest_index as usize) < m.pairs.len(), "{ctx}: closest_index {} out of range", m.closest_index);
+    assert!(
+        m.closest_index >= 0 && (m.closest_index as usize) < m.pairs.len(),
+        "{ctx}: closest_index {} out of range",
+        m.closest_index
+    );
     let c = &m.pairs[m.closest_index as usize];
-    assert!(c.has_distance() && c.distance == min, "{ctx}: closest_index {} has distance {} but the smallest is {min}", m.closest_index, c.distance);
+    assert!(
+        c.has_distance() && c.distance == min,
+        "{ctx}: closest_index {} has distance {} but the smallest is {min}",
+        m.closest_index,
+        c.distance
+    );
 }
 
 /// What a message must hold for the pairs `pairs` (scene indices, in message order).
@@ -242,22 +279,46 @@ enum Expect {
 }
 
 /// Checks a whole array against the oracle at `poses`; returns the number of computed pairs.
-fn check_array(robot: &Robot, m: &PairDistanceArray, pairs: &[usize], poses: &LinkPoses, expect: Expect, warm: Option<bool>, ctx: &str) -> usize {
+fn check_array(
+    robot: &Robot,
+    m: &PairDistanceArray,
+    pairs: &[usize],
+    poses: &LinkPoses,
+    expect: Expect,
+    warm: Option<bool>,
+    ctx: &str,
+) -> usize {
     assert_eq!(m.header.frame_id, FIXED, "{ctx}: header.frame_id");
     assert_eq!(m.pairs.len(), pairs.len(), "{ctx}: number of pairs");
     let mut computed = 0;
     for (p, &i) in m.pairs.iter().zip(pairs) {
         let (a, ao, b, bo) = robot.names(i);
-        assert_eq!((&p.body_a, p.body_a_is_obstacle, &p.body_b, p.body_b_is_obstacle), (&a, ao, &b, bo), "{ctx}: pair order / names");
+        assert_eq!(
+            (&p.body_a, p.body_a_is_obstacle, &p.body_b, p.body_b_is_obstacle),
+            (&a, ao, &b, bo),
+            "{ctx}: pair order / names"
+        );
         if expect == Expect::Stale && robot.pair_moves(i) {
-            assert_eq!(p.status, PairDistance::STATUS_POSE_STALE, "{ctx}: pair {a} / {b} uses /tf and should be stale\n{p:?}");
+            assert_eq!(
+                p.status,
+                PairDistance::STATUS_POSE_STALE,
+                "{ctx}: pair {a} / {b} uses /tf and should be stale\n{p:?}"
+            );
             assert_eq!(p.exit, "pose_stale", "{ctx}: exit of stale pair {a} / {b}");
-            assert!(p.pose_age > MAX_POSE_AGE, "{ctx}: stale pair {a} / {b} with pose_age {} <= {MAX_POSE_AGE}", p.pose_age);
+            assert!(
+                p.pose_age > MAX_POSE_AGE,
+                "{ctx}: stale pair {a} / {b} with pose_age {} <= {MAX_POSE_AGE}",
+                p.pose_age
+            );
             check_not_computed(p, ctx);
             continue;
         }
         if expect == Expect::Missing && robot.pair_moves(i) {
-            assert_eq!(p.status, PairDistance::STATUS_POSE_MISSING, "{ctx}: pair {a} / {b} uses /tf, none received yet\n{p:?}");
+            assert_eq!(
+                p.status,
+                PairDistance::STATUS_POSE_MISSING,
+                "{ctx}: pair {a} / {b} uses /tf, none received yet\n{p:?}"
+            );
             assert_eq!(p.exit, "pose_missing", "{ctx}: exit of pair {a} / {b} without a pose");
             check_not_computed(p, ctx);
             continue;
@@ -302,10 +363,18 @@ impl Peer {
     fn new(tf_topic: &str, distances_topic: &str, tf_depth: usize) -> Peer {
         let ctx = ros_context();
         let mut node = spinning_node(&ctx, "ldm_test_peer");
-        let tf_t = node.create_topic(&topic_name(tf_topic), message_type("tf2_msgs/msg/TFMessage"), &tf_qos(tf_depth)).expect("tf topic");
-        let st_t = node.create_topic(&topic_name("/tf_static"), message_type("tf2_msgs/msg/TFMessage"), &latched_qos()).expect("tf_static topic");
+        let tf_t = node
+            .create_topic(&topic_name(tf_topic), message_type("tf2_msgs/msg/TFMessage"), &tf_qos(tf_depth))
+            .expect("tf topic");
+        let st_t = node
+            .create_topic(&topic_name("/tf_static"), message_type("tf2_msgs/msg/TFMessage"), &latched_qos())
+            .expect("tf_static topic");
         let d_t = node
-            .create_topic(&topic_name(distances_topic), message_type("link_distance_monitor/msg/PairDistanceArray"), &tf_qos(1000))
+            .create_topic(
+                &topic_name(distances_topic),
+                message_type("link_distance_monitor/msg/PairDistanceArray"),
+                &tf_qos(1000),
+            )
             .expect("distances topic");
         let tf = node.create_publisher::<TFMessage>(&tf_t, None).expect("tf publisher");
         let tf_static = node.create_publisher::<TFMessage>(&st_t, None).expect("tf_static publisher");
@@ -317,7 +386,13 @@ impl Peer {
     fn wait_node_matched(&self) {
         wait_subscribers(&self.node, &self.tf, 1, MATCH_TIMEOUT, "the peer's /tf publisher (the node's TF reader)");
         wait_subscribers(&self.node, &self.tf_static, 1, MATCH_TIMEOUT, "the peer's /tf_static publisher");
-        wait_publishers(&self.node, &self.distances, 1, MATCH_TIMEOUT, "the peer's distances reader (the node's writer)");
+        wait_publishers(
+            &self.node,
+            &self.distances,
+            1,
+            MATCH_TIMEOUT,
+            "the peer's distances reader (the node's writer)",
+        );
     }
 
     fn publish(&self, m: TFMessage) {
@@ -340,7 +415,13 @@ impl Peer {
     }
 
     /// Waits until an array received at index >= `from` satisfies `f`; returns its index.
-    fn wait_array(&mut self, from: usize, what: &str, timeout: Duration, f: impl Fn(&PairDistanceArray) -> bool) -> usize {
+    fn wait_array(
+        &mut self,
+        from: usize,
+        what: &str,
+        timeout: Duration,
+        f: impl Fn(&PairDistanceArray) -> bool,
+    ) -> usize {
         let deadline = Instant::now() + timeout;
         loop {
             self.pump();
@@ -349,7 +430,10 @@ impl Peer {
             }
             if Instant::now() > deadline {
                 let stamps: Vec<i64> = self.received.iter().skip(from).map(|m| stamp_ns(&m.header)).collect();
-                panic!("timeout ({timeout:?}) waiting for {what}; {} array(s) since, stamps {stamps:?}", self.received.len() - from);
+                panic!(
+                    "timeout ({timeout:?}) waiting for {what}; {} array(s) since, stamps {stamps:?}",
+                    self.received.len() - from
+                );
             }
             std::thread::sleep(Duration::from_millis(5));
         }
@@ -357,13 +441,22 @@ impl Peer {
 
     /// Waits for the array stamped `stamp` with every pair computed.
     fn wait_computed(&mut self, from: usize, stamp: i64, what: &str) -> usize {
-        self.wait_array(from, &format!("a distances array stamped {stamp} ({what}) with every pair computed"), DATA_TIMEOUT, |m| {
-            stamp_ns(&m.header) == stamp && m.pairs.iter().all(|p| p.has_distance())
-        })
+        self.wait_array(
+            from,
+            &format!("a distances array stamped {stamp} ({what}) with every pair computed"),
+            DATA_TIMEOUT,
+            |m| stamp_ns(&m.header) == stamp && m.pairs.iter().all(|p| p.has_distance()),
+        )
     }
 
-    fn client<Q: Message + Clone + 'static, R: Message + 'static>(&mut self, mapping: ServiceMapping, service: &str, ty: (&str, &str)) -> Client<Q, R> {
-        let qos = QosProfile::publisher_default().durability(Durability::Volatile).history(History::KeepLast { depth: 10 });
+    fn client<Q: Message + Clone + 'static, R: Message + 'static>(
+        &mut self,
+        mapping: ServiceMapping,
+        service: &str,
+        ty: (&str, &str),
+    ) -> Client<Q, R> {
+        let qos =
+            QosProfile::publisher_default().durability(Durability::Volatile).history(History::KeepLast { depth: 10 });
         let c = self
             .node
             .create_client::<Q, R>(mapping, &topic_name(service), &ServiceTypeName::new(ty.0, ty.1), qos.clone(), qos)
@@ -378,7 +471,9 @@ impl Peer {
     fn call<Q: Message + Clone + 'static, R: Message + 'static>(&self, c: &Client<Q, R>, req: Q, what: &str) -> R {
         let mut last = String::new();
         for _ in 0..5 {
-            match self.rt.block_on(async { tokio::time::timeout(Duration::from_secs(3), c.async_call_service(req.clone())).await }) {
+            match self.rt.block_on(async {
+                tokio::time::timeout(Duration::from_secs(3), c.async_call_service(req.clone())).await
+            }) {
                 Ok(Ok(r)) => return r,
                 Ok(Err(e)) => last = format!("{e:?}"),
                 Err(_) => last = "no response within 3 s".into(),
@@ -410,7 +505,13 @@ fn in_process_config(domain: u16, max_pose_age: f64, mapping: ServiceMapping, di
         },
         urdf_file: Some(repo().join(URDF)),
         config_file: repo().join(CONFIG),
-        params: NodeParams { fixed_frame: FIXED.into(), max_pose_age, publish_markers: false, diagnostics_rate, ..NodeParams::default() },
+        params: NodeParams {
+            fixed_frame: FIXED.into(),
+            max_pose_age,
+            publish_markers: false,
+            diagnostics_rate,
+            ..NodeParams::default()
+        },
         log_level: LogLevel::Info,
         declared_parameters: vec![("max_pose_age".into(), ParameterValue::Double(max_pose_age))],
         print_status: false,
@@ -428,7 +529,11 @@ impl InProcessNode {
     fn start(cfg: NodeConfig) -> InProcessNode {
         let (tx, rx) = tokio::sync::oneshot::channel::<()>();
         let thread = std::thread::spawn(move || {
-            let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("node runtime");
+            let rt = tokio::runtime::Builder::new_multi_thread()
+                .worker_threads(2)
+                .enable_all()
+                .build()
+                .expect("node runtime");
             rt.block_on(run_node(cfg, async move {
                 let _ = rx.await;
             }))
@@ -466,7 +571,9 @@ impl InProcessNode {
         self.assert_running("before shutdown");
         let _ = self.stop.take().unwrap().send(());
         let t = self.thread.take().unwrap();
-        wait_for(Duration::from_secs(10), "the in-process node to return after shutdown", || t.is_finished().then_some(()));
+        wait_for(Duration::from_secs(10), "the in-process node to return after shutdown", || {
+            t.is_finished().then_some(())
+        });
         match t.join() {
             Ok(Ok(s)) => s,
             Ok(Err(e)) => panic!("run_node returned an error: {e}"),
@@ -516,7 +623,10 @@ fn configurations(robot: &Robot) -> Vec<(String, Vec<f64>)> {
         assert_eq!(q.len(), robot.dof(), "configuration {l}");
         statuses.extend(robot.assert_clear_of_contact(q, l));
     }
-    assert!(statuses.contains(&PairDistance::STATUS_SEPARATED) && statuses.len() >= 2, "statuses of the configurations: {statuses:?}");
+    assert!(
+        statuses.contains(&PairDistance::STATUS_SEPARATED) && statuses.len() >= 2,
+        "statuses of the configurations: {statuses:?}"
+    );
     out
 }
 
@@ -548,7 +658,8 @@ fn in_process_node_distances_and_query_service_match_oracle() {
     let configs = configurations(&robot);
     // max_pose_age 0: nothing goes stale, so the query of the current poses below does not
     // depend on how long discovery of the service takes (staleness has its own test).
-    let (mut peer, mut node) = start_with_peer(&robot, in_process_config(iso.domain, 0.0, ServiceMapping::Enhanced, 1.0));
+    let (mut peer, mut node) =
+        start_with_peer(&robot, in_process_config(iso.domain, 0.0, ServiceMapping::Enhanced, 1.0));
     let pairs = all_pairs(&robot);
 
     // ---- /tf configurations, one message each; every array checked against the oracle.
@@ -563,14 +674,18 @@ fn in_process_node_distances_and_query_service_match_oracle() {
         let m = peer.received[at].clone();
         // Stamp = the tf stamp; warm starts from the second update on (the jump included: the
         // warm start is only a hint, the values must still be the oracle's).
-        checked += check_array(&robot, &m, &pairs, &poses, Expect::Computed, Some(k > 0), &format!("configuration {label}"));
+        checked +=
+            check_array(&robot, &m, &pairs, &poses, Expect::Computed, Some(k > 0), &format!("configuration {label}"));
         sent.push((stamp, poses));
     }
     // Every array the node published carries the poses of one configuration sent.
     peer.pump();
     for (i, m) in peer.received.iter().enumerate() {
         let s = stamp_ns(&m.header);
-        let (_, poses) = sent.iter().find(|(st, _)| *st == s).unwrap_or_else(|| panic!("array {i} stamped {s}: no configuration had that stamp"));
+        let (_, poses) = sent
+            .iter()
+            .find(|(st, _)| *st == s)
+            .unwrap_or_else(|| panic!("array {i} stamped {s}: no configuration had that stamp"));
         check_array(&robot, m, &pairs, poses, Expect::Computed, None, &format!("array {i}"));
     }
     for (s, _) in &sent[1..] {
@@ -580,8 +695,11 @@ fn in_process_node_distances_and_query_service_match_oracle() {
     node.assert_running("after the configurations");
 
     // ---- the query service (Enhanced mapping, as rmw_fastrtps)
-    let client: Client<Req, Resp> =
-        peer.client(ServiceMapping::Enhanced, "/link_distance_monitor/query_distances", ("link_distance_monitor", "QueryDistances"));
+    let client: Client<Req, Resp> = peer.client(
+        ServiceMapping::Enhanced,
+        "/link_distance_monitor/query_distances",
+        ("link_distance_monitor", "QueryDistances"),
+    );
     let (last_stamp, last_poses) = sent.last().unwrap();
     let mut requests = 0;
     let mut ask = |peer: &Peer, req: Req, what: &str| {
@@ -601,12 +719,30 @@ fn in_process_node_distances_and_query_service_match_oracle() {
     let poses_l = robot.poses(&q_l);
     let link_names: Vec<String> = robot.scene.links().iter().map(|l| l.name.clone()).collect();
     let link_poses: Vec<Pose> = link_names.iter().map(|n| pose_msg(poses_l.get(n).unwrap())).collect();
-    let r = ask(&peer, Req { source: Req::SOURCE_LINK_POSES, link_names: link_names.clone(), link_poses: link_poses.clone(), ..Default::default() }, "SOURCE_LINK_POSES");
+    let r = ask(
+        &peer,
+        Req {
+            source: Req::SOURCE_LINK_POSES,
+            link_names: link_names.clone(),
+            link_poses: link_poses.clone(),
+            ..Default::default()
+        },
+        "SOURCE_LINK_POSES",
+    );
     assert!(r.success, "SOURCE_LINK_POSES: {}", r.message);
     check_array(&robot, &r.distances, &pairs, &poses_l, Expect::Computed, None, "SOURCE_LINK_POSES");
 
     // SOURCE_JOINT_POSITIONS: two joints given, the others at 0 (no /joint_states received).
-    let r = ask(&peer, Req { source: Req::SOURCE_JOINT_POSITIONS, joint_names: vec!["j2".into(), "j1".into()], joint_positions: vec![1.2, -0.5], ..Default::default() }, "SOURCE_JOINT_POSITIONS");
+    let r = ask(
+        &peer,
+        Req {
+            source: Req::SOURCE_JOINT_POSITIONS,
+            joint_names: vec!["j2".into(), "j1".into()],
+            joint_positions: vec![1.2, -0.5],
+            ..Default::default()
+        },
+        "SOURCE_JOINT_POSITIONS",
+    );
     assert!(r.success, "SOURCE_JOINT_POSITIONS: {}", r.message);
     let mut q_j = vec![0.0; robot.dof()];
     let names = robot.scene.kinematics().unwrap().joint_names().to_vec();
@@ -630,38 +766,102 @@ fn in_process_node_distances_and_query_service_match_oracle() {
             pb.push(b);
         }
     }
-    let r = ask(&peer, Req { pairs_a: pa.clone(), pairs_b: pb.clone(), source: Req::SOURCE_LINK_POSES, link_names, link_poses, ..Default::default() }, "a subset of pairs");
+    let r = ask(
+        &peer,
+        Req {
+            pairs_a: pa.clone(),
+            pairs_b: pb.clone(),
+            source: Req::SOURCE_LINK_POSES,
+            link_names,
+            link_poses,
+            ..Default::default()
+        },
+        "a subset of pairs",
+    );
     assert!(r.success, "subset: {}", r.message);
     check_array(&robot, &r.distances, &chosen, &poses_l, Expect::Computed, None, "subset of pairs");
 
     // Refused requests: success false, a message naming the problem.
-    let r = ask(&peer, Req { pairs_a: vec!["base_link".into()], pairs_b: vec!["no_such_link".into()], ..Default::default() }, "an unknown pair");
+    let r = ask(
+        &peer,
+        Req { pairs_a: vec!["base_link".into()], pairs_b: vec!["no_such_link".into()], ..Default::default() },
+        "an unknown pair",
+    );
     assert!(!r.success, "an unknown pair was accepted: {r:?}");
     assert!(r.message.contains("\"no_such_link\""), "unknown pair: message does not name it: {}", r.message);
     for i in &pairs {
         let (a, _, b, _) = robot.names(*i);
-        assert!(r.message.contains(&format!("{a}/{b}")), "unknown pair: message does not list the valid pair {a}/{b}: {}", r.message);
+        assert!(
+            r.message.contains(&format!("{a}/{b}")),
+            "unknown pair: message does not list the valid pair {a}/{b}: {}",
+            r.message
+        );
     }
     assert!(r.distances.pairs.is_empty(), "a refused request carries no distances");
     let r = ask(&peer, Req { source: 7, ..Default::default() }, "a bad source");
     assert!(!r.success && r.message.contains("unknown source 7"), "bad source: {r:?}");
-    let r = ask(&peer, Req { pairs_a: vec!["base_link".into(), "wrist".into()], pairs_b: vec!["finger_left".into()], ..Default::default() }, "pairs_a/pairs_b of different lengths");
-    assert!(!r.success && r.message.contains("pairs_a has 2") && r.message.contains("pairs_b has 1"), "pair lengths: {r:?}");
-    let r = ask(&peer, Req { source: Req::SOURCE_LINK_POSES, link_names: vec!["wrist".into(), "forearm".into()], link_poses: vec![Pose::default()], ..Default::default() }, "link_names/link_poses of different lengths");
-    assert!(!r.success && r.message.contains("link_names has 2") && r.message.contains("link_poses has 1"), "link pose lengths: {r:?}");
-    let r = ask(&peer, Req { source: Req::SOURCE_JOINT_POSITIONS, joint_names: vec!["j1".into()], joint_positions: vec![0.1, 0.2], ..Default::default() }, "joint_names/joint_positions of different lengths");
-    assert!(!r.success && r.message.contains("joint_names has 1") && r.message.contains("joint_positions has 2"), "joint lengths: {r:?}");
+    let r = ask(
+        &peer,
+        Req {
+            pairs_a: vec!["base_link".into(), "wrist".into()],
+            pairs_b: vec!["finger_left".into()],
+            ..Default::default()
+        },
+        "pairs_a/pairs_b of different lengths",
+    );
+    assert!(
+        !r.success && r.message.contains("pairs_a has 2") && r.message.contains("pairs_b has 1"),
+        "pair lengths: {r:?}"
+    );
+    let r = ask(
+        &peer,
+        Req {
+            source: Req::SOURCE_LINK_POSES,
+            link_names: vec!["wrist".into(), "forearm".into()],
+            link_poses: vec![Pose::default()],
+            ..Default::default()
+        },
+        "link_names/link_poses of different lengths",
+    );
+    assert!(
+        !r.success && r.message.contains("link_names has 2") && r.message.contains("link_poses has 1"),
+        "link pose lengths: {r:?}"
+    );
+    let r = ask(
+        &peer,
+        Req {
+            source: Req::SOURCE_JOINT_POSITIONS,
+            joint_names: vec!["j1".into()],
+            joint_positions: vec![0.1, 0.2],
+            ..Default::default()
+        },
+        "joint_names/joint_positions of different lengths",
+    );
+    assert!(
+        !r.success && r.message.contains("joint_names has 1") && r.message.contains("joint_positions has 2"),
+        "joint lengths: {r:?}"
+    );
 
     // Still answering correctly after the refusals, and the refusals changed nothing.
     let r = ask(&peer, Req::default(), "SOURCE_CURRENT after the refused requests");
     assert!(r.success, "{}", r.message);
     assert_eq!(stamp_ns(&r.distances.header), *last_stamp);
-    check_array(&robot, &r.distances, &pairs, last_poses, Expect::Computed, Some(true), "SOURCE_CURRENT after refusals");
+    check_array(
+        &robot,
+        &r.distances,
+        &pairs,
+        last_poses,
+        Expect::Computed,
+        Some(true),
+        "SOURCE_CURRENT after refusals",
+    );
 
     peer.pump();
     let arrays_after = peer.received.len();
     let summary = node.shutdown();
-    println!("summary: {summary:?}; {checked} computed pairs checked on the topic, {arrays} arrays, {requests} requests");
+    println!(
+        "summary: {summary:?}; {checked} computed pairs checked on the topic, {arrays} arrays, {requests} requests"
+    );
     assert_eq!(summary.tf_messages, configs.len() as u64, "tf messages counted by the node");
     assert_eq!(summary.rejected_transforms, 0);
     assert_eq!(summary.undecodable_messages, 0);
@@ -688,8 +888,11 @@ fn in_process_query_service_cyclone_mapping() {
     let m = peer.received[at].clone();
     check_array(&robot, &m, &pairs, &poses, Expect::Computed, Some(false), "topic");
 
-    let client: Client<Req, Resp> =
-        peer.client(ServiceMapping::Cyclone, "/link_distance_monitor/query_distances", ("link_distance_monitor", "QueryDistances"));
+    let client: Client<Req, Resp> = peer.client(
+        ServiceMapping::Cyclone,
+        "/link_distance_monitor/query_distances",
+        ("link_distance_monitor", "QueryDistances"),
+    );
     let r = peer.call(&client, Req::default(), "SOURCE_CURRENT (Cyclone mapping)");
     assert!(r.success, "{}", r.message);
     assert_eq!(stamp_ns(&r.distances.header), stamp);
@@ -697,9 +900,26 @@ fn in_process_query_service_cyclone_mapping() {
     let q_j = vec![-0.4, 0.8, -1.1, 1.0, 0.01];
     robot.assert_clear_of_contact(&q_j, "cyclone mapping joints");
     let names = robot.scene.kinematics().unwrap().joint_names().to_vec();
-    let r = peer.call(&client, Req { source: Req::SOURCE_JOINT_POSITIONS, joint_names: names, joint_positions: q_j.clone(), ..Default::default() }, "SOURCE_JOINT_POSITIONS (Cyclone mapping)");
+    let r = peer.call(
+        &client,
+        Req {
+            source: Req::SOURCE_JOINT_POSITIONS,
+            joint_names: names,
+            joint_positions: q_j.clone(),
+            ..Default::default()
+        },
+        "SOURCE_JOINT_POSITIONS (Cyclone mapping)",
+    );
     assert!(r.success, "{}", r.message);
-    check_array(&robot, &r.distances, &pairs, &robot.poses(&q_j), Expect::Computed, None, "SOURCE_JOINT_POSITIONS (Cyclone mapping)");
+    check_array(
+        &robot,
+        &r.distances,
+        &pairs,
+        &robot.poses(&q_j),
+        Expect::Computed,
+        None,
+        "SOURCE_JOINT_POSITIONS (Cyclone mapping)",
+    );
     let r = peer.call(&client, Req { source: 3, ..Default::default() }, "a bad source (Cyclone mapping)");
     assert!(!r.success && r.message.contains("unknown source 3"), "{r:?}");
     let summary = node.shutdown();
@@ -712,9 +932,13 @@ fn in_process_query_service_cyclone_mapping() {
 fn fault_publisher_stops_pairs_go_stale_then_fresh() {
     let Some(iso) = isolated("fault_publisher_stops_pairs_go_stale_then_fresh") else { return };
     let robot = Robot::load();
-    let (mut peer, mut node) = start_with_peer(&robot, in_process_config(iso.domain, MAX_POSE_AGE, ServiceMapping::Enhanced, 1.0));
+    let (mut peer, mut node) =
+        start_with_peer(&robot, in_process_config(iso.domain, MAX_POSE_AGE, ServiceMapping::Enhanced, 1.0));
     let pairs = all_pairs(&robot);
-    assert!(pairs.iter().any(|&i| !robot.pair_moves(i)) && pairs.iter().any(|&i| robot.pair_moves(i)), "the demo has pairs with and without /tf");
+    assert!(
+        pairs.iter().any(|&i| !robot.pair_moves(i)) && pairs.iter().any(|&i| robot.pair_moves(i)),
+        "the demo has pairs with and without /tf"
+    );
     let q = vec![0.3, 0.5, 0.7, 0.2, 0.01];
     robot.assert_clear_of_contact(&q, "stale");
     let poses = robot.poses(&q);
@@ -750,15 +974,20 @@ fn fault_publisher_stops_pairs_go_stale_then_fresh() {
         s
     };
     let from = peer.received.len();
-    let at = peer.wait_array(from, "an array with the pairs that use /tf STATUS_POSE_STALE (the node's own timer, max_pose_age 0.3 s)", DATA_TIMEOUT, |m| {
-        m.pairs.iter().any(|p| p.status == PairDistance::STATUS_POSE_STALE)
-    });
+    let at = peer.wait_array(
+        from,
+        "an array with the pairs that use /tf STATUS_POSE_STALE (the node's own timer, max_pose_age 0.3 s)",
+        DATA_TIMEOUT,
+        |m| m.pairs.iter().any(|p| p.status == PairDistance::STATUS_POSE_STALE),
+    );
     let stale = peer.received[at].clone();
     assert_eq!(stamp_ns(&stale.header), last_sent, "the stale array is stamped with the last poses received");
     let computed = check_array(&robot, &stale, &pairs, &poses, Expect::Stale, None, "stale array");
     assert!(computed >= 1, "pairs without /tf stay computed while the others are stale");
     // It keeps saying so (republish on the timer), and never makes up a distance.
-    let at2 = peer.wait_array(at + 1, "a second stale array", DATA_TIMEOUT, |m| m.pairs.iter().any(|p| p.status == PairDistance::STATUS_POSE_STALE));
+    let at2 = peer.wait_array(at + 1, "a second stale array", DATA_TIMEOUT, |m| {
+        m.pairs.iter().any(|p| p.status == PairDistance::STATUS_POSE_STALE)
+    });
     for m in &peer.received[at..=at2] {
         check_array(&robot, m, &pairs, &poses, Expect::Stale, None, "stale arrays");
     }
@@ -774,7 +1003,8 @@ fn fault_publisher_stops_pairs_go_stale_then_fresh() {
     let future = wall_ns() + 10_000_000_000;
     let from = peer.received.len();
     peer.publish(robot.tf(&poses, future, false));
-    let at = peer.wait_array(from, "the array of poses stamped 10 s ahead", DATA_TIMEOUT, |m| stamp_ns(&m.header) == future);
+    let at =
+        peer.wait_array(from, "the array of poses stamped 10 s ahead", DATA_TIMEOUT, |m| stamp_ns(&m.header) == future);
     let ahead = peer.received[at].clone();
     assert_eq!(ahead.pairs.len(), pairs.len());
     for (p, &i) in ahead.pairs.iter().zip(&pairs) {
@@ -790,7 +1020,8 @@ fn fault_publisher_stops_pairs_go_stale_then_fresh() {
         }
     }
     peer.pump();
-    let stale_arrays = peer.received.iter().filter(|m| m.pairs.iter().any(|p| p.status == PairDistance::STATUS_POSE_STALE)).count();
+    let stale_arrays =
+        peer.received.iter().filter(|m| m.pairs.iter().any(|p| p.status == PairDistance::STATUS_POSE_STALE)).count();
     let summary = node.shutdown();
     println!("summary: {summary:?}; {} arrays received, {stale_arrays} stale", peer.received.len());
     assert!(stale_arrays >= 2, "stale arrays: {stale_arrays}");
@@ -834,16 +1065,32 @@ fn fault_big_jump_clock_jump_back_and_out_of_order() {
     let s_c = s_b - 500_000_000;
     let mut mixed = robot.tf(&pc, s_c, false);
     let n_old = mixed.transforms.len();
-    mixed.transforms.push(transform(FIXED, "ldm_test_unrelated_frame", &Isometry3::translation(0.0, 0.0, 2.0), s_b + 1_000_000));
+    mixed.transforms.push(transform(
+        FIXED,
+        "ldm_test_unrelated_frame",
+        &Isometry3::translation(0.0, 0.0, 2.0),
+        s_b + 1_000_000,
+    ));
     let from = peer.received.len();
     peer.publish(mixed);
     let at = peer.wait_array(from, "the array after the out-of-order message", DATA_TIMEOUT, |_| true);
     let after_c = peer.received[at].clone();
     assert_eq!(stamp_ns(&after_c.header), s_b, "after the out-of-order message, the poses are still B's (stamp)");
-    check_array(&robot, &after_c, &pairs, &pb, Expect::Computed, Some(true), "after the out-of-order C (last good pose B stays)");
+    check_array(
+        &robot,
+        &after_c,
+        &pairs,
+        &pb,
+        Expect::Computed,
+        Some(true),
+        "after the out-of-order C (last good pose B stays)",
+    );
     // The query of the current poses agrees.
-    let client: Client<Req, Resp> =
-        peer.client(ServiceMapping::Enhanced, "/link_distance_monitor/query_distances", ("link_distance_monitor", "QueryDistances"));
+    let client: Client<Req, Resp> = peer.client(
+        ServiceMapping::Enhanced,
+        "/link_distance_monitor/query_distances",
+        ("link_distance_monitor", "QueryDistances"),
+    );
     let r = peer.call(&client, Req::default(), "SOURCE_CURRENT after the out-of-order message");
     assert!(r.success, "{}", r.message);
     assert_eq!(stamp_ns(&r.distances.header), s_b, "SOURCE_CURRENT: still B's poses");
@@ -891,7 +1138,13 @@ struct Raw12([u8; 12]);
 impl Message for Raw12 {}
 
 fn diag_value(d: &DiagnosticArray, key: &str) -> Option<String> {
-    d.status.iter().find(|s| s.name.ends_with(": summary"))?.values.iter().find(|kv| kv.key == key).map(|kv| kv.value.clone())
+    d.status
+        .iter()
+        .find(|s| s.name.ends_with(": summary"))?
+        .values
+        .iter()
+        .find(|kv| kv.key == key)
+        .map(|kv| kv.value.clone())
 }
 
 #[test]
@@ -939,9 +1192,12 @@ fn fault_10khz_burst_and_malformed_payloads() {
     }
     let burst_time = start.elapsed();
     let s_last = base + (n as i64 - 1) * 100_000;
-    let at = peer.wait_array(0, &format!("the array of the burst's last configuration (stamp {s_last})"), Duration::from_secs(30), |m| {
-        stamp_ns(&m.header) == s_last
-    });
+    let at = peer.wait_array(
+        0,
+        &format!("the array of the burst's last configuration (stamp {s_last})"),
+        Duration::from_secs(30),
+        |m| stamp_ns(&m.header) == s_last,
+    );
     let last = peer.received[at].clone();
     check_array(&robot, &last, &pairs, &robot.poses(&q_last), Expect::Computed, None, "last burst configuration");
     let burst_arrays = peer.received.len();
@@ -953,20 +1209,38 @@ fn fault_10khz_burst_and_malformed_payloads() {
     // oracle is slow) equals the oracle there.
     for (i, m) in peer.received.iter().enumerate() {
         let k = (stamp_ns(&m.header) - base) / 100_000;
-        assert!((0..n as i64).contains(&k) && base + k * 100_000 == stamp_ns(&m.header), "array {i}: stamp {} is no burst message's", stamp_ns(&m.header));
+        assert!(
+            (0..n as i64).contains(&k) && base + k * 100_000 == stamp_ns(&m.header),
+            "array {i}: stamp {} is no burst message's",
+            stamp_ns(&m.header)
+        );
     }
     let sample = (peer.received.len() / 40).max(1);
     for (i, m) in peer.received.iter().enumerate().step_by(sample) {
         let k = (stamp_ns(&m.header) - base) / 100_000;
-        assert!((0..n as i64).contains(&k) && base + k * 100_000 == stamp_ns(&m.header), "array {i}: stamp {} is no burst message's", stamp_ns(&m.header));
-        check_array(&robot, m, &pairs, &robot.poses(&q_of(k as usize)), Expect::Computed, None, &format!("burst array {i}"));
+        assert!(
+            (0..n as i64).contains(&k) && base + k * 100_000 == stamp_ns(&m.header),
+            "array {i}: stamp {} is no burst message's",
+            stamp_ns(&m.header)
+        );
+        check_array(
+            &robot,
+            m,
+            &pairs,
+            &robot.poses(&q_of(k as usize)),
+            Expect::Computed,
+            None,
+            &format!("burst array {i}"),
+        );
     }
     node.assert_running("after the burst");
 
     // ---- malformed payloads under TFMessage's DDS type name, from another participant.
     let gctx = ros_context();
     let mut gnode = spinning_node(&gctx, "ldm_test_garbage");
-    let gt = gnode.create_topic(&topic_name("/tf"), message_type("tf2_msgs/msg/TFMessage"), &tf_qos(100)).expect("garbage topic");
+    let gt = gnode
+        .create_topic(&topic_name("/tf"), message_type("tf2_msgs/msg/TFMessage"), &tf_qos(100))
+        .expect("garbage topic");
     let one: Publisher<OneByte> = gnode.create_publisher(&gt, None).expect("one-byte publisher");
     let raw: Publisher<Raw12> = gnode.create_publisher(&gt, None).expect("raw publisher");
     wait_subscribers(&gnode, &one, 1, MATCH_TIMEOUT, "the one-byte /tf publisher (the node's TF reader)");
@@ -984,8 +1258,8 @@ fn fault_10khz_burst_and_malformed_payloads() {
     };
     assert_eq!(undecodable_before, 0, "undecodable messages before any was sent");
     let garbage: [[u8; 12]; 3] = [
-        [0xff, 0xff, 0xff, 0xff, 1, 2, 3, 4, 5, 6, 7, 8],         // 2^32-1 transforms in 8 bytes
-        [1, 0, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0],                      // one transform, cut in its stamp
+        [0xff, 0xff, 0xff, 0xff, 1, 2, 3, 4, 5, 6, 7, 8], // 2^32-1 transforms in 8 bytes
+        [1, 0, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0],             // one transform, cut in its stamp
         [1, 0, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0].map(|b| b ^ 0x80), // nonsense counts
     ];
     one.publish(OneByte { b: 7 }).expect("publish one byte");
@@ -994,17 +1268,21 @@ fn fault_10khz_burst_and_malformed_payloads() {
     }
     let sent_garbage = 1 + garbage.len() as u64;
     // The node counts them (its /diagnostics summary says so).
-    let counted = wait_for(DATA_TIMEOUT, &format!("the node's /diagnostics to count {sent_garbage} undecodable messages"), || {
-        while let Ok(Some((d, _))) = diag.take() {
-            if let Some(v) = diag_value(&d, "undecodable_messages") {
-                let v: u64 = v.parse().expect("a count");
-                if v >= sent_garbage {
-                    return Some(v);
+    let counted = wait_for(
+        DATA_TIMEOUT,
+        &format!("the node's /diagnostics to count {sent_garbage} undecodable messages"),
+        || {
+            while let Ok(Some((d, _))) = diag.take() {
+                if let Some(v) = diag_value(&d, "undecodable_messages") {
+                    let v: u64 = v.parse().expect("a count");
+                    if v >= sent_garbage {
+                        return Some(v);
+                    }
                 }
             }
-        }
-        None
-    });
+            None
+        },
+    );
     assert_eq!(counted, sent_garbage, "undecodable messages counted");
     node.assert_running("after malformed payloads");
 
@@ -1016,13 +1294,24 @@ fn fault_10khz_burst_and_malformed_payloads() {
     let from = peer.received.len();
     peer.publish(robot.tf(&poses, s, false));
     let at = peer.wait_computed(from, s, "after malformed payloads");
-    check_array(&robot, &peer.received[at].clone(), &pairs, &poses, Expect::Computed, Some(true), "after malformed payloads");
+    check_array(
+        &robot,
+        &peer.received[at].clone(),
+        &pairs,
+        &poses,
+        Expect::Computed,
+        Some(true),
+        "after malformed payloads",
+    );
 
     let summary = node.shutdown();
     println!("summary: {summary:?}");
     // Sane: every message counted once at most, the garbage counted exactly.
     assert_eq!(summary.undecodable_messages, sent_garbage, "{summary:?}");
-    assert!(summary.tf_messages >= 1 + sent_garbage + 1 && summary.tf_messages <= n as u64 + sent_garbage + 1, "tf messages {summary:?}");
+    assert!(
+        summary.tf_messages >= 1 + sent_garbage + 1 && summary.tf_messages <= n as u64 + sent_garbage + 1,
+        "tf messages {summary:?}"
+    );
     assert_eq!(summary.rejected_transforms, 0, "{summary:?}");
     let valid = summary.tf_messages - sent_garbage;
     // No staleness, so no timer republish: at most one array per valid /tf message taken (the
@@ -1058,23 +1347,42 @@ fn two_process_remapped_params_file_parameter_services_sigint() {
     )
     .expect("write the params file");
     let mut node = NodeProcess::spawn(&[
-        "node", "--ros-args",
-        "-r", "__node:=mon", "-r", "__ns:=/robot1", "-r", "/tf:=/robot1/tf",
-        "--params-file", params_file.to_str().unwrap(),
-        "-p", &format!("max_pose_age:={MAX_POSE_AGE}"),
-        "-p", "max_descent_steps:=200000",
+        "node",
+        "--ros-args",
+        "-r",
+        "__node:=mon",
+        "-r",
+        "__ns:=/robot1",
+        "-r",
+        "/tf:=/robot1/tf",
+        "--params-file",
+        params_file.to_str().unwrap(),
+        "-p",
+        &format!("max_pose_age:={MAX_POSE_AGE}"),
+        "-p",
+        "max_descent_steps:=200000",
     ]);
     let ready = node.wait_ready(Duration::from_secs(120));
-    assert!(ready.contains("node /robot1/mon") && ready.contains("publishing /robot1/mon/distances"), "ready line: {ready}");
+    assert!(
+        ready.contains("node /robot1/mon") && ready.contains("publishing /robot1/mon/distances"),
+        "ready line: {ready}"
+    );
 
     let mut peer = Peer::new("/robot1/tf", "/robot1/mon/distances", 100);
-    let plain_tf_t = peer.node.create_topic(&topic_name("/tf"), message_type("tf2_msgs/msg/TFMessage"), &tf_qos(100)).expect("/tf topic");
+    let plain_tf_t = peer
+        .node
+        .create_topic(&topic_name("/tf"), message_type("tf2_msgs/msg/TFMessage"), &tf_qos(100))
+        .expect("/tf topic");
     let plain_tf: Publisher<TFMessage> = peer.node.create_publisher(&plain_tf_t, None).expect("/tf publisher");
     peer.tf_static.publish(robot.tf(&robot.poses(&vec![0.0; robot.dof()]), 0, true)).expect("publish /tf_static");
     peer.wait_node_matched();
     // Discovery of the node's readers is done (its /robot1/tf and /tf_static readers matched):
     // it has none on /tf.
-    assert_eq!(plain_tf.get_subscription_count(&peer.node), 0, "the node reads /tf although /tf is remapped to /robot1/tf");
+    assert_eq!(
+        plain_tf.get_subscription_count(&peer.node),
+        0,
+        "the node reads /tf although /tf is remapped to /robot1/tf"
+    );
 
     // Poses on /tf (ignored) and on /robot1/tf (used), interleaved.
     let configs = configurations(&robot);
@@ -1095,7 +1403,9 @@ fn two_process_remapped_params_file_parameter_services_sigint() {
             let mut found = None;
             while found.is_none() && Instant::now() < deadline {
                 peer.pump();
-                found = (from..peer.received.len()).find(|&i| stamp_ns(&peer.received[i].header) == s && peer.received[i].pairs.iter().all(|p| p.has_distance()));
+                found = (from..peer.received.len()).find(|&i| {
+                    stamp_ns(&peer.received[i].header) == s && peer.received[i].pairs.iter().all(|p| p.has_distance())
+                });
                 std::thread::sleep(Duration::from_millis(5));
             }
             if let Some(i) = found {
@@ -1106,7 +1416,15 @@ fn two_process_remapped_params_file_parameter_services_sigint() {
             s = wall_ns();
         };
         used.push((s, poses.clone()));
-        check_array(&robot, &peer.received[at].clone(), &pairs, &poses, Expect::Computed, None, &format!("{label} via /robot1/tf"));
+        check_array(
+            &robot,
+            &peer.received[at].clone(),
+            &pairs,
+            &poses,
+            Expect::Computed,
+            None,
+            &format!("{label} via /robot1/tf"),
+        );
     }
     // Every array: before the first /robot1/tf message, only /tf_static is known and the node
     // says so on its timer (pose missing); after it, the poses of one message sent on /robot1/tf.
@@ -1115,15 +1433,25 @@ fn two_process_remapped_params_file_parameter_services_sigint() {
     let zero = robot.poses(&vec![0.0; robot.dof()]);
     for (i, m) in peer.received.iter().enumerate() {
         let st = stamp_ns(&m.header);
-        assert!(!ignored_stamps.contains(&st), "array {i} is stamped as a message sent on /tf: the node read the unremapped topic");
+        assert!(
+            !ignored_stamps.contains(&st),
+            "array {i} is stamped as a message sent on /tf: the node read the unremapped topic"
+        );
         if m.pairs.iter().any(|p| p.status == PairDistance::STATUS_POSE_MISSING) {
             assert!(!seen_poses, "array {i}: pose missing after poses were received\n{m:?}");
             check_array(&robot, m, &pairs, &zero, Expect::Missing, None, &format!("array {i} (before any /robot1/tf)"));
             continue;
         }
         seen_poses = true;
-        let (_, poses) = used.iter().find(|(s, _)| *s == st).unwrap_or_else(|| panic!("array {i} stamped {st}: nothing sent with that stamp"));
-        let expect = if m.pairs.iter().any(|p| p.status == PairDistance::STATUS_POSE_STALE) { Expect::Stale } else { Expect::Computed };
+        let (_, poses) = used
+            .iter()
+            .find(|(s, _)| *s == st)
+            .unwrap_or_else(|| panic!("array {i} stamped {st}: nothing sent with that stamp"));
+        let expect = if m.pairs.iter().any(|p| p.status == PairDistance::STATUS_POSE_STALE) {
+            Expect::Stale
+        } else {
+            Expect::Computed
+        };
         check_array(&robot, m, &pairs, poses, expect, None, &format!("array {i}"));
     }
 
@@ -1150,7 +1478,11 @@ fn two_process_remapped_params_file_parameter_services_sigint() {
         ("tf_topic", ParameterValue::String("/tf".into())),
         ("publish_rate", ParameterValue::Double(0.0)),
     ];
-    let r = peer.call(&get, GetParametersRequest { names: want.iter().map(|w| w.0.to_string()).collect() }, "get_parameters");
+    let r = peer.call(
+        &get,
+        GetParametersRequest { names: want.iter().map(|w| w.0.to_string()).collect() },
+        "get_parameters",
+    );
     assert_eq!(r.values.len(), want.len(), "get_parameters: one value per name");
     for ((n, w), v) in want.iter().zip(r.values) {
         let got = ParameterValue::from(v);
@@ -1161,15 +1493,24 @@ fn two_process_remapped_params_file_parameter_services_sigint() {
         peer.client(ServiceMapping::Enhanced, "/robot1/mon/set_parameters", ("rcl_interfaces", "SetParameters"));
     let r = peer.call(
         &set,
-        SetParametersRequest { parameter: vec![raw::Parameter { name: "max_pose_age".into(), value: ParameterValue::Double(0.7).into() }] },
+        SetParametersRequest {
+            parameter: vec![raw::Parameter { name: "max_pose_age".into(), value: ParameterValue::Double(0.7).into() }],
+        },
         "set_parameters",
     );
     assert_eq!(r.results.len(), 1, "set_parameters: one result per parameter");
-    println!("ros2 param set /robot1/mon max_pose_age 0.7: successful {}, reason {:?}", r.results[0].successful, r.results[0].reason);
+    println!(
+        "ros2 param set /robot1/mon max_pose_age 0.7: successful {}, reason {:?}",
+        r.results[0].successful, r.results[0].reason
+    );
     assert!(r.results[0].successful || !r.results[0].reason.is_empty(), "a refused set says why");
     let now = peer.call(&get, GetParametersRequest { names: vec!["max_pose_age".into()] }, "get_parameters after set");
     let want_now = if r.results[0].successful { 0.7 } else { MAX_POSE_AGE };
-    assert_eq!(now.values.into_iter().map(ParameterValue::from).collect::<Vec<_>>(), vec![ParameterValue::Double(want_now)], "max_pose_age after the set");
+    assert_eq!(
+        now.values.into_iter().map(ParameterValue::from).collect::<Vec<_>>(),
+        vec![ParameterValue::Double(want_now)],
+        "max_pose_age after the set"
+    );
 
     // ---- SIGINT: exit 0, the stopped line, with only the /robot1/tf messages counted.
     node.interrupt_and_check_exit(Duration::from_secs(10));
@@ -1181,6 +1522,12 @@ fn two_process_remapped_params_file_parameter_services_sigint() {
         .next()
         .and_then(|w| w.parse().ok())
         .unwrap_or_else(|| panic!("no tf message count in {stopped:?}"));
-    assert_eq!(tf_count, used.len() as u64, "the node counted {tf_count} tf messages; {} were sent on /robot1/tf and {} on /tf: {stopped}", used.len(), ignored_stamps.len());
+    assert_eq!(
+        tf_count,
+        used.len() as u64,
+        "the node counted {tf_count} tf messages; {} were sent on /robot1/tf and {} on /tf: {stopped}",
+        used.len(),
+        ignored_stamps.len()
+    );
     let _ = std::fs::remove_file(&params_file);
 }

@@ -20,7 +20,14 @@ const POSITIONS: [([f64; 3], [f64; 3]); 5] = [
 
 fn five_positions(a: &ConvexPolyhedron, b: &ConvexPolyhedron, label: &str) {
     for (k, (t, r)) in POSITIONS.iter().enumerate() {
-        let c = check_pair(a, &pose([0.0, 0.0, 0.0], [0.1, 0.2, 0.3]), b, &pose(*t, *r), 1e-12, &format!("{label} position {k}"));
+        let c = check_pair(
+            a,
+            &pose([0.0, 0.0, 0.0], [0.1, 0.2, 0.3]),
+            b,
+            &pose(*t, *r),
+            1e-12,
+            &format!("{label} position {k}"),
+        );
         assert_eq!(c.qldpa.status, ContactStatus::Separated, "{label} position {k}");
     }
 }
@@ -35,7 +42,14 @@ fn table1_small_bodies() {
         five_positions(&e, &e, &format!("E({m},{n})"));
         // One of the experiments deforms one body with c = 10.
         let deformed = e_polyhedron(m, n, 0.5, 10.0);
-        let c = check_pair(&e, &Isometry3::identity(), &deformed, &pose([2.0, 0.5, -3.0], [0.4, 0.3, 0.0]), 1e-12, &format!("E({m},{n}) deformed"));
+        let c = check_pair(
+            &e,
+            &Isometry3::identity(),
+            &deformed,
+            &pose([2.0, 0.5, -3.0], [0.4, 0.3, 0.0]),
+            1e-12,
+            &format!("E({m},{n}) deformed"),
+        );
         assert_eq!(c.qldpa.status, ContactStatus::Separated);
     }
 }
@@ -46,16 +60,36 @@ fn table2_large_e_polyhedra() {
     // distance instead, and mid sizes against the oracle.
     for (m, n) in [(53, 10), (103, 10)] {
         let e = e_polyhedron(m, n, 0.5, 0.5);
-        check_pair(&e, &Isometry3::identity(), &e, &pose([1.5, 0.2, 0.3], [0.2, 0.1, 0.4]), 1e-12, &format!("E({m},{n})"));
+        check_pair(
+            &e,
+            &Isometry3::identity(),
+            &e,
+            &pose([1.5, 0.2, 0.3], [0.2, 0.1, 0.4]),
+            1e-12,
+            &format!("E({m},{n})"),
+        );
     }
     for (m, n) in [(503, 10), (1203, 10)] {
         let e = e_polyhedron(m, n, 0.5, 0.5);
         for gap in [1.0, 1e-2, 1e-4] {
             // B stacked on A along z: top pole of A at z = 1, bottom pole of B at z = 1 + gap.
-            let r = qldpa_distance(&e, &Isometry3::identity(), &e, &pose([0.0, 0.0, 1.0 + gap], [0.0, 0.0, 0.0]), &QueryParams::default(), None);
+            let r = qldpa_distance(
+                &e,
+                &Isometry3::identity(),
+                &e,
+                &pose([0.0, 0.0, 1.0 + gap], [0.0, 0.0, 0.0]),
+                &QueryParams::default(),
+                None,
+            );
             assert_eq!(r.exit, Exit::GlobalMinimum);
             assert!((r.distance - gap).abs() < 1e-13, "E({m},{n}) gap {gap}: {}", r.distance);
-            let cert = link_distance_monitor::geometry::certify(&e, &Isometry3::identity(), &e, &pose([0.0, 0.0, 1.0 + gap], [0.0, 0.0, 0.0]), &r);
+            let cert = link_distance_monitor::geometry::certify(
+                &e,
+                &Isometry3::identity(),
+                &e,
+                &pose([0.0, 0.0, 1.0 + gap], [0.0, 0.0, 0.0]),
+                &r,
+            );
             assert!(cert.holds, "{cert:?}");
         }
     }

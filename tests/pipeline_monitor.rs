@@ -9,11 +9,11 @@ use std::sync::Arc;
 mod pipeline_support;
 use pipeline_support::{demo_scene, rsp_messages};
 
-use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform as transform;
 use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus};
 use link_distance_monitor::msgs::{
     Header, JointState, PairDistance, Pose, Quaternion, QueryDistancesRequest as Req, TFMessage, Time,
 };
+use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform as transform;
 use link_distance_monitor::pipeline::{query, EvalTime, Monitor, MonitorSettings, PairOutcome, PoseInput};
 use link_distance_monitor::scene::{BodyId, LinkPoses, Scene};
 use nalgebra::Isometry3;
@@ -36,7 +36,13 @@ fn random_q(scene: &Scene, rng: &mut impl Rng) -> Vec<f64> {
     let k = scene.kinematics().unwrap();
     k.joint_limits()
         .iter()
-        .map(|&(lo, hi)| if lo.is_finite() && hi.is_finite() && hi > lo { rng.random_range(lo..hi) } else { rng.random_range(-3.0..3.0) })
+        .map(|&(lo, hi)| {
+            if lo.is_finite() && hi.is_finite() && hi > lo {
+                rng.random_range(lo..hi)
+            } else {
+                rng.random_range(-3.0..3.0)
+            }
+        })
         .collect()
 }
 
@@ -82,7 +88,14 @@ fn tracked_distances_equal_the_exhaustive_oracle() {
             let PairOutcome::Computed { result, warm_started } = &r.outcome else { panic!("step {step}: {r:?}") };
             assert_eq!(*warm_started, step > 0, "warm start from the previous update");
             assert!(result.is_exact(), "{result:?}");
-            assert!((result.distance - oracle.distance).abs() <= 1e-9, "step {step} {:?}/{:?}: {} vs oracle {}", r.body_a, r.body_b, result.distance, oracle.distance);
+            assert!(
+                (result.distance - oracle.distance).abs() <= 1e-9,
+                "step {step} {:?}/{:?}: {} vs oracle {}",
+                r.body_a,
+                r.body_b,
+                result.distance,
+                oracle.distance
+            );
             let same_kind = |s: ContactStatus| match s {
                 ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => 3,
                 ContactStatus::Separated => 0,
@@ -124,7 +137,10 @@ fn stale_and_missing_poses_are_reported_never_a_silent_distance() {
         let pair = &scene.pairs()[r.pair];
         if moves(pair.a) || moves(pair.b) {
             assert!(matches!(r.outcome, PairOutcome::PoseMissing { .. }), "{r:?}");
-            assert!(p.status == PairDistance::STATUS_POSE_MISSING && p.distance.is_nan() && p.point_a.x.is_nan(), "{p:?}");
+            assert!(
+                p.status == PairDistance::STATUS_POSE_MISSING && p.distance.is_nan() && p.point_a.x.is_nan(),
+                "{p:?}"
+            );
             missing += 1;
         } else {
             assert!(r.result().is_some(), "{r:?}");
@@ -160,7 +176,9 @@ fn bug_future_stamped_pose_never_went_stale() {
     assert!(m.evaluate(9_000_000_000).pairs.iter().all(|r| r.result().is_some() && r.pose_age == 0.0));
     m.set_max_future_stamp(0.5);
     let moves = |id: BodyId| matches!(id, BodyId::Link(i) if scene.links()[i].name != "base_link");
-    let uses_tf = |r: &link_distance_monitor::pipeline::PairReport| moves(scene.pairs()[r.pair].a) || moves(scene.pairs()[r.pair].b);
+    let uses_tf = |r: &link_distance_monitor::pipeline::PairReport| {
+        moves(scene.pairs()[r.pair].a) || moves(scene.pairs()[r.pair].b)
+    };
 
     // 0.2 s ahead (within max_future_stamp): computed, age 0.
     let near = m.evaluate(9_800_000_000);
@@ -234,7 +252,10 @@ fn bug_joint_states_kept_the_largest_stamp_ever_seen() {
     let scene = demo_scene();
     let k = scene.kinematics().unwrap();
     let names = k.joint_names().to_vec();
-    let mut js = Monitor::new(scene.clone(), MonitorSettings { max_pose_age: 0.5, input: PoseInput::JointStates, ..Default::default() });
+    let mut js = Monitor::new(
+        scene.clone(),
+        MonitorSettings { max_pose_age: 0.5, input: PoseInput::JointStates, ..Default::default() },
+    );
     let at = |ns: i64, names: &[String]| JointState {
         header: Header { stamp: Time::from_nanos(ns), frame_id: String::new() },
         name: names.to_vec(),
@@ -246,10 +267,19 @@ fn bug_joint_states_kept_the_largest_stamp_ever_seen() {
     // The clock is reset: the newest message counts, not the largest stamp.
     js.apply_joint_state(&at(10_000_000, &names)).unwrap();
     let after_reset = js.evaluate(20_000_000);
-    assert!(after_reset.pairs.iter().all(|r| r.result().is_some() && (r.pose_age - 0.01).abs() < 1e-9), "{after_reset:?}");
+    assert!(
+        after_reset.pairs.iter().all(|r| r.result().is_some() && (r.pose_age - 0.01).abs() < 1e-9),
+        "{after_reset:?}"
+    );
     // And the joint states stop: stale, 0.99 s old.
     let stopped = js.evaluate(1_000_000_000);
-    assert!(stopped.pairs.iter().any(|r| matches!(r.outcome, PairOutcome::PoseStale { age, .. } if (age - 0.99).abs() < 1e-9)), "{stopped:?}");
+    assert!(
+        stopped
+            .pairs
+            .iter()
+            .any(|r| matches!(r.outcome, PairOutcome::PoseStale { age, .. } if (age - 0.99).abs() < 1e-9)),
+        "{stopped:?}"
+    );
 }
 
 /// A refused transform keeps the last good one in the buffer, but the pairs hanging below it
@@ -286,7 +316,10 @@ fn bad_transforms_are_rejected_and_the_last_good_pose_stays() {
             _ => {
                 let pair = &scene.pairs()[a.pair];
                 let names = [scene.body_name(pair.a), scene.body_name(pair.b)];
-                assert_eq!(g.result().unwrap().distance, a.result().unwrap_or_else(|| panic!("{names:?}: {a:?}")).distance);
+                assert_eq!(
+                    g.result().unwrap().distance,
+                    a.result().unwrap_or_else(|| panic!("{names:?}: {a:?}")).distance
+                );
             }
         }
     }
@@ -315,17 +348,34 @@ fn joint_state_input_and_every_query_source_agree_with_tf() {
     tf.apply_tf(&dynamic, false);
     let by_tf = tf.evaluate(0);
 
-    let mut js = Monitor::new(scene.clone(), MonitorSettings { max_pose_age: 0.0, input: PoseInput::JointStates, ..Default::default() });
+    let mut js = Monitor::new(
+        scene.clone(),
+        MonitorSettings { max_pose_age: 0.0, input: PoseInput::JointStates, ..Default::default() },
+    );
     assert!(!js.poses_complete());
     let stamped = Header { stamp: Time::from_nanos(1), frame_id: String::new() };
-    let msg = JointState { header: stamped.clone(), name: k.joint_names().to_vec(), position: q.clone(), ..Default::default() };
+    let msg = JointState {
+        header: stamped.clone(),
+        name: k.joint_names().to_vec(),
+        position: q.clone(),
+        ..Default::default()
+    };
     assert_eq!(js.apply_joint_state(&msg), Ok(0));
     let by_js = js.evaluate(0);
     let bad = JointState { header: stamped, name: vec!["j1".into()], position: vec![f64::NAN], ..Default::default() };
     assert!(js.apply_joint_state(&bad).is_err());
 
     let names: Vec<String> = k.joint_names().to_vec();
-    let by_query_q = query::answer(&tf, &Req { source: Req::SOURCE_JOINT_POSITIONS, joint_names: names.clone(), joint_positions: q.clone(), ..Default::default() }, 0);
+    let by_query_q = query::answer(
+        &tf,
+        &Req {
+            source: Req::SOURCE_JOINT_POSITIONS,
+            joint_names: names.clone(),
+            joint_positions: q.clone(),
+            ..Default::default()
+        },
+        0,
+    );
     assert!(by_query_q.success, "{}", by_query_q.message);
     let link_names: Vec<String> = scene.links().iter().map(|l| l.name.clone()).collect();
     let link_poses: Vec<Pose> = link_names
@@ -333,10 +383,18 @@ fn joint_state_input_and_every_query_source_agree_with_tf() {
         .map(|n| {
             let p = poses.get(n).unwrap();
             let t = transform("x", "y", p, 0).transform;
-            Pose { position: link_distance_monitor::msgs::Point { x: t.translation.x, y: t.translation.y, z: t.translation.z }, orientation: t.rotation }
+            Pose {
+                position: link_distance_monitor::msgs::Point {
+                    x: t.translation.x,
+                    y: t.translation.y,
+                    z: t.translation.z,
+                },
+                orientation: t.rotation,
+            }
         })
         .collect();
-    let by_query_poses = query::answer(&tf, &Req { source: Req::SOURCE_LINK_POSES, link_names, link_poses, ..Default::default() }, 0);
+    let by_query_poses =
+        query::answer(&tf, &Req { source: Req::SOURCE_LINK_POSES, link_names, link_poses, ..Default::default() }, 0);
     assert!(by_query_poses.success, "{}", by_query_poses.message);
     let by_query_now = query::answer(&tf, &Req::default(), 0);
     for i in 0..by_tf.pairs.len() {
@@ -356,20 +414,47 @@ fn joint_state_input_and_every_query_source_agree_with_tf() {
 fn bad_queries_get_a_failure_naming_the_problem() {
     let scene = demo_scene();
     let m = Monitor::new(scene.clone(), MonitorSettings::default());
-    let r = query::answer(&m, &Req { pairs_a: vec!["base_link".into()], pairs_b: vec!["nope".into()], ..Default::default() }, 0);
+    let r = query::answer(
+        &m,
+        &Req { pairs_a: vec!["base_link".into()], pairs_b: vec!["nope".into()], ..Default::default() },
+        0,
+    );
     assert!(!r.success);
-    assert!(r.message.contains("\"nope\"") && r.message.contains("monitored pairs:") && r.message.contains("finger_left/base_link"), "{}", r.message);
+    assert!(
+        r.message.contains("\"nope\"")
+            && r.message.contains("monitored pairs:")
+            && r.message.contains("finger_left/base_link"),
+        "{}",
+        r.message
+    );
     let r = query::answer(&m, &Req { pairs_a: vec!["a".into()], ..Default::default() }, 0);
     assert!(!r.success && r.message.contains("pairs_b"), "{}", r.message);
     let r = query::answer(&m, &Req { source: 9, ..Default::default() }, 0);
     assert!(!r.success && r.message.contains("unknown source 9"), "{}", r.message);
     let bad_pose = Pose { orientation: Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 }, ..Default::default() };
-    let r = query::answer(&m, &Req { source: 1, link_names: vec!["wrist".into()], link_poses: vec![bad_pose], ..Default::default() }, 0);
+    let r = query::answer(
+        &m,
+        &Req { source: 1, link_names: vec!["wrist".into()], link_poses: vec![bad_pose], ..Default::default() },
+        0,
+    );
     assert!(!r.success && r.message.contains("\"wrist\"") && r.message.contains("unit quaternion"), "{}", r.message);
-    let r = query::answer(&m, &Req { source: 2, joint_names: vec!["elbow_of_nothing".into()], joint_positions: vec![0.0], ..Default::default() }, 0);
+    let r = query::answer(
+        &m,
+        &Req {
+            source: 2,
+            joint_names: vec!["elbow_of_nothing".into()],
+            joint_positions: vec![0.0],
+            ..Default::default()
+        },
+        0,
+    );
     assert!(!r.success && r.message.contains("elbow_of_nothing"), "{}", r.message);
     // Selecting a pair in either order works; with no poses it answers with pose_missing.
-    let r = query::answer(&m, &Req { pairs_a: vec!["base_link".into()], pairs_b: vec!["finger_left".into()], ..Default::default() }, 0);
+    let r = query::answer(
+        &m,
+        &Req { pairs_a: vec!["base_link".into()], pairs_b: vec!["finger_left".into()], ..Default::default() },
+        0,
+    );
     assert!(r.success, "{}", r.message);
     assert_eq!(r.distances.pairs.len(), 1);
     assert_eq!(r.distances.pairs[0].status, PairDistance::STATUS_POSE_MISSING);
@@ -385,10 +470,19 @@ fn an_oversized_reply_says_how_many_pairs_fit() {
     let limit = 2_000;
     let all = query::answer_within(&m, &Req::default(), 0, limit);
     assert!(!all.success && all.message.contains(&format!("at most {limit} bytes")), "{}", all.message);
-    let fit: usize = all.message.split("ask for at most ").nth(1).and_then(|t| t.split(' ').next()).and_then(|n| n.parse().ok()).unwrap_or_else(|| panic!("{}", all.message));
+    let fit: usize = all
+        .message
+        .split("ask for at most ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{}", all.message));
     assert!(fit >= 1 && fit < scene.pairs().len(), "{fit}: {}", all.message);
     let names = |k: usize| -> (Vec<String>, Vec<String>) {
-        scene.pairs()[..k].iter().map(|p| (scene.body_name(p.a).plain().to_string(), scene.body_name(p.b).plain().to_string())).unzip()
+        scene.pairs()[..k]
+            .iter()
+            .map(|p| (scene.body_name(p.a).plain().to_string(), scene.body_name(p.b).plain().to_string()))
+            .unzip()
     };
     let (pairs_a, pairs_b) = names(fit);
     let r = query::answer_within(&m, &Req { pairs_a, pairs_b, ..Default::default() }, 0, limit);

@@ -12,9 +12,8 @@ use proptest::test_runner::{Config, TestRunner};
 
 fn cloud(max_points: usize) -> impl Strategy<Value = Vec<[f64; 3]>> {
     // Points in an anisotropic box: ellipsoid-ish bodies, slabs and needles all appear.
-    (prop::collection::vec(prop::array::uniform3(-1.0f64..1.0), 4..max_points), prop::array::uniform3(0.05f64..2.0)).prop_map(
-        |(pts, scale)| pts.into_iter().map(|p| [p[0] * scale[0], p[1] * scale[1], p[2] * scale[2]]).collect(),
-    )
+    (prop::collection::vec(prop::array::uniform3(-1.0f64..1.0), 4..max_points), prop::array::uniform3(0.05f64..2.0))
+        .prop_map(|(pts, scale)| pts.into_iter().map(|p| [p[0] * scale[0], p[1] * scale[1], p[2] * scale[2]]).collect())
 }
 
 fn placement(spread: f64) -> impl Strategy<Value = ([f64; 3], [f64; 3])> {
@@ -25,21 +24,24 @@ fn run(name: &str, n: u32, max_points: usize, spread: f64) -> [usize; 5] {
     let mut runner = TestRunner::new(Config { cases: cases(n), failure_persistence: None, ..Config::default() });
     let counts = std::cell::RefCell::new([0usize; 5]);
     runner
-        .run(&(cloud(max_points), cloud(max_points), placement(spread), placement(spread)), |(ca, cb, (ta, ra), (tb, rb))| {
-            let (a, b) = (hull_of(&ca), hull_of(&cb));
-            let (pa, pb) = (pose(ta, ra), pose(tb, rb));
-            let checked = check_pair(&a, &pa, &b, &pb, 1e-12, name);
-            check_swap(&a, &pa, &b, &pb, &checked.oracle, name);
-            let k = match checked.oracle.status {
-                ContactStatus::Separated => 0,
-                ContactStatus::Touching => 1,
-                ContactStatus::Overlapping => 2,
-                ContactStatus::ContainedAInB => 3,
-                ContactStatus::ContainedBInA => 4,
-            };
-            counts.borrow_mut()[k] += 1;
-            Ok(())
-        })
+        .run(
+            &(cloud(max_points), cloud(max_points), placement(spread), placement(spread)),
+            |(ca, cb, (ta, ra), (tb, rb))| {
+                let (a, b) = (hull_of(&ca), hull_of(&cb));
+                let (pa, pb) = (pose(ta, ra), pose(tb, rb));
+                let checked = check_pair(&a, &pa, &b, &pb, 1e-12, name);
+                check_swap(&a, &pa, &b, &pb, &checked.oracle, name);
+                let k = match checked.oracle.status {
+                    ContactStatus::Separated => 0,
+                    ContactStatus::Touching => 1,
+                    ContactStatus::Overlapping => 2,
+                    ContactStatus::ContainedAInB => 3,
+                    ContactStatus::ContainedBInA => 4,
+                };
+                counts.borrow_mut()[k] += 1;
+                Ok(())
+            },
+        )
         .unwrap();
     let c = *counts.borrow();
     eprintln!("{name}: separated {}, touching {}, overlapping {}, A in B {}, B in A {}", c[0], c[1], c[2], c[3], c[4]);
@@ -79,7 +81,16 @@ fn random_tiny_point_sets_match_the_oracle() {
 /// certificate, and counts the oracle's statuses (separated, touching, overlapping, other).
 /// `unit` is the length the shifts and the 1e-13 slack are measured in (the bodies' scale).
 #[allow(clippy::too_many_arguments)]
-fn bring_into_contact(a: &ConvexPolyhedron, b: &ConvexPolyhedron, pa: &nalgebra::Isometry3<f64>, pb: &nalgebra::Isometry3<f64>, past: &[f64], unit: f64, label: &str, seen: &std::cell::RefCell<[usize; 4]>) {
+fn bring_into_contact(
+    a: &ConvexPolyhedron,
+    b: &ConvexPolyhedron,
+    pa: &nalgebra::Isometry3<f64>,
+    pb: &nalgebra::Isometry3<f64>,
+    past: &[f64],
+    unit: f64,
+    label: &str,
+    seen: &std::cell::RefCell<[usize; 4]>,
+) {
     use link_distance_monitor::geometry::exhaustive_distance;
     use nalgebra::{Isometry3, Translation3};
     let o = exhaustive_distance(a, pa, b, pb);
@@ -90,13 +101,22 @@ fn bring_into_contact(a: &ConvexPolyhedron, b: &ConvexPolyhedron, pa: &nalgebra:
         let moved: Isometry3<f64> = Translation3::from(-o.normal * (o.distance + delta)) * pb;
         let c = check_pair(a, pa, b, &moved, 1e-12, &format!("{label} shift {k} ({delta:e} past contact)"));
         if delta < 0.0 {
-            assert!((c.qldpa.distance + delta).abs() < 1e-13 * unit, "{label}: gap of {:e} measured as {:e}", -delta, c.qldpa.distance);
+            assert!(
+                (c.qldpa.distance + delta).abs() < 1e-13 * unit,
+                "{label}: gap of {:e} measured as {:e}",
+                -delta,
+                c.qldpa.distance
+            );
             assert_eq!(c.qldpa.status, ContactStatus::Separated, "{label}");
         } else {
             // Moved past contact: the old witness points are now `delta` apart the other way, so
             // the distance is at most that (often an overlap, not always: sharp features can
             // slide past each other).
-            assert!(c.qldpa.distance <= delta + 1e-13 * unit, "{label}: moved {delta:e} past contact, distance {:e}", c.qldpa.distance);
+            assert!(
+                c.qldpa.distance <= delta + 1e-13 * unit,
+                "{label}: moved {delta:e} past contact, distance {:e}",
+                c.qldpa.distance
+            );
         }
         let idx = match c.oracle.status {
             ContactStatus::Separated => 0,
@@ -127,7 +147,16 @@ fn random_pairs_brought_into_contact() {
     let seen = std::cell::RefCell::new([0usize; 4]);
     runner
         .run(&(cloud(20), cloud(20), placement(4.0), placement(4.0)), |(ca, cb, (ta, ra), (tb, rb))| {
-            bring_into_contact(&hull_of(&ca), &hull_of(&cb), &pose(ta, ra), &pose(tb, rb), &[0.0, 1e-9, -1e-9], 1.0, "contact", &seen);
+            bring_into_contact(
+                &hull_of(&ca),
+                &hull_of(&cb),
+                &pose(ta, ra),
+                &pose(tb, rb),
+                &[0.0, 1e-9, -1e-9],
+                1.0,
+                "contact",
+                &seen,
+            );
             Ok(())
         })
         .unwrap();
@@ -138,21 +167,36 @@ fn random_pairs_brought_into_contact() {
 /// Clouds of the shapes robot hulls and obstacles take and generic clouds rarely do: flat
 /// (polygons), needle-thin, and snapped to a grid (exactly parallel faces and edges).
 fn degenerate_cloud(max_points: usize) -> impl Strategy<Value = Vec<[f64; 3]>> {
-    (prop::collection::vec(prop::array::uniform3(-1.0f64..1.0), 4..max_points), prop::array::uniform3(0.05f64..2.0), 0usize..4).prop_map(|(pts, s, kind)| {
-        pts.into_iter()
-            .map(|p| match kind {
-                0 => [p[0] * s[0], p[1] * s[1], 0.0],
-                1 => [p[0] * s[0], p[1] * 1e-3, p[2] * 1e-3],
-                2 => [(p[0] * 2.0).round() * 0.5 * s[0], (p[1] * 2.0).round() * 0.5 * s[1], (p[2] * 2.0).round() * 0.5 * s[2]],
-                _ => [p[0] * s[0], p[1] * s[1], p[2] * s[2]],
-            })
-            .collect()
-    })
+    (
+        prop::collection::vec(prop::array::uniform3(-1.0f64..1.0), 4..max_points),
+        prop::array::uniform3(0.05f64..2.0),
+        0usize..4,
+    )
+        .prop_map(|(pts, s, kind)| {
+            pts.into_iter()
+                .map(|p| match kind {
+                    0 => [p[0] * s[0], p[1] * s[1], 0.0],
+                    1 => [p[0] * s[0], p[1] * 1e-3, p[2] * 1e-3],
+                    2 => [
+                        (p[0] * 2.0).round() * 0.5 * s[0],
+                        (p[1] * 2.0).round() * 0.5 * s[1],
+                        (p[2] * 2.0).round() * 0.5 * s[2],
+                    ],
+                    _ => [p[0] * s[0], p[1] * s[1], p[2] * s[2]],
+                })
+                .collect()
+        })
 }
 
 /// Half of the rotations are quarter turns about z, so that grid bodies meet face to face.
 fn maybe_aligned_rotation() -> impl Strategy<Value = [f64; 3]> {
-    (prop::array::uniform3(-3.2f64..3.2), 0u8..4, prop::bool::ANY).prop_map(|(r, k, aligned)| if aligned { [0.0, 0.0, f64::from(k) * std::f64::consts::FRAC_PI_2] } else { r })
+    (prop::array::uniform3(-3.2f64..3.2), 0u8..4, prop::bool::ANY).prop_map(|(r, k, aligned)| {
+        if aligned {
+            [0.0, 0.0, f64::from(k) * std::f64::consts::FRAC_PI_2]
+        } else {
+            r
+        }
+    })
 }
 
 /// The contact family of [`random_pairs_brought_into_contact`] (plus a 1e-6 overlap) on flat,
@@ -161,10 +205,26 @@ fn maybe_aligned_rotation() -> impl Strategy<Value = [f64; 3]> {
 fn random_degenerate_pairs_brought_into_contact() {
     let mut runner = TestRunner::new(Config { cases: cases(1500), failure_persistence: None, ..Config::default() });
     let seen = std::cell::RefCell::new([0usize; 4]);
-    let strategy = (degenerate_cloud(40), degenerate_cloud(40), prop::array::uniform3(-4.0f64..4.0), maybe_aligned_rotation(), prop::array::uniform3(-4.0f64..4.0), maybe_aligned_rotation());
+    let strategy = (
+        degenerate_cloud(40),
+        degenerate_cloud(40),
+        prop::array::uniform3(-4.0f64..4.0),
+        maybe_aligned_rotation(),
+        prop::array::uniform3(-4.0f64..4.0),
+        maybe_aligned_rotation(),
+    );
     runner
         .run(&strategy, |(ca, cb, ta, ra, tb, rb)| {
-            bring_into_contact(&hull_of(&ca), &hull_of(&cb), &pose(ta, ra), &pose(tb, rb), &[0.0, 1e-9, -1e-9, 1e-6], 1.0, "degenerate contact", &seen);
+            bring_into_contact(
+                &hull_of(&ca),
+                &hull_of(&cb),
+                &pose(ta, ra),
+                &pose(tb, rb),
+                &[0.0, 1e-9, -1e-9, 1e-6],
+                1.0,
+                "degenerate contact",
+                &seen,
+            );
             Ok(())
         })
         .unwrap();
@@ -179,7 +239,8 @@ fn random_degenerate_pairs_brought_into_contact() {
 fn random_pairs_at_every_scale() {
     let mut runner = TestRunner::new(Config { cases: cases(1500), failure_persistence: None, ..Config::default() });
     let seen = std::cell::RefCell::new([0usize; 4]);
-    let strategy = (cloud(20), cloud(20), placement(3.0), placement(3.0), -6.0f64..6.0, prop::array::uniform3(-20.0f64..20.0));
+    let strategy =
+        (cloud(20), cloud(20), placement(3.0), placement(3.0), -6.0f64..6.0, prop::array::uniform3(-20.0f64..20.0));
     runner
         .run(&strategy, |(ca, cb, (ta, ra), (tb, rb), u, c)| {
             let unit = 10f64.powf(u);
@@ -205,23 +266,32 @@ fn random_containment() {
     let mut runner = TestRunner::new(Config { cases: cases(2000), failure_persistence: None, ..Config::default() });
     let seen = std::cell::RefCell::new([0usize; 5]);
     runner
-        .run(&(cloud(24), cloud(16), prop::array::uniform3(-0.05f64..0.05), prop::array::uniform3(-3.2f64..3.2), 0.01f64..0.6), |(ca, cb, t, r, s)| {
-            let big = convex_hull(&to_points(&ca)).expect("hull");
-            let small_pts: Vec<[f64; 3]> = cb.iter().map(|p| [p[0] * s, p[1] * s, p[2] * s]).collect();
-            let small = convex_hull(&to_points(&small_pts)).expect("hull");
-            let c = *big.centroid();
-            let p_small = pose([c.x + t[0], c.y + t[1], c.z + t[2]], r);
-            let id = pose([0.0; 3], [0.0; 3]);
-            let x = check_pair(&big, &id, &small, &p_small, 1e-12, "small in big");
-            check_pair(&small, &p_small, &big, &id, 1e-12, "big around small");
-            let idx = match x.oracle.status {
-                ContactStatus::ContainedBInA => 0,
-                ContactStatus::Overlapping => 1,
-                _ => 2,
-            };
-            seen.borrow_mut()[idx] += 1;
-            Ok(())
-        })
+        .run(
+            &(
+                cloud(24),
+                cloud(16),
+                prop::array::uniform3(-0.05f64..0.05),
+                prop::array::uniform3(-3.2f64..3.2),
+                0.01f64..0.6,
+            ),
+            |(ca, cb, t, r, s)| {
+                let big = convex_hull(&to_points(&ca)).expect("hull");
+                let small_pts: Vec<[f64; 3]> = cb.iter().map(|p| [p[0] * s, p[1] * s, p[2] * s]).collect();
+                let small = convex_hull(&to_points(&small_pts)).expect("hull");
+                let c = *big.centroid();
+                let p_small = pose([c.x + t[0], c.y + t[1], c.z + t[2]], r);
+                let id = pose([0.0; 3], [0.0; 3]);
+                let x = check_pair(&big, &id, &small, &p_small, 1e-12, "small in big");
+                check_pair(&small, &p_small, &big, &id, 1e-12, "big around small");
+                let idx = match x.oracle.status {
+                    ContactStatus::ContainedBInA => 0,
+                    ContactStatus::Overlapping => 1,
+                    _ => 2,
+                };
+                seen.borrow_mut()[idx] += 1;
+                Ok(())
+            },
+        )
         .unwrap();
     let s = *seen.borrow();
     eprintln!("containment family: contained {}, overlapping {}, other {}", s[0], s[1], s[2]);

@@ -16,14 +16,20 @@ fn run(input: &str, args: &[&str]) -> (Vec<Value>, i32, String) {
         .expect("start link_distance");
     child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
     let out = child.wait_with_output().unwrap();
-    let lines = String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).expect("every output line is JSON")).collect();
+    let lines = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("every output line is JSON"))
+        .collect();
     (lines, out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
 }
 
 const CUBE: &str = "[[-0.5,-0.5,-0.5],[0.5,-0.5,-0.5],[-0.5,0.5,-0.5],[0.5,0.5,-0.5],[-0.5,-0.5,0.5],[0.5,-0.5,0.5],[-0.5,0.5,0.5],[0.5,0.5,0.5]]";
 
 fn case(id: &str, pose_b: &str, extra: &str) -> String {
-    format!(r#"{{"id": "{id}", "a": {{"vertices": {CUBE}}}, "b": {{"vertices": {CUBE}}}, "pose_a": [0,0,0,0,0,0,1], "pose_b": {pose_b}{extra}}}"#)
+    format!(
+        r#"{{"id": "{id}", "a": {{"vertices": {CUBE}}}, "b": {{"vertices": {CUBE}}}, "pose_a": [0,0,0,0,0,0,1], "pose_b": {pose_b}{extra}}}"#
+    )
 }
 
 #[test]

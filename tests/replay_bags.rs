@@ -76,7 +76,10 @@ fn erd_share() -> PathBuf {
 
 fn scene(robot: Robot) -> Arc<Scene> {
     let s = match robot {
-        Robot::Demo => Scene::load(Some(&sup::repo().join("robots/demo/demo_arm.urdf")), &sup::repo().join("config/demo_pairs.yaml")),
+        Robot::Demo => Scene::load(
+            Some(&sup::repo().join("robots/demo/demo_arm.urdf")),
+            &sup::repo().join("config/demo_pairs.yaml"),
+        ),
         Robot::Panda => {
             let share = erd_share();
             let urdf = share.join("example-robot-data/robots/panda_description/urdf/panda.urdf");
@@ -135,8 +138,9 @@ struct Sample {
 
 fn expected(name: &str) -> Expected {
     let p = sup::fixture(name).join("expected_poses.json");
-    let text = std::fs::read_to_string(&p)
-        .unwrap_or_else(|e| panic!("{}: {e} (regenerate with `.venv/bin/python scripts/make_fixture_bags.py`)", p.display()));
+    let text = std::fs::read_to_string(&p).unwrap_or_else(|e| {
+        panic!("{}: {e} (regenerate with `.venv/bin/python scripts/make_fixture_bags.py`)", p.display())
+    });
     let e: Expected = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     assert_eq!(e.pose_layout, ["x", "y", "z", "qx", "qy", "qz", "qw"], "{}", p.display());
     assert!(e.samples.iter().all(|s| s.poses.len() == e.links.len()), "{}: a sample without every link", p.display());
@@ -164,7 +168,8 @@ impl Sample {
                 if o.frame == "world" {
                     o.origin
                 } else {
-                    self.pose(e, &o.frame).unwrap_or_else(|| panic!("expected_poses.json has no frame {:?}", o.frame)) * o.origin
+                    self.pose(e, &o.frame).unwrap_or_else(|| panic!("expected_poses.json has no frame {:?}", o.frame))
+                        * o.origin
                 }
             }
         }
@@ -188,7 +193,14 @@ fn oracle(e: &Expected, s: &Sample, scene: &Scene) -> Arc<Vec<DistanceResult>> {
             scene
                 .pairs()
                 .iter()
-                .map(|p| exhaustive_distance(scene.hull(p.a), &s.body_pose(e, scene, p.a), scene.hull(p.b), &s.body_pose(e, scene, p.b)))
+                .map(|p| {
+                    exhaustive_distance(
+                        scene.hull(p.a),
+                        &s.body_pose(e, scene, p.a),
+                        scene.hull(p.b),
+                        &s.body_pose(e, scene, p.b),
+                    )
+                })
                 .collect(),
         )
     })
@@ -266,7 +278,8 @@ fn options(bag: &Path, joint_states: bool, out: Option<PathBuf>, markers: bool) 
 
 fn run(scene: &Arc<Scene>, opts: &ReplayOptions) -> (ReplayReport, Vec<(i64, Snapshot)>) {
     let mut cap = Capture::default();
-    let report = replay(scene.clone(), opts, &mut cap).unwrap_or_else(|e| panic!("replay of {}: {e}", opts.bag.display()));
+    let report =
+        replay(scene.clone(), opts, &mut cap).unwrap_or_else(|e| panic!("replay of {}: {e}", opts.bag.display()));
     (report, cap.0)
 }
 
@@ -305,19 +318,40 @@ fn check_fixture(name: &str, robot: Robot, joint_states: bool) {
     });
     let mut checked = 0usize;
     for s in &exp.samples {
-        let idx = by_time.get(&s.log_time_ns).unwrap_or_else(|| panic!("{ctx}: no update at tick {} ({} ns)", s.tick, s.log_time_ns));
+        let idx = by_time
+            .get(&s.log_time_ns)
+            .unwrap_or_else(|| panic!("{ctx}: no update at tick {} ({} ns)", s.tick, s.log_time_ns));
         assert_eq!(idx.len(), 1, "{ctx}: {} updates at tick {} ({} ns)", idx.len(), s.tick, s.log_time_ns);
         let snap = &updates[idx[0]].1;
         let truth = oracle(&exp, s, &scene);
         for (r, o) in snap.pairs.iter().zip(truth.iter()) {
             let p = &scene.pairs()[r.pair];
-            let what = format!("{ctx} tick {} ({} ns{}) {} / {}", s.tick, s.log_time_ns, if s.dwell { ", dwell" } else { "" }, r.body_a, r.body_b);
+            let what = format!(
+                "{ctx} tick {} ({} ns{}) {} / {}",
+                s.tick,
+                s.log_time_ns,
+                if s.dwell { ", dwell" } else { "" },
+                r.body_a,
+                r.body_b
+            );
             let PairOutcome::Computed { result: x, .. } = &r.outcome else { panic!("{what}: {:?}", r.outcome) };
             assert!(x.is_exact(), "{what}: inexact exit {:?}", x.exit);
             assert!(o.is_exact(), "{what}: oracle inexact {:?}", o.exit);
             let t = tol(o.distance);
-            assert!((x.distance - o.distance).abs() <= t, "{what}: distance {:.15e} vs oracle {:.15e} (diff {:.3e} > {t:.1e})", x.distance, o.distance, x.distance - o.distance);
-            assert_eq!(kind(x.status), kind(o.status), "{what}: status (distance {:e}, oracle {:e})", x.distance, o.distance);
+            assert!(
+                (x.distance - o.distance).abs() <= t,
+                "{what}: distance {:.15e} vs oracle {:.15e} (diff {:.3e} > {t:.1e})",
+                x.distance,
+                o.distance,
+                x.distance - o.distance
+            );
+            assert_eq!(
+                kind(x.status),
+                kind(o.status),
+                "{what}: status (distance {:e}, oracle {:e})",
+                x.distance,
+                o.distance
+            );
             // Witness points: on their hulls at the expected poses, as far apart as the distance.
             let (pa, pb) = (s.body_pose(&exp, &scene, p.a), s.body_pose(&exp, &scene, p.b));
             let (da, ha) = point_to_hull(scene.hull(p.a), &pa, &x.point_a);
@@ -326,7 +360,10 @@ fn check_fixture(name: &str, robot: Robot, joint_states: bool) {
             let gap = (x.point_b - x.point_a).norm();
             assert!((gap - x.distance).abs() <= t, "{what}: |pa - pb| = {gap:.15e} but distance {:.15e}", x.distance);
             if x.status == ContactStatus::Separated {
-                assert!(ha >= -t && hb >= -t, "{what}: a witness point is inside its hull (face heights {ha:e}, {hb:e})");
+                assert!(
+                    ha >= -t && hb >= -t,
+                    "{what}: a witness point is inside its hull (face heights {ha:e}, {hb:e})"
+                );
                 let dir = (x.point_b - x.point_a) / gap;
                 assert!((x.normal - dir).norm() <= 1e-6, "{what}: normal {:?} is not pa -> pb {:?}", x.normal, dir);
             }
@@ -358,20 +395,40 @@ fn check_fixture(name: &str, robot: Robot, joint_states: bool) {
             .summary
             .pairs
             .iter()
-            .position(|p| (p.body_a == c.bodies[0] && p.body_b == c.bodies[1]) || (p.body_a == c.bodies[1] && p.body_b == c.bodies[0]))
+            .position(|p| {
+                (p.body_a == c.bodies[0] && p.body_b == c.bodies[1])
+                    || (p.body_a == c.bodies[1] && p.body_b == c.bodies[0])
+            })
             .unwrap_or_else(|| panic!("{ctx}: no monitored pair {:?}", c.bodies));
         let ps = &report.summary.pairs[pair];
         let (d, t, _, _) = ps.min.unwrap_or_else(|| panic!("{ctx}: {:?} never computed", c.bodies));
         let at_s = (t - facts.start_ns) as f64 * 1e-9;
-        assert!((d - c.about_m).abs() <= c.within_m, "{ctx}: {:?} came to {d:.6} m, designed for {} ± {} m", c.bodies, c.about_m, c.within_m);
-        assert!(within(at_s, &c.when_s), "{ctx}: {:?} closest at {at_s:.3} s, outside the dwell {:?}", c.bodies, c.when_s);
+        assert!(
+            (d - c.about_m).abs() <= c.within_m,
+            "{ctx}: {:?} came to {d:.6} m, designed for {} ± {} m",
+            c.bodies,
+            c.about_m,
+            c.within_m
+        );
+        assert!(
+            within(at_s, &c.when_s),
+            "{ctx}: {:?} closest at {at_s:.3} s, outside the dwell {:?}",
+            c.bodies,
+            c.when_s
+        );
         // And the oracle agrees at the dwell's sampled ticks: the clearance is really there.
         let dwell: Vec<&Sample> =
             exp.samples.iter().filter(|s| within((s.log_time_ns - facts.start_ns) as f64 * 1e-9, &c.when_s)).collect();
         assert!(!dwell.is_empty(), "{ctx}: no sample inside the dwell {:?}", c.when_s);
         for s in dwell {
             let o = &oracle(&exp, s, &scene)[pair];
-            assert!((o.distance - c.about_m).abs() <= c.within_m, "{ctx}: oracle {:?} at tick {}: {:.6} m", c.bodies, s.tick, o.distance);
+            assert!(
+                (o.distance - c.about_m).abs() <= c.within_m,
+                "{ctx}: oracle {:?} at tick {}: {:.6} m",
+                c.bodies,
+                s.tick,
+                o.distance
+            );
         }
     }
     if robot == Robot::Demo && facts.duration_s >= 16.0 {
@@ -408,8 +465,15 @@ fixture_tests! {
 fn every_pose_fixture_has_expected_poses_and_is_tested() {
     // A new pose fixture without expected poses or without a test here fails.
     let tested = [
-        "demo_mcap", "demo_mcap_zstd", "demo_sqlite3", "demo_sqlite3_humble", "demo_sqlite3_zstd_file", "panda_mcap",
-        "panda_mcap_zstd", "panda_sqlite3", "panda_sqlite3_zstd_message",
+        "demo_mcap",
+        "demo_mcap_zstd",
+        "demo_sqlite3",
+        "demo_sqlite3_humble",
+        "demo_sqlite3_zstd_file",
+        "panda_mcap",
+        "panda_mcap_zstd",
+        "panda_sqlite3",
+        "panda_sqlite3_zstd_message",
     ];
     let mut found: Vec<String> = std::fs::read_dir(sup::repo().join("tests/fixtures/bags"))
         .unwrap()
@@ -564,7 +628,11 @@ fn check_output_bag(name: &str, robot: Robot, joint_states: bool, markers: bool)
     // ... and the messages carry the snapshots' numbers (checked against the snapshots
     // themselves, not only against `to_msg()`).
     for (i, ((_, m), (_, snap))) in ours.iter().zip(&updates).enumerate() {
-        assert_eq!(m.header.stamp.sec as i64 * 1_000_000_000 + m.header.stamp.nanosec as i64, snap.stamp_ns, "{ctx}: message {i} stamp");
+        assert_eq!(
+            m.header.stamp.sec as i64 * 1_000_000_000 + m.header.stamp.nanosec as i64,
+            snap.stamp_ns,
+            "{ctx}: message {i} stamp"
+        );
         assert_eq!(m.header.frame_id, snap.frame_id, "{ctx}: message {i} frame");
         assert_eq!(m.closest_index, snap.closest.map_or(-1, |c| c as i32), "{ctx}: message {i} closest_index");
         assert_eq!(m.pairs.len(), snap.pairs.len(), "{ctx}: message {i} pairs");
@@ -582,9 +650,17 @@ fn check_output_bag(name: &str, robot: Robot, joint_states: bool, markers: bool)
             assert_eq!(p.exact, x.is_exact(), "{what}: exact");
             assert_eq!(p.distance.to_bits(), x.distance.to_bits(), "{what}: distance");
             for (w, v) in [(&p.point_a, &x.point_a), (&p.point_b, &x.point_b)] {
-                assert_eq!([w.x, w.y, w.z].map(f64::to_bits), [v.x, v.y, v.z].map(f64::to_bits), "{what}: witness point");
+                assert_eq!(
+                    [w.x, w.y, w.z].map(f64::to_bits),
+                    [v.x, v.y, v.z].map(f64::to_bits),
+                    "{what}: witness point"
+                );
             }
-            assert_eq!([p.normal.x, p.normal.y, p.normal.z].map(f64::to_bits), [x.normal.x, x.normal.y, x.normal.z].map(f64::to_bits), "{what}: normal");
+            assert_eq!(
+                [p.normal.x, p.normal.y, p.normal.z].map(f64::to_bits),
+                [x.normal.x, x.normal.y, x.normal.z].map(f64::to_bits),
+                "{what}: normal"
+            );
         }
     }
     if markers {
@@ -594,16 +670,22 @@ fn check_output_bag(name: &str, robot: Robot, joint_states: bool, markers: bool)
 
     // 2. The mcap crate directly, on the file.
     let bytes = std::fs::read(&file).unwrap();
-    let summary = mcap::Summary::read(&bytes).unwrap_or_else(|e| panic!("{ctx}: mcap summary: {e}")).expect("a summary section");
+    let summary =
+        mcap::Summary::read(&bytes).unwrap_or_else(|e| panic!("{ctx}: mcap summary: {e}")).expect("a summary section");
     let stats = summary.stats.as_ref().expect("statistics record");
     assert_eq!(stats.message_count, updates.len() as u64 * if markers { 2 } else { 1 }, "{ctx}: mcap statistics");
     let mut n = 0usize;
     for m in mcap::MessageStream::new(&bytes).unwrap_or_else(|e| panic!("{ctx}: mcap: {e}")) {
         let m = m.unwrap_or_else(|e| panic!("{ctx}: mcap message: {e}"));
-        let schema = m.channel.schema.as_ref().unwrap_or_else(|| panic!("{ctx}: channel {} without schema", m.channel.topic));
+        let schema =
+            m.channel.schema.as_ref().unwrap_or_else(|| panic!("{ctx}: channel {} without schema", m.channel.topic));
         assert_eq!(schema.encoding, "ros2msg", "{ctx}: schema encoding");
         assert_eq!(m.channel.message_encoding, "cdr", "{ctx}: message encoding");
-        assert!(m.channel.metadata.contains_key("offered_qos_profiles"), "{ctx}: channel metadata {:?}", m.channel.metadata);
+        assert!(
+            m.channel.metadata.contains_key("offered_qos_profiles"),
+            "{ctx}: channel metadata {:?}",
+            m.channel.metadata
+        );
         if m.channel.topic != DISTANCES {
             assert_eq!(m.channel.topic, MARKERS, "{ctx}: unexpected channel");
             assert_eq!(schema.name, "visualization_msgs/msg/MarkerArray", "{ctx}");
@@ -611,10 +693,16 @@ fn check_output_bag(name: &str, robot: Robot, joint_states: bool, markers: bool)
         }
         assert_eq!(schema.name, "link_distance_monitor/msg/PairDistanceArray", "{ctx}: schema name");
         let text = std::str::from_utf8(&schema.data).expect("schema text is UTF-8");
-        assert!(text.starts_with("# Minimum distances") && text.contains("PairDistance[] pairs") && text.contains("MSG: link_distance_monitor/PairDistance"), "{ctx}: schema text:\n{text}");
+        assert!(
+            text.starts_with("# Minimum distances")
+                && text.contains("PairDistance[] pairs")
+                && text.contains("MSG: link_distance_monitor/PairDistance"),
+            "{ctx}: schema text:\n{text}"
+        );
         let (te, me) = &expected[n];
         assert_eq!(m.log_time, *te as u64, "{ctx}: mcap message {n} log time");
-        let decoded: PairDistanceArray = cdr::decode(&m.data).unwrap_or_else(|e| panic!("{ctx}: mcap message {n}: {e}"));
+        let decoded: PairDistanceArray =
+            cdr::decode(&m.data).unwrap_or_else(|e| panic!("{ctx}: mcap message {n}: {e}"));
         assert_eq!(msg_json(&decoded), expected_json[n], "{ctx}: mcap message {n}");
         let _ = me;
         n += 1;
@@ -657,7 +745,10 @@ fn check_output_bag(name: &str, robot: Robot, joint_states: bool, markers: bool)
         }
     }
     // The content carries NaN-free computed numbers here; make sure the comparison saw real values.
-    assert!(expected.iter().all(|(_, m)| m.pairs.iter().all(|p| p.distance.is_finite() && p.exit != "pose_missing")), "{ctx}");
+    assert!(
+        expected.iter().all(|(_, m)| m.pairs.iter().all(|p| p.distance.is_finite() && p.exit != "pose_missing")),
+        "{ctx}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -690,7 +781,12 @@ fn output_bag_with_pose_missing_pairs_keeps_nan_and_statuses() {
         if let Some(d) = first_diff(&m["msg"], e, "") {
             panic!("message {i}, rosbags vs ours: {d}");
         }
-        nan_seen += m["msg"]["pairs"].as_array().unwrap().iter().filter(|p| p["distance"] == "nan" && p["status"] == PairDistance::STATUS_POSE_MISSING).count();
+        nan_seen += m["msg"]["pairs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|p| p["distance"] == "nan" && p["status"] == PairDistance::STATUS_POSE_MISSING)
+            .count();
     }
     assert_eq!(nan_seen, missing * updates.len());
     let _ = std::fs::remove_dir_all(&dir);

@@ -48,7 +48,11 @@ impl Run {
     }
     /// `N updates over S s; P pairs; ...` of the summary.
     fn updates(&self) -> u64 {
-        let line = self.stdout.lines().find(|l| l.contains(" updates over ")).unwrap_or_else(|| panic!("no summary line: {}", self.ctx()));
+        let line = self
+            .stdout
+            .lines()
+            .find(|l| l.contains(" updates over "))
+            .unwrap_or_else(|| panic!("no summary line: {}", self.ctx()));
         line.split_whitespace().next().unwrap().parse().unwrap_or_else(|e| panic!("{line:?}: {e}"))
     }
     /// The `warning:` lines of stderr.
@@ -82,7 +86,8 @@ fn csv_rows(p: &Path) -> Vec<(i64, String, String, Option<f64>, String)> {
         .map(|(i, l)| {
             let f: Vec<&str> = l.split(',').collect();
             assert_eq!(f.len(), 14, "{} row {i}: {l:?}", p.display());
-            let d = (!f[5].is_empty()).then(|| f[5].parse::<f64>().unwrap_or_else(|e| panic!("row {i} distance {:?}: {e}", f[5])));
+            let d = (!f[5].is_empty())
+                .then(|| f[5].parse::<f64>().unwrap_or_else(|e| panic!("row {i} distance {:?}: {e}", f[5])));
             if d.is_some() {
                 for c in &f[8..14] {
                     c.parse::<f64>().unwrap_or_else(|e| panic!("row {i} witness coordinate {c:?}: {e}"));
@@ -90,7 +95,13 @@ fn csv_rows(p: &Path) -> Vec<(i64, String, String, Option<f64>, String)> {
             } else {
                 assert!(f[8..14].iter().all(|c| c.is_empty()), "row {i}: no distance but witness points: {l:?}");
             }
-            (f[0].parse().unwrap_or_else(|e| panic!("row {i} log time {:?}: {e}", f[0])), f[3].into(), f[4].into(), d, f[6].into())
+            (
+                f[0].parse().unwrap_or_else(|e| panic!("row {i} log time {:?}: {e}", f[0])),
+                f[3].into(),
+                f[4].into(),
+                d,
+                f[6].into(),
+            )
         })
         .collect()
 }
@@ -129,8 +140,19 @@ fn bundled_bag_with_every_output() {
         (dir.join("out_bag"), dir.join("d.csv"), dir.join("summary.json"), dir.join("plot.png"), dir.join("plot.svg"));
     let bag = sup::repo().join("bags/demo_arm.mcap");
     let r = replay(&[
-        "--bag", s(&bag), "--config", s(&demo_config()), "--out", s(&out), "--markers", "--csv", s(&csv), "--summary-json", s(&json),
-        "--plot", s(&png),
+        "--bag",
+        s(&bag),
+        "--config",
+        s(&demo_config()),
+        "--out",
+        s(&out),
+        "--markers",
+        "--csv",
+        s(&csv),
+        "--summary-json",
+        s(&json),
+        "--plot",
+        s(&png),
     ]);
     assert_eq!(r.code, 0, "{}", r.ctx());
     assert!(r.warnings().is_empty(), "a clean bag gave warnings: {}", r.ctx());
@@ -149,14 +171,27 @@ fn bundled_bag_with_every_output() {
     assert_eq!(r.updates(), tf, "{}", r.ctx());
     assert!(r.stdout.contains(&format!("{tf} updates over 16.000 s; {pairs} pairs; threshold 0.01 m")), "{}", r.ctx());
     assert!(r.stdout.contains("pair                                 min dist m"), "{}", r.ctx());
-    assert!(r.stdout.contains(&format!("{pose_messages} pose messages, {tf} updates, {} pair distances in", tf * pairs)), "{}", r.ctx());
-    for line in [format!("output bag: {}", out.join("out_bag_0.mcap").display()), format!("summary: {}", json.display()), format!("plot: {}", png.display()), format!("csv: {}", csv.display())] {
+    assert!(
+        r.stdout.contains(&format!("{pose_messages} pose messages, {tf} updates, {} pair distances in", tf * pairs)),
+        "{}",
+        r.ctx()
+    );
+    for line in [
+        format!("output bag: {}", out.join("out_bag_0.mcap").display()),
+        format!("summary: {}", json.display()),
+        format!("plot: {}", png.display()),
+        format!("csv: {}", csv.display()),
+    ] {
         assert!(r.stdout.lines().any(|l| l == line), "missing {line:?}: {}", r.ctx());
     }
     assert!(r.stderr.contains("replay: robot \"demo_arm\", 26 pairs"), "progress header: {}", r.ctx());
     // Progress counts every message of the bag (the /joint_states ones are read and skipped).
     let all: u64 = counts.as_object().unwrap().values().map(|v| v.as_u64().unwrap()).sum();
-    assert!(r.stderr.contains(&format!("100.0%  {all} / {all} messages read, {tf} updates computed")), "final progress line: {}", r.ctx());
+    assert!(
+        r.stderr.contains(&format!("100.0%  {all} / {all} messages read, {tf} updates computed")),
+        "final progress line: {}",
+        r.ctx()
+    );
     // The closest pairs are listed first: the table approach (1 mm) heads the table.
     let first_row = r.stdout.lines().nth(2).unwrap();
     assert!(first_row.starts_with("table / finger_"), "closest pair first: {first_row:?}");
@@ -167,7 +202,10 @@ fn bundled_bag_with_every_output() {
     let times: Vec<i64> = rows.iter().map(|r| r.0).collect();
     assert!(times.windows(2).all(|w| w[0] <= w[1]), "CSV log times in order");
     assert_eq!(times.iter().collect::<BTreeSet<_>>().len() as u64, tf, "one log time per update");
-    assert!(rows.chunks(pairs as usize).all(|c| c.iter().all(|r| r.0 == c[0].0)), "each update's {pairs} rows together");
+    assert!(
+        rows.chunks(pairs as usize).all(|c| c.iter().all(|r| r.0 == c[0].0)),
+        "each update's {pairs} rows together"
+    );
     assert!(rows.iter().all(|r| r.3.is_some() && r.4 == "separated"), "every pair computed and separated in the demo");
 
     // JSON summary: parses, agrees with the CSV.
@@ -194,11 +232,19 @@ fn bundled_bag_with_every_output() {
         assert_eq!(p["inexact_updates"].as_u64(), Some(0), "{key:?}");
         // The time of the minimum is a CSV row of this pair with that distance.
         let t_json = p["min_time_ns"].as_i64().unwrap();
-        let row = rows.iter().find(|r| r.0 == t_json && r.1 == key.0 && r.2 == key.1).unwrap_or_else(|| panic!("{key:?}: no CSV row at {t_json}"));
-        assert!((row.3.unwrap() - m).abs() <= 1e-11 * m.max(1e-3), "{key:?}: CSV at the JSON's min time has {:?}, min {m} (CSV min at {t})", row.3);
+        let row = rows
+            .iter()
+            .find(|r| r.0 == t_json && r.1 == key.0 && r.2 == key.1)
+            .unwrap_or_else(|| panic!("{key:?}: no CSV row at {t_json}"));
+        assert!(
+            (row.3.unwrap() - m).abs() <= 1e-11 * m.max(1e-3),
+            "{key:?}: CSV at the JSON's min time has {:?}, min {m} (CSV min at {t})",
+            row.3
+        );
         let pa = p["min_point_a"].as_array().unwrap();
         let pb = p["min_point_b"].as_array().unwrap();
-        let gap: f64 = pa.iter().zip(pb).map(|(x, y)| (x.as_f64().unwrap() - y.as_f64().unwrap()).powi(2)).sum::<f64>().sqrt();
+        let gap: f64 =
+            pa.iter().zip(pb).map(|(x, y)| (x.as_f64().unwrap() - y.as_f64().unwrap()).powi(2)).sum::<f64>().sqrt();
         assert!((gap - m).abs() <= 1e-9, "{key:?}: witness points {gap} apart, min distance {m}");
     }
     let finger_table = jp.iter().find(|p| p["body_a"] == "table" && p["body_b"] == "finger_left").unwrap();
@@ -224,7 +270,8 @@ fn bundled_bag_with_every_output() {
     assert!(again.stderr.contains(s(&out)) && again.stderr.contains("already exists"), "{}", again.ctx());
 
     // SVG plot (and --quiet: no progress lines).
-    let r = replay(&["--bag", s(&bag), "--config", s(&demo_config()), "--plot", s(&svg), "--plot-pairs", "3", "--quiet"]);
+    let r =
+        replay(&["--bag", s(&bag), "--config", s(&demo_config()), "--plot", s(&svg), "--plot-pairs", "3", "--quiet"]);
     assert_eq!(r.code, 0, "{}", r.ctx());
     assert!(!r.stderr.contains("replay:"), "--quiet printed progress: {}", r.ctx());
     let text = std::fs::read_to_string(&svg).unwrap();
@@ -240,7 +287,15 @@ fn bundled_bag_with_every_output() {
 fn bad_plot_extension_is_refused_by_name() {
     let dir = sup::scratch("cli_plot_ext");
     let p = dir.join("plot.gif");
-    let r = replay(&["--bag", s(&sup::fixture("demo_sqlite3_humble")), "--config", s(&demo_config()), "--plot", s(&p), "--quiet"]);
+    let r = replay(&[
+        "--bag",
+        s(&sup::fixture("demo_sqlite3_humble")),
+        "--config",
+        s(&demo_config()),
+        "--plot",
+        s(&p),
+        "--quiet",
+    ]);
     assert_eq!(r.code, 1, "{}", r.ctx());
     assert!(r.stderr.contains(s(&p)) && r.stderr.contains(".svg or .png"), "{}", r.ctx());
 }
@@ -250,7 +305,8 @@ fn missing_tf_topic_names_the_topic_and_the_way_out() {
     let bag = sup::fixture("missing_tf_topic");
     let r = replay(&["--bag", s(&bag), "--config", s(&demo_config()), "--quiet"]);
     assert_eq!(r.code, 1, "{}", r.ctx());
-    let err = r.stderr.lines().find(|l| l.starts_with("error: ")).unwrap_or_else(|| panic!("no error line: {}", r.ctx()));
+    let err =
+        r.stderr.lines().find(|l| l.starts_with("error: ")).unwrap_or_else(|| panic!("no error line: {}", r.ctx()));
     assert!(err.contains(s(&bag)), "names the bag: {err}");
     assert!(err.contains("no topic \"/tf\""), "names the missing topic: {err}");
     assert!(err.contains("/joint_states (sensor_msgs/msg/JointState)"), "lists what the bag has: {err}");
@@ -258,9 +314,21 @@ fn missing_tf_topic_names_the_topic_and_the_way_out() {
     assert!(!r.stdout.contains("updates over"), "no summary after a fatal error: {}", r.ctx());
 
     // A mistyped --tf-topic is named the same way.
-    let r = replay(&["--bag", s(&sup::fixture("demo_mcap_zstd")), "--config", s(&demo_config()), "--tf-topic", "/tf_typo", "--quiet"]);
+    let r = replay(&[
+        "--bag",
+        s(&sup::fixture("demo_mcap_zstd")),
+        "--config",
+        s(&demo_config()),
+        "--tf-topic",
+        "/tf_typo",
+        "--quiet",
+    ]);
     assert_eq!(r.code, 1, "{}", r.ctx());
-    assert!(r.stderr.contains("no topic \"/tf_typo\"") && r.stderr.contains("/tf (tf2_msgs/msg/TFMessage)"), "{}", r.ctx());
+    assert!(
+        r.stderr.contains("no topic \"/tf_typo\"") && r.stderr.contains("/tf (tf2_msgs/msg/TFMessage)"),
+        "{}",
+        r.ctx()
+    );
 
     // Following the hint works: every tick is an update.
     let facts = read_json(&bag.join("fixture.json"));
@@ -277,7 +345,8 @@ fn unknown_type_names_the_topic_and_both_types() {
     let bag = sup::fixture("unknown_type");
     let r = replay(&["--bag", s(&bag), "--config", s(&demo_config()), "--quiet"]);
     assert_eq!(r.code, 1, "{}", r.ctx());
-    let err = r.stderr.lines().find(|l| l.starts_with("error: ")).unwrap_or_else(|| panic!("no error line: {}", r.ctx()));
+    let err =
+        r.stderr.lines().find(|l| l.starts_with("error: ")).unwrap_or_else(|| panic!("no error line: {}", r.ctx()));
     assert!(err.contains("\"/tf\""), "names the topic: {err}");
     assert!(err.contains("my_robot_msgs/msg/LinkPoses"), "names the type found: {err}");
     assert!(err.contains("tf2_msgs/msg/TFMessage"), "names the type expected: {err}");
@@ -296,19 +365,33 @@ fn truncated_file_keeps_what_came_before_the_cut() {
     let msgs = facts["messages"].as_array().unwrap();
     // Channel 2 is /tf (the note in the JSON): each complete /tf message is one update.
     assert!(facts["note"].as_str().unwrap().contains("\"2\": \"/tf\""), "{}", facts["note"]);
-    let tf_times: Vec<i64> = msgs.iter().filter(|m| m["channel_id"] == 2).map(|m| m["log_time_ns"].as_i64().unwrap()).collect();
+    let tf_times: Vec<i64> =
+        msgs.iter().filter(|m| m["channel_id"] == 2).map(|m| m["log_time_ns"].as_i64().unwrap()).collect();
     assert!(tf_times.len() >= 10, "{tf_times:?}");
 
     let dir = sup::scratch("cli_truncated");
     let (csv, json) = (dir.join("t.csv"), dir.join("t.json"));
-    let r = replay(&["--bag", s(&bag), "--config", s(&demo_config()), "--csv", s(&csv), "--summary-json", s(&json), "--quiet"]);
+    let r = replay(&[
+        "--bag",
+        s(&bag),
+        "--config",
+        s(&demo_config()),
+        "--csv",
+        s(&csv),
+        "--summary-json",
+        s(&json),
+        "--quiet",
+    ]);
     assert_eq!(r.code, 0, "the replay goes on with what it could read: {}", r.ctx());
     let damage: Vec<&str> = r.warnings().into_iter().filter(|w| w.contains("damaged MCAP")).collect();
     assert!(!damage.is_empty(), "no damage warning: {}", r.ctx());
     for w in &damage {
         assert!(w.contains(s(&bag)), "names the file: {w}");
         assert!(w.contains(&format!("after byte {cut} of {cut}")), "names the byte offset {cut}: {w}");
-        assert!(w.contains(&format!("{before} messages of this file read before it")), "names the messages before it: {w}");
+        assert!(
+            w.contains(&format!("{before} messages of this file read before it")),
+            "names the messages before it: {w}"
+        );
         assert!(w.contains("ended in the middle of a record"), "says what is wrong: {w}");
     }
     assert!(damage.iter().any(|w| w.ends_with("reading stopped there, results up to it are kept")), "{}", r.ctx());
@@ -339,8 +422,14 @@ fn out_of_order_stamps_are_counted_and_the_replay_goes_on() {
     let r = replay(&["--bag", s(&bag), "--config", s(&demo_config()), "--quiet"]);
     assert_eq!(r.code, 0, "{}", r.ctx());
     let w = r.warnings();
-    let order = w.iter().find(|l| l.contains("log times earlier")).unwrap_or_else(|| panic!("no out-of-order warning: {}", r.ctx()));
-    assert!(order.contains(&format!("{back} pose messages have log times earlier than a message before them")), "names the count {back}: {order}");
+    let order = w
+        .iter()
+        .find(|l| l.contains("log times earlier"))
+        .unwrap_or_else(|| panic!("no out-of-order warning: {}", r.ctx()));
+    assert!(
+        order.contains(&format!("{back} pose messages have log times earlier than a message before them")),
+        "names the count {back}: {order}"
+    );
     assert!(order.contains(&format!("on /tf at {first} ns")), "names the first one: {order}");
     // The bag's clock (its log time) went back with the stamps: against it the transforms held
     // from before are ahead of the clock, and the ones arriving are current, so they are taken
@@ -356,8 +445,13 @@ fn out_of_order_stamps_are_counted_and_the_replay_goes_on() {
     let r = replay(&["--bag", s(&bag), "--config", s(&demo_config()), "--joint-states", "/joint_states", "--quiet"]);
     assert_eq!(r.code, 0, "{}", r.ctx());
     let w = r.warnings();
-    let n = js["out_of_order_messages"].as_u64().unwrap() + facts["by_topic"]["/tf_static"]["out_of_order_messages"].as_u64().unwrap();
-    assert!(w.iter().any(|l| l.contains(&format!("{n} pose messages have log times earlier"))), "names the count {n}: {}", r.ctx());
+    let n = js["out_of_order_messages"].as_u64().unwrap()
+        + facts["by_topic"]["/tf_static"]["out_of_order_messages"].as_u64().unwrap();
+    assert!(
+        w.iter().any(|l| l.contains(&format!("{n} pose messages have log times earlier"))),
+        "names the count {n}: {}",
+        r.ctx()
+    );
     assert_eq!(r.updates(), ticks, "{}", r.ctx());
 }
 
@@ -369,13 +463,15 @@ fn subtree(urdf: &Path, link: &str) -> BTreeSet<String> {
         .descendants()
         .filter(|n| n.has_tag_name("joint"))
         .map(|j| {
-            let get = |t: &str| j.children().find(|c| c.has_tag_name(t)).unwrap().attribute("link").unwrap().to_string();
+            let get =
+                |t: &str| j.children().find(|c| c.has_tag_name(t)).unwrap().attribute("link").unwrap().to_string();
             (get("parent"), get("child"))
         })
         .collect();
     let mut set = BTreeSet::from([link.to_string()]);
     loop {
-        let more: Vec<String> = joints.iter().filter(|(p, c)| set.contains(p) && !set.contains(c)).map(|(_, c)| c.clone()).collect();
+        let more: Vec<String> =
+            joints.iter().filter(|(p, c)| set.contains(p) && !set.contains(c)).map(|(_, c)| c.clone()).collect();
         if more.is_empty() {
             return set;
         }
@@ -412,12 +508,18 @@ fn frame_that_never_appears_is_named_and_other_pairs_go_on() {
     }
     assert!(!without.is_empty() && with > 0, "{without:?} / {with}");
     let w = r.warnings();
-    let line = w.iter().find(|l| l.contains("never had a distance")).unwrap_or_else(|| panic!("no missing-frame warning: {}", r.ctx()));
+    let line = w
+        .iter()
+        .find(|l| l.contains("never had a distance"))
+        .unwrap_or_else(|| panic!("no missing-frame warning: {}", r.ctx()));
     assert!(line.contains(&format!("{} pairs never had a distance", without.len())), "{line}");
     for p in &without {
         assert!(line.contains(p.as_str()), "the warning lists {p}: {line}");
     }
-    assert!(line.contains(&format!("frames never connected to \"base_link\": {missing}")), "names the missing frame first: {line}");
+    assert!(
+        line.contains(&format!("frames never connected to \"base_link\": {missing}")),
+        "names the missing frame first: {line}"
+    );
     for f in cut_off.iter().filter(|f| without.iter().any(|p| p.contains(f.as_str()))) {
         assert!(line.contains(f.as_str()), "names {f}: {line}");
     }

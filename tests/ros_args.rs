@@ -88,13 +88,23 @@ fn launch_node_with_name_namespace_files_dict_remap_and_arguments() {
     let dict_file = write_temp("launch_params_x1y2", LAUNCH_DICT_FILE);
     let dict_path = dict_file.display().to_string();
     let argv = [
-        "node", "--log-level", "debug", // wrapper's subcommand + `arguments`
-        "--ros-args", "--log-level", "warn", // `ros_arguments`
-        "--ros-args", "-r", "__node:=link_distance_monitor",
-        "-r", "__ns:=/robot1",
-        "--params-file", &params_file,
-        "--params-file", &dict_path,
-        "-r", "/tf:=/robot1/tf",
+        "node",
+        "--log-level",
+        "debug", // wrapper's subcommand + `arguments`
+        "--ros-args",
+        "--log-level",
+        "warn", // `ros_arguments`
+        "--ros-args",
+        "-r",
+        "__node:=link_distance_monitor",
+        "-r",
+        "__ns:=/robot1",
+        "--params-file",
+        &params_file,
+        "--params-file",
+        &dict_path,
+        "-r",
+        "/tf:=/robot1/tf",
     ];
     let a = args(&argv);
     // `arguments` are the program's own, untouched and in order (`--log-level` is only a ROS
@@ -106,7 +116,14 @@ fn launch_node_with_name_namespace_files_dict_remap_and_arguments() {
     assert!(a.warnings.is_empty());
 
     let node = a.node_identity("link_distance_monitor", "/").unwrap();
-    assert_eq!(node, NodeIdentity { name: "link_distance_monitor".into(), namespace: "/robot1".into(), fqn: "/robot1/link_distance_monitor".into() });
+    assert_eq!(
+        node,
+        NodeIdentity {
+            name: "link_distance_monitor".into(),
+            namespace: "/robot1".into(),
+            fqn: "/robot1/link_distance_monitor".into()
+        }
+    );
 
     assert_eq!(a.remap_topic(&node, "/tf"), "/robot1/tf");
     assert_eq!(a.remap_topic(&node, "/tf_static"), "/tf_static");
@@ -114,8 +131,14 @@ fn launch_node_with_name_namespace_files_dict_remap_and_arguments() {
     let o = a.parameter_overrides(&node.fqn).unwrap();
     let p = NodeParams::from_overrides(&o).unwrap();
     assert_eq!(a.resolve_topic(&node, &p.tf_topic).unwrap(), "/robot1/tf");
-    assert_eq!(p.config_file, "/opt/ws/install/link_distance_monitor/share/link_distance_monitor/config/demo_pairs.yaml");
-    assert_eq!(p.urdf_file, "/opt/ws/install/link_distance_monitor/share/link_distance_monitor/robots/demo/demo_arm.urdf");
+    assert_eq!(
+        p.config_file,
+        "/opt/ws/install/link_distance_monitor/share/link_distance_monitor/config/demo_pairs.yaml"
+    );
+    assert_eq!(
+        p.urdf_file,
+        "/opt/ws/install/link_distance_monitor/share/link_distance_monitor/robots/demo/demo_arm.urdf"
+    );
     assert_eq!(p.fixed_frame, "base_link");
     // `publish_rate: 10` is an integer in YAML: accepted for the double parameter.
     assert_eq!(p.publish_rate, 10.0);
@@ -125,7 +148,18 @@ fn launch_node_with_name_namespace_files_dict_remap_and_arguments() {
     assert_eq!(p.max_pose_age, 0.5);
     assert_eq!(p.eps, 1e-12);
     assert_eq!(p.max_descent_steps, 100_000);
-    assert_eq!(p, NodeParams { config_file: p.config_file.clone(), urdf_file: p.urdf_file.clone(), fixed_frame: "base_link".into(), publish_rate: 10.0, warn_distance: 0.05, tf_topic: "tf".into(), ..NodeParams::default() });
+    assert_eq!(
+        p,
+        NodeParams {
+            config_file: p.config_file.clone(),
+            urdf_file: p.urdf_file.clone(),
+            fixed_frame: "base_link".into(),
+            publish_rate: 10.0,
+            warn_distance: 0.05,
+            tf_topic: "tf".into(),
+            ..NodeParams::default()
+        }
+    );
 }
 
 #[test]
@@ -160,7 +194,16 @@ fn launch_parameter_description_becomes_p_rule() {
     // parameters=[Parameter('publish_rate', 5.0)] -> ['-p', 'publish_rate:=5.0'] (launch_ros
     // `_get_parameter_rule`), after a params file: the -p value wins because it comes later.
     let file = write_temp("p.yaml", "/**:\n  ros__parameters:\n    publish_rate: 1.0\n");
-    let a = args(&["node", "--ros-args", "-r", "__node:=m", "--params-file", &file.display().to_string(), "-p", "publish_rate:=5.0"]);
+    let a = args(&[
+        "node",
+        "--ros-args",
+        "-r",
+        "__node:=m",
+        "--params-file",
+        &file.display().to_string(),
+        "-p",
+        "publish_rate:=5.0",
+    ]);
     assert_eq!(overrides(&a, "/m")["publish_rate"], ParamValue::Double(5.0));
 }
 
@@ -168,9 +211,27 @@ fn launch_parameter_description_becomes_p_rule() {
 fn ros2_run_with_params_and_remaps() {
     // ros2 run link_distance_monitor link_distance_monitor_node --ros-args -p ... -r ...
     let a = args(&[
-        "node", "--ros-args", "-p", "use_joint_states:=true", "--param", "publish_rate:=20.0", "-p", "fixed_frame:=world",
-        "--remap", "joint_states:=/arm/joint_states", "-r", "__node:=arm_monitor", "--log-level", "link_distance:=DEBUG",
-        "--disable-rosout-logs", "--enable-stdout-logs", "--disable-external-lib-logs", "-e", "/arm", "--log-config-file", "/etc/log.conf",
+        "node",
+        "--ros-args",
+        "-p",
+        "use_joint_states:=true",
+        "--param",
+        "publish_rate:=20.0",
+        "-p",
+        "fixed_frame:=world",
+        "--remap",
+        "joint_states:=/arm/joint_states",
+        "-r",
+        "__node:=arm_monitor",
+        "--log-level",
+        "link_distance:=DEBUG",
+        "--disable-rosout-logs",
+        "--enable-stdout-logs",
+        "--disable-external-lib-logs",
+        "-e",
+        "/arm",
+        "--log-config-file",
+        "/etc/log.conf",
     ]);
     assert_eq!(a.program_args, ["node"]);
     let node = a.node_identity("link_distance_monitor", "/").unwrap();
@@ -194,7 +255,22 @@ fn ros2_run_with_params_and_remaps() {
 
 #[test]
 fn several_sections_and_double_dash_keep_program_args_in_order() {
-    let a = args(&["a", "--ros-args", "-p", "x:=1", "--", "b", "--ros-args", "--ros-args", "-r", "f:=g", "--", "-p", "c=d", "--"]);
+    let a = args(&[
+        "a",
+        "--ros-args",
+        "-p",
+        "x:=1",
+        "--",
+        "b",
+        "--ros-args",
+        "--ros-args",
+        "-r",
+        "f:=g",
+        "--",
+        "-p",
+        "c=d",
+        "--",
+    ]);
     assert_eq!(a.program_args, ["a", "b", "-p", "c=d", "--"]);
     assert_eq!(a.remaps.len(), 1);
     assert_eq!(overrides(&a, "/n").len(), 1, "only x, not the program's -p");
@@ -225,13 +301,20 @@ fn bare_remap_outside_ros_args_is_deprecated_but_applied() {
 fn remap_matching_follows_rcl() {
     let a = args(&[
         "--ros-args",
-        "-r", "other_node:/tf:=/nope",
-        "-r", "tf:=robot/tf",
-        "-r", "/tf:=/second",
-        "-r", "~/distances:=/shared/distances",
-        "-r", "rosservice://~/query_distances:=/svc",
-        "-r", "rostopic:///clock:=/sim/clock",
-        "-r", "__ns:=/r1",
+        "-r",
+        "other_node:/tf:=/nope",
+        "-r",
+        "tf:=robot/tf",
+        "-r",
+        "/tf:=/second",
+        "-r",
+        "~/distances:=/shared/distances",
+        "-r",
+        "rosservice://~/query_distances:=/svc",
+        "-r",
+        "rostopic:///clock:=/sim/clock",
+        "-r",
+        "__ns:=/r1",
     ]);
     let node = a.node_identity("mon", "/").unwrap();
     assert_eq!(node.fqn, "/r1/mon");
@@ -252,7 +335,17 @@ fn remap_matching_follows_rcl() {
 
 #[test]
 fn node_name_and_namespace_rules() {
-    let a = args(&["--ros-args", "-r", "mon:__node:=renamed", "-r", "__name:=never", "-r", "renamed:__ns:=/for_renamed", "-r", "mon:__ns:=/for_old"]);
+    let a = args(&[
+        "--ros-args",
+        "-r",
+        "mon:__node:=renamed",
+        "-r",
+        "__name:=never",
+        "-r",
+        "renamed:__ns:=/for_renamed",
+        "-r",
+        "mon:__ns:=/for_old",
+    ]);
     // Name rule looked up with the original name; the first match wins.
     let n = a.node_identity("mon", "/").unwrap();
     assert_eq!(n.name, "renamed");
@@ -322,11 +415,21 @@ fn yaml_value_typing_matches_rcl() {
 
 #[test]
 fn yaml_values_rcl_rejects() {
-    for (value, needle) in [("[1, 2.0]", "one type"), ("{a: 1}", "mapping"), ("", "no value"), ("[[1]]", "inside a sequence"), ("*a", "aliases"), ("[1", "invalid YAML")] {
+    for (value, needle) in [
+        ("[1, 2.0]", "one type"),
+        ("{a: 1}", "mapping"),
+        ("", "no value"),
+        ("[[1]]", "inside a sequence"),
+        ("*a", "aliases"),
+        ("[1", "invalid YAML"),
+    ] {
         let e = parse_err(&["--ros-args", "-p", &format!("x:={value}")]);
         let msg = e.to_string();
         assert!(matches!(e, RosArgsError::InvalidParam { position: 2, .. }), "{value}: {e:?}");
-        assert!(msg.contains(needle) && msg.contains("-p"), "{value}: message '{msg}' should name the problem '{needle}' and the flag");
+        assert!(
+            msg.contains(needle) && msg.contains("-p"),
+            "{value}: message '{msg}' should name the problem '{needle}' and the flag"
+        );
     }
 }
 
@@ -384,7 +487,8 @@ r1:
 
 #[test]
 fn precedence_is_rcl_entry_order_not_file_order() {
-    let f1 = write_temp("f1.yaml", "/**:\n  ros__parameters:\n    a: 1\n    b: 1\n/mon:\n  ros__parameters:\n    a: 2\n");
+    let f1 =
+        write_temp("f1.yaml", "/**:\n  ros__parameters:\n    a: 1\n    b: 1\n/mon:\n  ros__parameters:\n    a: 2\n");
     let f2 = write_temp("f2.yaml", "/**:\n  ros__parameters:\n    a: 3\n    b: 3\n");
     let (f1, f2) = (f1.display().to_string(), f2.display().to_string());
     // b: the later file wins. a: `/mon` was first seen after `/**`, so it wins over the later
@@ -428,13 +532,17 @@ fn params_file_errors_name_file_and_line() {
         } else {
             assert!(*l >= 3, "syntax error line for {text:?}: {msg}");
         }
-        assert!(msg.contains(&path.display().to_string()) && msg.contains(needle), "{text:?}: '{msg}' should contain '{needle}'");
+        assert!(
+            msg.contains(&path.display().to_string()) && msg.contains(needle),
+            "{text:?}: '{msg}' should contain '{needle}'"
+        );
     }
 }
 
 #[test]
 fn empty_sequence_fails_only_for_nodes_it_applies_to() {
-    let path = write_temp("empty.yaml", "/other:\n  ros__parameters:\n    list: []\n/mon:\n  ros__parameters:\n    a: 1\n");
+    let path =
+        write_temp("empty.yaml", "/other:\n  ros__parameters:\n    list: []\n/mon:\n  ros__parameters:\n    a: 1\n");
     let a = args(&["--ros-args", "--params-file", &path.display().to_string()]);
     assert_eq!(overrides(&a, "/mon")["a"], ParamValue::Integer(1));
     let e = a.parameter_overrides("/other").unwrap_err();
@@ -445,9 +553,15 @@ fn empty_sequence_fails_only_for_nodes_it_applies_to() {
 #[test]
 fn comment_only_and_multi_document_files() {
     let path = write_temp("c.yaml", "# nothing here\n");
-    assert!(args(&["--ros-args", "--params-file", &path.display().to_string()]).parameter_overrides("/n").unwrap().is_empty());
+    assert!(args(&["--ros-args", "--params-file", &path.display().to_string()])
+        .parameter_overrides("/n")
+        .unwrap()
+        .is_empty());
     let path = write_temp("m.yaml", "/**:\n  ros__parameters:\n    a: 1\n---\n/**:\n  ros__parameters:\n    a: 2\n");
-    assert_eq!(overrides(&args(&["--ros-args", "--params-file", &path.display().to_string()]), "/n")["a"], ParamValue::Integer(2));
+    assert_eq!(
+        overrides(&args(&["--ros-args", "--params-file", &path.display().to_string()]), "/n")["a"],
+        ParamValue::Integer(2)
+    );
 }
 
 // ---------------------------------------------------------------- command-line errors
@@ -456,22 +570,66 @@ fn comment_only_and_multi_document_files() {
 fn every_command_line_error_names_argument_and_position() {
     type Case<'a> = (Vec<&'a str>, fn(&RosArgsError) -> bool, Vec<&'a str>);
     let cases: Vec<Case> = vec![
-        (vec!["--ros-args", "-r"], |e| matches!(e, RosArgsError::MissingValue { position: 1, .. }), vec!["'-r'", "argument 1", "remap rule"]),
-        (vec!["--ros-args", "--params-file"], |e| matches!(e, RosArgsError::MissingValue { .. }), vec!["--params-file"]),
+        (
+            vec!["--ros-args", "-r"],
+            |e| matches!(e, RosArgsError::MissingValue { position: 1, .. }),
+            vec!["'-r'", "argument 1", "remap rule"],
+        ),
+        (
+            vec!["--ros-args", "--params-file"],
+            |e| matches!(e, RosArgsError::MissingValue { .. }),
+            vec!["--params-file"],
+        ),
         (vec!["--ros-args", "-e"], |e| matches!(e, RosArgsError::MissingValue { .. }), vec!["'-e'", "enclave"]),
         (vec!["--ros-args", "--log-level"], |e| matches!(e, RosArgsError::MissingValue { .. }), vec!["--log-level"]),
-        (vec!["--ros-args", "-r", "foo"], |e| matches!(e, RosArgsError::InvalidRemap { position: 2, .. }), vec!["-r foo", "':='"]),
+        (
+            vec!["--ros-args", "-r", "foo"],
+            |e| matches!(e, RosArgsError::InvalidRemap { position: 2, .. }),
+            vec!["-r foo", "':='"],
+        ),
         (vec!["--ros-args", "-r", "a:=b c"], |e| matches!(e, RosArgsError::InvalidRemap { .. }), vec!["a:=b c"]),
         (vec!["--ros-args", "-r", "/a/*:=b"], |e| matches!(e, RosArgsError::InvalidRemap { .. }), vec!["wildcards"]),
-        (vec!["--ros-args", "-r", "__ns:=relative"], |e| matches!(e, RosArgsError::InvalidRemap { .. }), vec!["fully qualified namespace"]),
-        (vec!["--ros-args", "-r", "__node:=1abc"], |e| matches!(e, RosArgsError::InvalidRemap { .. }), vec!["node name"]),
-        (vec!["--ros-args", "-p", "foo"], |e| matches!(e, RosArgsError::InvalidParam { position: 2, .. }), vec!["-p foo", "':='"]),
+        (
+            vec!["--ros-args", "-r", "__ns:=relative"],
+            |e| matches!(e, RosArgsError::InvalidRemap { .. }),
+            vec!["fully qualified namespace"],
+        ),
+        (
+            vec!["--ros-args", "-r", "__node:=1abc"],
+            |e| matches!(e, RosArgsError::InvalidRemap { .. }),
+            vec!["node name"],
+        ),
+        (
+            vec!["--ros-args", "-p", "foo"],
+            |e| matches!(e, RosArgsError::InvalidParam { position: 2, .. }),
+            vec!["-p foo", "':='"],
+        ),
         (vec!["--ros-args", "-p", "a..b:=1"], |e| matches!(e, RosArgsError::InvalidParam { .. }), vec!["a..b:=1"]),
-        (vec!["--ros-args", "--log-level", "loud"], |e| matches!(e, RosArgsError::InvalidLogLevel { position: 2, .. }), vec!["loud"]),
-        (vec!["--ros-args", "--log-level", ":=info"], |e| matches!(e, RosArgsError::InvalidLogLevel { .. }), vec![":=info"]),
-        (vec!["x", "--ros-args", "--bogus"], |e| matches!(e, RosArgsError::UnknownRosArg { position: 2, .. }), vec!["--bogus", "argument 2", "'--'"]),
-        (vec!["--ros-args", "-p", "x:=1", "stray"], |e| matches!(e, RosArgsError::UnknownRosArg { position: 3, .. }), vec!["stray"]),
-        (vec!["--ros-args", "--params-file", "/nonexistent/dir/p.yaml"], |e| matches!(e, RosArgsError::ParamsFileUnreadable { position: 2, .. }), vec!["/nonexistent/dir/p.yaml", "cannot be read"]),
+        (
+            vec!["--ros-args", "--log-level", "loud"],
+            |e| matches!(e, RosArgsError::InvalidLogLevel { position: 2, .. }),
+            vec!["loud"],
+        ),
+        (
+            vec!["--ros-args", "--log-level", ":=info"],
+            |e| matches!(e, RosArgsError::InvalidLogLevel { .. }),
+            vec![":=info"],
+        ),
+        (
+            vec!["x", "--ros-args", "--bogus"],
+            |e| matches!(e, RosArgsError::UnknownRosArg { position: 2, .. }),
+            vec!["--bogus", "argument 2", "'--'"],
+        ),
+        (
+            vec!["--ros-args", "-p", "x:=1", "stray"],
+            |e| matches!(e, RosArgsError::UnknownRosArg { position: 3, .. }),
+            vec!["stray"],
+        ),
+        (
+            vec!["--ros-args", "--params-file", "/nonexistent/dir/p.yaml"],
+            |e| matches!(e, RosArgsError::ParamsFileUnreadable { position: 2, .. }),
+            vec!["/nonexistent/dir/p.yaml", "cannot be read"],
+        ),
     ];
     for (argv, is_variant, needles) in cases {
         let e = parse_err(&argv);
@@ -485,7 +643,19 @@ fn every_command_line_error_names_argument_and_position() {
 
 #[test]
 fn log_levels_are_case_insensitive_and_last_wins() {
-    let a = args(&["--ros-args", "--log-level", "INFO", "--log-level", "Error", "--log-level", "rcl:=warn", "--log-level", "rcl:=fatal", "--log-level", "my.logger:=debug"]);
+    let a = args(&[
+        "--ros-args",
+        "--log-level",
+        "INFO",
+        "--log-level",
+        "Error",
+        "--log-level",
+        "rcl:=warn",
+        "--log-level",
+        "rcl:=fatal",
+        "--log-level",
+        "my.logger:=debug",
+    ]);
     assert_eq!(a.default_log_level, Some(LogLevel::Error));
     assert_eq!(a.logger_levels, [("rcl".to_owned(), LogLevel::Fatal), ("my.logger".to_owned(), LogLevel::Debug)]);
 }
@@ -522,14 +692,26 @@ fn env(pairs: &[(&str, &str)]) -> Result<RosEnv, EnvError> {
 #[test]
 fn environment_defaults_and_values() {
     let e = env(&[]).unwrap();
-    assert_eq!((e.domain_id, e.discovery_range, e.rmw, e.service_mapping), (0, DiscoveryRange::Subnet, RmwImplementation::FastDds, ServiceMappingKind::Enhanced));
+    assert_eq!(
+        (e.domain_id, e.discovery_range, e.rmw, e.service_mapping),
+        (0, DiscoveryRange::Subnet, RmwImplementation::FastDds, ServiceMappingKind::Enhanced)
+    );
     assert!(e.notes.is_empty() && e.static_peers.is_empty());
-    let e = env(&[("ROS_DOMAIN_ID", "232"), ("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"), ("ROS_STATIC_PEERS", "10.0.0.2; robot.local;"), ("RMW_IMPLEMENTATION", "rmw_cyclonedds_cpp")]).unwrap();
+    let e = env(&[
+        ("ROS_DOMAIN_ID", "232"),
+        ("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"),
+        ("ROS_STATIC_PEERS", "10.0.0.2; robot.local;"),
+        ("RMW_IMPLEMENTATION", "rmw_cyclonedds_cpp"),
+    ])
+    .unwrap();
     assert_eq!((e.domain_id, e.discovery_range), (232, DiscoveryRange::Localhost));
     assert_eq!(e.static_peers, ["10.0.0.2", "robot.local"]);
     assert_eq!((e.rmw, e.service_mapping), (RmwImplementation::CycloneDds, ServiceMappingKind::Cyclone));
     assert_eq!(env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")]).unwrap().discovery_range, DiscoveryRange::Off);
-    assert_eq!(env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "SYSTEM_DEFAULT")]).unwrap().discovery_range, DiscoveryRange::SystemDefault);
+    assert_eq!(
+        env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "SYSTEM_DEFAULT")]).unwrap().discovery_range,
+        DiscoveryRange::SystemDefault
+    );
     assert_eq!(env(&[("ROS_DOMAIN_ID", "")]).unwrap().domain_id, 0, "empty counts as unset");
     let c = env(&[("RMW_IMPLEMENTATION", "rmw_connextdds"), ("RMW_CONNEXT_REQUEST_REPLY_MAPPING", "basic")]).unwrap();
     assert_eq!(c.service_mapping, ServiceMappingKind::Basic);
@@ -538,7 +720,8 @@ fn environment_defaults_and_values() {
 
 #[test]
 fn legacy_localhost_only_wins_with_notes() {
-    let e = env(&[("ROS_LOCALHOST_ONLY", "1"), ("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET"), ("ROS_STATIC_PEERS", "a")]).unwrap();
+    let e = env(&[("ROS_LOCALHOST_ONLY", "1"), ("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET"), ("ROS_STATIC_PEERS", "a")])
+        .unwrap();
     assert_eq!(e.discovery_range, DiscoveryRange::Localhost);
     assert!(e.static_peers.is_empty());
     assert_eq!(e.notes.len(), 2);
@@ -556,7 +739,10 @@ fn environment_errors_name_variable_and_value() {
         (vec![("ROS_AUTOMATIC_DISCOVERY_RANGE", "subnet")], "ROS_AUTOMATIC_DISCOVERY_RANGE='subnet'"),
         (vec![("ROS_LOCALHOST_ONLY", "yes")], "ROS_LOCALHOST_ONLY='yes'"),
         (vec![("RMW_IMPLEMENTATION", "rmw_zenoh_cpp")], "rmw_zenoh_cpp"),
-        (vec![("RMW_IMPLEMENTATION", "rmw_connextdds"), ("RMW_CONNEXT_REQUEST_REPLY_MAPPING", "x")], "RMW_CONNEXT_REQUEST_REPLY_MAPPING='x'"),
+        (
+            vec![("RMW_IMPLEMENTATION", "rmw_connextdds"), ("RMW_CONNEXT_REQUEST_REPLY_MAPPING", "x")],
+            "RMW_CONNEXT_REQUEST_REPLY_MAPPING='x'",
+        ),
     ] {
         let e = env(&pairs).unwrap_err();
         assert!(e.to_string().contains(needle), "{pairs:?}: {e}");
@@ -569,9 +755,16 @@ fn environment_errors_name_variable_and_value() {
 fn defaults_follow_query_params() {
     let q = link_distance_monitor::geometry::QueryParams::default();
     let p = NodeParams::default();
-    assert_eq!((p.eps, p.max_descent_steps, p.max_swap_iterations), (q.eps, i64::from(q.max_descent_steps), i64::from(q.max_swap_iterations)));
+    assert_eq!(
+        (p.eps, p.max_descent_steps, p.max_swap_iterations),
+        (q.eps, i64::from(q.max_descent_steps), i64::from(q.max_swap_iterations))
+    );
     assert_eq!(p.query_params(), q);
-    let p = NodeParams::from_overrides(&[("eps".into(), ParamValue::Double(1e-9)), ("max_swap_iterations".into(), ParamValue::Integer(7))]).unwrap();
+    let p = NodeParams::from_overrides(&[
+        ("eps".into(), ParamValue::Double(1e-9)),
+        ("max_swap_iterations".into(), ParamValue::Integer(7)),
+    ])
+    .unwrap();
     let qp = p.query_params();
     assert_eq!((qp.eps, qp.max_swap_iterations, qp.max_descent_steps), (1e-9, 7, q.max_descent_steps));
 }
@@ -600,14 +793,35 @@ fn from_overrides_checks_names_types_and_values() {
     assert!(e.to_string().contains("publish_rate") && e.to_string().contains("use_sim_time"), "{e}");
 
     let e = NodeParams::from_overrides(&[("use_joint_states".into(), ParamValue::String("yes".into()))]).unwrap_err();
-    assert_eq!(e, ParamError::WrongType { name: "use_joint_states".into(), expected: ParamType::Bool, got: ParamType::String, value: "'yes'".into() });
-    assert!(e.to_string().contains("use_joint_states") && e.to_string().contains("bool") && e.to_string().contains("string"));
+    assert_eq!(
+        e,
+        ParamError::WrongType {
+            name: "use_joint_states".into(),
+            expected: ParamType::Bool,
+            got: ParamType::String,
+            value: "'yes'".into()
+        }
+    );
+    assert!(
+        e.to_string().contains("use_joint_states")
+            && e.to_string().contains("bool")
+            && e.to_string().contains("string")
+    );
 
     // Integer for double: accepted when exact, refused beyond 2^53.
-    assert_eq!(NodeParams::from_overrides(&[("warn_distance".into(), ParamValue::Integer(2))]).unwrap().warn_distance, 2.0);
-    assert!(matches!(NodeParams::from_overrides(&[("warn_distance".into(), ParamValue::Integer(1 << 60))]), Err(ParamError::WrongType { .. })));
+    assert_eq!(
+        NodeParams::from_overrides(&[("warn_distance".into(), ParamValue::Integer(2))]).unwrap().warn_distance,
+        2.0
+    );
+    assert!(matches!(
+        NodeParams::from_overrides(&[("warn_distance".into(), ParamValue::Integer(1 << 60))]),
+        Err(ParamError::WrongType { .. })
+    ));
     // Double for integer is refused (rclcpp does too).
-    assert!(matches!(NodeParams::from_overrides(&[("max_descent_steps".into(), ParamValue::Double(5.0))]), Err(ParamError::WrongType { .. })));
+    assert!(matches!(
+        NodeParams::from_overrides(&[("max_descent_steps".into(), ParamValue::Double(5.0))]),
+        Err(ParamError::WrongType { .. })
+    ));
 
     for (name, value, needle) in [
         ("publish_rate", ParamValue::Double(-1.0), "publish_rate"),
@@ -641,7 +855,10 @@ fn set_is_type_checked_read_only_aware_and_atomic() {
     assert_eq!(p.get("publish_rate"), Some(ParamValue::Double(15.0)));
     p.set("publish_rate", ParamValue::Integer(3)).unwrap();
     assert_eq!(p.publish_rate, 3.0);
-    assert_eq!(p.set("urdf_file", ParamValue::String("x".into())), Err(ParamError::ReadOnly { name: "urdf_file".into() }));
+    assert_eq!(
+        p.set("urdf_file", ParamValue::String("x".into())),
+        Err(ParamError::ReadOnly { name: "urdf_file".into() })
+    );
     assert!(p.set("marker_max_distance", ParamValue::Double(0.0)).is_err());
     assert_eq!(p.marker_max_distance, 0.5, "a refused set changes nothing");
     assert!(matches!(p.set("warm_start", ParamValue::Integer(1)), Err(ParamError::WrongType { .. })));
@@ -672,7 +889,11 @@ fn ros2_client_conversions_round_trip() {
     ];
     for v in &values {
         let r = R::from(v);
-        assert_eq!(r.to_parameter_type() as u8, v.param_type() as u8 + 1, "{v:?}: rcl_interfaces type ids are ours + 1 (NOT_SET = 0)");
+        assert_eq!(
+            r.to_parameter_type() as u8,
+            v.param_type() as u8 + 1,
+            "{v:?}: rcl_interfaces type ids are ours + 1 (NOT_SET = 0)"
+        );
         assert_eq!(&ParamValue::try_from(&r).unwrap(), v);
     }
     assert_eq!(ParamValue::try_from(&R::NotSet), Err(ParamError::NotSet));

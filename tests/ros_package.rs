@@ -91,21 +91,32 @@ print(json.dumps({
         String::from_utf8_lossy(&out.stderr)
     );
     let m: Value = serde_json::from_slice(&out.stdout).expect("JSON from the catkin_pkg script");
-    let names = |k: &str| -> BTreeSet<String> { m[k].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect() };
+    let names = |k: &str| -> BTreeSet<String> {
+        m[k].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect()
+    };
     assert_eq!(m["warnings"], serde_json::json!([]), "catkin_pkg warnings");
     assert_eq!(m["name"], env!("CARGO_PKG_NAME"), "package name = crate name (launch files and `ros2 run` use it)");
     assert_eq!(m["version"], env!("CARGO_PKG_VERSION"), "package.xml and Cargo.toml versions");
     assert_eq!(m["format"], 3);
     assert_eq!(m["build_type"], "ament_cmake");
-    assert!(names("groups").contains("rosidl_interface_packages"), "an interface package must be in rosidl_interface_packages");
+    assert!(
+        names("groups").contains("rosidl_interface_packages"),
+        "an interface package must be in rosidl_interface_packages"
+    );
     for t in ["ament_cmake", "rosidl_default_generators"] {
         assert!(names("buildtool").contains(t), "buildtool_depend {t}");
     }
     assert!(names("exec").contains("rosidl_default_runtime"), "exec_depend rosidl_default_runtime");
     let deps = interface_dependencies();
-    assert!(deps.contains("std_msgs") && deps.contains("geometry_msgs"), "interface dependencies read from msg/ and srv/: {deps:?}");
+    assert!(
+        deps.contains("std_msgs") && deps.contains("geometry_msgs"),
+        "interface dependencies read from msg/ and srv/: {deps:?}"
+    );
     for d in &deps {
-        assert!(names("build").contains(d) && names("exec").contains(d), "msg/srv files use {d}: package.xml must <depend> on it");
+        assert!(
+            names("build").contains(d) && names("exec").contains(d),
+            "msg/srv files use {d}: package.xml must <depend> on it"
+        );
     }
 }
 
@@ -117,7 +128,9 @@ fn stub_package(prefix: &Path, name: &str, body: &str) {
 }
 
 fn run(cmd: &mut Command, what: &str) -> String {
-    let out = cmd.output().unwrap_or_else(|e| panic!("{what}: cannot start: {e} (is cmake installed? scripts/test.sh installs it)"));
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("{what}: cannot start: {e} (is cmake installed? scripts/test.sh installs it)"));
     let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     assert!(out.status.success(), "{what} failed ({}):\n{text}", out.status);
     text
@@ -129,7 +142,11 @@ fn cmake_builds_and_installs_the_node_where_ros2_run_finds_it() {
     let (prefix, build, install) = (dir.join("stubs"), dir.join("build"), dir.join("install"));
     let calls = dir.join("rosidl_calls.txt");
     // ament_cmake: ament_package() and ament_export_dependencies() record nothing we need.
-    stub_package(&prefix, "ament_cmake", "macro(ament_package)\nendmacro()\nmacro(ament_export_dependencies)\nendmacro()\n");
+    stub_package(
+        &prefix,
+        "ament_cmake",
+        "macro(ament_package)\nendmacro()\nmacro(ament_export_dependencies)\nendmacro()\n",
+    );
     // rosidl: record the interface files and dependencies, and check the files exist.
     stub_package(
         &prefix,
@@ -190,14 +207,21 @@ fn cmake_builds_and_installs_the_node_where_ros2_run_finds_it() {
     let rosidl = std::fs::read_to_string(&calls).expect("rosidl_generate_interfaces was called");
     let files: BTreeSet<String> = rosidl.lines().filter_map(|l| l.strip_prefix("file ")).map(String::from).collect();
     assert_eq!(files, interface_files(), "CMakeLists.txt must generate every file in msg/ and srv/");
-    let deps: BTreeSet<String> = rosidl.lines().filter_map(|l| l.strip_prefix("dependency ")).map(String::from).collect();
+    let deps: BTreeSet<String> =
+        rosidl.lines().filter_map(|l| l.strip_prefix("dependency ")).map(String::from).collect();
     assert_eq!(deps, interface_dependencies(), "rosidl DEPENDENCIES = the packages the interface files use");
 
     // cargo was asked for the release binary of this manifest, its output kept in the build folder.
     let cargo = std::fs::read_to_string(&cargo_log).expect("the cargo stand-in was called");
     let line = cargo.lines().next().unwrap();
     assert!(line.contains(&format!("CARGO_TARGET_DIR={}", build.join("cargo").display())), "{line}");
-    for a in ["build", "--release", "--locked", "--bin link_distance", &format!("--manifest-path {}/Cargo.toml", repo().display())] {
+    for a in [
+        "build",
+        "--release",
+        "--locked",
+        "--bin link_distance",
+        &format!("--manifest-path {}/Cargo.toml", repo().display()),
+    ] {
         assert!(line.contains(a), "cargo called without {a}: {line}");
     }
 
@@ -210,7 +234,12 @@ fn cmake_builds_and_installs_the_node_where_ros2_run_finds_it() {
         assert!(mode & 0o111 != 0, "{} is not executable", p.display());
     }
     let share = install.join("share/link_distance_monitor");
-    for f in ["launch/link_distance_monitor.launch.py", "config/node_params.yaml", "config/demo_pairs.yaml", "robots/demo/demo_arm.urdf"] {
+    for f in [
+        "launch/link_distance_monitor.launch.py",
+        "config/node_params.yaml",
+        "config/demo_pairs.yaml",
+        "robots/demo/demo_arm.urdf",
+    ] {
         assert!(share.join(f).is_file(), "not installed: share/link_distance_monitor/{f}");
     }
     // The demo pairs file finds its robot relative to itself in share/ too.
@@ -220,7 +249,8 @@ fn cmake_builds_and_installs_the_node_where_ros2_run_finds_it() {
     assert!(check.status.success(), "the installed binary on the installed demo config:\n{text}");
 
     // The node wrapper starts the binary's node subcommand with the arguments passed on.
-    let help = run(Command::new(lib.join("link_distance_monitor_node")).arg("--help"), "link_distance_monitor_node --help");
+    let help =
+        run(Command::new(lib.join("link_distance_monitor_node")).arg("--help"), "link_distance_monitor_node --help");
     assert!(help.contains("--ros-args"), "the wrapper did not reach `link_distance node`:\n{help}");
     let _ = std::fs::remove_dir_all(&dir);
 }

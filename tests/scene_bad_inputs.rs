@@ -8,8 +8,8 @@ use std::time::{Duration, Instant};
 
 use link_distance_monitor::geometry::BodyKind;
 use link_distance_monitor::scene::{
-    mesh, ConfigError, MeshError, MeshLimits, PackageSearch, PrimitiveError, RobotModel, Scene, SceneConfig, SceneError,
-    UrdfError,
+    mesh, ConfigError, MeshError, MeshLimits, PackageSearch, PrimitiveError, RobotModel, Scene, SceneConfig,
+    SceneError, UrdfError,
 };
 use scene_support as sup;
 
@@ -101,7 +101,10 @@ fn unknown_link_in_config_lists_the_valid_names() {
     assert!(e.to_string().contains("groups[0].links[1]"), "{e}");
     let cfg = config("obstacles: [{name: t, frame: nowhere, geometry: {box: {size: [1, 1, 1]}}, against: [base]}]");
     let e = Scene::build(&bad_model(), &cfg, &PackageSearch::default()).unwrap_err();
-    assert!(matches!(&e, SceneError::Config(ConfigError::UnknownFrame { .. })) && e.to_string().contains("world"), "{e}");
+    assert!(
+        matches!(&e, SceneError::Config(ConfigError::UnknownFrame { .. })) && e.to_string().contains("world"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -115,12 +118,22 @@ fn missing_mesh_names_link_uri_and_every_place_tried() {
         }
         other => panic!("{other}"),
     }
-    assert!(s.contains("missing_package_mesh") && s.contains("package://no_such_pkg/meshes/part.stl") && s.contains("tried:"), "{s}");
+    assert!(
+        s.contains("missing_package_mesh")
+            && s.contains("package://no_such_pkg/meshes/part.stl")
+            && s.contains("tried:"),
+        "{s}"
+    );
     // With ROS_PACKAGE_PATH and AMENT_PREFIX_PATH (given as values): every candidate listed.
     let cfg = config("pairs: [[base, missing_package_mesh]]");
     let search = PackageSearch::with_env_values(vec!["/opt/a".into()], Some("/opt/r1:/opt/r2"), Some("/opt/ament"));
     let s = Scene::build(&bad_model(), &cfg, &search).unwrap_err().to_string();
-    for p in ["/opt/a/no_such_pkg/meshes/part.stl", "/opt/r1/no_such_pkg", "/opt/r2/no_such_pkg", "/opt/ament/share/no_such_pkg/meshes/part.stl"] {
+    for p in [
+        "/opt/a/no_such_pkg/meshes/part.stl",
+        "/opt/r1/no_such_pkg",
+        "/opt/r2/no_such_pkg",
+        "/opt/ament/share/no_such_pkg/meshes/part.stl",
+    ] {
         assert!(s.contains(p), "{p} missing from: {s}");
     }
     // No search path at all: say how to configure one.
@@ -173,15 +186,24 @@ fn unsupported_format_and_corrupt_files() {
     assert!(matches!(&e, SceneError::Mesh { source, .. } if matches!(**source, MeshError::Unsupported { .. })), "{s}");
     assert!(s.contains(".ply") && s.contains(".stl, .dae, .obj"), "{s}");
     let (e, s) = err_pair("truncated_collada");
-    assert!(matches!(&e, SceneError::Mesh { source, .. } if matches!(**source, MeshError::Parse { format: "COLLADA", .. })), "{s}");
+    assert!(
+        matches!(&e, SceneError::Mesh { source, .. } if matches!(**source, MeshError::Parse { format: "COLLADA", .. })),
+        "{s}"
+    );
     let (e, s) = err_pair("truncated_binary");
-    assert!(matches!(&e, SceneError::Mesh { source, .. } if matches!(**source, MeshError::Parse { .. } | MeshError::Empty)), "{s}");
+    assert!(
+        matches!(&e, SceneError::Mesh { source, .. } if matches!(**source, MeshError::Parse { .. } | MeshError::Empty)),
+        "{s}"
+    );
 }
 
 #[test]
 fn nan_in_a_mesh_is_refused_with_its_place() {
     let (e, s) = err_pair("nan_vertex");
-    assert!(matches!(&e, SceneError::Mesh { source, .. } if matches!(**source, MeshError::NonFinite { triangle: 1, .. })), "{s}");
+    assert!(
+        matches!(&e, SceneError::Mesh { source, .. } if matches!(**source, MeshError::NonFinite { triangle: 1, .. })),
+        "{s}"
+    );
     assert!(s.contains("nan_vertex.stl") && s.contains("not finite"), "{s}");
     // ASCII STL with "nan" written out.
     let d = sup::scratch("nan_ascii");
@@ -202,8 +224,12 @@ fn bad_yaml_and_bad_values_name_line_or_field() {
     assert!(e.to_string().contains("tolerance"), "{e}");
     let e = SceneConfig::from_yaml("pairs: [[a, b]]\nsimplify: {max_vertices: 3}\n", None, "c.yaml").unwrap_err();
     assert!(e.to_string().contains("simplify.max_vertices"), "{e}");
-    let e = SceneConfig::from_yaml("obstacles: [{name: t, geometry: {box: {size: [1,1,1]}, sphere: {radius: 1}}, against: all}]", None, "c.yaml")
-        .unwrap_err();
+    let e = SceneConfig::from_yaml(
+        "obstacles: [{name: t, geometry: {box: {size: [1,1,1]}, sphere: {radius: 1}}, against: all}]",
+        None,
+        "c.yaml",
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("exactly one of box"), "{e}");
     let e = SceneConfig::from_yaml("groups: [{links: most}]", None, "c.yaml").unwrap_err();
     assert!(e.to_string().contains("`all`"), "{e}");
@@ -247,7 +273,10 @@ fn huge_mesh_stays_within_time_and_memory_bounds() {
     assert!(matches!(e, MeshError::TooManyVertices { .. }) && e.to_string().contains("max_vertices"), "{e}");
 
     // Within the limits: the scene is built, and the time and size are reported.
-    let urdf = sup::one_body_urdf(&format!("<collision><geometry><mesh filename=\"{}\"/></geometry></collision>", path.display()));
+    let urdf = sup::one_body_urdf(&format!(
+        "<collision><geometry><mesh filename=\"{}\"/></geometry></collision>",
+        path.display()
+    ));
     let model = RobotModel::from_xml(&urdf, None).unwrap();
     let cfg = SceneConfig::from_yaml("pairs: [[base, body]]", None, "c.yaml").unwrap();
     let rss_before = peak_rss_kb();

@@ -60,13 +60,21 @@ fn exported_hulls_read_back_as_meshes() {
         assert!(stdout.contains(&format!("exported 10 hulls ({format})")), "{stdout}");
         for l in scene.links() {
             let path = dir.join(format!("{}.{format}", l.name));
-            let m = mesh::load_mesh_points(&path, &MeshLimits::default()).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let m = mesh::load_mesh_points(&path, &MeshLimits::default())
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             assert_eq!(m.points.len(), l.hull.num_vertices(), "{}", path.display());
             // Fan triangulation: V - 2 triangles a face, 2F - 4 in all... for a solid: 2V - 4.
             assert_eq!(m.triangles, 2 * l.hull.num_vertices() - 4, "{}", path.display());
             // Coordinates survive (to f32: STL stores f32, and mesh-loader reads f32).
             for p in &m.points {
-                let near = l.hull.vertices().iter().map(|v| ((v.x - p[0] as f64).powi(2) + (v.y - p[1] as f64).powi(2) + (v.z - p[2] as f64).powi(2)).sqrt()).fold(f64::INFINITY, f64::min);
+                let near = l
+                    .hull
+                    .vertices()
+                    .iter()
+                    .map(|v| {
+                        ((v.x - p[0] as f64).powi(2) + (v.y - p[1] as f64).powi(2) + (v.z - p[2] as f64).powi(2)).sqrt()
+                    })
+                    .fold(f64::INFINITY, f64::min);
                 assert!(near < 1e-6, "{}: {near}", path.display());
             }
         }
@@ -82,7 +90,10 @@ fn errors_exit_1_with_the_message() {
     let out = hull_cmd().arg("--urdf").arg(sup::fixture("bad_meshes.urdf")).arg("--config").arg(&cfg).output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
-    assert!(stderr.contains("missing_package_mesh") && stderr.contains("package://no_such_pkg/meshes/part.stl"), "{stderr}");
+    assert!(
+        stderr.contains("missing_package_mesh") && stderr.contains("package://no_such_pkg/meshes/part.stl"),
+        "{stderr}"
+    );
     std::fs::write(&cfg, "pairs: [[base, elbow]]\n").unwrap();
     let out = hull_cmd().arg("--urdf").arg(sup::fixture("bad_meshes.urdf")).arg("--config").arg(&cfg).output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);

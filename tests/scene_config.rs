@@ -27,7 +27,8 @@ fn only_the_links_of_monitored_pairs_are_loaded() {
     assert_eq!(scene.pairs().len(), 1);
     // A link whose mesh is missing is fine while no pair needs it.
     let model = RobotModel::from_file(sup::fixture("bad_meshes.urdf")).unwrap();
-    let c = SceneConfig::from_yaml("pairs: [[base, flat_plate_with_a_box]]", Some(&sup::fixture("")), "t.yaml").unwrap();
+    let c =
+        SceneConfig::from_yaml("pairs: [[base, flat_plate_with_a_box]]", Some(&sup::fixture("")), "t.yaml").unwrap();
     let scene = Scene::build(&model, &c, &PackageSearch::default()).unwrap();
     assert_eq!(scene.links().len(), 2);
     // An obstacle against no link is not loaded either (its mesh does not even exist).
@@ -42,7 +43,9 @@ fn group_options_and_duplicates() {
     let model = demo_model();
     let arm = "[base_link, shoulder, upper_arm, forearm]";
     // All pairs, adjacent ones kept.
-    let s = Scene::build(&model, &cfg(&format!("groups: [{{links: {arm}, skip_adjacent: false}}]")), &sup::demo_search()).unwrap();
+    let s =
+        Scene::build(&model, &cfg(&format!("groups: [{{links: {arm}, skip_adjacent: false}}]")), &sup::demo_search())
+            .unwrap();
     assert_eq!(s.pairs().len(), 6);
     // Adjacent ones dropped: 6 - 3.
     let s = Scene::build(&model, &cfg(&format!("groups: [{{links: {arm}}}]")), &sup::demo_search()).unwrap();
@@ -56,7 +59,9 @@ fn group_options_and_duplicates() {
     let no_srdf = format!("srdf: ../robots/demo/demo_arm.srdf\ngroups: [{{links: {arm}, use_srdf: false}}]");
     assert_eq!(Scene::build(&model, &cfg(&no_srdf), &sup::demo_search()).unwrap().pairs().len(), 3);
     // Exclusions; an explicit pair also in a group counts once.
-    let c = format!("pairs: [[forearm, base_link]]\ngroups: [{{name: g, links: {arm}}}]\nexclude: [[upper_arm, base_link]]");
+    let c = format!(
+        "pairs: [[forearm, base_link]]\ngroups: [{{name: g, links: {arm}}}]\nexclude: [[upper_arm, base_link]]"
+    );
     let s = Scene::build(&model, &cfg(&c), &sup::demo_search()).unwrap();
     assert_eq!(s.pairs().len(), 2);
     let g = &s.report().pairs.groups[0];
@@ -93,7 +98,10 @@ fn urdf_from_a_string_with_and_without_a_base_folder() {
     Scene::build(&model, &c, &sup::demo_search()).unwrap();
     let model = RobotModel::from_xml(&xml, None).unwrap();
     let e = Scene::build(&model, &c, &sup::demo_search()).unwrap_err();
-    assert!(matches!(&e, SceneError::MeshNotFound { reason, .. } if matches!(**reason, ResolveError::NoBaseDir)), "{e}");
+    assert!(
+        matches!(&e, SceneError::MeshNotFound { reason, .. } if matches!(**reason, ResolveError::NoBaseDir)),
+        "{e}"
+    );
     assert!(e.to_string().contains("upper_arm") && e.to_string().contains("meshes/upper_arm.obj"), "{e}");
 }
 
@@ -119,7 +127,10 @@ fn package_uris_resolve_through_every_kind_of_search_path() {
     let both = PackageSearch::with_env_values(vec![demo.clone()], None, Some(prefix.to_str().unwrap()));
     assert_eq!(both.resolve(uri, None).unwrap(), shoulder);
     // package:///pkg (three slashes, seen in the wild) reads as package://pkg.
-    assert_eq!(ament.resolve("package:///demo_arm/meshes/shoulder.stl", None).unwrap(), prefix.join("share/demo_arm/meshes/shoulder.stl"));
+    assert_eq!(
+        ament.resolve("package:///demo_arm/meshes/shoulder.stl", None).unwrap(),
+        prefix.join("share/demo_arm/meshes/shoulder.stl")
+    );
     // file:// and absolute paths, percent-encoding.
     let file_uri = format!("file://{}", shoulder.display());
     assert_eq!(PackageSearch::default().resolve(&file_uri, None).unwrap(), shoulder);
@@ -135,14 +146,28 @@ fn package_uris_resolve_through_every_kind_of_search_path() {
     assert!(matches!(e, ResolveError::Scheme { .. }), "{e}");
     // A missing file lists the candidates.
     let e = both.resolve("package://demo_arm/meshes/nope.stl", None).unwrap_err();
-    assert_eq!(e.tried(), [demo.join("demo_arm/meshes/nope.stl"), demo.join("meshes/nope.stl"), prefix.join("share/demo_arm/meshes/nope.stl")]);
+    assert_eq!(
+        e.tried(),
+        [
+            demo.join("demo_arm/meshes/nope.stl"),
+            demo.join("meshes/nope.stl"),
+            prefix.join("share/demo_arm/meshes/nope.stl")
+        ]
+    );
 }
 
 #[test]
 fn load_takes_the_urdf_from_the_command_line_or_the_config() {
     let d = sup::scratch("load_urdf");
     let c = d.join("pairs.yaml");
-    std::fs::write(&c, format!("package_paths: [{}]\nuse_ros_env: false\npairs: [[wrist, base_link]]\n", sup::repo().join("robots/demo").display())).unwrap();
+    std::fs::write(
+        &c,
+        format!(
+            "package_paths: [{}]\nuse_ros_env: false\npairs: [[wrist, base_link]]\n",
+            sup::repo().join("robots/demo").display()
+        ),
+    )
+    .unwrap();
     let e = Scene::load(None, &c).unwrap_err();
     assert!(matches!(e, SceneError::NoUrdf { .. }) && e.to_string().contains("--urdf"), "{e}");
     let s = Scene::load(Some(&sup::demo_urdf()), &c).unwrap();

@@ -52,7 +52,8 @@ fn every_hull_is_valid_and_contains_its_collision_points() {
     let cache = MeshCache::default();
     for l in scene.links() {
         assert_eq!(l.hull.kind(), BodyKind::Solid, "{}", l.name);
-        let pts = link_collision_points(&model, &l.name, &sup::demo_search(), &BuildOptions::from_config(&cfg), &cache).unwrap();
+        let pts = link_collision_points(&model, &l.name, &sup::demo_search(), &BuildOptions::from_config(&cfg), &cache)
+            .unwrap();
         assert_eq!(pts.sources.len(), l.sources.len());
         sup::check_hull_against_points(&l.name, &l.hull, &pts.points, 1e-12);
         assert!(l.approximation_error <= cfg.tolerance, "{}: {}", l.name, l.approximation_error);
@@ -106,7 +107,14 @@ fn pairs_follow_groups_adjacency_srdf_exclusions_and_obstacles() {
     let scene = demo_scene();
     let pairs = pair_names(&scene);
     // Adjacent links (a joint between them) are not monitored.
-    for (a, b) in [("base_link", "shoulder"), ("shoulder", "upper_arm"), ("upper_arm", "forearm"), ("forearm", "wrist"), ("wrist", "finger_left"), ("wrist", "finger_right")] {
+    for (a, b) in [
+        ("base_link", "shoulder"),
+        ("shoulder", "upper_arm"),
+        ("upper_arm", "forearm"),
+        ("forearm", "wrist"),
+        ("wrist", "finger_left"),
+        ("wrist", "finger_right"),
+    ] {
         assert!(!has_pair(&pairs, a, b), "{a} -- {b} is adjacent");
     }
     // SRDF disable_collisions, and the config's exclusion.
@@ -115,11 +123,16 @@ fn pairs_follow_groups_adjacency_srdf_exclusions_and_obstacles() {
     assert!(!has_pair(&pairs, "finger_left", "finger_right"));
     // The rest of the group, the explicit pair (listed first), and the obstacles.
     assert_eq!(pairs[0], ("finger_left".into(), "base_link".into(), PairOrigin::Explicit));
-    for (a, b) in [("base_link", "forearm"), ("base_link", "wrist"), ("upper_arm", "finger_left"), ("forearm", "finger_right")] {
+    for (a, b) in
+        [("base_link", "forearm"), ("base_link", "wrist"), ("upper_arm", "finger_left"), ("forearm", "finger_right")]
+    {
         assert!(has_pair(&pairs, a, b), "{a} -- {b} missing");
     }
     let g = &scene.report().pairs.groups[0];
-    assert_eq!((g.links, g.candidates, g.removed_adjacent, g.removed_srdf, g.removed_excluded, g.duplicates), (7, 21, 6, 2, 1, 1));
+    assert_eq!(
+        (g.links, g.candidates, g.removed_adjacent, g.removed_srdf, g.removed_excluded, g.duplicates),
+        (7, 21, 6, 2, 1, 1)
+    );
     assert_eq!(g.kept, 11);
     assert_eq!(scene.report().pairs.obstacle_pairs, 4 + 7 + 3);
     assert_eq!(pairs.len(), 1 + 11 + 14);
@@ -132,7 +145,11 @@ fn obstacles_are_placed_in_their_frames() {
     let scene = demo_scene();
     let k = scene.kinematics().unwrap();
     let poses = k.forward(&[0.5, 0.3, -0.2, 0.1, 0.01]).unwrap();
-    let ball = scene.pairs().iter().find(|p| matches!(p.a, BodyId::Obstacle(i) if scene.obstacles()[i].name == "ball")).unwrap();
+    let ball = scene
+        .pairs()
+        .iter()
+        .find(|p| matches!(p.a, BodyId::Obstacle(i) if scene.obstacles()[i].name == "ball"))
+        .unwrap();
     let pose = scene.body_pose(ball.a, &poses).unwrap();
     assert!((pose.translation.vector - nalgebra::Vector3::new(0.35, 0.25, 0.3)).norm() < 1e-15);
     // The ball polyhedron contains the sphere of radius 0.08 and reaches at most the tolerance beyond it.

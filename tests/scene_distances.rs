@@ -37,28 +37,55 @@ fn pair_distances_agree_with_the_oracle_and_are_conservative() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     // Joint states in, each update warm-started from the previous one's results (staleness off:
     // the stamps are made up).
-    let settings = MonitorSettings { input: PoseInput::JointStates, max_pose_age: 0.0, max_future_stamp: 0.0, ..Default::default() };
+    let settings = MonitorSettings {
+        input: PoseInput::JointStates,
+        max_pose_age: 0.0,
+        max_future_stamp: 0.0,
+        ..Default::default()
+    };
     let mut monitor = Monitor::new(scene.clone(), settings);
     for step in 0..25 {
         let q: Vec<f64> = k
             .joint_limits()
             .iter()
-            .map(|&(lo, hi)| if lo.is_finite() && hi > lo { rng.random_range(lo..=hi) } else { rng.random_range(-3.0..3.0) })
+            .map(
+                |&(lo, hi)| {
+                    if lo.is_finite() && hi > lo {
+                        rng.random_range(lo..=hi)
+                    } else {
+                        rng.random_range(-3.0..3.0)
+                    }
+                },
+            )
             .collect();
         let poses = k.forward(&q).unwrap();
         let ns = (step + 1) * 10_000_000;
         let header = Header { stamp: Time::from_nanos(ns), frame_id: String::new() };
-        monitor.apply_joint_state(&JointState { header, name: k.joint_names().to_vec(), position: q, ..Default::default() }).unwrap();
+        monitor
+            .apply_joint_state(&JointState {
+                header,
+                name: k.joint_names().to_vec(),
+                position: q,
+                ..Default::default()
+            })
+            .unwrap();
         let snapshot = monitor.evaluate(ns);
         assert_eq!(snapshot.pairs.len(), scene.pairs().len());
         for report in &snapshot.pairs {
             let pair = &scene.pairs()[report.pair];
-            let PairOutcome::Computed { result: r, warm_started } = &report.outcome else { panic!("step {step}: {report:?}") };
+            let PairOutcome::Computed { result: r, warm_started } = &report.outcome else {
+                panic!("step {step}: {report:?}")
+            };
             assert_eq!(*warm_started, step > 0, "step {step}: warm start from the previous update");
             let (pa, pb) = (scene.body_pose(pair.a, &poses).unwrap(), scene.body_pose(pair.b, &poses).unwrap());
             let oracle = exhaustive_distance(scene.hull(pair.a), &pa, scene.hull(pair.b), &pb);
             let what = format!("step {step} {} -- {}", scene.body_name(pair.a), scene.body_name(pair.b));
-            assert!((r.distance - oracle.distance).abs() <= 1e-9, "{what}: qldpa {} oracle {}", r.distance, oracle.distance);
+            assert!(
+                (r.distance - oracle.distance).abs() <= 1e-9,
+                "{what}: qldpa {} oracle {}",
+                r.distance,
+                oracle.distance
+            );
             // Hulls contain the collision points: the hull distance is at most the points' distance.
             if let (BodyId::Link(a), BodyId::Link(b)) = (pair.a, pair.b) {
                 let wa: Vec<Point3<f64>> = points[a].iter().map(|p| pa * p).collect();
@@ -98,8 +125,18 @@ fn sphere_obstacle_distance_is_within_its_error_below_the_true_clearance() {
             let c_local = pl.inverse() * center;
             let d_center = distance_to_hull(&scene.links()[l].hull, &c_local);
             let truth = (d_center - radius).max(0.0);
-            assert!(r.distance <= truth + 1e-12, "ball -- {}: reported {} overstates the clearance {truth}", scene.links()[l].name, r.distance);
-            assert!(r.distance >= truth - err - 1e-12, "ball -- {}: reported {} more than the error {err} below {truth}", scene.links()[l].name, r.distance);
+            assert!(
+                r.distance <= truth + 1e-12,
+                "ball -- {}: reported {} overstates the clearance {truth}",
+                scene.links()[l].name,
+                r.distance
+            );
+            assert!(
+                r.distance >= truth - err - 1e-12,
+                "ball -- {}: reported {} more than the error {err} below {truth}",
+                scene.links()[l].name,
+                r.distance
+            );
             checked += 1;
         }
     }

@@ -23,7 +23,11 @@ fn configurations(k: &Kinematics, n: usize, seed: u64) -> Vec<Vec<f64>> {
             k.joint_limits()
                 .iter()
                 .map(|&(lo, hi)| {
-                    let (lo, hi) = if lo.is_finite() && hi.is_finite() && hi > lo { (lo, hi) } else { (-std::f64::consts::PI, std::f64::consts::PI) };
+                    let (lo, hi) = if lo.is_finite() && hi.is_finite() && hi > lo {
+                        (lo, hi)
+                    } else {
+                        (-std::f64::consts::PI, std::f64::consts::PI)
+                    };
                     rng.random_range(lo..=hi)
                 })
                 .collect(),
@@ -34,7 +38,12 @@ fn configurations(k: &Kinematics, n: usize, seed: u64) -> Vec<Vec<f64>> {
 
 /// Link poses from Pinocchio for each configuration, and whether Pinocchio resolved the mimic
 /// joints itself.
-fn pinocchio_poses(model: &RobotModel, urdf: &Path, k: &Kinematics, configs: &[Vec<f64>]) -> (Vec<serde_json::Map<String, serde_json::Value>>, bool) {
+fn pinocchio_poses(
+    model: &RobotModel,
+    urdf: &Path,
+    k: &Kinematics,
+    configs: &[Vec<f64>],
+) -> (Vec<serde_json::Map<String, serde_json::Value>>, bool) {
     // Every moving joint gets a value (mimic joints their followed value: used only when
     // Pinocchio cannot build mimic joints itself).
     let cfgs: Vec<serde_json::Value> = configs
@@ -62,7 +71,12 @@ fn pinocchio_poses(model: &RobotModel, urdf: &Path, k: &Kinematics, configs: &[V
         .expect("start the Pinocchio script");
     child.stdin.take().unwrap().write_all(req.to_string().as_bytes()).unwrap();
     let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "pinocchio_fk.py failed on {}: {}", urdf.display(), String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "pinocchio_fk.py failed on {}: {}",
+        urdf.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON from pinocchio_fk.py");
     let mimic = v["mimic"].as_bool().unwrap();
     let poses = v["poses"].as_array().unwrap().iter().map(|p| p.as_object().unwrap().clone()).collect();
@@ -90,12 +104,18 @@ fn compare(urdf: &Path, n: usize, seed: u64) -> (usize, usize, bool) {
         let poses = k.forward(q).unwrap();
         assert_eq!(poses.len(), model.robot.links.len());
         for (name, pose) in poses.iter() {
-            let r = iso(refp.get(name).unwrap_or_else(|| panic!("{}: Pinocchio has no frame for link {name}", urdf.display())));
+            let r = iso(refp
+                .get(name)
+                .unwrap_or_else(|| panic!("{}: Pinocchio has no frame for link {name}", urdf.display())));
             let dt = (pose.translation.vector - r.translation.vector).norm();
             let dr = pose.rotation.angle_to(&r.rotation);
             worst_t = worst_t.max(dt);
             worst_r = worst_r.max(dr);
-            assert!(dt < 1e-9 && dr < 1e-9, "{}: link {name} at q = {q:?}: translation off by {dt:e} m, rotation by {dr:e} rad", urdf.display());
+            assert!(
+                dt < 1e-9 && dr < 1e-9,
+                "{}: link {name} at q = {q:?}: translation off by {dt:e} m, rotation by {dr:e} rad",
+                urdf.display()
+            );
         }
     }
     eprintln!(
@@ -132,9 +152,13 @@ fn ur5_matches_pinocchio() {
 
 #[test]
 fn larger_robots_match_pinocchio() {
-    for (i, r) in ["talos_data/robots/talos_full_v2.urdf", "pr2_description/urdf/pr2.urdf", "kinova_description/robots/kinova.urdf"]
-        .iter()
-        .enumerate()
+    for (i, r) in [
+        "talos_data/robots/talos_full_v2.urdf",
+        "pr2_description/urdf/pr2.urdf",
+        "kinova_description/robots/kinova.urdf",
+    ]
+    .iter()
+    .enumerate()
     {
         compare(&sup::robot_urdf(r), 10, 10 + i as u64);
     }

@@ -50,7 +50,9 @@ fn spheres_contain_the_ball_within_the_tolerance() {
 fn cylinders_contain_the_cylinder_within_the_tolerance() {
     for (r, l, tol) in [(0.045, 0.1, 1e-3), (0.5, 2.0, 1e-4), (0.02, 0.0, 1e-3)] {
         let p = cylinder_points(r, l, tol).unwrap();
-        check(&format!("cylinder {r} {l}"), &p.points, p.error, tol, |d| r * (d.x * d.x + d.y * d.y).sqrt() + 0.5 * l * d.z.abs());
+        check(&format!("cylinder {r} {l}"), &p.points, p.error, tol, |d| {
+            r * (d.x * d.x + d.y * d.y).sqrt() + 0.5 * l * d.z.abs()
+        });
         if l == 0.0 {
             // A zero-length cylinder is a disc: flat.
             assert_eq!(convex_hull(&p.points).unwrap().kind(), link_distance_monitor::geometry::BodyKind::Polygon);

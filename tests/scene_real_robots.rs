@@ -30,7 +30,11 @@ fn check_robot(urdf: &str) -> (Scene, Checked) {
     let t = Instant::now();
     let scene = Scene::build(&model, &cfg, &search).unwrap_or_else(|e| panic!("{urdf}: {e}"));
     let seconds = t.elapsed().as_secs_f64();
-    assert_eq!(scene.links().len(), model.collision_links().len(), "{urdf}: every link with collision geometry is a body");
+    assert_eq!(
+        scene.links().len(),
+        model.collision_links().len(),
+        "{urdf}: every link with collision geometry is a body"
+    );
     let cache = MeshCache::default();
     let opts = BuildOptions::from_config(&cfg);
     let mut mesh_vertices = 0;
@@ -54,7 +58,13 @@ fn check_robot(urdf: &str) -> (Scene, Checked) {
         scene.report().threads
     );
     for l in scene.links() {
-        eprintln!("    {:<28} {:>5} vertices {:>5} faces  {:>7.2} ms", l.name, l.hull.num_vertices(), l.hull.num_faces(), l.build_time.as_secs_f64() * 1e3);
+        eprintln!(
+            "    {:<28} {:>5} vertices {:>5} faces  {:>7.2} ms",
+            l.name,
+            l.hull.num_vertices(),
+            l.hull.num_faces(),
+            l.build_time.as_secs_f64() * 1e3
+        );
     }
     let links = scene.links().len();
     (scene, Checked { links, mesh_vertices, seconds })
@@ -85,11 +95,16 @@ fn panda_hulls_contain_the_meshes_and_the_srdf_applies() {
     assert!(c.links >= 10 && c.mesh_vertices > 1000, "{} {}", c.links, c.mesh_vertices);
     // With adjacency and the SRDF's collision matrix.
     let model = RobotModel::from_file(sup::robot_urdf("panda_description/urdf/panda.urdf")).unwrap();
-    let yaml = format!("srdf: {}\ngroups: [{{name: arm, links: all}}]\n", sup::robot_urdf("panda_description/srdf/panda.srdf").display());
+    let yaml = format!(
+        "srdf: {}\ngroups: [{{name: arm, links: all}}]\n",
+        sup::robot_urdf("panda_description/srdf/panda.srdf").display()
+    );
     let cfg = SceneConfig::from_yaml(&yaml, None, "test.yaml").unwrap();
     let scene = Scene::build(&model, &cfg, &sup::example_robot_data_search()).unwrap();
     assert!(scene.links().len() < c.links, "links in no remaining pair are not loaded");
-    let srdf = link_distance_monitor::scene::srdf::read_srdf_file(&sup::robot_urdf("panda_description/srdf/panda.srdf")).unwrap();
+    let srdf =
+        link_distance_monitor::scene::srdf::read_srdf_file(&sup::robot_urdf("panda_description/srdf/panda.srdf"))
+            .unwrap();
     assert!(!srdf.is_empty());
     let pairs = pair_set(&scene);
     for d in &srdf {
@@ -139,7 +154,12 @@ fn collada_obj_and_primitive_robots_load() {
         assert!(formats.contains(want), "{urdf}: {formats:?}");
         if kind == "primitive" {
             for l in scene.links() {
-                assert!(l.approximation_error > 0.0 && l.approximation_error <= 0.001, "{}: {}", l.name, l.approximation_error);
+                assert!(
+                    l.approximation_error > 0.0 && l.approximation_error <= 0.001,
+                    "{}: {}",
+                    l.name,
+                    l.approximation_error
+                );
             }
         }
     }
@@ -147,7 +167,11 @@ fn collada_obj_and_primitive_robots_load() {
 
 #[test]
 fn bigger_robots_load() {
-    for urdf in ["talos_data/robots/talos_full_v2.urdf", "tiago_description/robots/tiago.urdf", "romeo_description/urdf/romeo.urdf"] {
+    for urdf in [
+        "talos_data/robots/talos_full_v2.urdf",
+        "tiago_description/robots/tiago.urdf",
+        "romeo_description/urdf/romeo.urdf",
+    ] {
         let (_, c) = check_robot(urdf);
         assert!(c.links > 20 && c.seconds < 60.0, "{urdf}: {} links in {} s", c.links, c.seconds);
     }

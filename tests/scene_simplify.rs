@@ -44,7 +44,13 @@ fn check(name: &str, h: &ConvexPolyhedron, target: SimplifyTarget) -> f64 {
         assert!(distance_to_hull(h, &p) <= r.bound + 1e-12);
     }
     assert!(r.bound < h.size(), "{name}: bound {} is not useful", r.bound);
-    eprintln!("{name}: {} -> {} vertices, bound {:.3e} m (size {:.3} m)", h.num_vertices(), s.num_vertices(), r.bound, h.size());
+    eprintln!(
+        "{name}: {} -> {} vertices, bound {:.3e} m (size {:.3} m)",
+        h.num_vertices(),
+        s.num_vertices(),
+        r.bound,
+        h.size()
+    );
     r.bound
 }
 
@@ -52,7 +58,11 @@ fn sphere_cloud(n: usize, seed: u64) -> ConvexPolyhedron {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let pts: Vec<Point3<f64>> = (0..n)
         .map(|_| {
-            let v = nalgebra::Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let v = nalgebra::Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
             Point3::from(v.normalize() * 0.1)
         })
         .collect();
@@ -72,10 +82,14 @@ fn budgets_and_tolerances_on_a_round_body() {
 
 #[test]
 fn small_and_flat_hulls_are_kept() {
-    let cube = convex_hull(&(0..8).map(|i| Point3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64)).collect::<Vec<_>>()).unwrap();
+    let cube = convex_hull(
+        &(0..8).map(|i| Point3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64)).collect::<Vec<_>>(),
+    )
+    .unwrap();
     let (s, r) = simplify_hull(&cube, &SimplifyTarget { max_vertices: Some(8), tolerance: None });
     assert!(r.kept_exact.is_some() && s.num_vertices() == 8);
-    let flat = convex_hull(&[Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 0.0), Point3::new(0.0, 1.0, 0.0)]).unwrap();
+    let flat =
+        convex_hull(&[Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 0.0), Point3::new(0.0, 1.0, 0.0)]).unwrap();
     let (_, r) = simplify_hull(&flat, &SimplifyTarget { max_vertices: Some(8), tolerance: None });
     assert_eq!(r.kept_exact.as_deref(), Some("not a solid"));
 }
@@ -87,8 +101,16 @@ fn real_link_hulls_simplify_conservatively() {
     let scene = Scene::build(&model, &cfg, &sup::example_robot_data_search()).unwrap();
     for l in scene.links() {
         if l.hull.num_vertices() > 24 {
-            check(&format!("ur5 {} budget 24", l.name), &l.hull, SimplifyTarget { max_vertices: Some(24), tolerance: None });
-            check(&format!("ur5 {} tolerance 3 mm", l.name), &l.hull, SimplifyTarget { max_vertices: None, tolerance: Some(0.003) });
+            check(
+                &format!("ur5 {} budget 24", l.name),
+                &l.hull,
+                SimplifyTarget { max_vertices: Some(24), tolerance: None },
+            );
+            check(
+                &format!("ur5 {} tolerance 3 mm", l.name),
+                &l.hull,
+                SimplifyTarget { max_vertices: None, tolerance: Some(0.003) },
+            );
         }
     }
 }

@@ -22,11 +22,11 @@ mod dds_support;
 use std::time::{Duration, Instant};
 
 use dds_support::*;
-use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform as transform;
 use link_distance_monitor::msgs::{
-    Header, JointState, PairDistanceArray, Point, Pose, Quaternion, QueryDistancesRequest as Req, QueryDistancesResponse as Resp,
-    StringMsg, TFMessage, Time,
+    Header, JointState, PairDistanceArray, Point, Pose, Quaternion, QueryDistancesRequest as Req,
+    QueryDistancesResponse as Resp, StringMsg, TFMessage, Time,
 };
+use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform as transform;
 use link_distance_monitor::scene::{LinkPoses, Scene};
 use nalgebra::Isometry3;
 use ros2_client::qos::{Durability, History};
@@ -67,7 +67,9 @@ struct Robot {
 
 impl Robot {
     fn load() -> Robot {
-        let scene = Scene::load(Some(&repo().join("robots/demo/demo_arm.urdf")), &repo().join("config/demo_pairs.yaml")).expect("demo scene");
+        let scene =
+            Scene::load(Some(&repo().join("robots/demo/demo_arm.urdf")), &repo().join("config/demo_pairs.yaml"))
+                .expect("demo scene");
         let k = scene.kinematics().expect("kinematics");
         let (root, joints) = (k.root_link().to_string(), k.joint_names().to_vec());
         Robot { scene, root, joints }
@@ -84,7 +86,13 @@ impl Robot {
     /// Every link placed directly under the root (a valid TF tree for the node).
     fn tf(&self, q: &[f64], ns: i64) -> TFMessage {
         let poses = self.poses(q);
-        TFMessage { transforms: poses.iter().filter(|(n, _)| *n != self.root).map(|(n, p)| transform(&self.root, n, p, ns)).collect() }
+        TFMessage {
+            transforms: poses
+                .iter()
+                .filter(|(n, _)| *n != self.root)
+                .map(|(n, p)| transform(&self.root, n, p, ns))
+                .collect(),
+        }
     }
 }
 
@@ -108,7 +116,12 @@ fn tf_message(robot: &Robot, n: u64, t: f64) -> TFMessage {
             // Frames nobody needs, with names never seen before.
             for k in 0..fresh_frames_per_message() {
                 let iso = Isometry3::translation(0.1, 0.0, k as f64 * 0.01);
-                m.transforms.push(transform(&format!("soak_parent_{n}_{k}"), &format!("soak_frame_{n}_{k}"), &iso, now));
+                m.transforms.push(transform(
+                    &format!("soak_parent_{n}_{k}"),
+                    &format!("soak_frame_{n}_{k}"),
+                    &iso,
+                    now,
+                ));
             }
         }
     }
@@ -136,12 +149,25 @@ fn joint_state(robot: &Robot, n: u64, t: f64) -> JointState {
 
 fn request(robot: &Robot, n: u64) -> Req {
     let names: Vec<String> = robot.scene.kinematics().unwrap().link_names().to_vec();
-    let pose = |x: f64| Pose { position: Point { x, y: 0.0, z: 0.0 }, orientation: Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 } };
+    let pose = |x: f64| Pose {
+        position: Point { x, y: 0.0, z: 0.0 },
+        orientation: Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 },
+    };
     match n % 5 {
         0 => Req::default(),
         1 => Req { pairs_a: vec!["no_such_link".into()], pairs_b: vec!["base_link".into()], ..Default::default() },
-        2 => Req { source: Req::SOURCE_LINK_POSES, link_poses: names.iter().map(|_| pose(f64::NAN)).collect(), link_names: names, ..Default::default() },
-        3 => Req { source: Req::SOURCE_JOINT_POSITIONS, joint_names: robot.joints.clone(), joint_positions: robot.q(n as f64), ..Default::default() },
+        2 => Req {
+            source: Req::SOURCE_LINK_POSES,
+            link_poses: names.iter().map(|_| pose(f64::NAN)).collect(),
+            link_names: names,
+            ..Default::default()
+        },
+        3 => Req {
+            source: Req::SOURCE_JOINT_POSITIONS,
+            joint_names: robot.joints.clone(),
+            joint_positions: robot.q(n as f64),
+            ..Default::default()
+        },
         _ => Req { source: 7, ..Default::default() },
     }
 }
@@ -204,11 +230,15 @@ fn soak_node_rss_flat_under_mixed_flood() {
 
     let ctx = ros_context();
     let mut peer = spinning_node(&ctx, "soak_peer");
-    let latched = QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: 1 });
-    let volatile = QosProfile::publisher_default().durability(Durability::Volatile).history(History::KeepLast { depth: 100 });
-    let rd_t = peer.create_topic(&topic_name("/robot_description"), message_type("std_msgs/msg/String"), &latched).unwrap();
+    let latched =
+        QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: 1 });
+    let volatile =
+        QosProfile::publisher_default().durability(Durability::Volatile).history(History::KeepLast { depth: 100 });
+    let rd_t =
+        peer.create_topic(&topic_name("/robot_description"), message_type("std_msgs/msg/String"), &latched).unwrap();
     let tf_t = peer.create_topic(&topic_name("/tf"), message_type("tf2_msgs/msg/TFMessage"), &volatile).unwrap();
-    let js_t = peer.create_topic(&topic_name("/joint_states"), message_type("sensor_msgs/msg/JointState"), &volatile).unwrap();
+    let js_t =
+        peer.create_topic(&topic_name("/joint_states"), message_type("sensor_msgs/msg/JointState"), &volatile).unwrap();
     let rd_pub: Publisher<StringMsg> = peer.create_publisher(&rd_t, None).unwrap();
     let tf_pub: Publisher<TFMessage> = peer.create_publisher(&tf_t, None).unwrap();
     let js_pub: Publisher<JointState> = peer.create_publisher(&js_t, None).unwrap();
@@ -258,7 +288,11 @@ fn soak_node_rss_flat_under_mixed_flood() {
         .into_iter()
         .map(|(name, node)| {
             let d_t = peer
-                .create_topic(&topic_name(&format!("/{name}/distances")), message_type("link_distance_monitor/msg/PairDistanceArray"), &volatile)
+                .create_topic(
+                    &topic_name(&format!("/{name}/distances")),
+                    message_type("link_distance_monitor/msg/PairDistanceArray"),
+                    &volatile,
+                )
                 .unwrap();
             let distances = peer.create_subscription::<PairDistanceArray>(&d_t, None).unwrap();
             let client = peer
@@ -302,7 +336,9 @@ fn soak_node_rss_flat_under_mixed_flood() {
             next_request += 0.5;
             for f in flooded.iter_mut() {
                 let req = request(&robot, n_req);
-                let r = rt.block_on(async { tokio::time::timeout(Duration::from_secs(2), f.client.async_call_service(req)).await });
+                let r = rt.block_on(async {
+                    tokio::time::timeout(Duration::from_secs(2), f.client.async_call_service(req)).await
+                });
                 if let Ok(Ok(_)) = r {
                     f.replies.push(start.elapsed().as_secs_f64());
                 }
@@ -336,7 +372,8 @@ fn soak_node_rss_flat_under_mixed_flood() {
         let (a, b, c) = (warm, warm + third, warm + 2.0 * third);
         let arrays = [in_range(&f.arrays, a, b), in_range(&f.arrays, b, c), in_range(&f.arrays, c, seconds + 1.0)];
         let replies = [in_range(&f.replies, a, b), in_range(&f.replies, b, c), in_range(&f.replies, c, seconds + 1.0)];
-        let max_in = |lo: f64, hi: f64| f.rss.iter().filter(|(t, _)| *t >= lo && *t < hi).map(|&(_, k)| k).max().unwrap_or(0);
+        let max_in =
+            |lo: f64, hi: f64| f.rss.iter().filter(|(t, _)| *t >= lo && *t < hi).map(|&(_, k)| k).max().unwrap_or(0);
         let (first, last) = (max_in(a, b), max_in(c, seconds + 1.0));
         let bound = first as f64 * (1.0 + RSS_MARGIN_FRACTION) + RSS_MARGIN_MIB * 1024.0;
         // The series in 5 s windows (largest sample of each).
@@ -382,7 +419,14 @@ fn soak_node_rss_flat_under_mixed_flood() {
     let mut pending: Vec<usize> = (0..flooded.len()).collect();
     while !pending.is_empty() && Instant::now() < deadline {
         tf_pub.publish(robot.tf(&q, wall_ns())).unwrap();
-        js_pub.publish(JointState { header: Header { stamp: Time::from_nanos(wall_ns()), frame_id: String::new() }, name: robot.joints.clone(), position: q.clone(), ..Default::default() }).unwrap();
+        js_pub
+            .publish(JointState {
+                header: Header { stamp: Time::from_nanos(wall_ns()), frame_id: String::new() },
+                name: robot.joints.clone(),
+                position: q.clone(),
+                ..Default::default()
+            })
+            .unwrap();
         std::thread::sleep(Duration::from_millis(50));
         pending.retain(|&i| {
             let mut computed = false;

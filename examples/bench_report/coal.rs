@@ -1,5 +1,12 @@
 //! Coal, timed by its own Python bindings (`scripts/bench_coal.py`) on the same cases.
 
+use crate::{families::*, measure::*, report::*, stability::*};
+use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, ladder, parallelepiped, tetrahedron};
+use link_distance_monitor::geometry::{
+    certify, convex_hull, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, Exit,
+    QueryParams, WarmStart,
+};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::hint::black_box;
@@ -7,13 +14,6 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
-use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, ladder, parallelepiped, tetrahedron};
-use link_distance_monitor::geometry::{
-    certify, convex_hull, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, Exit, QueryParams,
-    WarmStart,
-};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use crate::{measure::*, families::*, stability::*, report::*};
 
 pub(crate) fn python() -> Option<PathBuf> {
     if let Ok(p) = std::env::var("LDM_PYTHON") {
@@ -37,7 +37,11 @@ pub(crate) fn write_cases_jsonl(cases: &[&Case], path: &Path) {
 }
 
 /// Coal results by case id: (distance, time_ns); and the measured call overhead.
-pub(crate) fn run_coal(cases: &[&Case], quick: bool, tmp: &Path) -> Result<(BTreeMap<String, (f64, f64)>, f64), String> {
+pub(crate) fn run_coal(
+    cases: &[&Case],
+    quick: bool,
+    tmp: &Path,
+) -> Result<(BTreeMap<String, (f64, f64)>, f64), String> {
     let py = python().ok_or("no Python with coal found (run scripts/setup-python.sh, or set LDM_PYTHON)")?;
     let input = tmp.join("coal_cases.jsonl");
     let output = tmp.join("coal_out.jsonl");

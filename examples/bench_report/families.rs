@@ -1,5 +1,12 @@
 //! The case families: the paper's tables, relative positions, robot links, tracking.
 
+use crate::{coal::*, measure::*, report::*, stability::*};
+use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, ladder, parallelepiped, tetrahedron};
+use link_distance_monitor::geometry::{
+    certify, convex_hull, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, Exit,
+    QueryParams, WarmStart,
+};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::hint::black_box;
@@ -7,13 +14,6 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
-use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, ladder, parallelepiped, tetrahedron};
-use link_distance_monitor::geometry::{
-    certify, convex_hull, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, Exit, QueryParams,
-    WarmStart,
-};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use crate::{measure::*, coal::*, stability::*, report::*};
 
 pub(crate) fn pose(t: [f64; 3], r: [f64; 3]) -> Isometry3<f64> {
     Isometry3::from_parts(Translation3::new(t[0], t[1], t[2]), UnitQuaternion::from_scaled_axis(Vector3::from(r)))
@@ -35,7 +35,11 @@ pub(crate) fn paper_cases(quick: bool) -> Vec<(String, usize, Vec<Case>)> {
         ("icosahedra".into(), icosahedron(0.3), icosahedron(0.3)),
     ];
     let table1 = [(7, 4), (7, 10), (13, 10), (17, 10), (23, 10), (27, 10), (37, 10)];
-    let table2: &[(usize, usize)] = if quick { &[(53, 10), (203, 10)] } else { &[(53, 10), (103, 10), (203, 10), (403, 10), (603, 10), (803, 10), (1003, 10), (1203, 10)] };
+    let table2: &[(usize, usize)] = if quick {
+        &[(53, 10), (203, 10)]
+    } else {
+        &[(53, 10), (103, 10), (203, 10), (403, 10), (603, 10), (803, 10), (1003, 10), (1203, 10)]
+    };
     let table1: &[(usize, usize)] = if quick { &table1[..2] } else { &table1 };
     for &(m, n) in table1.iter().chain(table2) {
         families.push((format!("E({m},{n})"), e_polyhedron(m, n, 0.5, 0.5), e_polyhedron(m, n, 0.5, 0.5)));
@@ -75,9 +79,37 @@ pub(crate) fn relative_position_cases() -> Vec<(String, Vec<(f64, Case)>)> {
     let l = ladder(6.0, 1.0);
     let e = e_polyhedron(53, 10, 0.5, 0.5);
     let ds = [1.0, 0.5, 0.1, 0.01, 0.001, 0.0001];
-    let ladders = ds.iter().map(|&d| (d, Case::new(format!("ladder/{d}"), &l, Isometry3::identity(), &l, pose([0.7, 0.1, 0.75 + d], [0.0, 0.0, 0.0])))).collect();
+    let ladders = ds
+        .iter()
+        .map(|&d| {
+            (
+                d,
+                Case::new(
+                    format!("ladder/{d}"),
+                    &l,
+                    Isometry3::identity(),
+                    &l,
+                    pose([0.7, 0.1, 0.75 + d], [0.0, 0.0, 0.0]),
+                ),
+            )
+        })
+        .collect();
     // E-polyhedra side by side, B rotated so that faces near the equator are nearly parallel.
-    let epoly = ds.iter().map(|&d| (d, Case::new(format!("E53/{d}"), &e, Isometry3::identity(), &e, pose([1.0 + d, 0.0, 0.0], [0.0, 0.0, std::f64::consts::PI / 10.0])))).collect();
+    let epoly = ds
+        .iter()
+        .map(|&d| {
+            (
+                d,
+                Case::new(
+                    format!("E53/{d}"),
+                    &e,
+                    Isometry3::identity(),
+                    &e,
+                    pose([1.0 + d, 0.0, 0.0], [0.0, 0.0, std::f64::consts::PI / 10.0]),
+                ),
+            )
+        })
+        .collect();
     vec![("ladder pair (14 vertices each)".into(), ladders), ("E(53,10) pair (512 vertices each)".into(), epoly)]
 }
 
@@ -101,7 +133,8 @@ pub(crate) fn replay_rows(quick: bool) -> Vec<Result<ReplayRow, String>> {
     use link_distance_monitor::scene::Scene;
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
     let fixtures = repo.join("tests/fixtures/bags");
-    let demo = Scene::load(Some(&repo.join("robots/demo/demo_arm.urdf")), &repo.join("config/demo_pairs.yaml")).map(std::sync::Arc::new);
+    let demo = Scene::load(Some(&repo.join("robots/demo/demo_arm.urdf")), &repo.join("config/demo_pairs.yaml"))
+        .map(std::sync::Arc::new);
     let panda = example_robot_data().and_then(|erd| {
         Scene::load_with(
             Some(&erd.join("robots/panda_description/urdf/panda.urdf")),
@@ -113,9 +146,21 @@ pub(crate) fn replay_rows(quick: bool) -> Vec<Result<ReplayRow, String>> {
     });
     let runs = if quick { 1 } else { 5 };
     let mut rows = Vec::new();
-    let bags = ["demo_mcap", "demo_mcap_zstd", "demo_sqlite3", "demo_sqlite3_zstd_file", "panda_mcap", "panda_mcap_zstd", "panda_sqlite3"];
+    let bags = [
+        "demo_mcap",
+        "demo_mcap_zstd",
+        "demo_sqlite3",
+        "demo_sqlite3_zstd_file",
+        "panda_mcap",
+        "panda_mcap_zstd",
+        "panda_sqlite3",
+    ];
     for name in bags {
-        let scene = if name.starts_with("demo") { demo.as_ref().map_err(|e| e.to_string()) } else { panda.as_ref().map_err(|e| e.clone()) };
+        let scene = if name.starts_with("demo") {
+            demo.as_ref().map_err(|e| e.to_string())
+        } else {
+            panda.as_ref().map_err(|e| e.clone())
+        };
         let scene = match scene {
             Ok(s) => s.clone(),
             Err(e) => {
@@ -134,7 +179,12 @@ pub(crate) fn replay_rows(quick: bool) -> Vec<Result<ReplayRow, String>> {
                 markers_topic: None,
                 marker_max_distance: 0.3,
                 threshold: 0.01,
-                settings: MonitorSettings { warm_start: warm, max_pose_age: 0.0, max_future_stamp: 0.0, ..Default::default() },
+                settings: MonitorSettings {
+                    warm_start: warm,
+                    max_pose_age: 0.0,
+                    max_future_stamp: 0.0,
+                    ..Default::default()
+                },
             };
             let mut best = f64::INFINITY;
             let mut counts = (0, 0);
@@ -145,8 +195,15 @@ pub(crate) fn replay_rows(quick: bool) -> Vec<Result<ReplayRow, String>> {
             }
             Ok((best, counts.0, counts.1))
         };
-        let storage = std::fs::read_to_string(fixtures.join(name).join("fixture.json")).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok()).and_then(|v| v["storage"].as_str().map(String::from)).unwrap_or_default();
-        rows.push(time(true).and_then(|(w, u, p)| time(false).map(|(c, _, _)| (name.to_string(), storage.clone(), u, p, w, c))));
+        let storage = std::fs::read_to_string(fixtures.join(name).join("fixture.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|v| v["storage"].as_str().map(String::from))
+            .unwrap_or_default();
+        rows.push(
+            time(true)
+                .and_then(|(w, u, p)| time(false).map(|(c, _, _)| (name.to_string(), storage.clone(), u, p, w, c))),
+        );
     }
     rows
 }
@@ -160,11 +217,16 @@ pub(crate) fn robot_cases(quick: bool) -> Result<Vec<Case>, String> {
     let root = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim().to_string());
     let dir = root.join("robots/panda_description/meshes/collision");
     let mut hulls = Vec::new();
-    let mut entries: Vec<_> = std::fs::read_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))?.flatten().map(|e| e.path()).collect();
+    let mut entries: Vec<_> =
+        std::fs::read_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))?.flatten().map(|e| e.path()).collect();
     entries.sort();
     for p in entries.iter().filter(|p| p.extension().is_some_and(|x| x == "stl")) {
         let mesh = mesh_loader::Loader::default().load(p).map_err(|e| format!("{}: {e}", p.display()))?;
-        let pts: Vec<Point3<f64>> = mesh.meshes.iter().flat_map(|m| m.vertices.iter().map(|v| Point3::new(v[0] as f64, v[1] as f64, v[2] as f64))).collect();
+        let pts: Vec<Point3<f64>> = mesh
+            .meshes
+            .iter()
+            .flat_map(|m| m.vertices.iter().map(|v| Point3::new(v[0] as f64, v[1] as f64, v[2] as f64)))
+            .collect();
         let h = convex_hull(&pts).map_err(|e| format!("{}: {e}", p.display()))?;
         hulls.push((p.file_stem().unwrap().to_string_lossy().to_string(), h));
     }
@@ -180,11 +242,15 @@ pub(crate) fn robot_cases(quick: bool) -> Result<Vec<Case>, String> {
         let j = rng.random_range(0..hulls.len());
         let (a, b) = (&hulls[i].1, &hulls[j].1);
         let reach = 0.5 * (a.size() + b.size());
-        let dir = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)).normalize();
+        let dir = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))
+            .normalize();
         let t = dir * reach * rng.random_range(0.6..1.2);
-        let r = |rng: &mut rand_chacha::ChaCha8Rng| [rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0)];
+        let r = |rng: &mut rand_chacha::ChaCha8Rng| {
+            [rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0)]
+        };
         let pa = pose([0.0; 3], r(&mut rng));
-        let pb = Isometry3::from_parts(Translation3::from(t), UnitQuaternion::from_scaled_axis(Vector3::from(r(&mut rng))));
+        let pb =
+            Isometry3::from_parts(Translation3::from(t), UnitQuaternion::from_scaled_axis(Vector3::from(r(&mut rng))));
         // Move A's centroid to the origin of the placement so that `t` is a centre distance.
         let ca = pa * a.centroid();
         let cb = pb * b.centroid();

@@ -8,12 +8,19 @@
 //! Times are medians of repeated batches on a shared machine: compare methods within a row
 //! (same run, same cases), not across machines. No timing is asserted anywhere.
 
-mod measure;
 mod coal;
 mod families;
-mod stability;
+mod measure;
 mod report;
+mod stability;
 
+use crate::{coal::*, families::*, measure::*, report::*, stability::*};
+use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, ladder, parallelepiped, tetrahedron};
+use link_distance_monitor::geometry::{
+    certify, convex_hull, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, Exit,
+    QueryParams, WarmStart,
+};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::hint::black_box;
@@ -21,13 +28,6 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
-use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, ladder, parallelepiped, tetrahedron};
-use link_distance_monitor::geometry::{
-    certify, convex_hull, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, Exit, QueryParams,
-    WarmStart,
-};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use crate::{measure::*, coal::*, families::*, stability::*, report::*};
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
@@ -76,7 +76,14 @@ fn main() {
     writeln!(md, "Regenerate with `cargo run --release --example bench_report` (needs `bash scripts/setup-python.sh` for Coal and the robot meshes).\n").unwrap();
     writeln!(md, "Profiling notes, the improvements they led to and why the unmet targets are unmet: [performance.md](performance.md).\n").unwrap();
     writeln!(md, "- Machine: {}", machine()).unwrap();
-    writeln!(md, "- Mode: {}; times are medians of {} batches of {} calls (cold queries unless marked warm), in µs.", if quick { "quick (harness check only)" } else { "full" }, timer.repeat, timer.batch).unwrap();
+    writeln!(
+        md,
+        "- Mode: {}; times are medians of {} batches of {} calls (cold queries unless marked warm), in µs.",
+        if quick { "quick (harness check only)" } else { "full" },
+        timer.repeat,
+        timer.batch
+    )
+    .unwrap();
     writeln!(md, "- Errors are |d − d_ref| / body size; d_ref is the exhaustive oracle, or for the largest bodies QLDPA's result proven by its separating-slab certificate.").unwrap();
     writeln!(md, "- Coal: `coal.distance` on `coal.Convex` hulls, GJK tolerance 1e-6 (its default), timed from Python; the call overhead of a trivial bound call is {:.0} ns and is included in Coal's figures. {coal_note}\n", coal_overhead).unwrap();
 
@@ -91,8 +98,17 @@ fn main() {
         rows.push(summarise(name.clone(), *n, cases, &ms, &timer, &coal));
         progress(&format!("  {name}"));
     }
-    let cols = [Method::QldpaCold, Method::QldpaWarm, Method::Sa6, Method::Exhaustive, Method::ParryF64, Method::ParryF32, Method::Coal];
-    writeln!(md, "## 1. The paper's Tables 1 and 2 (five relative positions each, one with the c = 10 body)\n").unwrap();
+    let cols = [
+        Method::QldpaCold,
+        Method::QldpaWarm,
+        Method::Sa6,
+        Method::Exhaustive,
+        Method::ParryF64,
+        Method::ParryF32,
+        Method::Coal,
+    ];
+    writeln!(md, "## 1. The paper's Tables 1 and 2 (five relative positions each, one with the c = 10 body)\n")
+        .unwrap();
     table(&rows, &cols, &mut md);
 
     // Tables 3–4.
@@ -101,7 +117,11 @@ fn main() {
     let mut relpos_ratio = Vec::new();
     for (name, seq) in &relpos {
         writeln!(md, "### {name}\n").unwrap();
-        writeln!(md, "| distance | QLDPA µs | NDP | SA eps=1e-10 µs | SA iterations | parry3d-f64 µs | Coal µs | QLDPA error |").unwrap();
+        writeln!(
+            md,
+            "| distance | QLDPA µs | NDP | SA eps=1e-10 µs | SA iterations | parry3d-f64 µs | Coal µs | QLDPA error |"
+        )
+        .unwrap();
         writeln!(md, "|---:|---:|---:|---:|---:|---:|---:|---:|").unwrap();
         let mut t_first = f64::NAN;
         let mut t_last = f64::NAN;
@@ -116,7 +136,18 @@ fn main() {
                 t_first = q.time_ns;
             }
             t_last = q.time_ns;
-            writeln!(md, "| {d} | {} | {} | {} | {} | {} | {} | {:.1e} |", us(q.time_ns), q.work, us(s.time_ns), s.work, us(p), us(coal_t), (q.distance - reference).abs()).unwrap();
+            writeln!(
+                md,
+                "| {d} | {} | {} | {} | {} | {} | {} | {:.1e} |",
+                us(q.time_ns),
+                q.work,
+                us(s.time_ns),
+                s.work,
+                us(p),
+                us(coal_t),
+                (q.distance - reference).abs()
+            )
+            .unwrap();
         }
         relpos_ratio.push((name.clone(), t_last / t_first));
         writeln!(md).unwrap();
@@ -124,12 +155,20 @@ fn main() {
 
     // Robot links.
     progress("robot links");
-    writeln!(md, "## 3. Robot links: hulls of Panda collision meshes (example-robot-data) at nearby random poses\n").unwrap();
+    writeln!(md, "## 3. Robot links: hulls of Panda collision meshes (example-robot-data) at nearby random poses\n")
+        .unwrap();
     let robot_row = match &robots {
         Ok(cases) if !cases.is_empty() => {
             let nmin = cases.iter().map(|c| c.a.num_vertices().min(c.b.num_vertices())).min().unwrap();
             let nmax = cases.iter().map(|c| c.a.num_vertices().max(c.b.num_vertices())).max().unwrap();
-            let row = summarise(format!("{} pairs, {nmin}–{nmax} hull vertices", cases.len()), 0, cases, &methods, &timer, &coal);
+            let row = summarise(
+                format!("{} pairs, {nmin}–{nmax} hull vertices", cases.len()),
+                0,
+                cases,
+                &methods,
+                &timer,
+                &coal,
+            );
             table(std::slice::from_ref(&row), &methods, &mut md);
             Some(row)
         }
@@ -145,7 +184,12 @@ fn main() {
 
     // Tracking.
     progress("tracking");
-    writeln!(md, "\n## 4. Tracking: E(23,10) and an icosahedron along a smooth trajectory ({} steps)\n", tracking.len()).unwrap();
+    writeln!(
+        md,
+        "\n## 4. Tracking: E(23,10) and an icosahedron along a smooth trajectory ({} steps)\n",
+        tracking.len()
+    )
+    .unwrap();
     let p = QueryParams::default();
     let mut warm: Option<WarmStart> = None;
     let t0 = Instant::now();
@@ -202,7 +246,14 @@ fn main() {
     };
     let sa_eps = [1e-4, 1e-6, 1e-8, 1e-10];
     for (group, cases) in &groups {
-        let row = summarise(group.to_string(), 0, cases, &[Method::QldpaCold, Method::ParryF64, Method::ParryF32, Method::Coal], &timer, &coal);
+        let row = summarise(
+            group.to_string(),
+            0,
+            cases,
+            &[Method::QldpaCold, Method::ParryF64, Method::ParryF32, Method::Coal],
+            &timer,
+            &coal,
+        );
         for (m, s) in &row.per_method {
             points.push((m.name().to_string(), group, s.time, s.worst_err, s.median_err));
         }
@@ -218,7 +269,13 @@ fn main() {
                 }));
                 e.push((r.distance - reference).abs() / c.scale());
             }
-            points.push((format!("SA eps={eps:e}"), group, median(t), e.iter().cloned().fold(0.0, f64::max), median(e)));
+            points.push((
+                format!("SA eps={eps:e}"),
+                group,
+                median(t),
+                e.iter().cloned().fold(0.0, f64::max),
+                median(e),
+            ));
         }
     }
     writeln!(md, "\n## 5. Speed against accuracy\n").unwrap();
@@ -272,7 +329,11 @@ fn main() {
     progress("replay throughput");
     writeln!(md, "\n## 7. Replay throughput on the fixture bags\n").unwrap();
     writeln!(md, "`link_distance replay`'s pipeline (decode CDR, TF buffer, QLDPA for every pair, summary) on the fixture bags of `tests/fixtures/bags` (written by `rosbags` with Pinocchio kinematics), in memory, no output bag; best of {} runs. Warm: each pair starts from the previous update's face pair (the node's default); cold: every query from scratch.\n", if quick { 1 } else { 5 }).unwrap();
-    writeln!(md, "| bag | storage | updates | pairs | warm: updates/s | warm: pairs/s | cold: updates/s | warm / cold |").unwrap();
+    writeln!(
+        md,
+        "| bag | storage | updates | pairs | warm: updates/s | warm: pairs/s | cold: updates/s | warm / cold |"
+    )
+    .unwrap();
     writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|").unwrap();
     for row in replay_rows(quick) {
         match row {
@@ -294,7 +355,11 @@ fn main() {
     writeln!(md, "Measured by `cargo run --release --example node_latency -- --rate 1000 --seconds 20 --repeat 3 --out docs/node_latency.md` (the real node runtime and a publisher over loopback DDS in a private network namespace); its result section is quoted from [node_latency.md](node_latency.md):\n").unwrap();
     match std::fs::read_to_string(docs.join("node_latency.md")) {
         Ok(text) => {
-            let result = text.split("## Result").nth(1).and_then(|r| r.split("\n## ").next()).unwrap_or("(no result section found)");
+            let result = text
+                .split("## Result")
+                .nth(1)
+                .and_then(|r| r.split("\n## ").next())
+                .unwrap_or("(no result section found)");
             writeln!(md, "{}", result.trim()).unwrap();
         }
         Err(e) => writeln!(md, "(docs/node_latency.md not found: {e}; run the command above)").unwrap(),
@@ -310,18 +375,36 @@ fn main() {
     let find = |label: &str| rows.iter().find(|r| r.label == label);
     if let (Some(big), Some(mid)) = (find("E(1203,10)"), find("E(53,10)")) {
         let (qb, qm, pb) = (get(big, Method::QldpaCold), get(mid, Method::QldpaCold), get(big, Method::ParryF64));
-        writeln!(md, "- E-polyhedra at N = 24 024: QLDPA {} µs vs parry3d-f64 {} µs, {:.1}× faster (target 10×): {}.", us(qb), us(pb), pb / qb, verdict(pb / qb >= 10.0)).unwrap();
-        writeln!(md, "- Growth N = 1 024 → 24 024: QLDPA {:.2}× (target ≤ 3×; the paper measured 3.6×): {}.", qb / qm, verdict(qb / qm <= 3.0)).unwrap();
+        writeln!(
+            md,
+            "- E-polyhedra at N = 24 024: QLDPA {} µs vs parry3d-f64 {} µs, {:.1}× faster (target 10×): {}.",
+            us(qb),
+            us(pb),
+            pb / qb,
+            verdict(pb / qb >= 10.0)
+        )
+        .unwrap();
+        writeln!(
+            md,
+            "- Growth N = 1 024 → 24 024: QLDPA {:.2}× (target ≤ 3×; the paper measured 3.6×): {}.",
+            qb / qm,
+            verdict(qb / qm <= 3.0)
+        )
+        .unwrap();
     }
     for (name, r) in &relpos_ratio {
-        writeln!(md, "- Distance 1 → 1e-4, {name}: QLDPA time ratio {r:.2} (target ≤ 1.2): {}.", verdict(*r <= 1.2)).unwrap();
+        writeln!(md, "- Distance 1 → 1e-4, {name}: QLDPA time ratio {r:.2} (target ≤ 1.2): {}.", verdict(*r <= 1.2))
+            .unwrap();
     }
     writeln!(md, "- Tracking: warm-started QLDPA {:.1}× faster than cold and {:.1}× faster than parry3d-f64 (target 3× each): {}.", t_cold / t_warm, t_parry / t_warm, verdict(t_cold / t_warm >= 3.0 && t_parry / t_warm >= 3.0)).unwrap();
-    writeln!(md, "- Accuracy: QLDPA failures in the stability map: {qldpa_failures} (target 0): {}.", verdict(qldpa_failures == 0)).unwrap();
+    writeln!(
+        md,
+        "- Accuracy: QLDPA failures in the stability map: {qldpa_failures} (target 0): {}.",
+        verdict(qldpa_failures == 0)
+    )
+    .unwrap();
     writeln!(md, "\nTotal run time: {:.0} s.", t_start.elapsed().as_secs_f64()).unwrap();
 
     std::fs::write(&out_md, &md).expect("write report");
     progress(&format!("wrote {}", out_md.display()));
 }
-
-/// Speed–accuracy scatter: x = median time (log), y = worst error (log), one series per group.

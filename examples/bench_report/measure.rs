@@ -1,5 +1,12 @@
 //! The cases and methods of the report, and timing one method on one case.
 
+use crate::{coal::*, families::*, report::*, stability::*};
+use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, ladder, parallelepiped, tetrahedron};
+use link_distance_monitor::geometry::{
+    certify, convex_hull, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, Exit,
+    QueryParams, WarmStart,
+};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::hint::black_box;
@@ -7,13 +14,6 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
-use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, ladder, parallelepiped, tetrahedron};
-use link_distance_monitor::geometry::{
-    certify, convex_hull, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, Exit, QueryParams,
-    WarmStart,
-};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use crate::{coal::*, families::*, stability::*, report::*};
 
 #[derive(Clone)]
 pub(crate) struct Case {
@@ -25,7 +25,13 @@ pub(crate) struct Case {
 }
 
 impl Case {
-    pub(crate) fn new(id: impl Into<String>, a: &ConvexPolyhedron, pa: Isometry3<f64>, b: &ConvexPolyhedron, pb: Isometry3<f64>) -> Self {
+    pub(crate) fn new(
+        id: impl Into<String>,
+        a: &ConvexPolyhedron,
+        pa: Isometry3<f64>,
+        b: &ConvexPolyhedron,
+        pb: Isometry3<f64>,
+    ) -> Self {
         Case { id: id.into(), a: a.clone(), b: b.clone(), pa, pb }
     }
     pub(crate) fn scale(&self) -> f64 {
@@ -101,8 +107,12 @@ pub(crate) struct Parry {
 }
 
 pub(crate) fn parry_shapes(c: &Case) -> Option<Parry> {
-    let v64 = |b: &ConvexPolyhedron| b.vertices().iter().map(|p| parry3d_f64::math::Vector::new(p.x, p.y, p.z)).collect::<Vec<_>>();
-    let v32 = |b: &ConvexPolyhedron| b.vertices().iter().map(|p| parry3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32)).collect::<Vec<_>>();
+    let v64 = |b: &ConvexPolyhedron| {
+        b.vertices().iter().map(|p| parry3d_f64::math::Vector::new(p.x, p.y, p.z)).collect::<Vec<_>>()
+    };
+    let v32 = |b: &ConvexPolyhedron| {
+        b.vertices().iter().map(|p| parry3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32)).collect::<Vec<_>>()
+    };
     Some(Parry {
         a64: parry3d_f64::shape::ConvexPolyhedron::from_convex_hull(&v64(&c.a))?,
         b64: parry3d_f64::shape::ConvexPolyhedron::from_convex_hull(&v64(&c.b))?,
@@ -114,7 +124,10 @@ pub(crate) fn parry_shapes(c: &Case) -> Option<Parry> {
 pub(crate) fn pose64(p: &Isometry3<f64>) -> parry3d_f64::math::Pose {
     let t = p.translation.vector;
     let q = p.rotation.quaternion();
-    parry3d_f64::math::Pose::from_parts(parry3d_f64::math::Vector::new(t.x, t.y, t.z), parry3d_f64::math::Rotation::from_xyzw(q.i, q.j, q.k, q.w))
+    parry3d_f64::math::Pose::from_parts(
+        parry3d_f64::math::Vector::new(t.x, t.y, t.z),
+        parry3d_f64::math::Rotation::from_xyzw(q.i, q.j, q.k, q.w),
+    )
 }
 
 pub(crate) fn pose32(p: &Isometry3<f64>) -> parry3d::math::Pose {
@@ -130,7 +143,11 @@ pub(crate) fn pose32(p: &Isometry3<f64>) -> parry3d::math::Pose {
 pub(crate) fn measure(case: &Case, methods: &[Method], timer: &Timer) -> BTreeMap<Method, Measured> {
     let mut out = BTreeMap::new();
     let p = QueryParams::default();
-    let parry = if methods.iter().any(|m| matches!(m, Method::ParryF64 | Method::ParryF32)) { parry_shapes(case) } else { None };
+    let parry = if methods.iter().any(|m| matches!(m, Method::ParryF64 | Method::ParryF32)) {
+        parry_shapes(case)
+    } else {
+        None
+    };
     for &m in methods {
         let r = match m {
             Method::QldpaCold => {
@@ -138,7 +155,12 @@ pub(crate) fn measure(case: &Case, methods: &[Method], timer: &Timer) -> BTreeMa
                 let t = timer.time(|| {
                     black_box(qldpa_distance(&case.a, &case.pa, &case.b, &case.pb, &p, None));
                 });
-                Measured { time_ns: t, distance: r.distance, work: r.stats.polygon_distances, exit_ok: r.exit.is_exact() }
+                Measured {
+                    time_ns: t,
+                    distance: r.distance,
+                    work: r.stats.polygon_distances,
+                    exit_ok: r.exit.is_exact(),
+                }
             }
             Method::QldpaWarm => {
                 let cold = qldpa_distance(&case.a, &case.pa, &case.b, &case.pb, &p, None);
@@ -147,7 +169,12 @@ pub(crate) fn measure(case: &Case, methods: &[Method], timer: &Timer) -> BTreeMa
                 let t = timer.time(|| {
                     black_box(qldpa_distance(&case.a, &case.pa, &case.b, &case.pb, &p, w));
                 });
-                Measured { time_ns: t, distance: r.distance, work: r.stats.polygon_distances, exit_ok: r.exit.is_exact() }
+                Measured {
+                    time_ns: t,
+                    distance: r.distance,
+                    work: r.stats.polygon_distances,
+                    exit_ok: r.exit.is_exact(),
+                }
             }
             Method::Sa6 | Method::Sa10 => {
                 let sp = QueryParams { eps: if m == Method::Sa6 { 1e-6 } else { 1e-10 }, ..p };
@@ -155,7 +182,12 @@ pub(crate) fn measure(case: &Case, methods: &[Method], timer: &Timer) -> BTreeMa
                 let t = timer.time(|| {
                     black_box(swap_distance(&case.a, &case.pa, &case.b, &case.pb, &sp));
                 });
-                Measured { time_ns: t, distance: r.distance, work: r.stats.swap_iterations, exit_ok: r.exit != Exit::IterationLimit }
+                Measured {
+                    time_ns: t,
+                    distance: r.distance,
+                    work: r.stats.swap_iterations,
+                    exit_ok: r.exit != Exit::IterationLimit,
+                }
             }
             Method::Exhaustive => {
                 let r = exhaustive_distance(&case.a, &case.pa, &case.b, &case.pb);
@@ -177,7 +209,8 @@ pub(crate) fn measure(case: &Case, methods: &[Method], timer: &Timer) -> BTreeMa
             Method::ParryF32 => {
                 let Some(s) = parry.as_ref() else { continue };
                 let (p1, p2) = (pose32(&case.pa), pose32(&case.pb));
-                let d = parry3d::query::distance(&p1, &s.a32, &p2, &s.b32).map(|x| x.distance as f64).unwrap_or(f64::NAN);
+                let d =
+                    parry3d::query::distance(&p1, &s.a32, &p2, &s.b32).map(|x| x.distance as f64).unwrap_or(f64::NAN);
                 let t = timer.time(|| {
                     black_box(parry3d::query::distance(&p1, &s.a32, &p2, &s.b32).ok());
                 });

@@ -1,5 +1,12 @@
 //! Tables, summaries and the speed–accuracy chart of `docs/benchmarks.md`.
 
+use crate::{coal::*, families::*, measure::*, stability::*};
+use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, ladder, parallelepiped, tetrahedron};
+use link_distance_monitor::geometry::{
+    certify, convex_hull, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, Exit,
+    QueryParams, WarmStart,
+};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::hint::black_box;
@@ -7,13 +14,6 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
-use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, ladder, parallelepiped, tetrahedron};
-use link_distance_monitor::geometry::{
-    certify, convex_hull, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, Exit, QueryParams,
-    WarmStart,
-};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use crate::{measure::*, coal::*, families::*, stability::*};
 
 pub(crate) fn us(ns: f64) -> String {
     if ns.is_nan() {
@@ -37,10 +37,19 @@ pub(crate) fn median(mut v: Vec<f64>) -> f64 {
 pub(crate) fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
         .unwrap_or_else(|| "unknown CPU".into());
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
-    let rustc = Command::new("rustc").arg("--version").output().ok().map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string()).unwrap_or_default();
+    let rustc = Command::new("rustc")
+        .arg("--version")
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default();
     format!("{cpu}, {cores} cores (shared), {rustc}")
 }
 
@@ -60,7 +69,14 @@ pub(crate) struct Row {
     pub(crate) sa_iters: f64,
 }
 
-pub(crate) fn summarise(label: String, n: usize, cases: &[Case], methods: &[Method], timer: &Timer, coal: &BTreeMap<String, (f64, f64)>) -> Row {
+pub(crate) fn summarise(
+    label: String,
+    n: usize,
+    cases: &[Case],
+    methods: &[Method],
+    timer: &Timer,
+    coal: &BTreeMap<String, (f64, f64)>,
+) -> Row {
     let mut times: BTreeMap<Method, Vec<f64>> = BTreeMap::new();
     let mut errs: BTreeMap<Method, Vec<f64>> = BTreeMap::new();
     let (mut ndp, mut iters) = (Vec::new(), Vec::new());
@@ -109,7 +125,16 @@ pub(crate) fn table(rows: &[Row], methods: &[Method], out: &mut String) {
             write!(out, " {} |", r.per_method.get(m).map_or("–".into(), |s| us(s.time))).unwrap();
         }
         let e = |m: Method| r.per_method.get(&m).map_or("–".into(), |s| format!("{:.1e}", s.worst_err));
-        writeln!(out, " {:.0} | {:.0} | {} | {} | {} |", r.ndp, r.sa_iters, e(Method::QldpaCold), e(Method::ParryF64), e(Method::Coal)).unwrap();
+        writeln!(
+            out,
+            " {:.0} | {:.0} | {} | {} | {} |",
+            r.ndp,
+            r.sa_iters,
+            e(Method::QldpaCold),
+            e(Method::ParryF64),
+            e(Method::Coal)
+        )
+        .unwrap();
     }
 }
 
@@ -125,14 +150,17 @@ pub(crate) fn verdict(ok: bool) -> &'static str {
     }
 }
 
-
+/// Speed–accuracy scatter: x = median time (log), y = worst error (log), one series per group.
 pub(crate) fn chart(points: &[(String, &'static str, f64, f64, f64)], dir: &Path) -> Result<(), String> {
     use plotters::prelude::*;
-    let font = ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "/usr/share/fonts/TTF/DejaVuSans.ttf"].iter().find_map(|p| std::fs::read(p).ok());
+    let font = ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "/usr/share/fonts/TTF/DejaVuSans.ttf"]
+        .iter()
+        .find_map(|p| std::fs::read(p).ok());
     // Text layout needs a font for both backends (plotters' pure-Rust ab_glyph renderer).
     let bytes = font.ok_or("no DejaVuSans.ttf found (install fonts-dejavu-core)")?;
     let leaked: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-    plotters::style::register_font("sans-serif", FontStyle::Normal, leaked).map_err(|_| "cannot register font".to_string())?;
+    plotters::style::register_font("sans-serif", FontStyle::Normal, leaked)
+        .map_err(|_| "cannot register font".to_string())?;
     let svg = dir.join("speed_accuracy.svg");
     draw_chart(SVGBackend::new(&svg, (900, 600)).into_drawing_area(), points)?;
     let png = dir.join("speed_accuracy.png");
@@ -140,13 +168,17 @@ pub(crate) fn chart(points: &[(String, &'static str, f64, f64, f64)], dir: &Path
     Ok(())
 }
 
-pub(crate) fn draw_chart<DB: plotters::prelude::DrawingBackend>(root: plotters::prelude::DrawingArea<DB, plotters::coord::Shift>, points: &[(String, &'static str, f64, f64, f64)]) -> Result<(), String> {
+pub(crate) fn draw_chart<DB: plotters::prelude::DrawingBackend>(
+    root: plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    points: &[(String, &'static str, f64, f64, f64)],
+) -> Result<(), String> {
     use plotters::prelude::*;
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     root.fill(&WHITE).map_err(e)?;
     let floor = 1e-17;
     let xs: Vec<f64> = points.iter().map(|p| p.2 / 1000.0).filter(|x| x.is_finite() && *x > 0.0).collect();
-    let (xmin, xmax) = (xs.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0, xs.iter().cloned().fold(0.0, f64::max) * 2.0);
+    let (xmin, xmax) =
+        (xs.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0, xs.iter().cloned().fold(0.0, f64::max) * 2.0);
     let mut chart = ChartBuilder::on(&root)
         .caption("Speed against accuracy (worst error over the cases)", ("sans-serif", 20))
         .margin(15)
@@ -165,7 +197,11 @@ pub(crate) fn draw_chart<DB: plotters::prelude::DrawingBackend>(root: plotters::
     let groups = ["small bodies", "robot links", "large bodies"];
     let colors = [RED, BLUE, GREEN];
     for (g, color) in groups.iter().zip(colors) {
-        let pts: Vec<(f64, f64, String)> = points.iter().filter(|p| p.1 == *g && p.2.is_finite()).map(|p| (p.2 / 1000.0, p.3.max(floor), p.0.clone())).collect();
+        let pts: Vec<(f64, f64, String)> = points
+            .iter()
+            .filter(|p| p.1 == *g && p.2.is_finite())
+            .map(|p| (p.2 / 1000.0, p.3.max(floor), p.0.clone()))
+            .collect();
         if pts.is_empty() {
             continue;
         }
@@ -175,10 +211,20 @@ pub(crate) fn draw_chart<DB: plotters::prelude::DrawingBackend>(root: plotters::
             .label(*g)
             .legend(move |(x, y)| Circle::new((x, y), 5, color.filled()));
         chart
-            .draw_series(pts.iter().map(|(x, y, name)| Text::new(name.clone(), (*x, *y), ("sans-serif", 11).into_font().color(&BLACK))))
+            .draw_series(
+                pts.iter().map(|(x, y, name)| {
+                    Text::new(name.clone(), (*x, *y), ("sans-serif", 11).into_font().color(&BLACK))
+                }),
+            )
             .map_err(e)?;
     }
-    chart.configure_series_labels().position(SeriesLabelPosition::UpperLeft).background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(e)?;
     root.present().map_err(e)?;
     Ok(())
 }

@@ -1,5 +1,12 @@
 //! The stability map: near-degenerate families where GJK and the swap algorithm fail.
 
+use crate::{coal::*, families::*, measure::*, report::*};
+use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, ladder, parallelepiped, tetrahedron};
+use link_distance_monitor::geometry::{
+    certify, convex_hull, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, Exit,
+    QueryParams, WarmStart,
+};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::hint::black_box;
@@ -7,13 +14,6 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
-use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, ladder, parallelepiped, tetrahedron};
-use link_distance_monitor::geometry::{
-    certify, convex_hull, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, Exit, QueryParams,
-    WarmStart,
-};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use crate::{measure::*, coal::*, families::*, report::*};
 
 /// Adversarial families: each entry is (family, cases, analytic distance or None).
 pub(crate) fn stability_families(quick: bool) -> Vec<(&'static str, Vec<Case>)> {
@@ -23,7 +23,9 @@ pub(crate) fn stability_families(quick: bool) -> Vec<(&'static str, Vec<Case>)> 
     let cube = parallelepiped(0.5, 0.5, 0.5);
     let small = parallelepiped(0.1, 0.1, 0.1);
     let ico = icosahedron(0.3);
-    let rot = |rng: &mut rand_chacha::ChaCha8Rng| [rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0)];
+    let rot = |rng: &mut rand_chacha::ChaCha8Rng| {
+        [rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0)]
+    };
     let mut fam: Vec<(&'static str, Vec<Case>)> = Vec::new();
     let mut v = Vec::new();
     for k in 0..n {
@@ -54,7 +56,13 @@ pub(crate) fn stability_families(quick: bool) -> Vec<(&'static str, Vec<Case>)> 
     let mut v = Vec::new();
     for k in 0..n {
         let off = [1e6, -1e6, 1e6];
-        v.push(Case::new(format!("offset/{k}"), &ico, pose(off, rot(&mut rng)), &cube, pose([off[0] + 1.2, off[1] + 0.1, off[2]], rot(&mut rng))));
+        v.push(Case::new(
+            format!("offset/{k}"),
+            &ico,
+            pose(off, rot(&mut rng)),
+            &cube,
+            pose([off[0] + 1.2, off[1] + 0.1, off[2]], rot(&mut rng)),
+        ));
     }
     fam.push(("offset 1e6", v));
     let tiny = parallelepiped(1e-4, 1e-4, 1e-4);
@@ -65,23 +73,43 @@ pub(crate) fn stability_families(quick: bool) -> Vec<(&'static str, Vec<Case>)> 
         v.push(Case::new(format!("tiny/{k}"), &tiny, m, &tiny, m * pose([3e-5, 0.0, 2e-4 + gap], [0.0, 0.0, 0.0])));
     }
     fam.push(("size 1e-4, gaps 1e-6..1e-9", v));
-    let flat = convex_hull(&[Point3::new(-1.0, -1.0, 0.0), Point3::new(1.0, -1.0, 0.0), Point3::new(1.0, 1.0, 0.0), Point3::new(-1.0, 1.0, 0.0)]).unwrap();
+    let flat = convex_hull(&[
+        Point3::new(-1.0, -1.0, 0.0),
+        Point3::new(1.0, -1.0, 0.0),
+        Point3::new(1.0, 1.0, 0.0),
+        Point3::new(-1.0, 1.0, 0.0),
+    ])
+    .unwrap();
     let needle = convex_hull(&[Point3::new(0.0, 0.0, -1.0), Point3::new(0.0, 0.0, 1.0)]).unwrap();
     let mut v = Vec::new();
     for k in 0..n {
         let (a, b) = if k % 2 == 0 { (&flat, &needle) } else { (&needle, &cube) };
-        v.push(Case::new(format!("flat/{k}"), a, pose([0.0; 3], rot(&mut rng)), b, pose([rng.random_range(-2.0..2.0), 0.3, 1.5], rot(&mut rng))));
+        v.push(Case::new(
+            format!("flat/{k}"),
+            a,
+            pose([0.0; 3], rot(&mut rng)),
+            b,
+            pose([rng.random_range(-2.0..2.0), 0.3, 1.5], rot(&mut rng)),
+        ));
     }
     fam.push(("flat and needle bodies", v));
     let mut v = Vec::new();
     for k in 0..n {
-        let pts: Vec<Point3<f64>> = (0..40).map(|i| {
-            let th = i as f64 * 0.157;
-            Point3::new(th.cos(), th.sin(), if i % 3 == 0 { 1e-9 } else { 0.0 })
-        }).collect();
+        let pts: Vec<Point3<f64>> = (0..40)
+            .map(|i| {
+                let th = i as f64 * 0.157;
+                Point3::new(th.cos(), th.sin(), if i % 3 == 0 { 1e-9 } else { 0.0 })
+            })
+            .collect();
         let thin = convex_hull(&pts).unwrap();
         let gap = 10f64.powi(-(3 + (k as i32 % 6)));
-        v.push(Case::new(format!("coplanar/{k}"), &thin, Isometry3::identity(), &thin, pose([0.3, 0.1, 1e-9 + gap], [0.0, 0.0, 0.0])));
+        v.push(Case::new(
+            format!("coplanar/{k}"),
+            &thin,
+            Isometry3::identity(),
+            &thin,
+            pose([0.3, 0.1, 1e-9 + gap], [0.0, 0.0, 0.0]),
+        ));
     }
     fam.push(("nearly coplanar clouds", v));
     fam
@@ -97,7 +125,11 @@ pub(crate) struct Failures {
     pub(crate) cases: usize,
 }
 
-pub(crate) fn stability(quick: bool, methods: &[Method], coal: &BTreeMap<String, (f64, f64)>) -> Vec<(&'static str, BTreeMap<Method, Failures>)> {
+pub(crate) fn stability(
+    quick: bool,
+    methods: &[Method],
+    coal: &BTreeMap<String, (f64, f64)>,
+) -> Vec<(&'static str, BTreeMap<Method, Failures>)> {
     let timer = Timer { repeat: 1, batch: 1 };
     let mut rows = Vec::new();
     for (family, cases) in stability_families(quick) {
@@ -108,7 +140,8 @@ pub(crate) fn stability(quick: bool, methods: &[Method], coal: &BTreeMap<String,
             let tol = 1e-9 * case.scale().max(oracle.distance);
             let mut results: Vec<(Method, Result<Measured, ()>)> = Vec::new();
             for &m in methods {
-                let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| measure(case, &[m], &timer).remove(&m)));
+                let r =
+                    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| measure(case, &[m], &timer).remove(&m)));
                 match r {
                     Ok(Some(x)) => results.push((m, Ok(x))),
                     Ok(None) => {}
@@ -117,7 +150,9 @@ pub(crate) fn stability(quick: bool, methods: &[Method], coal: &BTreeMap<String,
             }
             match coal.get(&case.id) {
                 Some(&(_, t)) if t.is_nan() => results.push((Method::Coal, Err(()))),
-                Some(&(d, _)) => results.push((Method::Coal, Ok(Measured { time_ns: 0.0, distance: d, work: 0, exit_ok: true }))),
+                Some(&(d, _)) => {
+                    results.push((Method::Coal, Ok(Measured { time_ns: 0.0, distance: d, work: 0, exit_ok: true })))
+                }
                 None => {}
             }
             for (m, r) in results {

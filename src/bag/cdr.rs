@@ -82,7 +82,5 @@ pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, CdrError> {
         [0x00, 0x00] => cdr_encoding::from_bytes::<T, BigEndian>(payload),
         header => return Err(CdrError::UnknownHeader { header, len: bytes.len(), type_name }),
     };
-    result
-        .map(|(value, _consumed)| value)
-        .map_err(|source| CdrError::Payload { len: payload.len(), type_name, source })
+    result.map(|(value, _consumed)| value).map_err(|source| CdrError::Payload { len: payload.len(), type_name, source })
 }

@@ -33,7 +33,9 @@ pub enum BagError {
     McapDamaged { path: PathBuf, offset: u64, file_len: u64, messages_before: u64, reason: String },
     /// A message refers to a channel that was never defined. The message is skipped (reported
     /// here); reading goes on.
-    #[error("{path}: message {index} (log time {log_time_ns} ns) refers to undefined MCAP channel {channel_id}; skipped")]
+    #[error(
+        "{path}: message {index} (log time {log_time_ns} ns) refers to undefined MCAP channel {channel_id}; skipped"
+    )]
     UnknownChannel { path: PathBuf, index: u64, channel_id: u16, log_time_ns: u64 },
     #[error("{path}: not a readable rosbag2 sqlite3 database: {reason}")]
     Sqlite { path: PathBuf, reason: String },

@@ -55,7 +55,10 @@ fn check_field_lengths(opcode: u8, data: &[u8]) -> Result<(), String> {
             r.string("message encoding")?;
             let map_len = r.u32("metadata map length")? as usize;
             let end = r.at.checked_add(map_len).filter(|&e| e <= data.len()).ok_or_else(|| {
-                format!("the metadata map's length {map_len} exceeds the {} bytes left in the record", data.len() - r.at)
+                format!(
+                    "the metadata map's length {map_len} exceeds the {} bytes left in the record",
+                    data.len() - r.at
+                )
             })?;
             while r.at < end {
                 r.string("metadata key")?;
@@ -137,7 +140,11 @@ pub(crate) struct ChannelMeta {
 
 /// A record of interest, copied out of the reader's buffer.
 pub(crate) enum McapItem {
-    Message { channel_id: u16, log_time: u64, data: Vec<u8> },
+    Message {
+        channel_id: u16,
+        log_time: u64,
+        data: Vec<u8>,
+    },
     /// A channel was defined (its id); the caller may look it up in [`McapStream::channel`].
     Channel(u16),
 }
@@ -171,9 +178,8 @@ impl McapStream {
         } else {
             Box::new(file)
         };
-        let options = LinearReaderOptions::default()
-            .with_validate_chunk_crcs(true)
-            .with_record_length_limit(RECORD_LIMIT);
+        let options =
+            LinearReaderOptions::default().with_validate_chunk_crcs(true).with_record_length_limit(RECORD_LIMIT);
         Ok(McapStream {
             path: path.to_path_buf(),
             input,
@@ -223,7 +229,9 @@ impl McapStream {
                 reader.next_event()
             }));
             let Ok(next) = next else {
-                return Some(Err(self.damaged("the MCAP reader failed on this file's record layout (it panicked)".into())));
+                return Some(Err(
+                    self.damaged("the MCAP reader failed on this file's record layout (it panicked)".into())
+                ));
             };
             let event = match next {
                 None => {

@@ -505,8 +505,12 @@ impl Messages<'_> {
         Some(match self.bag.storage {
             Storage::Mcap => McapStream::open(file, compressed).map(|s| self.current = Some(Source::Mcap(Box::new(s)))),
             Storage::Sqlite3 => SqliteDb::open(file, compressed).map(|db| {
-                self.current =
-                    Some(Source::Sqlite { db: Box::new(db), after: i64::MIN, page: Vec::new().into_iter(), done: false })
+                self.current = Some(Source::Sqlite {
+                    db: Box::new(db),
+                    after: i64::MIN,
+                    page: Vec::new().into_iter(),
+                    done: false,
+                })
             }),
         })
     }
@@ -563,7 +567,9 @@ impl Messages<'_> {
                             None => Some(Err(BagError::SqliteDamaged {
                                 path: db.path.clone(),
                                 last_id: id,
-                                reason: format!("message id {id} refers to topic id {topic_id}, which is not in `topics`"),
+                                reason: format!(
+                                    "message id {id} refers to topic id {topic_id}, which is not in `topics`"
+                                ),
                             })),
                         }
                     } else if *done {

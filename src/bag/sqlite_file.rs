@@ -101,8 +101,9 @@ impl SqliteDb {
         }
         let temp = if file_compressed { Some(decompress_to_temp(path)?) } else { None };
         let db_path = temp.as_ref().map_or(path, |t| t.0.as_path());
-        let conn = Connection::open_with_flags(db_path, OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX)
-            .map_err(|e| sql_err(path, e))?;
+        let conn =
+            Connection::open_with_flags(db_path, OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX)
+                .map_err(|e| sql_err(path, e))?;
         let has_table = |name: &str| -> Result<bool, BagError> {
             conn.query_row("SELECT 1 FROM sqlite_master WHERE type='table' AND name=?1", [name], |_| Ok(()))
                 .optional()
@@ -130,9 +131,8 @@ impl SqliteDb {
             let mut stmt = conn
                 .prepare("SELECT topic_id, COUNT(*) FROM messages GROUP BY topic_id")
                 .map_err(|e| sql_err(path, e))?;
-            let rows = stmt
-                .query_map([], |r| Ok((r.get::<_, i64>(0)?, r.get::<_, i64>(1)?)))
-                .map_err(|e| sql_err(path, e))?;
+            let rows =
+                stmt.query_map([], |r| Ok((r.get::<_, i64>(0)?, r.get::<_, i64>(1)?))).map_err(|e| sql_err(path, e))?;
             for row in rows {
                 let (id, n) = row.map_err(|e| sql_err(path, e))?;
                 counts.insert(id, n.max(0) as u64);
@@ -212,7 +212,10 @@ mod tests {
         assert!(compressed < 64 << 10, "the bomb is small: {compressed} bytes");
         let err = SqliteDb::open(&path, true).err().expect("a decompression bomb is refused");
         let text = err.to_string();
-        assert!(text.contains("decompression bomb") && text.contains(&decompressed_limit(compressed).to_string()), "{text}");
+        assert!(
+            text.contains("decompression bomb") && text.contains(&decompressed_limit(compressed).to_string()),
+            "{text}"
+        );
         // Nothing is left behind in the temporary folder.
         let leftover = std::fs::read_dir(std::env::temp_dir())
             .unwrap()

@@ -21,10 +21,10 @@ use std::path::{Path, PathBuf};
 use serde_norway::Value;
 
 use super::error::BagError;
-use crate::msgs::type_hash::rihs01;
 use super::metadata::{
     parse_qos, BagInformation, FileInfo, MetadataFile, Nanoseconds, NanosecondsSinceEpoch, TopicMeta, TopicWithCount,
 };
+use crate::msgs::type_hash::rihs01;
 
 /// The separator line between the main definition and each dependency in a `ros2msg` schema.
 pub const DEFINITION_SEPARATOR: &str =
@@ -185,10 +185,18 @@ impl McapBagWriter {
     pub fn write(&mut self, topic: &str, log_time_ns: i64, data: &[u8]) -> Result<(), BagError> {
         let path = self.file.clone();
         let Some(index) = self.topics.iter().position(|t| t.name == topic) else {
-            return Err(BagError::Topic { path, topic: topic.into(), reason: "was not added (call add_topic first)".into() });
+            return Err(BagError::Topic {
+                path,
+                topic: topic.into(),
+                reason: "was not added (call add_topic first)".into(),
+            });
         };
         let Ok(time) = u64::try_from(log_time_ns) else {
-            return Err(BagError::Topic { path, topic: topic.into(), reason: format!("message time {log_time_ns} ns is negative") });
+            return Err(BagError::Topic {
+                path,
+                topic: topic.into(),
+                reason: format!("message time {log_time_ns} ns is negative"),
+            });
         };
         let header = mcap::records::MessageHeader {
             channel_id: self.topics[index].channel,
@@ -196,9 +204,7 @@ impl McapBagWriter {
             log_time: time,
             publish_time: time,
         };
-        self.writer()?
-            .write_to_known_channel(&header, data)
-            .map_err(|source| BagError::McapWrite { path, source })?;
+        self.writer()?.write_to_known_channel(&header, data).map_err(|source| BagError::McapWrite { path, source })?;
         self.sequence = self.sequence.wrapping_add(1);
         self.topics[index].count += 1;
         self.start = Some(self.start.map_or(log_time_ns, |s| s.min(log_time_ns)));
@@ -265,7 +271,9 @@ impl McapBagWriter {
         let mut writer = self.writer.take().ok_or_else(|| BagError::Finished { path: file.clone() })?;
         let mut record = BTreeMap::new();
         record.insert("serialized_metadata".to_string(), info_yaml);
-        writer.write_metadata(&mcap::records::Metadata { name: "rosbag2".into(), metadata: record }).map_err(mcap_err)?;
+        writer
+            .write_metadata(&mcap::records::Metadata { name: "rosbag2".into(), metadata: record })
+            .map_err(mcap_err)?;
         writer.finish().map_err(mcap_err)?;
         let out = writer.into_inner();
         out.into_inner()

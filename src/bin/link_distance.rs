@@ -6,14 +6,18 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use link_distance_monitor::geometry::QueryParams;
-use link_distance_monitor::input_file::{check_regular, InputFileError, SpecialFile};
-use link_distance_monitor::cli::query::{run_query, QueryOptions};
 use link_distance_monitor::cli::export::ExportFormat;
 use link_distance_monitor::cli::hull::{run_hull_command, HullCommandOptions};
+use link_distance_monitor::cli::query::{run_query, QueryOptions};
+use link_distance_monitor::geometry::QueryParams;
+use link_distance_monitor::input_file::{check_regular, InputFileError, SpecialFile};
 
 #[derive(Parser)]
-#[command(name = "link_distance", version, about = "Exact distances between robot links and obstacles (QLDPA): the ROS 2 node, its demo, bag replay, hulls and queries")]
+#[command(
+    name = "link_distance",
+    version,
+    about = "Exact distances between robot links and obstacles (QLDPA): the ROS 2 node, its demo, bag replay, hulls and queries"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -159,7 +163,9 @@ enum Command {
 /// line limit bounds what they can make it hold.
 fn open_query_input(path: &Path) -> Result<File, InputFileError> {
     match check_regular(path, "query input") {
-        Err(e @ (InputFileError::NotFound { .. } | InputFileError::NotRegular { kind: SpecialFile::Directory, .. })) => return Err(e),
+        Err(
+            e @ (InputFileError::NotFound { .. } | InputFileError::NotRegular { kind: SpecialFile::Directory, .. }),
+        ) => return Err(e),
         _ => {}
     }
     File::open(path).map_err(|source| InputFileError::Io { what: "query input", path: path.to_path_buf(), source })
@@ -191,11 +197,28 @@ fn main() -> ExitCode {
             }
         }
         Command::Replay {
-            bag, config, urdf, package_paths, out, markers, csv, summary_json, plot, plot_pairs, threshold, tf_topic,
-            tf_static_topic, joint_states, fixed_frame, max_pose_age, max_future_stamp, no_warm_start, quiet,
+            bag,
+            config,
+            urdf,
+            package_paths,
+            out,
+            markers,
+            csv,
+            summary_json,
+            plot,
+            plot_pairs,
+            threshold,
+            tf_topic,
+            tf_static_topic,
+            joint_states,
+            fixed_frame,
+            max_pose_age,
+            max_future_stamp,
+            no_warm_start,
+            quiet,
         } => {
-            use link_distance_monitor::pipeline::MonitorSettings;
             use link_distance_monitor::cli::replay::{run_replay_command, ReplayCommand};
+            use link_distance_monitor::pipeline::MonitorSettings;
             use link_distance_monitor::replay::run::ReplayOptions;
             let cmd = ReplayCommand {
                 urdf,
@@ -211,7 +234,13 @@ fn main() -> ExitCode {
                     markers_topic: markers.then(|| "/link_distance_monitor/markers".to_string()),
                     marker_max_distance: 0.3,
                     threshold,
-                    settings: MonitorSettings { fixed_frame, max_pose_age, max_future_stamp, warm_start: !no_warm_start, ..Default::default() },
+                    settings: MonitorSettings {
+                        fixed_frame,
+                        max_pose_age,
+                        max_future_stamp,
+                        warm_start: !no_warm_start,
+                        ..Default::default()
+                    },
                 },
                 csv,
                 summary_json,

@@ -18,10 +18,10 @@ use crate::pipeline::{MonitorSettings, Snapshot};
 use crate::replay::run::{replay, ReplayObserver, ReplayOptions};
 use crate::scene::Scene;
 
+use crate::msgs::Clock;
 use crate::ros::dds::{make_context, DiscoveryScope};
 use crate::ros::isolation::{ensure_private_network, Isolation};
 use crate::ros::latency::LatencyStats;
-use crate::msgs::Clock;
 use crate::ros::node::{run_node, NodeConfig, Topics};
 use crate::ros::params::NodeParams;
 
@@ -86,7 +86,9 @@ pub fn run_demo(opts: &DemoOptions) -> Result<(), DemoError> {
         ensure_private_network()
     };
     match &isolation {
-        Isolation::Private => println!("demo: running in a private network namespace (only loopback): no packet can leave this machine"),
+        Isolation::Private => {
+            println!("demo: running in a private network namespace (only loopback): no packet can leave this machine")
+        }
         Isolation::LoopbackOnly { reason } => {
             println!("demo: no private network namespace ({reason}); DDS is limited to 127.0.0.1")
         }
@@ -108,7 +110,11 @@ pub fn run_demo(opts: &DemoOptions) -> Result<(), DemoError> {
         bag.message_count().map_or("?".into(), |c| c.to_string()),
         bag.duration().unwrap_or(0) as f64 * 1e-9
     );
-    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().map_err(|e| DemoError::Setup(e.to_string()))?;
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| DemoError::Setup(e.to_string()))?;
     let topics = demo_topics();
     let cfg = NodeConfig {
         node_name: "link_distance_monitor".into(),
@@ -131,7 +137,8 @@ pub fn run_demo(opts: &DemoOptions) -> Result<(), DemoError> {
         declared_parameters: Vec::new(),
         print_status: false,
     };
-    let names: Vec<(String, String)> = crate::pipeline::Monitor::new(scene.clone(), MonitorSettings::default()).pair_names().to_vec();
+    let names: Vec<(String, String)> =
+        crate::pipeline::Monitor::new(scene.clone(), MonitorSettings::default()).pair_names().to_vec();
     let received = rt.block_on(async {
         let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
         let node_task = tokio::spawn(run_node(cfg, async move {
@@ -173,7 +180,11 @@ pub fn run_demo(opts: &DemoOptions) -> Result<(), DemoError> {
             }
         }
     }
-    println!("\ndemo: offline replay of the same bag: {} updates in {:.3} s", report.updates, report.wall_time.as_secs_f64());
+    println!(
+        "\ndemo: offline replay of the same bag: {} updates in {:.3} s",
+        report.updates,
+        report.wall_time.as_secs_f64()
+    );
     println!(
         "demo: {compared} of {} live updates matched an offline update by stamp; largest distance difference {max_diff:e} m",
         received.len()
@@ -200,28 +211,50 @@ async fn play_and_watch(
     let err = |what: &str, e: String| DemoError::Setup(format!("player: {what}: {e}"));
     let ctx = make_context(domain, DiscoveryScope::Localhost).map_err(|e| err("participant", e.to_string()))?;
     let mut node = ctx
-        .new_node(NodeName::new("/", "link_distance_demo_player").map_err(|e| err("node", format!("{e:?}")))?, NodeOptions::new().enable_rosout(false))
+        .new_node(
+            NodeName::new("/", "link_distance_demo_player").map_err(|e| err("node", format!("{e:?}")))?,
+            NodeOptions::new().enable_rosout(false),
+        )
         .map_err(|e| err("node", format!("{e:?}")))?;
     let tf_type = MessageTypeName::new("tf2_msgs", "TFMessage");
     let name = |n: &str| Name::parse(n).map_err(|e| err("name", format!("{e:?}")));
-    let tf_topic = node.create_topic(&name(&topics.tf)?, tf_type.clone(), &qos(false, 100)).map_err(|e| err("topic", e.to_string()))?;
-    let tfs_topic = node.create_topic(&name(&topics.tf_static)?, tf_type, &qos(true, 100)).map_err(|e| err("topic", e.to_string()))?;
+    let tf_topic = node
+        .create_topic(&name(&topics.tf)?, tf_type.clone(), &qos(false, 100))
+        .map_err(|e| err("topic", e.to_string()))?;
+    let tfs_topic = node
+        .create_topic(&name(&topics.tf_static)?, tf_type, &qos(true, 100))
+        .map_err(|e| err("topic", e.to_string()))?;
     let d_topic = node
-        .create_topic(&name(&topics.distances)?, MessageTypeName::new("link_distance_monitor", "PairDistanceArray"), &qos(false, 10))
+        .create_topic(
+            &name(&topics.distances)?,
+            MessageTypeName::new("link_distance_monitor", "PairDistanceArray"),
+            &qos(false, 10),
+        )
         .map_err(|e| err("topic", e.to_string()))?;
     let clock_topic = node
-        .create_topic(&name(&topics.clock)?, MessageTypeName::new("rosgraph_msgs", "Clock"), &QosProfile::subscription_default().reliability(Reliability::BestEffort).history(History::KeepLast { depth: 10 }))
+        .create_topic(
+            &name(&topics.clock)?,
+            MessageTypeName::new("rosgraph_msgs", "Clock"),
+            &QosProfile::subscription_default()
+                .reliability(Reliability::BestEffort)
+                .history(History::KeepLast { depth: 10 }),
+        )
         .map_err(|e| err("topic", e.to_string()))?;
     let clock_pub = node.create_publisher::<Clock>(&clock_topic, None).map_err(|e| err("publisher", e.to_string()))?;
     let tf_pub = node.create_publisher::<TFMessage>(&tf_topic, None).map_err(|e| err("publisher", e.to_string()))?;
     let tfs_pub = node.create_publisher::<TFMessage>(&tfs_topic, None).map_err(|e| err("publisher", e.to_string()))?;
-    let d_sub = node.create_subscription::<PairDistanceArray>(&d_topic, None).map_err(|e| err("subscription", e.to_string()))?;
+    let d_sub = node
+        .create_subscription::<PairDistanceArray>(&d_topic, None)
+        .map_err(|e| err("subscription", e.to_string()))?;
     let spinner = node.spinner().map_err(|e| err("spinner", e.to_string()))?;
     tokio::spawn(spinner.spin());
 
     // Wait (bounded) until the node has subscribed and publishes.
     let deadline = Instant::now() + Duration::from_secs(20);
-    while tf_pub.get_subscription_count(&node) == 0 || clock_pub.get_subscription_count(&node) == 0 || d_sub.get_publisher_count(&node) == 0 {
+    while tf_pub.get_subscription_count(&node) == 0
+        || clock_pub.get_subscription_count(&node) == 0
+        || d_sub.get_publisher_count(&node) == 0
+    {
         if Instant::now() > deadline {
             return Err(err("discovery", "the node did not appear within 20 s".into()));
         }

@@ -97,6 +97,7 @@ pub fn write_hull(h: &ConvexPolyhedron, name: &str, format: ExportFormat, out: i
 
 /// A file name for body `name`: characters other than letters, digits, `-`, `_` and `.` become `_`.
 pub fn file_name(name: &str, format: ExportFormat) -> String {
-    let clean: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
+    let clean: String =
+        name.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
     format!("{clean}.{}", format.extension())
 }

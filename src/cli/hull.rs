@@ -6,8 +6,8 @@ use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 use super::export::{file_name, write_hull, ExportFormat};
-use crate::scene::{BodyId, CollisionSource, PairOrigin, Scene, SceneError, SimplifyReport};
 use crate::geometry::ConvexPolyhedron;
+use crate::scene::{BodyId, CollisionSource, PairOrigin, Scene, SceneError, SimplifyReport};
 
 /// Options of the `hull` command.
 #[derive(Clone, Debug)]
@@ -65,11 +65,7 @@ fn write_hull_summary(
         h.volume(),
         error
     )?;
-    writeln!(
-        out,
-        "  bbox x [{:.4}, {:.4}]  y [{:.4}, {:.4}]  z [{:.4}, {:.4}]",
-        lo.x, hi.x, lo.y, hi.y, lo.z, hi.z
-    )?;
+    writeln!(out, "  bbox x [{:.4}, {:.4}]  y [{:.4}, {:.4}]  z [{:.4}, {:.4}]", lo.x, hi.x, lo.y, hi.y, lo.z, hi.z)?;
     if let Some(s) = simplification {
         match &s.kept_exact {
             Some(why) => writeln!(out, "  simplification: exact hull kept ({why})")?,
@@ -198,7 +194,8 @@ pub fn export_hulls(scene: &Scene, dir: &Path, format: ExportFormat) -> Result<V
         .chain(scene.obstacles().iter().map(|o| (format!("obstacle_{}", o.name), &o.hull)));
     for (name, hull) in bodies {
         let path = dir.join(file_name(&name, format));
-        let f = std::fs::File::create(&path).map_err(|source| HullCommandError::Export { path: path.clone(), source })?;
+        let f =
+            std::fs::File::create(&path).map_err(|source| HullCommandError::Export { path: path.clone(), source })?;
         let mut w = io::BufWriter::new(f);
         write_hull(hull, &name, format, &mut w)
             .and_then(|_| w.flush())

@@ -116,7 +116,8 @@ pub struct CaseError {
 
 /// Answers one input line. `line_no` (1-based) is used in error messages.
 pub fn answer_line(line: &str, line_no: usize, opts: &QueryOptions) -> Result<CaseOut, CaseError> {
-    let raw: Value = serde_json::from_str(line).map_err(|e| CaseError { id: Value::Null, error: format!("line {line_no}: not valid JSON: {e}") })?;
+    let raw: Value = serde_json::from_str(line)
+        .map_err(|e| CaseError { id: Value::Null, error: format!("line {line_no}: not valid JSON: {e}") })?;
     let id = raw.get("id").cloned().unwrap_or(Value::Null);
     let err = |msg: String| CaseError { id: id.clone(), error: format!("line {line_no}: {msg}") };
     let case: CaseIn = serde_json::from_value(raw.clone()).map_err(|e| err(format!("bad case: {e}")))?;
@@ -124,7 +125,12 @@ pub fn answer_line(line: &str, line_no: usize, opts: &QueryOptions) -> Result<Ca
         None | Some("qldpa") => Method::Qldpa,
         Some("sa") => Method::Sa,
         Some("exhaustive") => Method::Exhaustive,
-        Some(other) => return Err(err(format!("unknown method {:?} (expected \"qldpa\", \"sa\" or \"exhaustive\")", shown_name(other)))),
+        Some(other) => {
+            return Err(err(format!(
+                "unknown method {:?} (expected \"qldpa\", \"sa\" or \"exhaustive\")",
+                shown_name(other)
+            )))
+        }
     };
     let body_a = build_body(&case.a, "a").map_err(&err)?;
     let body_b = build_body(&case.b, "b").map_err(&err)?;
@@ -207,7 +213,11 @@ pub fn parse_pose(pose: Option<&[f64]>, name: &str) -> Result<Isometry3<f64>, St
 
 /// Runs the command over `input`, writing one line per non-empty input line to `out`.
 /// Returns (answered, failed), or why the input could not be read to its end.
-pub fn run_query<R: BufRead, W: Write>(mut input: R, mut out: W, opts: &QueryOptions) -> Result<(usize, usize), QueryInputError> {
+pub fn run_query<R: BufRead, W: Write>(
+    mut input: R,
+    mut out: W,
+    opts: &QueryOptions,
+) -> Result<(usize, usize), QueryInputError> {
     let (mut ok, mut failed) = (0usize, 0usize);
     let mut buf = Vec::new();
     let mut line_no = 0usize;
@@ -216,7 +226,10 @@ pub fn run_query<R: BufRead, W: Write>(mut input: R, mut out: W, opts: &QueryOpt
         let answer = match std::str::from_utf8(bytes) {
             Ok(line) if line.trim().is_empty() => continue,
             Ok(line) => answer_line(line, line_no, opts),
-            Err(e) => Err(CaseError { id: Value::Null, error: format!("line {line_no}: not UTF-8 text (invalid byte at offset {})", e.valid_up_to()) }),
+            Err(e) => Err(CaseError {
+                id: Value::Null,
+                error: format!("line {line_no}: not UTF-8 text (invalid byte at offset {})", e.valid_up_to()),
+            }),
         };
         let text = match answer {
             Ok(r) => {
@@ -237,10 +250,15 @@ pub fn run_query<R: BufRead, W: Write>(mut input: R, mut out: W, opts: &QueryOpt
 /// Reads the next line (without its `\n` / `\r\n`) into `buf`; `None` at the end of the input.
 /// A read error or a line beyond [`MAX_QUERY_LINE_BYTES`] ends the input: the same error would
 /// come back on every retry (a directory answers every read with EISDIR), so it is never retried.
-fn next_line<'b, R: BufRead>(input: &mut R, buf: &'b mut Vec<u8>, line: usize) -> Result<Option<&'b [u8]>, QueryInputError> {
+fn next_line<'b, R: BufRead>(
+    input: &mut R,
+    buf: &'b mut Vec<u8>,
+    line: usize,
+) -> Result<Option<&'b [u8]>, QueryInputError> {
     buf.clear();
     let limit = MAX_QUERY_LINE_BYTES as u64 + 1;
-    let n = input.by_ref().take(limit).read_until(b'\n', buf).map_err(|source| QueryInputError::Read { line, source })?;
+    let n =
+        input.by_ref().take(limit).read_until(b'\n', buf).map_err(|source| QueryInputError::Read { line, source })?;
     if n == 0 {
         return Ok(None);
     }

@@ -84,7 +84,14 @@ impl ReplayObserver for Observer {
                 ),
                 other => {
                     let status = other.exit_name();
-                    format!("{},{},{:.9},{},{},,{status},,,,,,,\n", t, (t - first) as f64 * 1e-9, s.stamp_ns as f64 * 1e-9, r.body_a.plain(), r.body_b.plain())
+                    format!(
+                        "{},{},{:.9},{},{},,{status},,,,,,,\n",
+                        t,
+                        (t - first) as f64 * 1e-9,
+                        s.stamp_ns as f64 * 1e-9,
+                        r.body_a.plain(),
+                        r.body_b.plain()
+                    )
                 }
             };
             if let Err(e) = w.write_all(row.as_bytes()) {
@@ -104,17 +111,24 @@ pub fn run_replay_command(cmd: &ReplayCommand, out: &mut dyn Write) -> Result<Re
     let scene = Arc::new(scene);
     let csv = match &cmd.csv {
         Some(p) => {
-            let f = std::fs::File::create(p).map_err(|source| ReplayCommandError::Io { path: p.display().to_string(), source })?;
+            let f = std::fs::File::create(p)
+                .map_err(|source| ReplayCommandError::Io { path: p.display().to_string(), source })?;
             let mut w = std::io::BufWriter::new(f);
             let header = "log_time_ns,time_s,pose_stamp_s,body_a,body_b,distance_m,status,exit,ax,ay,az,bx,by,bz\n";
-            w.write_all(header.as_bytes()).map_err(|source| ReplayCommandError::Io { path: p.display().to_string(), source })?;
+            w.write_all(header.as_bytes())
+                .map_err(|source| ReplayCommandError::Io { path: p.display().to_string(), source })?;
             Some((p.display().to_string(), w))
         }
         None => None,
     };
     let mut obs = Observer { quiet: cmd.quiet, csv, csv_error: None, first_ns: None };
     if !cmd.quiet {
-        eprintln!("replay: robot {:?}, {} pairs, bag {}", scene.robot_name(), scene.pairs().len(), cmd.replay.bag.display());
+        eprintln!(
+            "replay: robot {:?}, {} pairs, bag {}",
+            scene.robot_name(),
+            scene.pairs().len(),
+            cmd.replay.bag.display()
+        );
     }
     let report = replay(scene.clone(), &cmd.replay, &mut obs)?;
     if let Some((p, mut w)) = obs.csv.take() {
@@ -150,7 +164,11 @@ pub fn run_replay_command(cmd: &ReplayCommand, out: &mut dyn Write) -> Result<Re
         writeln!(out, "summary: {}", p.display()).map_err(io("stdout"))?;
     }
     if let Some(p) = &cmd.plot {
-        let title = format!("{}: closest pairs in {}", scene.robot_name(), cmd.replay.bag.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned()));
+        let title = format!(
+            "{}: closest pairs in {}",
+            scene.robot_name(),
+            cmd.replay.bag.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned())
+        );
         crate::replay::plot::plot_closest(&report.summary, cmd.plot_pairs, &title, p)?;
         writeln!(out, "plot: {}", p.display()).map_err(io("stdout"))?;
     }

@@ -10,11 +10,11 @@
 use nalgebra::{Isometry3, Point3};
 use serde::Serialize;
 
+use super::contact::{frame_support_a, frame_support_b};
 use super::pair::PairFrame;
 use super::polyhedron::{BodyKind, ConvexPolyhedron, ROUNDING_FACTOR};
 use super::projection::contains_point;
 use super::result::{ContactStatus, DistanceResult, QueryStats};
-use super::contact::{frame_support_a, frame_support_b};
 
 /// Multiple of the pair's rounding tolerance allowed between the bounds.
 pub const CERTIFICATE_SLACK: f64 = 64.0;
@@ -33,11 +33,19 @@ pub struct Certificate {
 }
 
 /// Checks `result` for bodies `a` at `pose_a` and `b` at `pose_b`.
-pub fn certify(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPolyhedron, pose_b: &Isometry3<f64>, result: &DistanceResult) -> Certificate {
+pub fn certify(
+    a: &ConvexPolyhedron,
+    pose_a: &Isometry3<f64>,
+    b: &ConvexPolyhedron,
+    pose_b: &Isometry3<f64>,
+    result: &DistanceResult,
+) -> Certificate {
     let frame = PairFrame::new(a, pose_a, b, pose_b);
     // World-frame witness points carry rounding of the world coordinates' magnitude (a body at
     // 1e6 has points accurate to ~1e-10), on top of the pair's own tolerance.
-    let world = result.point_a.coords.amax().max(result.point_b.coords.amax()) + pose_a.translation.vector.amax() + pose_b.translation.vector.amax();
+    let world = result.point_a.coords.amax().max(result.point_b.coords.amax())
+        + pose_a.translation.vector.amax()
+        + pose_b.translation.vector.amax();
     let tol = CERTIFICATE_SLACK * (frame.tol() + ROUNDING_FACTOR * world);
     let mut stats = QueryStats::default();
     let inv = pose_a.inverse();
@@ -89,7 +97,11 @@ pub fn certify(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPolyhedr
             }
             let lower = -frame_support_b(&frame, &(-u), &mut stats) - frame_support_a(&frame, &u, &mut stats);
             if upper - lower > tol {
-                return fail(upper, lower, format!("not optimal: |a - b| = {upper:e} but the slab along the normal only proves {lower:e}"));
+                return fail(
+                    upper,
+                    lower,
+                    format!("not optimal: |a - b| = {upper:e} but the slab along the normal only proves {lower:e}"),
+                );
             }
             Certificate { holds: true, upper, lower, failure: None }
         }
@@ -103,4 +115,3 @@ fn on_body(body: &ConvexPolyhedron, p: &Point3<f64>, tol: f64) -> bool {
         _ => contains_point(body, p, None, tol).0,
     }
 }
-

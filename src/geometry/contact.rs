@@ -50,7 +50,11 @@ pub(crate) fn classify_common_point(
         }
     }
     if let Some(v) = inside_all(frame.b(), frame.a(), |q| frame.to_a(q), frame.tol(), stats) {
-        return CommonPointVerdict { status: ContactStatus::ContainedBInA, normal: Vector3::zeros(), point: frame.to_a(&v) };
+        return CommonPointVerdict {
+            status: ContactStatus::ContainedBInA,
+            normal: Vector3::zeros(),
+            point: frame.to_a(&v),
+        };
     }
     if let Some(v) = inside_all(frame.a(), frame.b(), |q| frame.to_b(q), frame.tol(), stats) {
         return CommonPointVerdict { status: ContactStatus::ContainedAInB, normal: Vector3::zeros(), point: v };
@@ -83,9 +87,25 @@ pub(crate) fn inside_all(
 /// exists to rounding: an axis `u` whose slab `min_B u·y - max_A u·x` is at least minus the
 /// touching tolerance (`4 tol`), the same test the exhaustive oracle applies to every axis. See [`axis_search`] for where the
 /// candidates come from.
-fn separating_axis_at(frame: &PairFrame<'_>, p: &Point3<f64>, face_a: FaceId, face_b: FaceId, stats: &mut QueryStats) -> Option<Vector3<f64>> {
+fn separating_axis_at(
+    frame: &PairFrame<'_>,
+    p: &Point3<f64>,
+    face_a: FaceId,
+    face_b: FaceId,
+    stats: &mut QueryStats,
+) -> Option<Vector3<f64>> {
     let target = -frame.touching_tol();
-    let search = AxisSearch { pa: p, face_a, pb_local: &frame.to_b(p), face_b, witness_gap: None, max_tilt: f64::INFINITY, target, align_tol: 0.0, give_up_below: -NEAR_CONTACT * frame.tol() };
+    let search = AxisSearch {
+        pa: p,
+        face_a,
+        pb_local: &frame.to_b(p),
+        face_b,
+        witness_gap: None,
+        max_tilt: f64::INFINITY,
+        target,
+        align_tol: 0.0,
+        give_up_below: -NEAR_CONTACT * frame.tol(),
+    };
     let best = axis_search(frame, &search, None, stats);
     best.reached.then_some(best.axis)
 }
@@ -114,13 +134,24 @@ pub(crate) struct SlabAxis {
     pub(crate) support_b: VertexId,
 }
 
-fn widest_slab(frame: &PairFrame<'_>, axes: Vec<Vector3<f64>>, reaches: &dyn Fn(&Vector3<f64>, f64) -> bool, stats: &mut QueryStats) -> Option<SlabAxis> {
+fn widest_slab(
+    frame: &PairFrame<'_>,
+    axes: Vec<Vector3<f64>>,
+    reaches: &dyn Fn(&Vector3<f64>, f64) -> bool,
+    stats: &mut QueryStats,
+) -> Option<SlabAxis> {
     axes.into_iter().map(|u| slab_axis(frame, u, None, reaches, stats)).fold(None, |best, c| wider(best, Some(c)))
 }
 
 /// The slab along `u`, the support climbs starting at `starts` (A's vertex, B's) or at the
 /// direction-map hints.
-fn slab_axis(frame: &PairFrame<'_>, u: Vector3<f64>, starts: Option<(VertexId, VertexId)>, reaches: &dyn Fn(&Vector3<f64>, f64) -> bool, stats: &mut QueryStats) -> SlabAxis {
+fn slab_axis(
+    frame: &PairFrame<'_>,
+    u: Vector3<f64>,
+    starts: Option<(VertexId, VertexId)>,
+    reaches: &dyn Fn(&Vector3<f64>, f64) -> bool,
+    stats: &mut QueryStats,
+) -> SlabAxis {
     let u_b = frame.dir_to_b(&-u);
     let ((va, steps_a), (vb, steps_b)) = match starts {
         Some((sa, sb)) => (frame.a().support_vertex_from(&u, sa), frame.b().support_vertex_from(&u_b, sb)),
@@ -151,13 +182,32 @@ fn vertex_pair_axes(frame: &PairFrame<'_>, va: VertexId, vb: VertexId) -> Vec<Ve
 // The two witness points with their faces, the start axis, the tilt bound and the counters: one
 // search, whose inputs do not form a type of their own.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn best_slab_normal(frame: &PairFrame<'_>, pa: &Point3<f64>, face_a: FaceId, pb: &Point3<f64>, face_b: FaceId, initial: &Vector3<f64>, max_tilt: f64, stats: &mut QueryStats) -> SlabAxis {
+pub(crate) fn best_slab_normal(
+    frame: &PairFrame<'_>,
+    pa: &Point3<f64>,
+    face_a: FaceId,
+    pb: &Point3<f64>,
+    face_b: FaceId,
+    initial: &Vector3<f64>,
+    max_tilt: f64,
+    stats: &mut QueryStats,
+) -> SlabAxis {
     let gap = pb - pa;
     // A slab this wide proves the distance to rounding, and `b - a` must follow the normal to
     // the points' rounding: a slab short by `8 tol` still admits normals tilted by
     // `sqrt(16 tol / d)`, far more than the witness points allow.
     let target = gap.norm() - 8.0 * frame.tol();
-    let search = AxisSearch { pa, face_a, pb_local: &frame.to_b(pb), face_b, witness_gap: Some(&gap), max_tilt, target, align_tol: 16.0 * frame.tol(), give_up_below: f64::NEG_INFINITY };
+    let search = AxisSearch {
+        pa,
+        face_a,
+        pb_local: &frame.to_b(pb),
+        face_b,
+        witness_gap: Some(&gap),
+        max_tilt,
+        target,
+        align_tol: 16.0 * frame.tol(),
+        give_up_below: f64::NEG_INFINITY,
+    };
     axis_search(frame, &search, Some(initial), stats)
 }
 
@@ -194,10 +244,17 @@ const WIDENING: [f64; 4] = [1.0, 16.0, 256.0, 4096.0];
 /// along the best axis so far (at most [`MAX_SUPPORT_ROUNDS`] moves, each strictly widening),
 /// then the same at the next radius of [`WIDENING`]. Each candidate costs two support queries;
 /// every loop is bounded by the fixed radius list and round count.
-fn axis_search(frame: &PairFrame<'_>, search: &AxisSearch<'_>, initial: Option<&Vector3<f64>>, stats: &mut QueryStats) -> SlabAxis {
+fn axis_search(
+    frame: &PairFrame<'_>,
+    search: &AxisSearch<'_>,
+    initial: Option<&Vector3<f64>>,
+    stats: &mut QueryStats,
+) -> SlabAxis {
     let witness = search.witness_gap.map(normalize_or_zero);
     let compatible = |u: &Vector3<f64>| witness.is_none_or(|w| (u - w).norm() <= search.max_tilt);
-    let reaches = |u: &Vector3<f64>, slab: f64| slab >= search.target && search.witness_gap.is_none_or(|g| (g - u * g.norm()).norm() <= search.align_tol);
+    let reaches = |u: &Vector3<f64>, slab: f64| {
+        slab >= search.target && search.witness_gap.is_none_or(|g| (g - u * g.norm()).norm() <= search.align_tol)
+    };
     // The initial axis usually proves the answer: its support climbs start at the witness
     // faces, so then they only read those vertices' neighbours.
     let starts = (frame.a().face(search.face_a)[0], frame.b().face(search.face_b)[0]);
@@ -209,7 +266,10 @@ fn axis_search(frame: &PairFrame<'_>, search: &AxisSearch<'_>, initial: Option<&
             break;
         }
         let r = k * frame.feature_tol();
-        let features = (classify_on_face(frame.a(), search.face_a, search.pa, r), classify_on_face(frame.b(), search.face_b, search.pb_local, r));
+        let features = (
+            classify_on_face(frame.a(), search.face_a, search.pa, r),
+            classify_on_face(frame.b(), search.face_b, search.pb_local, r),
+        );
         if read.contains(&features) {
             continue;
         }
@@ -221,7 +281,8 @@ fn axis_search(frame: &PairFrame<'_>, search: &AxisSearch<'_>, initial: Option<&
             if b.reached || b.slab < search.give_up_below {
                 break;
             }
-            let axes = vertex_pair_axes(frame, b.support_a, b.support_b).into_iter().filter(|u| compatible(u)).collect();
+            let axes =
+                vertex_pair_axes(frame, b.support_a, b.support_b).into_iter().filter(|u| compatible(u)).collect();
             match widest_slab(frame, axes, &reaches, stats) {
                 Some(next) if (next.reached, next.slab) > (b.reached, b.slab) => best = Some(next),
                 _ => break,
@@ -229,7 +290,13 @@ fn axis_search(frame: &PairFrame<'_>, search: &AxisSearch<'_>, initial: Option<&
         }
     }
     // No candidate at all (a point pair, say): the initial axis, or none, unproven.
-    best.unwrap_or(SlabAxis { axis: initial.copied().unwrap_or_else(Vector3::zeros), slab: f64::NEG_INFINITY, reached: false, support_a: starts.0, support_b: starts.1 })
+    best.unwrap_or(SlabAxis {
+        axis: initial.copied().unwrap_or_else(Vector3::zeros),
+        slab: f64::NEG_INFINITY,
+        reached: false,
+        support_a: starts.0,
+        support_b: starts.1,
+    })
 }
 
 /// The better of two axes: one that reaches the search's target over one that does not, then
@@ -244,7 +311,14 @@ fn wider(x: Option<SlabAxis>, y: Option<SlabAxis>) -> Option<SlabAxis> {
 /// Candidate separating normals (A frame) from feature `feat_a` of A (on `face_a`) and feature
 /// `feat_b` of B (on `face_b`): face normals (B's negated), cross products of edges (both signs),
 /// and, when `witness` is given, the witness direction with each edge's component removed.
-fn candidate_axes(frame: &PairFrame<'_>, face_a: FaceId, feat_a: Feature, face_b: FaceId, feat_b: Feature, witness: Option<&Vector3<f64>>) -> Vec<Vector3<f64>> {
+fn candidate_axes(
+    frame: &PairFrame<'_>,
+    face_a: FaceId,
+    feat_a: Feature,
+    face_b: FaceId,
+    feat_b: Feature,
+    witness: Option<&Vector3<f64>>,
+) -> Vec<Vector3<f64>> {
     let (a, b) = (frame.a(), frame.b());
     let mut axes: Vec<Vector3<f64>> = Vec::with_capacity(32);
     for f in faces_of_feature_iter(a, face_a, feat_a) {

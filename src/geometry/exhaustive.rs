@@ -18,7 +18,12 @@ use super::result::{ContactStatus, DistanceResult, Exit, QueryStats};
 const BRUTE_FORCE_BUDGET: usize = 50_000_000;
 
 /// Distance between two placed bodies by examining every face pair.
-pub fn exhaustive_distance(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPolyhedron, pose_b: &Isometry3<f64>) -> DistanceResult {
+pub fn exhaustive_distance(
+    a: &ConvexPolyhedron,
+    pose_a: &Isometry3<f64>,
+    b: &ConvexPolyhedron,
+    pose_b: &Isometry3<f64>,
+) -> DistanceResult {
     let mut frame = PairFrame::new(a, pose_a, b, pose_b);
     let mut stats = QueryStats::default();
     let mut best: Option<(u32, u32, PolygonDistance)> = None;
@@ -30,14 +35,13 @@ pub fn exhaustive_distance(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &Co
             }
         }
     }
-    let Some((fa, fb, pd)) = best else {
-        unreachable!("every body has at least one face")
-    };
+    let Some((fa, fb, pd)) = best else { unreachable!("every body has at least one face") };
     let (tol, touching) = (frame.tol(), frame.touching_tol());
-    let contact = |frame: &PairFrame<'_>, status: ContactStatus, p: Point3<f64>, normal: Vector3<f64>, stats: QueryStats| {
-        let exit = Exit::Exhaustive;
-        frame.contact_result(status, &p, &normal, fa, fb, exit, stats)
-    };
+    let contact =
+        |frame: &PairFrame<'_>, status: ContactStatus, p: Point3<f64>, normal: Vector3<f64>, stats: QueryStats| {
+            let exit = Exit::Exhaustive;
+            frame.contact_result(status, &p, &normal, fa, fb, exit, stats)
+        };
 
     // Touching first (a plane through the contact separates), as QLDPA decides it.
     let distance = pd.dist_sq.sqrt();

@@ -45,7 +45,11 @@ pub fn loop_mean(k: usize, vertex: impl Fn(usize) -> Vector3<f64>) -> Vector3<f6
 /// [`ConvexPolyhedron`](super::ConvexPolyhedron) are computed with; a vertex of the loop is
 /// accurate to a factor of two and costs no extra pass.
 #[inline]
-pub fn newell_normal(k: usize, vertex: impl Fn(usize) -> Vector3<f64>, reference: &Vector3<f64>) -> Option<Vector3<f64>> {
+pub fn newell_normal(
+    k: usize,
+    vertex: impl Fn(usize) -> Vector3<f64>,
+    reference: &Vector3<f64>,
+) -> Option<Vector3<f64>> {
     let mut n: Vector3<f64> = Vector3::zeros();
     for i in 0..k {
         let p = vertex(i) - reference;

@@ -39,7 +39,12 @@ pub(crate) struct PairFrame<'a> {
 }
 
 impl<'a> PairFrame<'a> {
-    pub(crate) fn new(a: &'a ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &'a ConvexPolyhedron, pose_b: &Isometry3<f64>) -> Self {
+    pub(crate) fn new(
+        a: &'a ConvexPolyhedron,
+        pose_a: &Isometry3<f64>,
+        b: &'a ConvexPolyhedron,
+        pose_b: &Isometry3<f64>,
+    ) -> Self {
         let b_to_a = pose_a.inv_mul(pose_b);
         let a_to_b = b_to_a.inverse();
         let magnitude = a.magnitude().max(a.size()) + b.magnitude().max(b.size()) + b_to_a.translation.vector.norm();
@@ -270,7 +275,16 @@ impl PairFrame<'_> {
     /// Result with distance 0 at the common point `p` (A frame); `normal` (A frame) may be zero.
     // Every field of the result but the distance: a struct for them would be the result itself.
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn contact_result(&self, status: ContactStatus, p: &Point3<f64>, normal: &Vector3<f64>, fa: FaceId, fb: FaceId, exit: Exit, stats: QueryStats) -> DistanceResult {
+    pub(crate) fn contact_result(
+        &self,
+        status: ContactStatus,
+        p: &Point3<f64>,
+        normal: &Vector3<f64>,
+        fa: FaceId,
+        fb: FaceId,
+        exit: Exit,
+        stats: QueryStats,
+    ) -> DistanceResult {
         let w = self.pose_a * p;
         DistanceResult {
             distance: 0.0,
@@ -291,7 +305,17 @@ impl PairFrame<'_> {
     /// `normal` when given (a separating-plane normal found for touching bodies), else the
     /// witness direction refined with the witness features (see [`Self::refined_normal`]).
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn pair_result(&mut self, status: ContactStatus, pa: &Point3<f64>, pb: &Point3<f64>, normal: Option<Vector3<f64>>, fa: FaceId, fb: FaceId, exit: Exit, stats: QueryStats) -> DistanceResult {
+    pub(crate) fn pair_result(
+        &mut self,
+        status: ContactStatus,
+        pa: &Point3<f64>,
+        pb: &Point3<f64>,
+        normal: Option<Vector3<f64>>,
+        fa: FaceId,
+        fb: FaceId,
+        exit: Exit,
+        stats: QueryStats,
+    ) -> DistanceResult {
         let feature_a = classify_on_face(self.a, fa, pa, self.witness_feature_tol());
         let feature_b = classify_on_face(self.b, fb, &self.to_b(pb), self.witness_feature_tol());
         self.pair_result_with_features(status, pa, pb, normal, (fa, feature_a), (fb, feature_b), exit, stats)
@@ -300,7 +324,17 @@ impl PairFrame<'_> {
     /// [`Self::pair_result`] with the witness features already classified
     /// ([`Self::witness_feature_tol`]).
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn pair_result_with_features(&mut self, status: ContactStatus, pa: &Point3<f64>, pb: &Point3<f64>, normal: Option<Vector3<f64>>, (fa, feature_a): (FaceId, Feature), (fb, feature_b): (FaceId, Feature), exit: Exit, stats: QueryStats) -> DistanceResult {
+    pub(crate) fn pair_result_with_features(
+        &mut self,
+        status: ContactStatus,
+        pa: &Point3<f64>,
+        pb: &Point3<f64>,
+        normal: Option<Vector3<f64>>,
+        (fa, feature_a): (FaceId, Feature),
+        (fb, feature_b): (FaceId, Feature),
+        exit: Exit,
+        stats: QueryStats,
+    ) -> DistanceResult {
         if let Some(n) = normal {
             return self.assemble(status, pa, pb, n, (fa, feature_a), (fb, feature_b), exit, stats);
         }
@@ -323,7 +357,8 @@ impl PairFrame<'_> {
                 break;
             }
             let mut scratch = QueryStats::default();
-            let best = super::contact::best_slab_normal(self, &pa, fa, &pb, fb, &normal, (1e3 * tilt).min(0.1), &mut scratch);
+            let best =
+                super::contact::best_slab_normal(self, &pa, fa, &pb, fb, &normal, (1e3 * tilt).min(0.1), &mut scratch);
             normal = best.axis;
             if best.reached || status != ContactStatus::Separated {
                 break;
@@ -361,7 +396,17 @@ impl PairFrame<'_> {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn assemble(&self, status: ContactStatus, pa: &Point3<f64>, pb: &Point3<f64>, normal: Vector3<f64>, (fa, feature_a): (FaceId, Feature), (fb, feature_b): (FaceId, Feature), exit: Exit, stats: QueryStats) -> DistanceResult {
+    fn assemble(
+        &self,
+        status: ContactStatus,
+        pa: &Point3<f64>,
+        pb: &Point3<f64>,
+        normal: Vector3<f64>,
+        (fa, feature_a): (FaceId, Feature),
+        (fb, feature_b): (FaceId, Feature),
+        exit: Exit,
+        stats: QueryStats,
+    ) -> DistanceResult {
         DistanceResult {
             distance: (pb - pa).norm(),
             point_a: self.pose_a * pa,

@@ -533,7 +533,8 @@ impl ConvexPolyhedron {
         let h_at = dir.dot(&at.coords);
         let check = |v: VertexId| {
             let h = dir.dot(&self.vertices[v as usize].coords);
-            h <= h_at + tol && self.vertex_neighbors(v).iter().all(|&w| dir.dot(&self.vertices[w as usize].coords) <= h + tol)
+            h <= h_at + tol
+                && self.vertex_neighbors(v).iter().all(|&w| dir.dot(&self.vertices[w as usize].coords) <= h + tol)
         };
         match feature {
             Feature::Vertex(v) => check(v),
@@ -675,9 +676,8 @@ mod tests {
     use super::*;
 
     fn cube() -> ConvexPolyhedron {
-        let v: Vec<Point3<f64>> = (0..8)
-            .map(|i| Point3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
-            .collect();
+        let v: Vec<Point3<f64>> =
+            (0..8).map(|i| Point3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64)).collect();
         let faces = vec![
             vec![0, 2, 3, 1], // z = 0, normal -z
             vec![4, 5, 7, 6], // z = 1
@@ -707,9 +707,8 @@ mod tests {
 
     #[test]
     fn open_surface_is_rejected() {
-        let v: Vec<Point3<f64>> = (0..8)
-            .map(|i| Point3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
-            .collect();
+        let v: Vec<Point3<f64>> =
+            (0..8).map(|i| Point3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64)).collect();
         let faces = vec![vec![0, 2, 3, 1], vec![4, 5, 7, 6], vec![0, 1, 5, 4], vec![2, 6, 7, 3], vec![0, 4, 6, 2]];
         let err = ConvexPolyhedron::from_faces(BodyKind::Solid, v, &faces).unwrap_err();
         assert!(matches!(err, TopologyError::OpenEdge { .. }), "{err}");

@@ -33,7 +33,13 @@ pub struct Projection {
 /// Projects `x` (body's local frame) onto `body`, starting the hill climb at `start` (or, when
 /// `None`, at the body's direction-map hint).
 /// `tol` is the rounding tolerance and `feature_tol` the feature-classification tolerance.
-pub fn project_point(body: &ConvexPolyhedron, x: &Point3<f64>, start: Option<FaceId>, tol: f64, feature_tol: f64) -> Projection {
+pub fn project_point(
+    body: &ConvexPolyhedron,
+    x: &Point3<f64>,
+    start: Option<FaceId>,
+    tol: f64,
+    feature_tol: f64,
+) -> Projection {
     match body.kind() {
         BodyKind::Solid => project_onto_solid(body, x, start, tol, feature_tol),
         BodyKind::Polygon => {
@@ -42,18 +48,38 @@ pub fn project_point(body: &ConvexPolyhedron, x: &Point3<f64>, start: Option<Fac
             let face = if body.plane(0).height(x) >= 0.0 { 0 } else { 1 };
             let inside = d <= tol * tol;
             let feature = classify_on_face(body, face, &y, feature_tol);
-            Projection { point: if inside { *x } else { y }, dist_sq: if inside { 0.0 } else { d }, face, feature, inside, steps: 1 }
+            Projection {
+                point: if inside { *x } else { y },
+                dist_sq: if inside { 0.0 } else { d },
+                face,
+                feature,
+                inside,
+                steps: 1,
+            }
         }
         BodyKind::Segment | BodyKind::Point => {
             let (y, d) = closest_on_face(body, 0, x);
             let inside = d <= tol * tol;
             let feature = classify_on_face(body, 0, &y, feature_tol);
-            Projection { point: if inside { *x } else { y }, dist_sq: if inside { 0.0 } else { d }, face: 0, feature, inside, steps: 1 }
+            Projection {
+                point: if inside { *x } else { y },
+                dist_sq: if inside { 0.0 } else { d },
+                face: 0,
+                feature,
+                inside,
+                steps: 1,
+            }
         }
     }
 }
 
-fn project_onto_solid(body: &ConvexPolyhedron, x: &Point3<f64>, start: Option<FaceId>, tol: f64, feature_tol: f64) -> Projection {
+fn project_onto_solid(
+    body: &ConvexPolyhedron,
+    x: &Point3<f64>,
+    start: Option<FaceId>,
+    tol: f64,
+    feature_tol: f64,
+) -> Projection {
     // A start face that x sees proves x outside and is a good place to start the local search
     // (usually the caller's guess is near the answer); otherwise find the face through which
     // the ray from the centroid leaves, which also tells inside from outside.
@@ -110,7 +136,12 @@ fn project_onto_solid(body: &ConvexPolyhedron, x: &Point3<f64>, start: Option<Fa
 
 /// Whether `p` (local frame) lies in `body` within `tol`, with a face to start the next test from.
 /// Solid bodies use the dual hill climb (sublinear); other kinds test the distance to the body.
-pub fn contains_point(body: &ConvexPolyhedron, p: &Point3<f64>, start: Option<FaceId>, tol: f64) -> (bool, FaceId, u32) {
+pub fn contains_point(
+    body: &ConvexPolyhedron,
+    p: &Point3<f64>,
+    start: Option<FaceId>,
+    tol: f64,
+) -> (bool, FaceId, u32) {
     match body.kind() {
         BodyKind::Solid => {
             let start = start.unwrap_or_else(|| body.ray_face_start(&(p - body.centroid())));
@@ -140,29 +171,58 @@ mod tests {
         for case in 0..3000 {
             let n = rng.random_range(1..40);
             let flat = case % 7 == 0;
-            let scale = [rng.random_range(0.01..2.0), rng.random_range(0.01..2.0), if flat { 0.0 } else { rng.random_range(0.001..2.0) }];
+            let scale = [
+                rng.random_range(0.01..2.0),
+                rng.random_range(0.01..2.0),
+                if flat { 0.0 } else { rng.random_range(0.001..2.0) },
+            ];
             let pts: Vec<Point3<f64>> = (0..n)
-                .map(|_| Point3::new(rng.random_range(-1.0..1.0) * scale[0], rng.random_range(-1.0..1.0) * scale[1], rng.random_range(-1.0..1.0) * scale[2]))
+                .map(|_| {
+                    Point3::new(
+                        rng.random_range(-1.0..1.0) * scale[0],
+                        rng.random_range(-1.0..1.0) * scale[1],
+                        rng.random_range(-1.0..1.0) * scale[2],
+                    )
+                })
                 .collect();
             let body = convex_hull(&pts).expect("hull");
             let tol = body.tolerance();
             for _ in 0..8 {
                 let r = rng.random_range(0.0..3.0);
                 let x = Point3::new(rng.random_range(-r..r), rng.random_range(-r..r), rng.random_range(-r..r));
-                let start = if rng.random_bool(0.5) { None } else { Some(rng.random_range(0..body.num_faces() as u32)) };
+                let start =
+                    if rng.random_bool(0.5) { None } else { Some(rng.random_range(0..body.num_faces() as u32)) };
                 let p = project_point(&body, &x, start, tol, 1024.0 * tol);
-                let brute = (0..body.num_faces() as u32).map(|f| closest_on_face(&body, f, &x).1).fold(f64::INFINITY, f64::min);
+                let brute =
+                    (0..body.num_faces() as u32).map(|f| closest_on_face(&body, f, &x).1).fold(f64::INFINITY, f64::min);
                 let inside = body.kind() == BodyKind::Solid && body.max_face_height(&x) <= 0.0;
                 if inside {
-                    assert!(p.inside || p.dist_sq <= 4.0 * tol * tol, "case {case}: {x:?} is inside but projected to distance {}", p.dist_sq.sqrt());
+                    assert!(
+                        p.inside || p.dist_sq <= 4.0 * tol * tol,
+                        "case {case}: {x:?} is inside but projected to distance {}",
+                        p.dist_sq.sqrt()
+                    );
                 } else {
                     outside += 1;
-                    assert!(!p.inside || brute.sqrt() <= 4.0 * tol, "case {case}: {x:?} is {} outside but reported inside", brute.sqrt());
-                    assert!((p.dist_sq.sqrt() - brute.sqrt()).abs() <= 8.0 * tol, "case {case}: LSABF {} vs brute force {}", p.dist_sq.sqrt(), brute.sqrt());
+                    assert!(
+                        !p.inside || brute.sqrt() <= 4.0 * tol,
+                        "case {case}: {x:?} is {} outside but reported inside",
+                        brute.sqrt()
+                    );
+                    assert!(
+                        (p.dist_sq.sqrt() - brute.sqrt()).abs() <= 8.0 * tol,
+                        "case {case}: LSABF {} vs brute force {}",
+                        p.dist_sq.sqrt(),
+                        brute.sqrt()
+                    );
                     assert!(((p.point - x).norm_squared() - p.dist_sq).abs() <= 8.0 * tol * (1.0 + p.dist_sq.sqrt()));
                     // The projected point lies on its face.
                     let (_, on_face) = closest_on_face(&body, p.face, &p.point);
-                    assert!(on_face.sqrt() <= 8.0 * tol, "case {case}: projected point {} off its face", on_face.sqrt());
+                    assert!(
+                        on_face.sqrt() <= 8.0 * tol,
+                        "case {case}: projected point {} off its face",
+                        on_face.sqrt()
+                    );
                 }
             }
         }

@@ -65,7 +65,9 @@ struct Qldpa<'a, 'p> {
 
 impl Qldpa<'_, '_> {
     fn run(&mut self, warm: Option<WarmStart>) -> DistanceResult {
-        let mut next = match warm.filter(|w| (w.face_a as usize) < self.frame.a().num_faces() && (w.face_b as usize) < self.frame.b().num_faces()) {
+        let mut next = match warm.filter(|w| {
+            (w.face_a as usize) < self.frame.a().num_faces() && (w.face_b as usize) < self.frame.b().num_faces()
+        }) {
             Some(w) => self.enter(w.face_a, w.face_b),
             None => self.start(),
         };
@@ -191,9 +193,22 @@ impl Qldpa<'_, '_> {
     }
 
     /// Result for a pair proven optimal by [`Self::slab_proof`].
-    fn finish_proven(&mut self, pair: &FacePair, (normal, feat_a, feat_b): (Vector3<f64>, Feature, Feature)) -> DistanceResult {
+    fn finish_proven(
+        &mut self,
+        pair: &FacePair,
+        (normal, feat_a, feat_b): (Vector3<f64>, Feature, Feature),
+    ) -> DistanceResult {
         let pd = &pair.pd;
-        self.frame.pair_result_with_features(ContactStatus::Separated, &pd.point_a, &pd.point_b, Some(normal), (pair.fa, feat_a), (pair.fb, feat_b), Exit::GlobalMinimum, self.stats)
+        self.frame.pair_result_with_features(
+            ContactStatus::Separated,
+            &pd.point_a,
+            &pd.point_b,
+            Some(normal),
+            (pair.fa, feat_a),
+            (pair.fb, feat_b),
+            Exit::GlobalMinimum,
+            self.stats,
+        )
     }
 
     /// Steps II–IV from an RV pair.
@@ -227,7 +242,13 @@ impl Qldpa<'_, '_> {
 
     /// Steps II (`Side::B`: faces of B next to the current one, against A's face) and III
     /// (`Side::A`). Returns the query's end when a candidate pair intersects.
-    fn scan_neighbours(&mut self, cur: &FacePair, side: Side, best_rv: &mut Option<FacePair>, best_non_rv: &mut Option<FacePair>) -> Option<Next> {
+    fn scan_neighbours(
+        &mut self,
+        cur: &FacePair,
+        side: Side,
+        best_rv: &mut Option<FacePair>,
+        best_non_rv: &mut Option<FacePair>,
+    ) -> Option<Next> {
         let (body, own, witness) = match side {
             Side::A => (self.frame.a(), cur.fa, cur.pd.point_a),
             Side::B => (self.frame.b(), cur.fb, self.frame.to_b(&cur.pd.point_b)),
@@ -258,7 +279,13 @@ impl Qldpa<'_, '_> {
     /// Keeps `cand` if it improves on the current distance by more than rounding. Moves that gain
     /// less than the pair tolerance are noise: taking them could cycle between a WVD pair and the
     /// RV pair its projection leads back to, and refusing them costs at most that tolerance.
-    fn consider(&self, cand: FacePair, d_cur_sq: f64, best_rv: &mut Option<FacePair>, best_non_rv: &mut Option<FacePair>) {
+    fn consider(
+        &self,
+        cand: FacePair,
+        d_cur_sq: f64,
+        best_rv: &mut Option<FacePair>,
+        best_non_rv: &mut Option<FacePair>,
+    ) {
         let d_cur = d_cur_sq.sqrt();
         if d_cur <= self.frame.tol() || cand.pd.dist_sq.sqrt() >= d_cur - self.frame.tol() {
             return;
@@ -338,9 +365,20 @@ impl Qldpa<'_, '_> {
     }
 
     /// Result for a common point `p` (A frame).
-    fn common_point(&mut self, p: &Point3<f64>, fa: FaceId, fb: FaceId, on_boundary: bool, exit: Exit) -> DistanceResult {
+    fn common_point(
+        &mut self,
+        p: &Point3<f64>,
+        fa: FaceId,
+        fb: FaceId,
+        on_boundary: bool,
+        exit: Exit,
+    ) -> DistanceResult {
         let verdict = classify_common_point(&self.frame, p, fa, fb, on_boundary, &mut self.stats);
-        let exit = if matches!(verdict.status, ContactStatus::ContainedAInB | ContactStatus::ContainedBInA) { Exit::Containment } else { exit };
+        let exit = if matches!(verdict.status, ContactStatus::ContainedAInB | ContactStatus::ContainedBInA) {
+            Exit::Containment
+        } else {
+            exit
+        };
         self.frame.contact_result(verdict.status, &verdict.point, &verdict.normal, fa, fb, exit, self.stats)
     }
 

@@ -145,7 +145,15 @@ impl QueryParams {
 
 impl Default for QueryParams {
     fn default() -> Self {
-        QueryParams { eps: 1e-12, t: 0.0, max_descent_steps: 100_000, max_swap_iterations: 10_000, prune_neighbors: true, slab_proof: true, polish_start: true }
+        QueryParams {
+            eps: 1e-12,
+            t: 0.0,
+            max_descent_steps: 100_000,
+            max_swap_iterations: 10_000,
+            prune_neighbors: true,
+            slab_proof: true,
+            polish_start: true,
+        }
     }
 }
 

@@ -24,23 +24,31 @@ fn build(vertices: Vec<Point3<f64>>, faces: Vec<Vec<u32>>) -> ConvexPolyhedron {
 
 /// Regular-ish tetrahedron with vertices `(1,1,1), (1,-1,-1), (-1,1,-1), (-1,-1,1)` scaled by `s`.
 pub fn tetrahedron(s: f64) -> ConvexPolyhedron {
-    let v = vec![
-        Point3::new(s, s, s),
-        Point3::new(s, -s, -s),
-        Point3::new(-s, s, -s),
-        Point3::new(-s, -s, s),
-    ];
+    let v = vec![Point3::new(s, s, s), Point3::new(s, -s, -s), Point3::new(-s, s, -s), Point3::new(-s, -s, s)];
     build(v, vec![vec![0, 1, 2], vec![0, 3, 1], vec![0, 2, 3], vec![1, 3, 2]])
 }
 
 /// Axis-aligned box with half-extents `(hx, hy, hz)` centred at the origin.
 pub fn parallelepiped(hx: f64, hy: f64, hz: f64) -> ConvexPolyhedron {
     let v: Vec<Point3<f64>> = (0..8)
-        .map(|i| Point3::new(if i & 1 == 0 { -hx } else { hx }, if i & 2 == 0 { -hy } else { hy }, if i & 4 == 0 { -hz } else { hz }))
+        .map(|i| {
+            Point3::new(
+                if i & 1 == 0 { -hx } else { hx },
+                if i & 2 == 0 { -hy } else { hy },
+                if i & 4 == 0 { -hz } else { hz },
+            )
+        })
         .collect();
     build(
         v,
-        vec![vec![0, 2, 3, 1], vec![4, 5, 7, 6], vec![0, 1, 5, 4], vec![2, 6, 7, 3], vec![0, 4, 6, 2], vec![1, 3, 7, 5]],
+        vec![
+            vec![0, 2, 3, 1],
+            vec![4, 5, 7, 6],
+            vec![0, 1, 5, 4],
+            vec![2, 6, 7, 3],
+            vec![0, 4, 6, 2],
+            vec![1, 3, 7, 5],
+        ],
     )
 }
 

@@ -14,14 +14,24 @@ use super::result::{ContactStatus, DistanceResult, Exit, QueryParams, QueryStats
 /// Distance by the swap algorithm, starting from the projection of B's centroid onto A.
 /// Uses `params.eps`, `params.t` and `params.max_swap_iterations`; the iteration count is in
 /// `stats.swap_iterations`.
-pub fn swap_distance(a: &ConvexPolyhedron, pose_a: &Isometry3<f64>, b: &ConvexPolyhedron, pose_b: &Isometry3<f64>, params: &QueryParams) -> DistanceResult {
+pub fn swap_distance(
+    a: &ConvexPolyhedron,
+    pose_a: &Isometry3<f64>,
+    b: &ConvexPolyhedron,
+    pose_b: &Isometry3<f64>,
+    params: &QueryParams,
+) -> DistanceResult {
     let mut frame = PairFrame::new(a, pose_a, b, pose_b);
     let mut stats = QueryStats::default();
     let (tol, ftol) = (frame.tol(), frame.feature_tol());
 
     let common = |frame: &PairFrame<'_>, p: Point3<f64>, fa: u32, fb: u32, stats: &mut QueryStats| {
         let v = classify_common_point(frame, &p, fa, fb, true, stats);
-        let exit = if matches!(v.status, ContactStatus::ContainedAInB | ContactStatus::ContainedBInA) { Exit::Containment } else { Exit::CommonPoint };
+        let exit = if matches!(v.status, ContactStatus::ContainedAInB | ContactStatus::ContainedBInA) {
+            Exit::Containment
+        } else {
+            Exit::CommonPoint
+        };
         frame.contact_result(v.status, &v.point, &v.normal, fa, fb, exit, *stats)
     };
 

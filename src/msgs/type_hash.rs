@@ -33,7 +33,13 @@ pub fn rihs01(type_name: &str) -> Option<String> {
         }
         if fields.is_empty() {
             // An empty message gets the placeholder member rosidl adds to every empty struct.
-            fields.push(Field { name: "structure_needs_at_least_one_member".into(), type_id: type_id("uint8")?, capacity: 0, string_capacity: 0, nested: String::new() });
+            fields.push(Field {
+                name: "structure_needs_at_least_one_member".into(),
+                type_id: type_id("uint8")?,
+                capacity: 0,
+                string_capacity: 0,
+                nested: String::new(),
+            });
         }
         described.push((ty.clone(), struct_json(&ty, &fields)));
     }
@@ -159,7 +165,10 @@ mod tests {
     /// `tests/msg_definitions.rs`.
     #[test]
     fn std_msgs_string_has_the_jazzy_hash() {
-        assert_eq!(rihs01("std_msgs/msg/String").as_deref(), Some("RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"));
+        assert_eq!(
+            rihs01("std_msgs/msg/String").as_deref(),
+            Some("RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18")
+        );
     }
 
     #[test]

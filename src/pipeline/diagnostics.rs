@@ -34,12 +34,19 @@ fn kv(key: &str, value: impl ToString) -> KeyValue {
 }
 
 /// The diagnostics message; `name_prefix` is the node's name (e.g. `link_distance_monitor`).
-pub fn diagnostics(snapshot: &Snapshot, name_prefix: &str, warn_distance: f64, figures: &NodeFigures, now_ns: i64) -> DiagnosticArray {
+pub fn diagnostics(
+    snapshot: &Snapshot,
+    name_prefix: &str,
+    warn_distance: f64,
+    figures: &NodeFigures,
+    now_ns: i64,
+) -> DiagnosticArray {
     let mut status = Vec::with_capacity(snapshot.pairs.len() + 1);
     let mut worst = DiagnosticStatus::OK;
     for r in &snapshot.pairs {
         let (a, b) = (r.body_a.plain(), r.body_b.plain());
-        let mut values = vec![kv("pose_age_s", format!("{:.6}", r.pose_age)), kv("approximation_error_m", r.approximation_error)];
+        let mut values =
+            vec![kv("pose_age_s", format!("{:.6}", r.pose_age)), kv("approximation_error_m", r.approximation_error)];
         let (level, message) = match &r.outcome {
             PairOutcome::Computed { result, warm_started } => {
                 values.push(kv("distance_m", format!("{:.9}", result.distance)));
@@ -48,9 +55,15 @@ pub fn diagnostics(snapshot: &Snapshot, name_prefix: &str, warn_distance: f64, f
                 values.push(kv("warm_started", warm_started));
                 values.push(kv("polygon_distances", result.stats.polygon_distances));
                 if !result.is_exact() {
-                    (DiagnosticStatus::WARN, format!("{:.4} m (an upper bound: exit {})", result.distance, exit_name(result.exit)))
+                    (
+                        DiagnosticStatus::WARN,
+                        format!("{:.4} m (an upper bound: exit {})", result.distance, exit_name(result.exit)),
+                    )
                 } else if warn_distance > 0.0 && result.distance < warn_distance {
-                    (DiagnosticStatus::WARN, format!("{:.4} m, below the warning distance {warn_distance} m", result.distance))
+                    (
+                        DiagnosticStatus::WARN,
+                        format!("{:.4} m, below the warning distance {warn_distance} m", result.distance),
+                    )
                 } else {
                     (DiagnosticStatus::OK, format!("{:.4} m ({})", result.distance, result.status.wire_name()))
                 }
@@ -61,7 +74,13 @@ pub fn diagnostics(snapshot: &Snapshot, name_prefix: &str, warn_distance: f64, f
             PairOutcome::NotComputed { .. } => (DiagnosticStatus::ERROR, r.outcome.reason().unwrap_or_default()),
         };
         worst = worst.max(level);
-        status.push(DiagnosticStatus { level, name: format!("{name_prefix}: {a} / {b}"), message, hardware_id: String::new(), values });
+        status.push(DiagnosticStatus {
+            level,
+            name: format!("{name_prefix}: {a} / {b}"),
+            message,
+            hardware_id: String::new(),
+            values,
+        });
     }
     let summary = DiagnosticStatus {
         level: worst,
@@ -70,7 +89,12 @@ pub fn diagnostics(snapshot: &Snapshot, name_prefix: &str, warn_distance: f64, f
             Some(i) => {
                 let r = &snapshot.pairs[i];
                 let d = r.result().map_or(f64::NAN, |x| x.distance);
-                format!("{} pairs, closest {} / {} at {d:.4} m", snapshot.pairs.len(), r.body_a.plain(), r.body_b.plain())
+                format!(
+                    "{} pairs, closest {} / {} at {d:.4} m",
+                    snapshot.pairs.len(),
+                    r.body_a.plain(),
+                    r.body_b.plain()
+                )
             }
             None => format!("{} pairs, none computed", snapshot.pairs.len()),
         },

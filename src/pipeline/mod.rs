@@ -10,7 +10,7 @@ pub mod query;
 pub mod tf_buffer;
 
 pub use monitor::{
-    EvalTime, JointStateError, Monitor, MonitorSettings, NotComputedReason, PairOutcome, PairReport, PairSelectionError,
-    PoseInput, PoseMissingReason, Snapshot,
+    EvalTime, JointStateError, Monitor, MonitorSettings, NotComputedReason, PairOutcome, PairReport,
+    PairSelectionError, PoseInput, PoseMissingReason, Snapshot,
 };
 pub use tf_buffer::{LookupError, StampRange, StampedPose, Superseded, TfBuffer, TfRejected, TfUpdate};

@@ -339,12 +339,18 @@ impl Monitor {
             let checked = match kind {
                 JointKind::Prismatic => check_coordinate(v).map(|_| ()),
                 JointKind::Revolute | JointKind::Continuous | JointKind::Fixed => {
-                    if v.is_finite() { Ok(()) } else { Err(CoordinateError::NotFinite { value: v }) }
+                    if v.is_finite() {
+                        Ok(())
+                    } else {
+                        Err(CoordinateError::NotFinite { value: v })
+                    }
                 }
             };
             match checked {
                 Ok(()) => {}
-                Err(CoordinateError::NotFinite { .. }) => return Err(JointStateError::NotFinite { joint: shown_name(n), value: v }),
+                Err(CoordinateError::NotFinite { .. }) => {
+                    return Err(JointStateError::NotFinite { joint: shown_name(n), value: v })
+                }
                 Err(error) => return Err(JointStateError::OutOfRange { joint: shown_name(n), error }),
             }
         }
@@ -372,9 +378,10 @@ impl Monitor {
             Ok(o) => o,
             Err(_) => return false,
         };
-        self.scene.pairs().iter().all(|p| {
-            self.body_pose(p.a, &overrides).is_ok() && self.body_pose(p.b, &overrides).is_ok()
-        })
+        self.scene
+            .pairs()
+            .iter()
+            .all(|p| self.body_pose(p.a, &overrides).is_ok() && self.body_pose(p.b, &overrides).is_ok())
     }
 
     /// Whether the TF update `u`, of a `/tf` message (or, `is_static`, a `/tf_static` one),
@@ -408,14 +415,13 @@ impl Monitor {
         a.iter()
             .zip(b)
             .map(|(x, y)| {
-                self.pair_names
-                    .iter()
-                    .position(|(p, q)| (p == x && q == y) || (p == y && q == x))
-                    .ok_or_else(|| PairSelectionError::Unknown {
+                self.pair_names.iter().position(|(p, q)| (p == x && q == y) || (p == y && q == x)).ok_or_else(|| {
+                    PairSelectionError::Unknown {
                         a: x.clone(),
                         b: y.clone(),
                         valid: self.pair_names.iter().map(|(p, q)| format!("{p}/{q}")).collect(),
-                    })
+                    }
+                })
             })
             .collect()
     }
@@ -431,7 +437,12 @@ impl Monitor {
 
     /// Distances of `pairs` with the given link poses (fixed frame) in place of the buffer's;
     /// frames not given come from the buffer.
-    pub fn query_link_poses(&self, pairs: &[usize], poses: &[(String, Isometry3<f64>)], now: impl Into<EvalTime>) -> Snapshot {
+    pub fn query_link_poses(
+        &self,
+        pairs: &[usize],
+        poses: &[(String, Isometry3<f64>)],
+        now: impl Into<EvalTime>,
+    ) -> Snapshot {
         let at: EvalTime = now.into();
         let mut o: Overrides = match self.current_overrides() {
             Ok(o) => o,
@@ -536,7 +547,10 @@ impl Monitor {
         let t = pose.translation.vector;
         if let Err(error) = check_coordinates([t.x, t.y, t.z]) {
             let position = [t.x, t.y, t.z];
-            return Err((frame, PoseMissingReason::OutOfRange { fixed_frame: self.fixed_frame.clone(), position, error }));
+            return Err((
+                frame,
+                PoseMissingReason::OutOfRange { fixed_frame: self.fixed_frame.clone(), position, error },
+            ));
         }
         Ok((pose, stamps, superseded))
     }
@@ -572,7 +586,9 @@ impl Monitor {
             let poses = (pose_of(p.a), pose_of(p.b));
             let (outcome, warm) = 'pair: {
                 let ((pa, sa, supa), (pb, sb, supb)) = match poses {
-                    (Err((frame, reason)), _) | (_, Err((frame, reason))) => break 'pair (PairOutcome::PoseMissing { frame, reason }, None),
+                    (Err((frame, reason)), _) | (_, Err((frame, reason))) => {
+                        break 'pair (PairOutcome::PoseMissing { frame, reason }, None)
+                    }
                     (Ok(a), Ok(b)) => (a, b),
                 };
                 let stamps = StampRange::merge_opt(sa, sb);
@@ -609,7 +625,8 @@ impl Monitor {
                     break 'pair (PairOutcome::PoseSuperseded { frame, reason }, None);
                 }
                 let w = if self.settings.warm_start { self.warm[i] } else { None };
-                let result = qldpa_distance(self.scene.hull(p.a), &pa, self.scene.hull(p.b), &pb, &self.settings.params, w);
+                let result =
+                    qldpa_distance(self.scene.hull(p.a), &pa, self.scene.hull(p.b), &pb, &self.settings.params, w);
                 let next = WarmStart::from(&result);
                 (PairOutcome::Computed { result, warm_started: w.is_some() }, Some(next))
             };
@@ -647,6 +664,12 @@ impl Monitor {
                 }
             })
             .collect();
-        Snapshot { stamp_ns: at.stamp_ns(), frame_id: self.fixed_frame.clone(), pairs: reports, closest: None, compute_time: Duration::ZERO }
+        Snapshot {
+            stamp_ns: at.stamp_ns(),
+            frame_id: self.fixed_frame.clone(),
+            pairs: reports,
+            closest: None,
+            compute_time: Duration::ZERO,
+        }
     }
 }

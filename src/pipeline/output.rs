@@ -1,8 +1,8 @@
 //! [`Snapshot`] → `PairDistanceArray`, the one place results become messages, and the wire
 //! names of statuses and exits that the diagnostics, the replay summary and its CSV share.
 
-use crate::msgs::{Header, PairDistance, PairDistanceArray, Point, Time, Vector3};
 use crate::geometry::{ContactStatus, Exit};
+use crate::msgs::{Header, PairDistance, PairDistanceArray, Point, Time, Vector3};
 use crate::scene::BodyName;
 
 use super::monitor::{PairOutcome, PairReport, Snapshot};
@@ -46,7 +46,9 @@ pub fn pair_to_msg(r: &PairReport) -> PairDistance {
             m.warm_started = *warm_started;
         }
         PairOutcome::PoseMissing { .. } => m.status = PairDistance::STATUS_POSE_MISSING,
-        PairOutcome::PoseStale { .. } | PairOutcome::PoseSuperseded { .. } => m.status = PairDistance::STATUS_POSE_STALE,
+        PairOutcome::PoseStale { .. } | PairOutcome::PoseSuperseded { .. } => {
+            m.status = PairDistance::STATUS_POSE_STALE
+        }
         PairOutcome::NotComputed { .. } => m.status = PairDistance::STATUS_NOT_COMPUTED,
     }
     m.exit = r.outcome.exit_name().to_string();

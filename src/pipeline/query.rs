@@ -72,7 +72,12 @@ pub enum RequestLimitError {
 
 /// The name lists of a request, with the field names the errors give.
 fn name_lists(req: &Req) -> [(&'static str, &[String]); 4] {
-    [("pairs_a", &req.pairs_a), ("pairs_b", &req.pairs_b), ("link_names", &req.link_names), ("joint_names", &req.joint_names)]
+    [
+        ("pairs_a", &req.pairs_a),
+        ("pairs_b", &req.pairs_b),
+        ("link_names", &req.link_names),
+        ("joint_names", &req.joint_names),
+    ]
 }
 
 /// Checks `req` against the request limits, before anything else looks at it.
@@ -150,7 +155,10 @@ pub fn answer_within(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>, rep
             // down, so the count given fits.
             let pairs = resp.distances.pairs.len();
             let fit = (pairs as u128 * limit as u128 / bytes.len() as u128) as usize;
-            failure(RequestLimitError::ReplyTooLarge { bytes: bytes.len(), limit, pairs, fit: fit.saturating_sub(1) }.to_string())
+            failure(
+                RequestLimitError::ReplyTooLarge { bytes: bytes.len(), limit, pairs, fit: fit.saturating_sub(1) }
+                    .to_string(),
+            )
         }
         Ok(_) => resp,
         Err(e) => failure(format!("internal error: the reply cannot be encoded: {e}")),
@@ -194,7 +202,8 @@ fn answer_bounded(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>) -> Res
                     req.joint_positions.len()
                 ));
             }
-            let q: Vec<(String, f64)> = req.joint_names.iter().cloned().zip(req.joint_positions.iter().copied()).collect();
+            let q: Vec<(String, f64)> =
+                req.joint_names.iter().cloned().zip(req.joint_positions.iter().copied()).collect();
             match monitor.query_joint_positions(&pairs, &q, at) {
                 Ok(s) => s,
                 Err(e) => return failure(format!("joint_positions: {e}")),
@@ -210,7 +219,8 @@ fn answer_bounded(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>) -> Res
     let message = if missing.is_empty() {
         String::new()
     } else {
-        let text = format!("{} of {} pairs without a distance: {}", missing.len(), snapshot.pairs.len(), missing.join("; "));
+        let text =
+            format!("{} of {} pairs without a distance: {}", missing.len(), snapshot.pairs.len(), missing.join("; "));
         clip_text(&text, MAX_MESSAGE_BYTES)
     };
     Resp { success: true, message, distances: snapshot.to_msg() }
@@ -251,15 +261,23 @@ mod tests {
 
         let huge = "n".repeat(1 << 20);
         let e = check_request_limits(&pairs(1, &huge)).unwrap_err().to_string();
-        assert!(e.contains("pairs_a[0] is 1048576 bytes") && e.contains("at most 256 bytes") && e.contains("left out"), "{e}");
+        assert!(
+            e.contains("pairs_a[0] is 1048576 bytes") && e.contains("at most 256 bytes") && e.contains("left out"),
+            "{e}"
+        );
         assert!(e.len() < 300, "{} bytes of error", e.len());
 
         let req = Req { joint_names: vec!["j".into(); 1001], joint_positions: vec![0.0; 1001], ..Default::default() };
-        assert_eq!(check_request_limits(&req), Err(RequestLimitError::TooManyEntries { field: "joint_names", count: 1001 }));
+        assert_eq!(
+            check_request_limits(&req),
+            Err(RequestLimitError::TooManyEntries { field: "joint_names", count: 1001 })
+        );
 
         // Within every count and length limit, but too large in total.
         let name = "x".repeat(MAX_QUERY_NAME_BYTES);
         let req = Req { pairs_a: vec![name.clone(); 1000], pairs_b: vec![name; 1000], ..Default::default() };
-        assert!(matches!(check_request_limits(&req), Err(RequestLimitError::RequestTooLarge { bytes }) if bytes > MAX_QUERY_REQUEST_BYTES));
+        assert!(
+            matches!(check_request_limits(&req), Err(RequestLimitError::RequestTooLarge { bytes }) if bytes > MAX_QUERY_REQUEST_BYTES)
+        );
     }
 }

@@ -80,7 +80,11 @@ impl ReplayObserver for Quiet {}
 const LISTED_DECODE_ERRORS: usize = 5;
 
 /// Runs the replay of `opts.bag` on `scene`.
-pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn ReplayObserver) -> Result<ReplayReport, ReplayError> {
+pub fn replay(
+    scene: Arc<Scene>,
+    opts: &ReplayOptions,
+    observer: &mut dyn ReplayObserver,
+) -> Result<ReplayReport, ReplayError> {
     let started = Instant::now();
     let bag = Bag::open(&opts.bag)?;
     let bag_name = opts.bag.display().to_string();
@@ -92,8 +96,18 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
     let check = |topic: &str, expected: &str, required: bool, hint: String| -> Result<bool, ReplayError> {
         match bag.topic(topic) {
             Some(t) if t.type_name == expected => Ok(true),
-            Some(t) => Err(ReplayError::WrongType { bag: bag_name.clone(), topic: topic.into(), found: t.type_name.clone(), expected: expected.into() }),
-            None if required => Err(ReplayError::MissingTopic { bag: bag_name.clone(), topic: topic.into(), available: available.clone(), hint }),
+            Some(t) => Err(ReplayError::WrongType {
+                bag: bag_name.clone(),
+                topic: topic.into(),
+                found: t.type_name.clone(),
+                expected: expected.into(),
+            }),
+            None if required => Err(ReplayError::MissingTopic {
+                bag: bag_name.clone(),
+                topic: topic.into(),
+                available: available.clone(),
+                hint,
+            }),
             None => Ok(false),
         }
     };
@@ -126,7 +140,10 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
     if check(&opts.tf_static_topic, TFMessage::TYPE_NAME, false, String::new())? {
         topics.push(opts.tf_static_topic.clone());
     } else if opts.joint_states_topic.is_none() {
-        warnings.push(format!("{bag_name}: no {} topic: only the transforms on {} are used", opts.tf_static_topic, opts.tf_topic));
+        warnings.push(format!(
+            "{bag_name}: no {} topic: only the transforms on {} are used",
+            opts.tf_static_topic, opts.tf_topic
+        ));
     }
 
     let mut writer = match &opts.out {
@@ -169,7 +186,11 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
                 // Opening may already have seen the same damage (summary-less file): say it once.
                 let text = e.to_string();
                 warnings.retain(|w| *w != text);
-                warnings.push(if ends { format!("{e}; reading stopped there, results up to it are kept") } else { e.to_string() });
+                warnings.push(if ends {
+                    format!("{e}; reading stopped there, results up to it are kept")
+                } else {
+                    e.to_string()
+                });
                 continue;
             }
         };
@@ -193,7 +214,12 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
                     Err(e) => {
                         refused_js += 1;
                         if refused_js <= LISTED_DECODE_ERRORS as u64 {
-                            warnings.push(format!("{bag_name}: pose message #{} (in read order, {} at {} ns): {e}", m.index + 1, m.topic, m.log_time_ns));
+                            warnings.push(format!(
+                                "{bag_name}: pose message #{} (in read order, {} at {} ns): {e}",
+                                m.index + 1,
+                                m.topic,
+                                m.log_time_ns
+                            ));
                         }
                         false
                     }
@@ -201,7 +227,12 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
                 Err(e) => {
                     decode_errors += 1;
                     if decode_errors <= LISTED_DECODE_ERRORS {
-                        warnings.push(format!("{bag_name}: pose message #{} (in read order) on {} at {} ns is undecodable: {e}; skipped", m.index + 1, m.topic, m.log_time_ns));
+                        warnings.push(format!(
+                            "{bag_name}: pose message #{} (in read order) on {} at {} ns is undecodable: {e}; skipped",
+                            m.index + 1,
+                            m.topic,
+                            m.log_time_ns
+                        ));
                     }
                     false
                 }
@@ -216,7 +247,12 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
                     for r in &u.rejected {
                         if rejected < LISTED_DECODE_ERRORS as u64 {
                             rejected += 1;
-                            warnings.push(format!("{bag_name}: pose message #{} (in read order) on {} at {} ns: {r}", m.index + 1, m.topic, m.log_time_ns));
+                            warnings.push(format!(
+                                "{bag_name}: pose message #{} (in read order) on {} at {} ns: {r}",
+                                m.index + 1,
+                                m.topic,
+                                m.log_time_ns
+                            ));
                         }
                     }
                     monitor.update_due(&u, is_static)
@@ -224,7 +260,12 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
                 Err(e) => {
                     decode_errors += 1;
                     if decode_errors <= LISTED_DECODE_ERRORS {
-                        warnings.push(format!("{bag_name}: pose message #{} (in read order) on {} at {} ns is undecodable: {e}; skipped", m.index + 1, m.topic, m.log_time_ns));
+                        warnings.push(format!(
+                            "{bag_name}: pose message #{} (in read order) on {} at {} ns is undecodable: {e}; skipped",
+                            m.index + 1,
+                            m.topic,
+                            m.log_time_ns
+                        ));
                     }
                     false
                 }
@@ -258,7 +299,11 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
             if let (Some(w), false) = (writer.as_mut(), write_failed) {
                 let mut r = w.write(&opts.distances_topic, m.log_time_ns.max(0), &cdr::encode(&snap.to_msg()));
                 if let (Ok(()), Some(mt)) = (&r, &opts.markers_topic) {
-                    r = w.write(mt, m.log_time_ns.max(0), &cdr::encode(&witness_markers(&snap, opts.marker_max_distance, 0.005)));
+                    r = w.write(
+                        mt,
+                        m.log_time_ns.max(0),
+                        &cdr::encode(&witness_markers(&snap, opts.marker_max_distance, 0.005)),
+                    );
                 }
                 if let Err(e) = r {
                     warnings.push(format!("{e}; the output bag stops here, the summary goes on"));
@@ -277,12 +322,20 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
     let order = messages.order().clone();
     if order.out_of_order > 0 {
         let first = order.first.as_ref().map(|f| {
-            format!(" (first: pose message #{} in read order, on {} at {} ns, after {} ns)", f.index + 1, f.topic, f.log_time_ns, f.previous_max_ns)
+            format!(
+                " (first: pose message #{} in read order, on {} at {} ns, after {} ns)",
+                f.index + 1,
+                f.topic,
+                f.log_time_ns,
+                f.previous_max_ns
+            )
         });
         let dropped = match (&opts.joint_states_topic, monitor.tf_buffer().out_of_order_count()) {
-            (None, 0) => ", and the TF buffer took their transforms: stamped at or before the bag's clock (its log time), \
+            (None, 0) => {
+                ", and the TF buffer took their transforms: stamped at or before the bag's clock (its log time), \
                           they are current, whatever was held from before the clock went back"
-                .to_string(),
+                    .to_string()
+            }
             (None, n) => format!(", and the TF buffer dropped the transforms older than the ones it held ({n} in all)"),
             (Some(_), _) => String::new(),
         };
@@ -294,7 +347,8 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
         ));
     }
     if decode_errors > LISTED_DECODE_ERRORS {
-        warnings.push(format!("{bag_name}: {} more undecodable messages not listed", decode_errors - LISTED_DECODE_ERRORS));
+        warnings
+            .push(format!("{bag_name}: {} more undecodable messages not listed", decode_errors - LISTED_DECODE_ERRORS));
     }
     let tf = monitor.tf_buffer();
     let refused_total = tf.refused_total();
@@ -302,7 +356,10 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
         warnings.push(format!("{bag_name}: {} more rejected transforms not listed", refused_total - rejected));
     }
     if refused_js > LISTED_DECODE_ERRORS as u64 {
-        warnings.push(format!("{bag_name}: {} more refused joint-state messages not listed", refused_js - LISTED_DECODE_ERRORS as u64));
+        warnings.push(format!(
+            "{bag_name}: {} more refused joint-state messages not listed",
+            refused_js - LISTED_DECODE_ERRORS as u64
+        ));
     }
     if tf.evicted_count() > 0 {
         warnings.push(format!(
@@ -336,7 +393,11 @@ pub fn replay(scene: Arc<Scene>, opts: &ReplayOptions, observer: &mut dyn Replay
             "{bag_name}: {} pairs never had a distance ({}){}",
             never.len(),
             never.join(", "),
-            if frames.is_empty() { String::new() } else { format!("; frames never connected to {:?}: {}", monitor.fixed_frame(), frames.join(", ")) }
+            if frames.is_empty() {
+                String::new()
+            } else {
+                format!("; frames never connected to {:?}: {}", monitor.fixed_frame(), frames.join(", "))
+            }
         ));
     }
     if let Some(mut w) = writer {

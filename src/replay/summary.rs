@@ -39,7 +39,8 @@ impl Envelope {
         }
         self.points.push((t0, dmin));
         if self.points.len() >= ENVELOPE_POINTS {
-            self.points = self.points.chunks(2).map(|c| (c[0].0, c.iter().map(|p| p.1).fold(f64::INFINITY, f64::min))).collect();
+            self.points =
+                self.points.chunks(2).map(|c| (c[0].0, c.iter().map(|p| p.1).fold(f64::INFINITY, f64::min))).collect();
             self.stride *= 2;
         }
     }
@@ -98,7 +99,8 @@ impl DroppedInputs {
 
     /// One line naming every non-zero count.
     pub fn to_line(&self) -> String {
-        let mut parts: Vec<String> = self.refused_transforms.iter().map(|(k, v)| format!("{v} transforms refused ({k})")).collect();
+        let mut parts: Vec<String> =
+            self.refused_transforms.iter().map(|(k, v)| format!("{v} transforms refused ({k})")).collect();
         for (n, what) in [
             (self.evicted_frames, "TF frames dropped to stay within the buffer's limits"),
             (self.refused_joint_states, "joint-state messages refused"),
@@ -163,7 +165,9 @@ impl ReplaySummary {
                 p.time_below += ((t_ns - t_prev) as f64 * 1e-9).max(0.0);
             }
             let status = match &r.outcome {
-                PairOutcome::Computed { result, .. } => PairDistance::status_name(crate::pipeline::output::status_code(result.status)),
+                PairOutcome::Computed { result, .. } => {
+                    PairDistance::status_name(crate::pipeline::output::status_code(result.status))
+                }
                 other => other.exit_name(),
             };
             *p.statuses.entry(status).or_insert(0) += 1;
@@ -217,7 +221,12 @@ impl ReplaySummary {
             };
             let st: Vec<String> = p.statuses.iter().map(|(k, v)| format!("{k} {v}")).collect();
             let inexact = if p.inexact > 0 { format!(", {} upper bounds only", p.inexact) } else { String::new() };
-            s.push_str(&format!("{:<34} {d:>12} {at:>10} {:>11.3}  {}{inexact}\n", format!("{} / {}", p.body_a, p.body_b), p.time_below, st.join(", ")));
+            s.push_str(&format!(
+                "{:<34} {d:>12} {at:>10} {:>11.3}  {}{inexact}\n",
+                format!("{} / {}", p.body_a, p.body_b),
+                p.time_below,
+                st.join(", ")
+            ));
         }
         if self.pairs.len() > max_rows {
             s.push_str(&format!("... {} more pairs (see --summary-json or --csv)\n", self.pairs.len() - max_rows));

@@ -193,7 +193,8 @@ impl RosArgs {
                     i += 1;
                 }
                 "--log-config-file" => {
-                    out.log_config_file = Some(PathBuf::from(value_of(&args, i, "the path of a logging configuration file")?));
+                    out.log_config_file =
+                        Some(PathBuf::from(value_of(&args, i, "the path of a logging configuration file")?));
                     i += 1;
                 }
                 "-e" | "--enclave" => {
@@ -276,12 +277,14 @@ impl RosArgs {
     /// expanded against the node (relative names under its namespace, `~` its FQN), equals
     /// `absolute_topic`. Unmatched names come back unchanged.
     pub fn remap_topic(&self, node: &NodeIdentity, absolute_topic: &str) -> String {
-        remap::remap_name(&self.remaps, absolute_topic, &node.name, &node.namespace, false).unwrap_or_else(|| absolute_topic.to_owned())
+        remap::remap_name(&self.remaps, absolute_topic, &node.name, &node.namespace, false)
+            .unwrap_or_else(|| absolute_topic.to_owned())
     }
 
     /// [`RosArgs::remap_topic`] for service names (`rosservice://` and untyped rules).
     pub fn remap_service(&self, node: &NodeIdentity, absolute_service: &str) -> String {
-        remap::remap_name(&self.remaps, absolute_service, &node.name, &node.namespace, true).unwrap_or_else(|| absolute_service.to_owned())
+        remap::remap_name(&self.remaps, absolute_service, &node.name, &node.namespace, true)
+            .unwrap_or_else(|| absolute_service.to_owned())
     }
 
     /// Expands `name` (relative, `~/…`, or absolute) for `node`, validates it, then remaps it.

@@ -62,7 +62,9 @@ pub fn ensure_private_network() -> Isolation {
         if ifs == ["lo"] {
             return match bring_loopback_up() {
                 Ok(()) => Isolation::Private,
-                Err(e) => Isolation::LoopbackOnly { reason: format!("cannot bring lo up in the private namespace: {e}") },
+                Err(e) => {
+                    Isolation::LoopbackOnly { reason: format!("cannot bring lo up in the private namespace: {e}") }
+                }
             };
         }
         return Isolation::LoopbackOnly { reason: format!("{MARKER} is set but the namespace has interfaces {ifs:?}") };
@@ -84,7 +86,11 @@ pub fn ensure_private_network() -> Isolation {
         Ok(o) if o.status.success() => {}
         Ok(o) => {
             return Isolation::LoopbackOnly {
-                reason: format!("`unshare {}` is not permitted here: {}", flags.join(" "), String::from_utf8_lossy(&o.stderr).trim()),
+                reason: format!(
+                    "`unshare {}` is not permitted here: {}",
+                    flags.join(" "),
+                    String::from_utf8_lossy(&o.stderr).trim()
+                ),
             }
         }
         Err(e) => return Isolation::LoopbackOnly { reason: format!("cannot run unshare: {e}") },
@@ -93,6 +99,7 @@ pub fn ensure_private_network() -> Isolation {
         Ok(e) => e,
         Err(e) => return Isolation::LoopbackOnly { reason: format!("cannot find this program's path: {e}") },
     };
-    let err = Command::new(&unshare).args(flags).arg("--").arg(exe).args(std::env::args_os().skip(1)).env(MARKER, "1").exec();
+    let err =
+        Command::new(&unshare).args(flags).arg("--").arg(exe).args(std::env::args_os().skip(1)).env(MARKER, "1").exec();
     Isolation::LoopbackOnly { reason: format!("cannot re-execute under unshare: {err}") }
 }

@@ -46,7 +46,10 @@ pub fn help_text() -> String {
     );
     for d in NodeParams::descriptors() {
         let ro = if d.read_only { ", read-only" } else { "" };
-        s.push_str(&format!("  {:<26} {:?} (default {:?}{ro})\n      {}\n", d.name, d.param_type, d.default, d.description));
+        s.push_str(&format!(
+            "  {:<26} {:?} (default {:?}{ro})\n      {}\n",
+            d.name, d.param_type, d.default, d.description
+        ));
     }
     s
 }
@@ -97,7 +100,10 @@ pub fn node_config(args: &RosArgs, env: &RosEnv) -> Result<(NodeConfig, Vec<Stri
         DiscoveryRange::Subnet | DiscoveryRange::SystemDefault => DiscoveryScope::Network,
     };
     if !env.static_peers.is_empty() {
-        notes.push(format!("ROS_STATIC_PEERS {:?} is not supported by this node's DDS and is ignored", env.static_peers));
+        notes.push(format!(
+            "ROS_STATIC_PEERS {:?} is not supported by this node's DDS and is ignored",
+            env.static_peers
+        ));
     }
     let level = args
         .logger_levels

@@ -37,7 +37,15 @@ impl Logger {
         let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
         eprintln!("[{tag}] [{}.{:09}] [{}]: {msg}", now.as_secs(), now.subsec_nanos(), self.name);
         if let Some(node) = node {
-            node.rosout_raw(ros2_client::builtin_interfaces::Time::now(), level, &self.name, msg, file!(), "node", line!());
+            node.rosout_raw(
+                ros2_client::builtin_interfaces::Time::now(),
+                level,
+                &self.name,
+                msg,
+                file!(),
+                "node",
+                line!(),
+            );
         }
     }
 
@@ -49,7 +57,11 @@ impl Logger {
         if now.duration_since(entry.0) >= Self::THROTTLE {
             let suppressed = entry.1;
             *entry = (now, 0);
-            let text = if suppressed > 0 { format!("{msg} ({suppressed} more like this since the last report)") } else { msg.to_string() };
+            let text = if suppressed > 0 {
+                format!("{msg} ({suppressed} more like this since the last report)")
+            } else {
+                msg.to_string()
+            };
             self.log(node, level, &text);
         } else {
             entry.1 += 1;

@@ -381,7 +381,12 @@ impl NodeParams {
 
     fn assign(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
         let (_, expected, ..) = spec(name)?;
-        let wrong = || ParamError::WrongType { name: name.to_owned(), expected: *expected, got: value.param_type(), value: value.to_string() };
+        let wrong = || ParamError::WrongType {
+            name: name.to_owned(),
+            expected: *expected,
+            got: value.param_type(),
+            value: value.to_string(),
+        };
         match expected {
             ParamType::String => {
                 let ParamValue::String(s) = value else { return Err(wrong()) };
@@ -448,7 +453,9 @@ impl NodeParams {
 
     /// Checks every value against its constraint; the first violation is the error.
     pub fn validate(&self) -> Result<(), ParamError> {
-        let invalid = |name: &str, value: String, reason: &str| Err(ParamError::Invalid { name: name.to_owned(), value, reason: reason.to_owned() });
+        let invalid = |name: &str, value: String, reason: &str| {
+            Err(ParamError::Invalid { name: name.to_owned(), value, reason: reason.to_owned() })
+        };
         for (name, v, strictly_positive) in [
             ("publish_rate", self.publish_rate, false),
             ("max_pose_age", self.max_pose_age, false),
@@ -468,7 +475,9 @@ impl NodeParams {
                 return invalid(name, format!("{v:?}"), "must be >= 0");
             }
         }
-        for (name, v) in [("max_descent_steps", self.max_descent_steps), ("max_swap_iterations", self.max_swap_iterations)] {
+        for (name, v) in
+            [("max_descent_steps", self.max_descent_steps), ("max_swap_iterations", self.max_swap_iterations)]
+        {
             if v < 1 || v > i64::from(u32::MAX) {
                 return invalid(name, v.to_string(), "must be in 1 .. 4294967295");
             }
@@ -489,5 +498,8 @@ impl NodeParams {
 }
 
 fn spec(name: &str) -> Result<&'static (&'static str, ParamType, bool, &'static str, &'static str), ParamError> {
-    SPECS.iter().find(|s| s.0 == name).ok_or_else(|| ParamError::Unknown { name: name.to_owned(), valid: NodeParams::list().join(", ") })
+    SPECS
+        .iter()
+        .find(|s| s.0 == name)
+        .ok_or_else(|| ParamError::Unknown { name: name.to_owned(), valid: NodeParams::list().join(", ") })
 }

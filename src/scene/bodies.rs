@@ -38,7 +38,13 @@ impl std::fmt::Display for SourceGeometry {
             SourceGeometry::Cylinder { radius, length } => write!(f, "cylinder r {radius} l {length}"),
             SourceGeometry::Capsule { radius, length } => write!(f, "capsule r {radius} l {length}"),
             SourceGeometry::Mesh { uri, scale, file } => {
-                write!(f, "mesh {uri} -> {} ({}, {} triangles", file.path.display(), file.format.name(), file.triangles)?;
+                write!(
+                    f,
+                    "mesh {uri} -> {} ({}, {} triangles",
+                    file.path.display(),
+                    file.format.name(),
+                    file.triangles
+                )?;
                 if *scale != [1.0; 3] {
                     write!(f, ", scale {} {} {}", scale[0], scale[1], scale[2])?;
                 }
@@ -176,12 +182,14 @@ fn geometry_points(
             if !scale.iter().all(|s| s.is_finite() && *s != 0.0) {
                 return Err(SceneError::Scale { body: body.clone(), element, uri: filename.clone(), scale });
             }
-            let path = ctx.search.resolve_with(filename, ctx.base_dir, ctx.relative).map_err(|reason| SceneError::MeshNotFound {
-                body: body.clone(),
-                element,
-                uri: filename.clone(),
-                tried: reason.tried().to_vec(),
-                reason: Box::new(reason),
+            let path = ctx.search.resolve_with(filename, ctx.base_dir, ctx.relative).map_err(|reason| {
+                SceneError::MeshNotFound {
+                    body: body.clone(),
+                    element,
+                    uri: filename.clone(),
+                    tried: reason.tried().to_vec(),
+                    reason: Box::new(reason),
+                }
             })?;
             let (m, _) = ctx.cache.get(&path, &opts.limits).map_err(|source| SceneError::Mesh {
                 body: body.clone(),
@@ -196,7 +204,14 @@ fn geometry_points(
                 let v = [p[0] as f64 * s.x, p[1] as f64 * s.y, p[2] as f64 * s.z];
                 if let Some(source) = v.iter().find_map(|&c| check_coordinate(c).err()) {
                     let source = Box::new(source);
-                    return Err(SceneError::MeshRange { body: body.clone(), element, uri: filename.clone(), scale, vertex: v, source });
+                    return Err(SceneError::MeshRange {
+                        body: body.clone(),
+                        element,
+                        uri: filename.clone(),
+                        scale,
+                        vertex: v,
+                        source,
+                    });
                 }
                 points.push(Point3::from(v));
             }
@@ -271,7 +286,14 @@ pub fn link_collision_points(
     for (i, c) in l.collision.iter().enumerate() {
         let origin = check_origin(&body, i, &c.origin)?;
         let (pts, geometry, e) = geometry_points(&body, i, &c.geometry, &ctx, opts)?;
-        sources.push(CollisionSource { element: i, name: c.name.clone(), origin, geometry, points: pts.len(), error: e });
+        sources.push(CollisionSource {
+            element: i,
+            name: c.name.clone(),
+            origin,
+            geometry,
+            points: pts.len(),
+            error: e,
+        });
         error = error.max(e);
         points.extend(pts.into_iter().map(|p| origin * p));
     }
@@ -289,9 +311,17 @@ fn hull_of(
     let culled = cloud::cull_interior(points);
     let input = culled.len();
     if input > opts.limits.max_hull_points {
-        return Err(SceneError::TooManyHullPoints { body: body.clone(), points: input, limit: opts.limits.max_hull_points });
+        return Err(SceneError::TooManyHullPoints {
+            body: body.clone(),
+            points: input,
+            limit: opts.limits.max_hull_points,
+        });
     }
-    let hull = convex_hull(&culled).map_err(|e| SceneError::Hull { body: body.clone(), points: input, message: e.to_string() })?;
+    let hull = convex_hull(&culled).map_err(|e| SceneError::Hull {
+        body: body.clone(),
+        points: input,
+        message: e.to_string(),
+    })?;
     drop(culled);
     if hull.kind() != BodyKind::Solid && !opts.allow_degenerate {
         return Err(SceneError::Degenerate {
@@ -361,7 +391,14 @@ pub(super) fn build_obstacle(
     // The config is the local user's file: its obstacle meshes may be anywhere `..` leads.
     let ctx = MeshContext { search, base_dir: cfg.base_dir.as_deref(), relative: RelativePaths::MayLeaveBase, cache };
     let (points, geometry, error) = geometry_points(&body, 0, &shape_to_geometry(&o.geometry), &ctx, opts)?;
-    let source = CollisionSource { element: 0, name: None, origin: Isometry3::identity(), geometry, points: points.len(), error };
+    let source = CollisionSource {
+        element: 0,
+        name: None,
+        origin: Isometry3::identity(),
+        geometry,
+        points: points.len(),
+        error,
+    };
     let pts = BodyPoints { points, sources: vec![source], error };
     let (hull, mut pts, _, _, simplification) = hull_of(&body, pts, opts)?;
     let approximation_error = pts.error + simplification.as_ref().map_or(0.0, |s| s.bound);

@@ -100,7 +100,9 @@ impl<'de> Deserialize<'de> for LinkSet {
         }
         match Raw::deserialize(d)? {
             Raw::Word(w) if w == "all" => Ok(LinkSet::All),
-            Raw::Word(w) => Err(serde::de::Error::custom(format!("expected a list of link names or the word `all`, got {w:?}"))),
+            Raw::Word(w) => {
+                Err(serde::de::Error::custom(format!("expected a list of link names or the word `all`, got {w:?}")))
+            }
             Raw::List(l) => Ok(LinkSet::List(l)),
         }
     }
@@ -281,7 +283,8 @@ impl SceneConfig {
     /// Reads a config file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
         let path = path.as_ref();
-        let text = crate::input_file::read_bounded_text(path, MAX_CONFIG_BYTES, "config file").map_err(|source| ConfigError::Read { source })?;
+        let text = crate::input_file::read_bounded_text(path, MAX_CONFIG_BYTES, "config file")
+            .map_err(|source| ConfigError::Read { source })?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
         Self::from_yaml(&text, Some(&base), &path.display().to_string())
     }
@@ -289,9 +292,20 @@ impl SceneConfig {
     /// Parses YAML text; `base_dir` is where relative paths resolve, `origin` names the text in
     /// messages.
     pub fn from_yaml(text: &str, base_dir: Option<&Path>, origin: &str) -> Result<Self, ConfigError> {
-        let refused = |line: Option<usize>, message: String| ConfigError::Yaml { origin: origin.to_string(), message, line, column: None };
+        let refused = |line: Option<usize>, message: String| ConfigError::Yaml {
+            origin: origin.to_string(),
+            message,
+            line,
+            column: None,
+        };
         if text.len() as u64 > MAX_CONFIG_BYTES {
-            return Err(refused(None, format!("{} bytes is more than the limit of {MAX_CONFIG_BYTES} bytes (docs/reliability.md)", text.len())));
+            return Err(refused(
+                None,
+                format!(
+                    "{} bytes is more than the limit of {MAX_CONFIG_BYTES} bytes (docs/reliability.md)",
+                    text.len()
+                ),
+            ));
         }
         crate::yaml::check_nesting(text, MAX_CONFIG_DEPTH)
             .map_err(|e| refused(Some(e.line), format!("line {}: {} (docs/reliability.md)", e.line, e.message)))?;
@@ -324,7 +338,9 @@ impl SceneConfig {
 
     fn check_values(&self) -> Result<(), ConfigError> {
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
-            return Err(self.invalid("tolerance", format!("must be a positive number of metres, got {}", self.tolerance)));
+            return Err(
+                self.invalid("tolerance", format!("must be a positive number of metres, got {}", self.tolerance))
+            );
         }
         if let Some(s) = &self.simplify {
             if s.max_vertices.is_none() && s.tolerance.is_none() {
@@ -347,7 +363,9 @@ impl SceneConfig {
                 return Err(self.invalid(format!("obstacles[{i}].name"), "must not be empty"));
             }
             if !names.insert(o.name.as_str()) {
-                return Err(self.invalid(format!("obstacles[{i}].name"), format!("obstacle name {:?} is used twice", o.name)));
+                return Err(
+                    self.invalid(format!("obstacles[{i}].name"), format!("obstacle name {:?} is used twice", o.name))
+                );
             }
             let finite = o.origin.xyz.iter().chain(&o.origin.rpy).all(|v| v.is_finite());
             if !finite {
@@ -383,6 +401,9 @@ mod tests {
     #[test]
     fn config_text_over_the_limit_is_refused() {
         let text = format!("# {}\n", "x".repeat(MAX_CONFIG_BYTES as usize));
-        assert!(SceneConfig::from_yaml(&text, None, "big.yaml").unwrap_err().to_string().contains("more than the limit"));
+        assert!(SceneConfig::from_yaml(&text, None, "big.yaml")
+            .unwrap_err()
+            .to_string()
+            .contains("more than the limit"));
     }
 }

@@ -81,7 +81,12 @@ impl KinematicsError {
 }
 
 /// Checks one number of joint `joint` against the coordinate range (`unit` for the message).
-fn check_joint_value(joint: &str, attribute: &'static str, unit: &'static str, value: f64) -> Result<(), KinematicsError> {
+fn check_joint_value(
+    joint: &str,
+    attribute: &'static str,
+    unit: &'static str,
+    value: f64,
+) -> Result<(), KinematicsError> {
     match check_coordinate(value) {
         Ok(_) => Ok(()),
         Err(CoordinateError::NotFinite { value }) => {
@@ -161,10 +166,16 @@ fn resolve_sources(
             }
             let mimic = robot.joints[cur].mimic.as_ref().expect("a moving joint without a variable is a mimic");
             let Some(&target) = joint_index.get(mimic.joint.as_str()) else {
-                return Err(KinematicsError::MimicTarget { joint: robot.joints[cur].name.clone(), target: mimic.joint.clone() });
+                return Err(KinematicsError::MimicTarget {
+                    joint: robot.joints[cur].name.clone(),
+                    target: mimic.joint.clone(),
+                });
             };
             if kinds[target] == JointKind::Fixed {
-                return Err(KinematicsError::MimicFixed { joint: robot.joints[cur].name.clone(), target: mimic.joint.clone() });
+                return Err(KinematicsError::MimicFixed {
+                    joint: robot.joints[cur].name.clone(),
+                    target: mimic.joint.clone(),
+                });
             }
             state[cur] = State::OnPath;
             path.push(cur);
@@ -287,7 +298,8 @@ impl Kinematics {
             };
             kinds.push(kind);
         }
-        let joint_index: HashMap<&str, usize> = robot.joints.iter().enumerate().map(|(i, j)| (j.name.as_str(), i)).collect();
+        let joint_index: HashMap<&str, usize> =
+            robot.joints.iter().enumerate().map(|(i, j)| (j.name.as_str(), i)).collect();
         let mut variables = Vec::new();
         let mut variable_limits = Vec::new();
         let mut var_of_joint: HashMap<usize, usize> = HashMap::new();
@@ -391,7 +403,11 @@ impl Kinematics {
     /// Link poses for positions `q` with the root link at `root_pose`.
     pub fn forward_from(&self, q: &[f64], root_pose: &Isometry3<f64>) -> Result<LinkPoses, KinematicsError> {
         if q.len() != self.variables.len() {
-            return Err(KinematicsError::Count { expected: self.variables.len(), got: q.len(), names: self.variables.clone() });
+            return Err(KinematicsError::Count {
+                expected: self.variables.len(),
+                got: q.len(),
+                names: self.variables.clone(),
+            });
         }
         if let Some(i) = q.iter().position(|v| !v.is_finite()) {
             return Err(KinematicsError::NonFinite { joint: self.variables[i].clone(), value: q[i] });
@@ -410,7 +426,9 @@ impl Kinematics {
                 JointKind::Revolute | JointKind::Continuous => {
                     Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&j.axis, value))
                 }
-                JointKind::Prismatic => Isometry3::from_parts(Translation3::from(j.axis.into_inner() * value), UnitQuaternion::identity()),
+                JointKind::Prismatic => {
+                    Isometry3::from_parts(Translation3::from(j.axis.into_inner() * value), UnitQuaternion::identity())
+                }
             };
             poses[j.child] = poses[j.parent] * j.origin * motion;
             check_placement(&self.links[j.child], &poses[j.child])?;
@@ -419,21 +437,30 @@ impl Kinematics {
     }
 
     /// Link poses from (joint name, position) pairs; every independent joint must be given once.
-    pub fn forward_named<'a>(&self, positions: impl IntoIterator<Item = (&'a str, f64)>) -> Result<LinkPoses, KinematicsError> {
+    pub fn forward_named<'a>(
+        &self,
+        positions: impl IntoIterator<Item = (&'a str, f64)>,
+    ) -> Result<LinkPoses, KinematicsError> {
         let mut q = vec![f64::NAN; self.variables.len()];
         for (name, value) in positions {
             match self.variable_index.get(name) {
                 Some(&i) => q[i] = value,
                 None => {
-                    if let Some(j) = self.joint_by_name.get(name).map(|&i| &self.joints[i]).filter(|j| j.source.is_some()) {
+                    if let Some(j) =
+                        self.joint_by_name.get(name).map(|&i| &self.joints[i]).filter(|j| j.source.is_some())
+                    {
                         let target = &self.variables[j.source.unwrap().0];
                         return Err(KinematicsError::MimicSet { joint: name.to_string(), target: target.clone() });
                     }
-                    return Err(KinematicsError::UnknownJoint { joint: name.to_string(), names: self.variables.clone() });
+                    return Err(KinematicsError::UnknownJoint {
+                        joint: name.to_string(),
+                        names: self.variables.clone(),
+                    });
                 }
             }
         }
-        let missing: Vec<String> = q.iter().zip(&self.variables).filter(|(v, _)| v.is_nan()).map(|(_, n)| n.clone()).collect();
+        let missing: Vec<String> =
+            q.iter().zip(&self.variables).filter(|(v, _)| v.is_nan()).map(|(_, n)| n.clone()).collect();
         if !missing.is_empty() {
             return Err(KinematicsError::Missing { missing });
         }

@@ -189,7 +189,10 @@ pub fn mesh_points_from_bytes(
         MeshFormat::Collada => loader.load_collada_from_slice(bytes, path),
         MeshFormat::Obj => loader.load_obj_from_slice(bytes, path),
     }))
-    .map_err(|_| MeshError::Parse { format: format.name(), message: "the mesh parser failed on this file (panicked)".into() })?;
+    .map_err(|_| MeshError::Parse {
+        format: format.name(),
+        message: "the mesh parser failed on this file (panicked)".into(),
+    })?;
     let scene = parsed.map_err(|e| MeshError::Parse { format: format.name(), message: e.to_string() })?;
     let mut raw_vertices = 0usize;
     let mut triangles = 0usize;
@@ -207,7 +210,10 @@ pub fn mesh_points_from_bytes(
                 let Some(v) = m.vertices.get(vi as usize) else {
                     return Err(MeshError::Parse {
                         format: format.name(),
-                        message: format!("triangle {ti} of sub-mesh {si} refers to vertex {vi}, but there are {}", m.vertices.len()),
+                        message: format!(
+                            "triangle {ti} of sub-mesh {si} refers to vertex {vi}, but there are {}",
+                            m.vertices.len()
+                        ),
                     });
                 };
                 if !v.iter().all(|c| c.is_finite()) {
@@ -225,7 +231,14 @@ pub fn mesh_points_from_bytes(
     points.sort_unstable_by_key(|p| [p[0].to_bits(), p[1].to_bits(), p[2].to_bits()]);
     points.dedup();
     points.shrink_to_fit();
-    Ok(MeshPoints { format, file_bytes: bytes.len() as u64, triangles, raw_vertices, points, load_time: start.elapsed() })
+    Ok(MeshPoints {
+        format,
+        file_bytes: bytes.len() as u64,
+        triangles,
+        raw_vertices,
+        points,
+        load_time: start.elapsed(),
+    })
 }
 
 /// Triangle corners of an OBJ's faces, from a scan of its `f` lines (a face of `k` vertices is
@@ -287,7 +300,13 @@ mod tests {
     use super::*;
 
     fn load_dae(text: &str) -> Result<MeshPoints, MeshError> {
-        mesh_points_from_bytes(text.as_bytes(), Path::new("t.dae"), MeshFormat::Collada, &MeshLimits::default(), Instant::now())
+        mesh_points_from_bytes(
+            text.as_bytes(),
+            Path::new("t.dae"),
+            MeshFormat::Collada,
+            &MeshLimits::default(),
+            Instant::now(),
+        )
     }
 
     const TRIANGLE_DAE: &str = r##"<?xml version="1.0"?>
@@ -320,7 +339,8 @@ mod tests {
         assert!(err.to_string().contains("nested more than 256 deep"), "{err}");
         // At the limit the file is still read.
         let ok_depth = MAX_COLLADA_DEPTH - 8;
-        let fine = TRIANGLE_DAE.replace("<node>", &"<node>".repeat(ok_depth)).replace("</node>", &"</node>".repeat(ok_depth));
+        let fine =
+            TRIANGLE_DAE.replace("<node>", &"<node>".repeat(ok_depth)).replace("</node>", &"</node>".repeat(ok_depth));
         check_collada_structure(fine.as_bytes()).unwrap();
     }
 

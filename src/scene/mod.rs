@@ -45,10 +45,12 @@ use crate::limits::CoordinateError;
 use bodies::build_obstacle;
 
 pub use bodies::{
-    build_link_body, link_collision_points, BodyPoints, BuildOptions, CollisionSource, LinkBody, MeshContext, ObstacleBody,
-    SourceGeometry,
+    build_link_body, link_collision_points, BodyPoints, BuildOptions, CollisionSource, LinkBody, MeshContext,
+    ObstacleBody, SourceGeometry,
 };
-pub use config::{ConfigError, GroupConfig, LinkSet, ObstacleConfig, OriginConfig, SceneConfig, ShapeConfig, SimplifyConfig};
+pub use config::{
+    ConfigError, GroupConfig, LinkSet, ObstacleConfig, OriginConfig, SceneConfig, ShapeConfig, SimplifyConfig,
+};
 pub use kinematics::{JointKind, Kinematics, KinematicsError, LinkPoses};
 pub use mesh::{MeshError, MeshFileInfo, MeshFormat, MeshLimits};
 pub use mesh_cache::MeshCache;
@@ -111,7 +113,14 @@ pub enum SceneError {
     #[error("{body}: collision {element}: origin {attribute}: {source}")]
     OriginRange { body: BodyName, element: usize, attribute: &'static str, source: CoordinateError },
     #[error("{body}: collision {element}: mesh {uri:?} scaled by {scale:?} has vertex {vertex:?}: {source}")]
-    MeshRange { body: BodyName, element: usize, uri: String, scale: [f64; 3], vertex: [f64; 3], source: Box<CoordinateError> },
+    MeshRange {
+        body: BodyName,
+        element: usize,
+        uri: String,
+        scale: [f64; 3],
+        vertex: [f64; 3],
+        source: Box<CoordinateError>,
+    },
     #[error("{body}: origin {attribute} in frame {frame:?}: {source}")]
     PlacementRange { body: BodyName, frame: String, attribute: &'static str, source: CoordinateError },
     #[error("the URDF's joints cannot place the links: {0}")]
@@ -217,7 +226,11 @@ impl Scene {
     }
 
     /// As [`Self::load`] with extra package search folders, searched after the config's.
-    pub fn load_with(urdf: Option<&Path>, config_path: &Path, extra_package_paths: &[PathBuf]) -> Result<Scene, SceneError> {
+    pub fn load_with(
+        urdf: Option<&Path>,
+        config_path: &Path,
+        extra_package_paths: &[PathBuf],
+    ) -> Result<Scene, SceneError> {
         let start = Instant::now();
         let cfg = SceneConfig::from_file(config_path)?;
         let urdf_path = match (urdf, &cfg.urdf) {
@@ -238,7 +251,12 @@ impl Scene {
         Self::load_model(&model, &cfg, extra_package_paths, start)
     }
 
-    fn load_model(model: &RobotModel, cfg: &SceneConfig, extra_package_paths: &[PathBuf], start: Instant) -> Result<Scene, SceneError> {
+    fn load_model(
+        model: &RobotModel,
+        cfg: &SceneConfig,
+        extra_package_paths: &[PathBuf],
+        start: Instant,
+    ) -> Result<Scene, SceneError> {
         let mut paths: Vec<PathBuf> = cfg.package_paths.iter().map(|p| cfg.resolve_path(p)).collect();
         paths.extend(extra_package_paths.iter().cloned());
         let search = if cfg.use_ros_env { PackageSearch::with_env(paths) } else { PackageSearch::new(paths) };
@@ -316,12 +334,14 @@ impl Scene {
         let obstacles = obstacle_results.into_iter().collect::<Result<Vec<_>, _>>()?;
 
         let link_id: HashMap<&str, usize> = links.iter().enumerate().map(|(i, l)| (l.name.as_str(), i)).collect();
-        let obstacle_id: HashMap<&str, usize> = obstacles.iter().enumerate().map(|(i, o)| (o.name.as_str(), i)).collect();
+        let obstacle_id: HashMap<&str, usize> =
+            obstacles.iter().enumerate().map(|(i, o)| (o.name.as_str(), i)).collect();
         let id = |n: &pairs::NamedBody| match n {
             pairs::NamedBody::Link(l) => BodyId::Link(link_id[l.as_str()]),
             pairs::NamedBody::Obstacle(o) => BodyId::Obstacle(obstacle_id[o.as_str()]),
         };
-        let pairs = named.pairs.iter().map(|(a, b, o)| MonitoredPair { a: id(a), b: id(b), origin: o.clone() }).collect();
+        let pairs =
+            named.pairs.iter().map(|(a, b, o)| MonitoredPair { a: id(a), b: id(b), origin: o.clone() }).collect();
         let (mesh_files, mesh_bytes) = cache.totals();
         Ok(Scene {
             robot_name: model.name().to_string(),

@@ -77,17 +77,31 @@ fn key(a: &str, b: &str) -> (String, String) {
     }
 }
 
-pub(crate) fn resolve_pairs(model: &RobotModel, cfg: &SceneConfig, srdf: &[DisabledPair]) -> Result<NamedPairs, ConfigError> {
+pub(crate) fn resolve_pairs(
+    model: &RobotModel,
+    cfg: &SceneConfig,
+    srdf: &[DisabledPair],
+) -> Result<NamedPairs, ConfigError> {
     let all_links: Vec<String> = model.link_names().iter().map(|s| s.to_string()).collect();
     let collision_links: Vec<String> = model.collision_links().iter().map(|s| s.to_string()).collect();
     let has_collision: HashSet<&str> = collision_links.iter().map(String::as_str).collect();
     let origin = || cfg.origin.clone();
     let check = |field: String, name: &str| -> Result<(), ConfigError> {
         if !model.has_link(name) {
-            return Err(ConfigError::UnknownLink { origin: origin(), field, name: name.to_string(), valid: all_links.clone() });
+            return Err(ConfigError::UnknownLink {
+                origin: origin(),
+                field,
+                name: name.to_string(),
+                valid: all_links.clone(),
+            });
         }
         if !has_collision.contains(name) {
-            return Err(ConfigError::NoCollision { origin: origin(), field, name: name.to_string(), valid: collision_links.clone() });
+            return Err(ConfigError::NoCollision {
+                origin: origin(),
+                field,
+                name: name.to_string(),
+                valid: collision_links.clone(),
+            });
         }
         Ok(())
     };
@@ -165,7 +179,11 @@ pub(crate) fn resolve_pairs(model: &RobotModel, cfg: &SceneConfig, srdf: &[Disab
                     gr.duplicates += 1;
                 } else {
                     gr.kept += 1;
-                    pairs.push((NamedBody::Link(links[i].clone()), NamedBody::Link(links[j].clone()), PairOrigin::Group(name.clone())));
+                    pairs.push((
+                        NamedBody::Link(links[i].clone()),
+                        NamedBody::Link(links[j].clone()),
+                        PairOrigin::Group(name.clone()),
+                    ));
                 }
             }
         }

@@ -248,7 +248,12 @@ fn check_sphere_grid(shape: &'static str, radius: f64, tol: f64, n: u64, copies:
 
 /// The sphere polyhedron; `copies` is how many times the caller will use its points (the
 /// bound applies to the total).
-fn sphere_points_unchecked(shape: &'static str, radius: f64, tol: f64, copies: u64) -> Result<PrimitivePoints, PrimitiveError> {
+fn sphere_points_unchecked(
+    shape: &'static str,
+    radius: f64,
+    tol: f64,
+    copies: u64,
+) -> Result<PrimitivePoints, PrimitiveError> {
     // Relative error of the unit grid: 1/h - 1 ≈ θ²/2, θ ≈ 1.11 / n the cells' half-diagonal.
     let rel = tol / radius;
     let theta = (2.0 * rel).sqrt().min(1.0);

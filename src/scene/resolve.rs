@@ -110,7 +110,11 @@ impl PackageSearch {
 
     /// As [`Self::with_env`] with the two variables' values given (tests, or a node that reads
     /// them elsewhere). Values are `:`-separated lists as in the environment.
-    pub fn with_env_values(search_paths: Vec<PathBuf>, ros_package_path: Option<&str>, ament_prefix_path: Option<&str>) -> Self {
+    pub fn with_env_values(
+        search_paths: Vec<PathBuf>,
+        ros_package_path: Option<&str>,
+        ament_prefix_path: Option<&str>,
+    ) -> Self {
         PackageSearch {
             search_paths,
             ros_package_path: ros_package_path.map(split_path_list).unwrap_or_default(),
@@ -144,7 +148,12 @@ impl PackageSearch {
     }
 
     /// As [`Self::resolve`], with how far relative paths may reach.
-    pub fn resolve_with(&self, uri: &str, base_dir: Option<&Path>, relative: RelativePaths) -> Result<PathBuf, ResolveError> {
+    pub fn resolve_with(
+        &self,
+        uri: &str,
+        base_dir: Option<&Path>,
+        relative: RelativePaths,
+    ) -> Result<PathBuf, ResolveError> {
         let candidates = self.candidates_with(uri, base_dir, relative)?;
         for c in &candidates {
             match check_regular(c, "mesh") {
@@ -164,20 +173,35 @@ impl PackageSearch {
     }
 
     /// As [`Self::candidates`], with how far relative paths may reach.
-    pub fn candidates_with(&self, uri: &str, base_dir: Option<&Path>, relative: RelativePaths) -> Result<Vec<PathBuf>, ResolveError> {
+    pub fn candidates_with(
+        &self,
+        uri: &str,
+        base_dir: Option<&Path>,
+        relative: RelativePaths,
+    ) -> Result<Vec<PathBuf>, ResolveError> {
         let uri = uri.trim();
         if let Some(rest) = uri.strip_prefix("package://") {
             // Some descriptions write `package:///pkg/...`; read it as `package://pkg/...`.
             let rest = rest.trim_start_matches('/');
-            let (package, rest) = rest.split_once('/').ok_or_else(|| ResolveError::Malformed(format!("{uri:?} has no path after the package name")))?;
+            let (package, rest) = rest
+                .split_once('/')
+                .ok_or_else(|| ResolveError::Malformed(format!("{uri:?} has no path after the package name")))?;
             if package.is_empty() || rest.is_empty() {
                 return Err(ResolveError::Malformed(format!("{uri:?}: empty package name or path")));
             }
             if !matches!(Path::new(package).components().collect::<Vec<_>>()[..], [Component::Normal(_)]) {
                 let root = "the package search folders".to_string();
-                return Err(ResolveError::Escapes { uri: uri.to_string(), root, reason: "the package name is not a plain folder name" });
+                return Err(ResolveError::Escapes {
+                    uri: uri.to_string(),
+                    root,
+                    reason: "the package name is not a plain folder name",
+                });
             }
-            let rest = confined(rest).map_err(|reason| ResolveError::Escapes { uri: uri.to_string(), root: format!("package {package:?}"), reason })?;
+            let rest = confined(rest).map_err(|reason| ResolveError::Escapes {
+                uri: uri.to_string(),
+                root: format!("package {package:?}"),
+                reason,
+            })?;
             if self.is_empty() {
                 return Err(ResolveError::NoSearchPath { package: package.to_string() });
             }
@@ -206,13 +230,19 @@ impl PackageSearch {
     }
 }
 
-fn relative_to(base_dir: Option<&Path>, uri: &str, path: &str, relative: RelativePaths) -> Result<Vec<PathBuf>, ResolveError> {
+fn relative_to(
+    base_dir: Option<&Path>,
+    uri: &str,
+    path: &str,
+    relative: RelativePaths,
+) -> Result<Vec<PathBuf>, ResolveError> {
     let Some(base) = base_dir else { return Err(ResolveError::NoBaseDir) };
     match relative {
         RelativePaths::MayLeaveBase => Ok(vec![base.join(path)]),
         RelativePaths::Confined => {
             let root = format!("its base folder {}", base.display());
-            let inside = confined(path).map_err(|reason| ResolveError::Escapes { uri: uri.to_string(), root, reason })?;
+            let inside =
+                confined(path).map_err(|reason| ResolveError::Escapes { uri: uri.to_string(), root, reason })?;
             Ok(vec![base.join(inside)])
         }
     }
@@ -232,7 +262,9 @@ fn confined(path: &str) -> Result<PathBuf, &'static str> {
                     return Err("'..' climbs above it");
                 }
             }
-            Component::RootDir | Component::Prefix(_) => return Err("the path is absolute (e.g. '//' after the package name)"),
+            Component::RootDir | Component::Prefix(_) => {
+                return Err("the path is absolute (e.g. '//' after the package name)")
+            }
         }
     }
     if parts.is_empty() {
@@ -313,13 +345,25 @@ mod tests {
     #[test]
     fn paths_stay_inside_their_roots() {
         let s = PackageSearch::new(vec!["/x".into()]);
-        assert_eq!(s.candidates("package://pkg/urdf/../meshes/./a.stl", None).unwrap(), vec![PathBuf::from("/x/pkg/meshes/a.stl")]);
-        for uri in ["package://pkg/../../outside/a.stl", "package://../outside/a.stl", "package://pkg//abs/a.stl", "package://pkg/m/..", "package://./m/a.stl"] {
+        assert_eq!(
+            s.candidates("package://pkg/urdf/../meshes/./a.stl", None).unwrap(),
+            vec![PathBuf::from("/x/pkg/meshes/a.stl")]
+        );
+        for uri in [
+            "package://pkg/../../outside/a.stl",
+            "package://../outside/a.stl",
+            "package://pkg//abs/a.stl",
+            "package://pkg/m/..",
+            "package://./m/a.stl",
+        ] {
             assert!(matches!(s.candidates(uri, None), Err(ResolveError::Escapes { .. })), "{uri}");
         }
         let base = Some(Path::new("/u"));
         assert!(matches!(s.candidates("../a.stl", base), Err(ResolveError::Escapes { .. })));
         assert_eq!(s.candidates("m/../a.stl", base).unwrap(), vec![PathBuf::from("/u/a.stl")]);
-        assert_eq!(s.candidates_with("../a.stl", base, RelativePaths::MayLeaveBase).unwrap(), vec![PathBuf::from("/u/../a.stl")]);
+        assert_eq!(
+            s.candidates_with("../a.stl", base, RelativePaths::MayLeaveBase).unwrap(),
+            vec![PathBuf::from("/u/../a.stl")]
+        );
     }
 }

@@ -5,8 +5,8 @@ use std::path::Path;
 
 use crate::input_file::{read_bounded_text, InputFileError};
 
-use crate::limits::{clip_text, shown_name};
 use super::xml_limits::{LineCursor, XmlLimitError, SRDF_LIMITS};
+use crate::limits::{clip_text, shown_name};
 
 /// One `<disable_collisions>` entry.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -80,7 +80,10 @@ mod tests {
         let s = "<robot name=\"r\">\n<disable_collisions link1=\"a\" link2=\"b\" reason=\"Adjacent\"/>\n<group name=\"g\"/>\n<disable_collisions link1=\"b\" link2=\"c\"/>\n</robot>";
         let d = parse_srdf(s, "t.srdf").unwrap();
         assert_eq!(d.len(), 2);
-        assert_eq!((d[0].link1.as_str(), d[0].link2.as_str(), d[0].reason.as_str(), d[0].line), ("a", "b", "Adjacent", 2));
+        assert_eq!(
+            (d[0].link1.as_str(), d[0].link2.as_str(), d[0].reason.as_str(), d[0].line),
+            ("a", "b", "Adjacent", 2)
+        );
         assert_eq!(d[1].line, 4);
         let e = parse_srdf("<robot><disable_collisions link1=\"a\"/></robot>", "t.srdf").unwrap_err();
         assert!(e.to_string().contains("t.srdf:1"), "{e}");

@@ -58,9 +58,17 @@ pub enum UrdfError {
     DuplicateLink { origin: String, name: String, count: usize },
     #[error("{origin}: joint {:?} is defined {count} times", shown_name(name))]
     DuplicateJoint { origin: String, name: String, count: usize },
-    #[error("{origin}: joint {:?} names {role} link {:?}, which is not a <link> of the robot", shown_name(joint), shown_name(link))]
+    #[error(
+        "{origin}: joint {:?} names {role} link {:?}, which is not a <link> of the robot",
+        shown_name(joint),
+        shown_name(link)
+    )]
     JointLink { origin: String, joint: String, role: &'static str, link: String },
-    #[error("{origin}: link {:?} is the child of several joints ({}); a URDF is a tree", shown_name(link), clip_list(joints))]
+    #[error(
+        "{origin}: link {:?} is the child of several joints ({}); a URDF is a tree",
+        shown_name(link),
+        clip_list(joints)
+    )]
     MultipleParents { origin: String, link: String, joints: Vec<String> },
     #[error("{origin}: the robot has {count} root links ({}); a URDF tree has exactly one", clip_list(roots))]
     Roots { origin: String, count: usize, roots: Vec<String> },
@@ -87,7 +95,8 @@ impl RobotModel {
     /// Reads and checks a URDF file. Relative mesh paths resolve against the file's folder.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, UrdfError> {
         let path = path.as_ref();
-        let xml = read_bounded_text(path, URDF_LIMITS.max_bytes, "URDF").map_err(|source| UrdfError::Read { source })?;
+        let xml =
+            read_bounded_text(path, URDF_LIMITS.max_bytes, "URDF").map_err(|source| UrdfError::Read { source })?;
         Self::parse(&xml, UrdfSource::File(path.to_path_buf()))
     }
 
@@ -174,7 +183,12 @@ fn check_xml(xml: &str, origin: &str) -> Result<Vec<std::ops::Range<usize>>, Urd
                     });
                 }
             }
-            return Err(UrdfError::Xml { origin: origin.to_string(), line: pos.row, column: pos.col, message: clip_text(&e.to_string(), 300) });
+            return Err(UrdfError::Xml {
+                origin: origin.to_string(),
+                line: pos.row,
+                column: pos.col,
+                message: clip_text(&e.to_string(), 300),
+            });
         }
     };
     // The line is looked up only for the error: `text_pos_at` scans from the start of the text,
@@ -196,7 +210,12 @@ fn check_xml(xml: &str, origin: &str) -> Result<Vec<std::ops::Range<usize>>, Urd
                 return Err(UrdfError::Xacro {
                     origin: origin.to_string(),
                     line: line_of(node),
-                    what: format!("the substitution {}=\"{}\" on <{}>", shown_name(attr.name()), shown_name(v), shown_name(tag.name())),
+                    what: format!(
+                        "the substitution {}=\"{}\" on <{}>",
+                        shown_name(attr.name()),
+                        shown_name(v),
+                        shown_name(tag.name())
+                    ),
                 });
             }
         }
@@ -237,7 +256,11 @@ fn check_graph(robot: &urdf_rs::Robot, origin: &str) -> Result<String, UrdfError
         *joint_count.entry(j.name.as_str()).or_default() += 1;
     }
     if let Some(j) = robot.joints.iter().find(|j| joint_count[j.name.as_str()] > 1) {
-        return Err(UrdfError::DuplicateJoint { origin: o(), name: j.name.clone(), count: joint_count[j.name.as_str()] });
+        return Err(UrdfError::DuplicateJoint {
+            origin: o(),
+            name: j.name.clone(),
+            count: joint_count[j.name.as_str()],
+        });
     }
     let mut parent_of: HashMap<&str, Vec<&str>> = HashMap::new();
     for j in &robot.joints {

@@ -75,7 +75,9 @@ impl XmlLimits {
         self.check_text(text)?;
         let doc = match roxmltree::Document::parse_with_options(text, self.parsing_options()) {
             Ok(doc) => doc,
-            Err(roxmltree::Error::NodesLimitReached) => return Err(XmlLimitError::TooManyNodes { limit: self.max_nodes }),
+            Err(roxmltree::Error::NodesLimitReached) => {
+                return Err(XmlLimitError::TooManyNodes { limit: self.max_nodes })
+            }
             Err(e) => return Ok(Err(e)),
         };
         self.check_depth(&doc)?;
@@ -143,9 +145,14 @@ mod tests {
     #[test]
     fn each_limit_is_named() {
         assert!(SMALL.parse("<a><b><c/></b></a>").unwrap().is_ok());
-        assert!(matches!(SMALL.parse("<a><b><c><d/></c></b></a>"), Err(XmlLimitError::TooDeep { element, limit: 3, line: 1 }) if element == "d"));
+        assert!(
+            matches!(SMALL.parse("<a><b><c><d/></c></b></a>"), Err(XmlLimitError::TooDeep { element, limit: 3, line: 1 }) if element == "d")
+        );
         assert!(matches!(SMALL.parse(&"<a/>".repeat(60)), Err(XmlLimitError::TooLarge { bytes: 240, limit: 200 })));
-        assert!(matches!(SMALL.parse(&format!("<a>{}</a>", "<b/>".repeat(20))), Err(XmlLimitError::TooManyNodes { limit: 10 })));
+        assert!(matches!(
+            SMALL.parse(&format!("<a>{}</a>", "<b/>".repeat(20))),
+            Err(XmlLimitError::TooManyNodes { limit: 10 })
+        ));
         let dtd = "<?xml version=\"1.0\"?>\n<!DOCTYPE a [\n<!ENTITY e \"x\">]><a>&e;</a>";
         assert!(matches!(SMALL.parse(dtd), Err(XmlLimitError::EntityDeclaration { line: 3 })));
         assert!(SMALL.parse("<!DOCTYPE a><a/>").unwrap().is_ok(), "a DTD without entities is fine");

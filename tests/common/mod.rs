@@ -15,7 +15,10 @@ pub fn cases(default: u32) -> u32 {
 }
 
 pub fn pose(t: [f64; 3], axis_angle: [f64; 3]) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::new(t[0], t[1], t[2]), UnitQuaternion::from_scaled_axis(Vector3::from(axis_angle)))
+    Isometry3::from_parts(
+        Translation3::new(t[0], t[1], t[2]),
+        UnitQuaternion::from_scaled_axis(Vector3::from(axis_angle)),
+    )
 }
 
 /// Length scale of a placed pair: what "relative to the bodies' size" means.
@@ -32,7 +35,14 @@ pub struct Checked {
 /// Runs QLDPA (cold and warm-started from the oracle's faces) and the oracle, and asserts:
 /// agreement of distance to `rel_tol` relative to the pair's scale, same status, exact exit,
 /// witness points consistent with the distance, and a holding certificate.
-pub fn check_pair(a: &ConvexPolyhedron, pa: &Isometry3<f64>, b: &ConvexPolyhedron, pb: &Isometry3<f64>, rel_tol: f64, label: &str) -> Checked {
+pub fn check_pair(
+    a: &ConvexPolyhedron,
+    pa: &Isometry3<f64>,
+    b: &ConvexPolyhedron,
+    pb: &Isometry3<f64>,
+    rel_tol: f64,
+    label: &str,
+) -> Checked {
     let params = QueryParams::default();
     // The topology check on every body a test uses: closed, Euler, planar faces, outward
     // normals, convex (slack for long thin faces, whose normals carry more rounding).
@@ -54,7 +64,12 @@ pub fn check_pair(a: &ConvexPolyhedron, pa: &Isometry3<f64>, b: &ConvexPolyhedro
     results.push(("qldpa-paper", qldpa_distance(a, pa, b, pb, &QueryParams::paper(), None)));
     for (name, r) in &results {
         assert_result_sane(r, scale, label, name);
-        assert!(r.exit.is_exact(), "{label}: {name} ended inexactly ({:?}); oracle {:?}\n{r:?}", r.exit, oracle.distance);
+        assert!(
+            r.exit.is_exact(),
+            "{label}: {name} ended inexactly ({:?}); oracle {:?}\n{r:?}",
+            r.exit,
+            oracle.distance
+        );
         assert!(
             (r.distance - oracle.distance).abs() <= tol,
             "{label}: {name} distance {:e} vs oracle {:e} (diff {:e}, tol {:e})\n{name}={r:?}\noracle={oracle:?}",
@@ -95,13 +110,21 @@ pub fn assert_result_sane(r: &DistanceResult, scale: f64, label: &str, name: &st
             assert!(r.distance > 0.0, "{label}: {name} separated with zero distance");
             assert!((r.normal.norm() - 1.0).abs() < 1e-9, "{label}: {name} normal not unit: {:?}", r.normal);
             let d = (r.point_b - r.point_a).norm();
-            assert!((d - r.distance).abs() <= 1e-12 * scale, "{label}: {name} |a-b| {d} != distance {} (scale {scale:e})", r.distance);
+            assert!(
+                (d - r.distance).abs() <= 1e-12 * scale,
+                "{label}: {name} |a-b| {d} != distance {} (scale {scale:e})",
+                r.distance
+            );
         }
         ContactStatus::Overlapping | ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => {
             assert_eq!(r.distance, 0.0, "{label}: {name} positive distance for bodies that overlap");
         }
         ContactStatus::Touching => {
-            assert!((r.normal.norm() - 1.0).abs() < 1e-9, "{label}: {name} touching without a unit normal: {:?}", r.normal);
+            assert!(
+                (r.normal.norm() - 1.0).abs() < 1e-9,
+                "{label}: {name} touching without a unit normal: {:?}",
+                r.normal
+            );
         }
     }
 }
@@ -110,16 +133,33 @@ pub fn assert_result_sane(r: &DistanceResult, scale: f64, label: &str, name: &st
 /// 1e-6 of it when its criterion ended the query (it stops on the step size, so on slow,
 /// quasi-parallel cases its error exceeds EPS; measured worst on random pairs at EPS = 1e-10:
 /// 4e-15, see docs/qldpa.md).
-pub fn check_swap(a: &ConvexPolyhedron, pa: &Isometry3<f64>, b: &ConvexPolyhedron, pb: &Isometry3<f64>, oracle: &DistanceResult, label: &str) {
+pub fn check_swap(
+    a: &ConvexPolyhedron,
+    pa: &Isometry3<f64>,
+    b: &ConvexPolyhedron,
+    pb: &Isometry3<f64>,
+    oracle: &DistanceResult,
+    label: &str,
+) {
     let params = QueryParams { eps: 1e-10, ..QueryParams::default() };
     let r = swap_distance(a, pa, b, pb, &params);
     let scale = pair_scale(a, b) + pa.translation.vector.norm() + pb.translation.vector.norm();
     assert_result_sane(&r, scale, label, "sa");
     if oracle.status == ContactStatus::Separated {
-        assert!(r.distance >= oracle.distance - 1e-12 * scale, "{label}: SA below the true distance: {} < {}", r.distance, oracle.distance);
+        assert!(
+            r.distance >= oracle.distance - 1e-12 * scale,
+            "{label}: SA below the true distance: {} < {}",
+            r.distance,
+            oracle.distance
+        );
         if r.exit == Exit::SwapConverged {
             assert!(!r.is_exact(), "{label}: SA result flagged exact");
-            assert!(r.distance - oracle.distance <= 1e-6 * scale, "{label}: SA converged to {} but the distance is {}", r.distance, oracle.distance);
+            assert!(
+                r.distance - oracle.distance <= 1e-6 * scale,
+                "{label}: SA converged to {} but the distance is {}",
+                r.distance,
+                oracle.distance
+            );
         }
     }
 }

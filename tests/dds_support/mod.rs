@@ -36,7 +36,9 @@ use std::time::{Duration, Instant};
 use link_distance_monitor::msgs::{
     Header, PairDistance, PairDistanceArray, Point, Quaternion, TFMessage, Time, Transform, TransformStamped, Vector3,
 };
-use ros2_client::{Client, Context, Message, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, Subscription};
+use ros2_client::{
+    Client, Context, Message, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, Subscription,
+};
 use rustdds::DomainParticipantBuilder;
 use serde_json::{json, Value};
 
@@ -139,7 +141,8 @@ fn is_root() -> bool {
 /// Sends `signal` (`INT`, `KILL`, ...) to `target` (a pid, or `-pgid` for a process group) with
 /// the `kill` program (no libc dependency). Only for processes these tests started.
 fn send_signal(signal: &str, target: &str) -> bool {
-    let kill = find_tool("kill").expect("`kill` not found in /usr/sbin, /sbin, /usr/bin, /bin (apt-get install procps)");
+    let kill =
+        find_tool("kill").expect("`kill` not found in /usr/sbin, /sbin, /usr/bin, /bin (apt-get install procps)");
     Command::new(kill).args(["-s", signal, "--", target]).stderr(Stdio::null()).status().is_ok_and(|s| s.success())
 }
 
@@ -182,7 +185,11 @@ fn enter_child(test_name: &str) -> Isolation {
             // namespace is private (unshare -m), so the rest of the machine is unaffected.
             let mount = find_tool("mount").expect("`mount` not found (apt-get install mount)");
             let out = Command::new(&mount).args(["-t", "sysfs", "sysfs", "/sys"]).output().expect("run mount");
-            assert!(out.status.success(), "mounting sysfs in the test's namespace failed: {}", String::from_utf8_lossy(&out.stderr));
+            assert!(
+                out.status.success(),
+                "mounting sysfs in the test's namespace failed: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
         }
     });
     let sys_ifs = sys_class_net_interfaces();
@@ -258,7 +265,10 @@ fn run_isolated_child(test_name: &str) {
     print!("{stdout}");
     eprint!("{stderr}");
     let Some(status) = status else {
-        panic!("DDS test {test_name}: the isolated child did not finish within {:?} (LDM_DDS_TEST_TIMEOUT)", child_timeout());
+        panic!(
+            "DDS test {test_name}: the isolated child did not finish within {:?} (LDM_DDS_TEST_TIMEOUT)",
+            child_timeout()
+        );
     };
     if !status.success() && stderr.contains("unshare:") {
         panic!(
@@ -268,7 +278,10 @@ fn run_isolated_child(test_name: &str) {
             flags.join(" ")
         );
     }
-    assert!(status.success(), "DDS test {test_name} failed in its isolated network namespace ({status}); its output is above");
+    assert!(
+        status.success(),
+        "DDS test {test_name} failed in its isolated network namespace ({status}); its output is above"
+    );
     assert!(
         stdout.contains("test result: ok. 1 passed"),
         "DDS test {test_name}: the isolated child exited 0 but did not run exactly this one test (wrong name given to \
@@ -317,7 +330,10 @@ pub fn ros_context() -> Context {
 /// the match counts need it.
 pub fn spinning_node(ctx: &Context, name: &str) -> Node {
     let mut node = ctx
-        .new_node(NodeName::new("/", name).expect("node name"), NodeOptions::new().enable_rosout(false).start_parameter_services(false))
+        .new_node(
+            NodeName::new("/", name).expect("node name"),
+            NodeOptions::new().enable_rosout(false).start_parameter_services(false),
+        )
         .expect("create node");
     let spinner = node.spinner().expect("spinner");
     std::thread::spawn(move || {
@@ -340,13 +356,29 @@ pub fn topic_name(absolute: &str) -> Name {
 }
 
 /// Waits until `publisher` has at least `n` matched subscriptions.
-pub fn wait_subscribers<M: serde::Serialize>(node: &Node, publisher: &Publisher<M>, n: usize, timeout: Duration, what: &str) {
-    wait_for(timeout, &format!("{n} subscription(s) matching {what}"), || (publisher.get_subscription_count(node) >= n).then_some(()));
+pub fn wait_subscribers<M: serde::Serialize>(
+    node: &Node,
+    publisher: &Publisher<M>,
+    n: usize,
+    timeout: Duration,
+    what: &str,
+) {
+    wait_for(timeout, &format!("{n} subscription(s) matching {what}"), || {
+        (publisher.get_subscription_count(node) >= n).then_some(())
+    });
 }
 
 /// Waits until `subscription` has at least `n` matched publishers.
-pub fn wait_publishers<M: 'static>(node: &Node, subscription: &Subscription<M>, n: usize, timeout: Duration, what: &str) {
-    wait_for(timeout, &format!("{n} publisher(s) matching {what}"), || (subscription.get_publisher_count(node) >= n).then_some(()));
+pub fn wait_publishers<M: 'static>(
+    node: &Node,
+    subscription: &Subscription<M>,
+    n: usize,
+    timeout: Duration,
+    what: &str,
+) {
+    wait_for(timeout, &format!("{n} publisher(s) matching {what}"), || {
+        (subscription.get_publisher_count(node) >= n).then_some(())
+    });
 }
 
 /// Waits until `client`'s service is matched both ways, within `timeout`.
@@ -356,15 +388,28 @@ pub fn wait_publishers<M: 'static>(node: &Node, subscription: &Subscription<M>, 
 /// discovered before the client existed (a test that waited for topics first), its match comes
 /// with no such event and the wait never ends (seen in CI: 20 s timeout while matched). Short
 /// waits in a loop re-read the state each time.
-pub fn wait_for_service<Q: Message + 'static, R: Message + 'static>(node: &Node, client: &Client<Q, R>, rt: &tokio::runtime::Runtime, timeout: Duration, what: &str) {
+pub fn wait_for_service<Q: Message + 'static, R: Message + 'static>(
+    node: &Node,
+    client: &Client<Q, R>,
+    rt: &tokio::runtime::Runtime,
+    timeout: Duration,
+    what: &str,
+) {
     let deadline = Instant::now() + timeout;
-    while rt.block_on(async { tokio::time::timeout(Duration::from_millis(250), client.wait_for_service(node)).await }).is_err() {
+    while rt
+        .block_on(async { tokio::time::timeout(Duration::from_millis(250), client.wait_for_service(node)).await })
+        .is_err()
+    {
         assert!(Instant::now() < deadline, "timeout ({timeout:?}) waiting for the service {what} to be matched");
     }
 }
 
 /// Next sample of `subscription` (decode errors are returned as `Err`), within `timeout`.
-pub fn take_within<M: 'static + serde::de::DeserializeOwned>(subscription: &Subscription<M>, timeout: Duration, what: &str) -> Result<M, String> {
+pub fn take_within<M: 'static + serde::de::DeserializeOwned>(
+    subscription: &Subscription<M>,
+    timeout: Duration,
+    what: &str,
+) -> Result<M, String> {
     wait_for(timeout, what, || match subscription.take() {
         Ok(Some((m, _info))) => Some(Ok(m)),
         Ok(None) => None,
@@ -579,7 +624,8 @@ impl CyclonePeer {
         let out = child.stdout.take().unwrap();
         std::thread::spawn(move || {
             for line in BufReader::new(out).lines().map_while(Result::ok) {
-                let v: Value = serde_json::from_str(&line).unwrap_or_else(|e| json!({"event": "unparsable", "line": line, "error": e.to_string()}));
+                let v: Value = serde_json::from_str(&line)
+                    .unwrap_or_else(|e| json!({"event": "unparsable", "line": line, "error": e.to_string()}));
                 if tx.send(v).is_err() {
                     break;
                 }
@@ -634,9 +680,9 @@ impl CyclonePeer {
     /// Sends one command.
     pub fn send(&mut self, cmd: Value) {
         let stdin = self.stdin.as_mut().expect("peer stdin");
-        writeln!(stdin, "{cmd}").and_then(|_| stdin.flush()).unwrap_or_else(|e| {
-            panic!("cannot send {cmd} to the Cyclone peer: {e}\npeer stderr:\n{}", self.stderr())
-        });
+        writeln!(stdin, "{cmd}")
+            .and_then(|_| stdin.flush())
+            .unwrap_or_else(|e| panic!("cannot send {cmd} to the Cyclone peer: {e}\npeer stderr:\n{}", self.stderr()));
     }
 
     /// The next non-sample event; panics unless it is `event` (or on timeout).
@@ -648,7 +694,10 @@ impl CyclonePeer {
                 return v;
             }
             if Instant::now() > deadline {
-                panic!("timeout ({timeout:?}) waiting for the Cyclone peer's {event:?} event\npeer stderr:\n{}", self.stderr());
+                panic!(
+                    "timeout ({timeout:?}) waiting for the Cyclone peer's {event:?} event\npeer stderr:\n{}",
+                    self.stderr()
+                );
             }
             self.pump(Duration::from_millis(50));
         }
@@ -733,7 +782,11 @@ impl CyclonePeer {
                 return;
             }
             if Instant::now() > deadline {
-                panic!("timeout ({timeout:?}) waiting for {what}; {} sample(s) read\npeer stderr:\n{}", self.samples.len(), self.stderr());
+                panic!(
+                    "timeout ({timeout:?}) waiting for {what}; {} sample(s) read\npeer stderr:\n{}",
+                    self.samples.len(),
+                    self.stderr()
+                );
             }
         }
     }
@@ -742,7 +795,9 @@ impl CyclonePeer {
     pub fn quit(mut self) {
         self.send(json!({"cmd": "quit"}));
         self.stdin.take();
-        let status = wait_for(Duration::from_secs(10), "the Cyclone peer to exit after quit", || self.child.try_wait().expect("try_wait"));
+        let status = wait_for(Duration::from_secs(10), "the Cyclone peer to exit after quit", || {
+            self.child.try_wait().expect("try_wait")
+        });
         let stderr = self.stderr();
         assert!(status.success(), "the Cyclone peer exited with {status}\npeer stderr:\n{stderr}");
     }
@@ -918,13 +973,28 @@ pub fn same_f64(a: f64, b: f64) -> bool {
 pub fn assert_pair_distance_arrays_equal(got: &PairDistanceArray, want: &PairDistanceArray) {
     assert_eq!(got.header, want.header, "header");
     assert_eq!(got.closest_index, want.closest_index, "closest_index");
-    assert!(same_f64(got.compute_time, want.compute_time), "compute_time {} vs {}", got.compute_time, want.compute_time);
+    assert!(
+        same_f64(got.compute_time, want.compute_time),
+        "compute_time {} vs {}",
+        got.compute_time,
+        want.compute_time
+    );
     assert_eq!(got.pairs.len(), want.pairs.len(), "number of pairs");
     for (i, (g, w)) in got.pairs.iter().zip(&want.pairs).enumerate() {
         let floats = |p: &PairDistance| {
             [
-                p.distance, p.point_a.x, p.point_a.y, p.point_a.z, p.point_b.x, p.point_b.y, p.point_b.z, p.normal.x, p.normal.y,
-                p.normal.z, p.approximation_error, p.pose_age,
+                p.distance,
+                p.point_a.x,
+                p.point_a.y,
+                p.point_a.z,
+                p.point_b.x,
+                p.point_b.y,
+                p.point_b.z,
+                p.normal.x,
+                p.normal.y,
+                p.normal.z,
+                p.approximation_error,
+                p.pose_age,
             ]
         };
         for (k, (x, y)) in floats(g).iter().zip(floats(w)).enumerate() {

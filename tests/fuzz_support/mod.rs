@@ -305,7 +305,11 @@ fn parent_main(name: &str) {
                         record(&mut failures, f);
                     } else if let Some(j) = marker(STATS_LINE) {
                         child_stats = Some(serde_json::from_str(&j).expect("a stats line of the child"));
-                    } else if !l.starts_with("test ") && !l.starts_with("running ") && !l.is_empty() && !l.starts_with("test result") {
+                    } else if !l.starts_with("test ")
+                        && !l.starts_with("running ")
+                        && !l.is_empty()
+                        && !l.starts_with("test result")
+                    {
                         println!("[{name}] {l}");
                     }
                 }
@@ -328,7 +332,14 @@ fn parent_main(name: &str) {
             let case = read_in_flight_case(name).unwrap_or(start);
             let bytes = std::fs::read(&in_flight).unwrap_or_default();
             let tail: Vec<&str> = stderr.lines().rev().take(6).collect::<Vec<_>>().into_iter().rev().collect();
-            let f = failure(name, "crash", seed, case, &bytes, format!("the process died ({status}) on this case: {}", tail.join(" | ")));
+            let f = failure(
+                name,
+                "crash",
+                seed,
+                case,
+                &bytes,
+                format!("the process died ({status}) on this case: {}", tail.join(" | ")),
+            );
             record(&mut failures, f);
             stats.cases += 1;
             start = case + 1;
@@ -336,7 +347,12 @@ fn parent_main(name: &str) {
             panic!("fuzz target {name}: the child ended ({status}) without a report or an in-flight case\nstderr:\n{stderr}");
         }
         let done_cases = cases.is_some_and(|c| start >= c);
-        if done_cases || Instant::now() >= deadline || finished || failures.len() >= MAX_DISTINCT_FAILURES || children >= MAX_CHILDREN {
+        if done_cases
+            || Instant::now() >= deadline
+            || finished
+            || failures.len() >= MAX_DISTINCT_FAILURES
+            || children >= MAX_CHILDREN
+        {
             break;
         }
     }
@@ -475,7 +491,10 @@ fn child_main(t: Target) {
                 stop_child(&t, seed, case, &bytes, "memory", msg, &stats);
             }
             if alloc::in_use().saturating_sub(base) > cap {
-                let msg = format!("memory: the bytes in use grew more than {} MiB above the baseline during the case", cap >> 20);
+                let msg = format!(
+                    "memory: the bytes in use grew more than {} MiB above the baseline during the case",
+                    cap >> 20
+                );
                 stop_child(&t, seed, case, &bytes, "memory", msg, &stats);
             }
             if t0.elapsed() > timeout {
@@ -506,9 +525,23 @@ fn child_main(t: Target) {
             Ok(Outcome::Rejected(msg)) => {
                 stats.rejected += 1;
                 if is_seed {
-                    emit_failure(&failure(t.name, "seed-rejected", seed, case, &bytes, format!("a valid seed was refused: {msg}")));
+                    emit_failure(&failure(
+                        t.name,
+                        "seed-rejected",
+                        seed,
+                        case,
+                        &bytes,
+                        format!("a valid seed was refused: {msg}"),
+                    ));
                 } else if msg.trim().is_empty() {
-                    emit_failure(&failure(t.name, "wrong", seed, case, &bytes, "refused with an empty error message".into()));
+                    emit_failure(&failure(
+                        t.name,
+                        "wrong",
+                        seed,
+                        case,
+                        &bytes,
+                        "refused with an empty error message".into(),
+                    ));
                 }
             }
             Ok(Outcome::Wrong(msg)) => emit_failure(&failure(t.name, "wrong", seed, case, &bytes, msg)),
@@ -548,4 +581,3 @@ fn stop_child(t: &Target, seed: u64, case: u64, bytes: &[u8], kind: &str, msg: S
     let _ = std::io::stdout().flush();
     std::process::exit(3);
 }
-

@@ -9,21 +9,86 @@ use rand_chacha::ChaCha8Rng;
 
 /// Numbers a parser or a geometry routine may not expect.
 pub const NUMBERS: &[&str] = &[
-    "nan", "NaN", "-nan", "inf", "-inf", "Infinity", ".nan", ".inf", "1e308", "-1e308", "1.7976931348623157e308", "1e300",
-    "1e154", "1e14", "1e7", "-1", "-1e-3", "0", "-0", "1e-9", "1e-12", "1e-300", "4.9e-324", "1e-320", "2147483648",
-    "4294967296", "-2147483649", "18446744073709551616", "9999999999999999999999", "0x10", "1_000", "", "1e", "--1",
+    "nan",
+    "NaN",
+    "-nan",
+    "inf",
+    "-inf",
+    "Infinity",
+    ".nan",
+    ".inf",
+    "1e308",
+    "-1e308",
+    "1.7976931348623157e308",
+    "1e300",
+    "1e154",
+    "1e14",
+    "1e7",
+    "-1",
+    "-1e-3",
+    "0",
+    "-0",
+    "1e-9",
+    "1e-12",
+    "1e-300",
+    "4.9e-324",
+    "1e-320",
+    "2147483648",
+    "4294967296",
+    "-2147483649",
+    "18446744073709551616",
+    "9999999999999999999999",
+    "0x10",
+    "1_000",
+    "",
+    "1e",
+    "--1",
 ];
 
 /// Strings that name things outside, nothing, or too much.
 pub const STRINGS: &[&str] = &[
-    "", " ", "..", "../..", "/", "package://", "package://../outside/x.stl", "package://demo_arm/../../x.stl",
-    "package://demo_arm//etc/passwd", "file:///proc/self/status", "/dev/zero", "\u{0}", "\u{feff}", "é", "a/b", "*", "%s%n",
+    "",
+    " ",
+    "..",
+    "../..",
+    "/",
+    "package://",
+    "package://../outside/x.stl",
+    "package://demo_arm/../../x.stl",
+    "package://demo_arm//etc/passwd",
+    "file:///proc/self/status",
+    "/dev/zero",
+    "\u{0}",
+    "\u{feff}",
+    "é",
+    "a/b",
+    "*",
+    "%s%n",
 ];
 
 /// Interesting 32-bit values, written over length and count fields.
-const U32S: &[u32] = &[0, 1, 2, 3, 4, 7, 8, 0x7f, 0x80, 0xff, 0x100, 0xffff, 0x1_0000, 0x7fff_ffff, 0x8000_0000, 0xffff_fffe, 0xffff_ffff];
+const U32S: &[u32] = &[
+    0,
+    1,
+    2,
+    3,
+    4,
+    7,
+    8,
+    0x7f,
+    0x80,
+    0xff,
+    0x100,
+    0xffff,
+    0x1_0000,
+    0x7fff_ffff,
+    0x8000_0000,
+    0xffff_fffe,
+    0xffff_ffff,
+];
 
-const F64S: &[f64] = &[f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e308, -1e308, 1e-310, -0.0, 1e14, -1.0, f64::MAX, f64::MIN_POSITIVE];
+const F64S: &[f64] =
+    &[f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e308, -1e308, 1e-310, -0.0, 1e14, -1.0, f64::MAX, f64::MIN_POSITIVE];
 
 /// Largest mutant (bytes): repetitions are cut to stay below it, so that generating a case
 /// never costs more memory than the cases themselves may use.
@@ -161,9 +226,12 @@ fn tokens(s: &str) -> Vec<(Kind, std::ops::Range<usize>)> {
     while i < bytes.len() {
         let c = bytes[i];
         let start = i;
-        let kind = if c.is_ascii_digit() || ((c == b'-' || c == b'.') && bytes.get(i + 1).is_some_and(|d| d.is_ascii_digit())) {
+        let kind = if c.is_ascii_digit()
+            || ((c == b'-' || c == b'.') && bytes.get(i + 1).is_some_and(|d| d.is_ascii_digit()))
+        {
             i += 1;
-            while i < bytes.len() && (bytes[i].is_ascii_digit() || matches!(bytes[i], b'.' | b'e' | b'E' | b'+' | b'-')) {
+            while i < bytes.len() && (bytes[i].is_ascii_digit() || matches!(bytes[i], b'.' | b'e' | b'E' | b'+' | b'-'))
+            {
                 i += 1;
             }
             Kind::Number
@@ -291,4 +359,3 @@ fn text_op(rng: &mut ChaCha8Rng, s: &str, others: &[Vec<u8>], nesting: &[Nesting
         }
     }
 }
-

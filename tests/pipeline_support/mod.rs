@@ -14,7 +14,9 @@ pub fn repo(p: &str) -> PathBuf {
 }
 
 pub fn demo_scene() -> Arc<Scene> {
-    Arc::new(Scene::load(Some(&repo("robots/demo/demo_arm.urdf")), &repo("config/demo_pairs.yaml")).expect("demo scene"))
+    Arc::new(
+        Scene::load(Some(&repo("robots/demo/demo_arm.urdf")), &repo("config/demo_pairs.yaml")).expect("demo scene"),
+    )
 }
 
 /// `(static, dynamic)` TF messages for the demo arm's link poses, one transform per URDF joint,

@@ -166,7 +166,10 @@ pub fn check_hull_against_points(what: &str, hull: &ConvexPolyhedron, points: &[
         if sorted.binary_search(&key).is_err() {
             // Not bit-identical: accept a point within rounding (a hull may re-round a vertex).
             let near = points.iter().map(|p| (p - v).norm()).fold(f64::INFINITY, f64::min);
-            assert!(near <= 1e-12 * (1.0 + v.coords.norm()), "{what}: hull vertex {v:?} is not an input point (nearest {near:e})");
+            assert!(
+                near <= 1e-12 * (1.0 + v.coords.norm()),
+                "{what}: hull vertex {v:?} is not an input point (nearest {near:e})"
+            );
         }
     }
 }

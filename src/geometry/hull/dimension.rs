@@ -66,10 +66,7 @@ pub(super) fn detect_dimension(work: &Work) -> Dimension {
         let lo = argmax(n, |i| -dot(pts[i], d));
         let hi = argmax(n, |i| dot(pts[i], d));
         let (lo, hi) = if lo == hi { (i0, i1) } else { (lo, hi) };
-        return Dimension::Segment {
-            lo: lo as u32,
-            hi: hi as u32,
-        };
+        return Dimension::Segment { lo: lo as u32, hi: hi as u32 };
     }
     // The accurate cross product keeps the normal perpendicular to the line even when p2 is
     // barely off it; heights are then accurate to a few eps * magnitude.
@@ -89,17 +86,9 @@ pub(super) fn detect_dimension(work: &Work) -> Dimension {
     // in the plane cannot start a tetrahedron, whatever its float height says).
     let pt = |i: usize| coord3(pts[i]);
     let off_plane = |i: usize| orient3d(pt(i0), pt(i1), pt(i2), pt(i)) != 0.0;
-    let i3 = argmax(n, |i| {
-        if off_plane(i) {
-            height(i).abs()
-        } else {
-            f64::NEG_INFINITY
-        }
-    });
+    let i3 = argmax(n, |i| if off_plane(i) { height(i).abs() } else { f64::NEG_INFINITY });
     if !off_plane(i3) {
         return Dimension::Polygon { normal };
     }
-    Dimension::Solid {
-        simplex: [i0 as u32, i1 as u32, i2 as u32, i3 as u32],
-    }
+    Dimension::Solid { simplex: [i0 as u32, i1 as u32, i2 as u32, i3 as u32] }
 }

@@ -31,10 +31,7 @@ pub enum HullError {
 pub(super) fn body_error(work: &Work, err: TopologyError) -> HullError {
     let extreme = work.magnitude > 1e70 || work.magnitude.max(work.extent) < 1e-70;
     if extreme {
-        HullError::OutOfRange {
-            magnitude: work.magnitude,
-            extent: work.extent,
-        }
+        HullError::OutOfRange { magnitude: work.magnitude, extent: work.extent }
     } else {
         HullError::Topology(err)
     }

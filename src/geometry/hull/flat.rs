@@ -19,29 +19,18 @@ pub(super) fn polygon_body(points: &[Point3<f64>], work: &Work, normal: V3) -> R
     let pts = &work.pts;
     let k = (0..3).fold(0, |best, a| if normal[a].abs() > normal[best].abs() { a } else { best });
     let (iu, iv) = ((k + 1) % 3, (k + 2) % 3);
-    let uv = |i: u32| Coord {
-        x: pts[i as usize][iu],
-        y: pts[i as usize][iv],
-    };
+    let uv = |i: u32| Coord { x: pts[i as usize][iu], y: pts[i as usize][iv] };
     let hull = monotone_chain(pts.len(), uv);
     if hull.len() < 3 {
         // Exactly collinear in projection although not within tol of a line in 3D: cannot
         // happen for a genuinely flat cloud; the extreme points still bound it.
         let lo = *hull.first().unwrap_or(&0);
         let hi = *hull.last().unwrap_or(&0);
-        return if lo == hi {
-            point_body(points, work)
-        } else {
-            segment_body(points, work, lo, hi)
-        };
+        return if lo == hi { point_body(points, work) } else { segment_body(points, work, lo, hi) };
     }
     let mut best = BestBody::default();
     for simplify in [true, false] {
-        let lp = if simplify {
-            simplify_loop(pts, &hull, work.tol)
-        } else {
-            hull.clone()
-        };
+        let lp = if simplify { simplify_loop(pts, &hull, work.tol) } else { hull.clone() };
         let rev: Vec<u32> = lp.iter().rev().copied().collect();
         if best.offer(build_body(points, work, BodyKind::Polygon, vec![lp, rev])) {
             break;

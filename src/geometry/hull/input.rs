@@ -20,17 +20,11 @@ pub(super) fn check_input(points: &[Point3<f64>]) -> Result<(), HullError> {
         return Err(HullError::Empty);
     }
     if points.len() > MAX_POINTS {
-        return Err(HullError::TooManyPoints {
-            count: points.len(),
-            max: MAX_POINTS,
-        });
+        return Err(HullError::TooManyPoints { count: points.len(), max: MAX_POINTS });
     }
     for (index, p) in points.iter().enumerate() {
         if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
-            return Err(HullError::NonFinite {
-                index,
-                coordinate: [p.x, p.y, p.z],
-            });
+            return Err(HullError::NonFinite { index, coordinate: [p.x, p.y, p.z] });
         }
     }
     Ok(())
@@ -94,18 +88,11 @@ impl Work {
             }
         }
         let extent = (0..3).map(|a| hi[a] - lo[a]).fold(0.0, f64::max);
-        let k = if magnitude > 0.0 {
-            -(binary_exponent(magnitude) + 1)
-        } else {
-            0
-        };
+        let k = if magnitude > 0.0 { -(binary_exponent(magnitude) + 1) } else { 0 };
         let snap = 2f64.powi(SNAP_BITS);
         // `+ 0.0` turns -0.0 into 0.0, so that sorting by `total_cmp` is sorting by value.
         let to_work = |c: f64| (scale_pow2(c, k) * snap).round() / snap + 0.0;
-        let all: Vec<V3> = points
-            .iter()
-            .map(|p| [to_work(p.x), to_work(p.y), to_work(p.z)])
-            .collect();
+        let all: Vec<V3> = points.iter().map(|p| [to_work(p.x), to_work(p.y), to_work(p.z)]).collect();
 
         let mut m_w: f64 = 0.0;
         let mut lo_w = [f64::INFINITY; 3];
@@ -121,13 +108,7 @@ impl Work {
         let tol = ROUNDING_FACTOR * m_w.max(e_w).max(f64::MIN_POSITIVE);
         let reps = weld(&all, lo_w, tol);
         let pts = reps.iter().map(|&i| all[i as usize]).collect();
-        Work {
-            pts,
-            orig: reps,
-            tol,
-            magnitude,
-            extent,
-        }
+        Work { pts, orig: reps, tol, magnitude, extent }
     }
 }
 

@@ -22,10 +22,7 @@ const SLIVER_FACTOR: f64 = 16.0;
 /// for a loop in working coordinates.
 fn loop_angle_error(pts: &[V3], ids: &[u32]) -> f64 {
     let k = ids.len();
-    let c = scale(
-        ids.iter().fold([0.0; 3], |acc, &v| add(acc, pts[v as usize])),
-        1.0 / k.max(1) as f64,
-    );
+    let c = scale(ids.iter().fold([0.0; 3], |acc, &v| add(acc, pts[v as usize])), 1.0 / k.max(1) as f64);
     let mut area2 = [0.0; 3];
     let mut perimeter = 0.0;
     let mut magnitude: f64 = 0.0;

@@ -45,10 +45,10 @@ mod input;
 mod merge;
 mod quickhull;
 mod simplify;
-mod validation;
-mod vec3;
 #[cfg(test)]
 mod tests;
+mod validation;
+mod vec3;
 
 pub use error::HullError;
 

@@ -94,11 +94,7 @@ impl<'a> QuickHull<'a> {
 
     /// Allocates a face (recycling dead slots) with its float plane.
     fn alloc_face(&mut self, v: [u32; 3]) -> u32 {
-        let (a, b, c) = (
-            self.pts[v[0] as usize],
-            self.pts[v[1] as usize],
-            self.pts[v[2] as usize],
-        );
+        let (a, b, c) = (self.pts[v[0] as usize], self.pts[v[1] as usize], self.pts[v[2] as usize]);
         let e1 = sub(b, a);
         let e2 = sub(c, a);
         let n = cross(e1, e2);
@@ -106,10 +102,7 @@ impl<'a> QuickHull<'a> {
         // Cross-product components carry an absolute error of a few eps * |e1| |e2|; relative
         // to |n| that is the normal's angular error, which scales the height error with distance.
         let (normal, err_k) = if len > 0.0 && len.is_finite() {
-            (
-                scale(n, 1.0 / len),
-                8.0 * f64::EPSILON * norm(e1) * norm(e2) / len + 4.0 * f64::EPSILON,
-            )
+            (scale(n, 1.0 / len), 8.0 * f64::EPSILON * norm(e1) * norm(e2) / len + 4.0 * f64::EPSILON)
         } else {
             ([0.0; 3], f64::INFINITY)
         };
@@ -213,10 +206,8 @@ impl<'a> QuickHull<'a> {
                     let v = self.faces[f as usize].v;
                     (v[k], v[(k + 1) % 3])
                 };
-                let g = ids
-                    .iter()
-                    .copied()
-                    .find(|&g| g != f && edge_index(&self.faces[g as usize].v, to, from).is_some());
+                let g =
+                    ids.iter().copied().find(|&g| g != f && edge_index(&self.faces[g as usize].v, to, from).is_some());
                 match g {
                     Some(g) => self.faces[f as usize].adj[k] = g,
                     None => return Err(HullError::Internal("initial simplex not closed")),
@@ -228,8 +219,7 @@ impl<'a> QuickHull<'a> {
                 self.assign(p, &ids);
             }
         }
-        self.stack
-            .extend(ids.iter().copied().filter(|&f| self.faces[f as usize].head != NONE));
+        self.stack.extend(ids.iter().copied().filter(|&f| self.faces[f as usize].head != NONE));
         Ok(())
     }
 
@@ -272,12 +262,7 @@ impl<'a> QuickHull<'a> {
             face.head = NONE;
             self.free.push(f);
         }
-        self.stack.extend(
-            new_faces
-                .iter()
-                .copied()
-                .filter(|&f| self.faces[f as usize].head != NONE),
-        );
+        self.stack.extend(new_faces.iter().copied().filter(|&f| self.faces[f as usize].head != NONE));
         self.visible = visible;
         self.new_faces = new_faces;
         Ok(())

@@ -10,9 +10,7 @@ use super::vec3::{segment_distance, V3};
 pub(super) fn simplify_loop(pts: &[V3], lp: &[u32], tol: f64) -> Vec<u32> {
     let n = lp.len();
     let p = |i: usize| pts[lp[i % n] as usize];
-    let corners: Vec<usize> = (0..n)
-        .filter(|&i| segment_distance(p(i), p(i + n - 1), p(i + 1)) > tol)
-        .collect();
+    let corners: Vec<usize> = (0..n).filter(|&i| segment_distance(p(i), p(i + n - 1), p(i + 1)) > tol).collect();
     if corners.len() < 3 {
         return lp.to_vec();
     }
@@ -90,10 +88,7 @@ pub(super) fn simplify_solid_faces(pts: &[V3], tol: f64, loops: &mut [Vec<u32>])
     }
     half_edges.sort_unstable();
     let face_across = |from: u32, to: u32| -> Option<u32> {
-        half_edges
-            .binary_search_by(|h| (h.0, h.1).cmp(&(to, from)))
-            .ok()
-            .map(|k| half_edges[k].2)
+        half_edges.binary_search_by(|h| (h.0, h.1).cmp(&(to, from))).ok().map(|k| half_edges[k].2)
     };
     let mut removed = vec![false; pts.len()];
     let mut face_removed = vec![0usize; loops.len()];

@@ -48,7 +48,12 @@ pub(super) fn point_body(points: &[Point3<f64>], work: &Work) -> Result<ConvexPo
     Ok(build_body(points, work, BodyKind::Point, vec![vec![0]])?)
 }
 
-pub(super) fn segment_body(points: &[Point3<f64>], work: &Work, lo: u32, hi: u32) -> Result<ConvexPolyhedron, HullError> {
+pub(super) fn segment_body(
+    points: &[Point3<f64>],
+    work: &Work,
+    lo: u32,
+    hi: u32,
+) -> Result<ConvexPolyhedron, HullError> {
     Ok(build_body(points, work, BodyKind::Segment, vec![vec![lo, hi]])?)
 }
 
@@ -92,10 +97,7 @@ impl BestBody {
     pub(super) fn finish(self, work: &Work) -> Result<ConvexPolyhedron, HullError> {
         match self.best {
             Some((_, poly)) => Ok(poly),
-            None => Err(body_error(
-                work,
-                self.last_err.unwrap_or(TopologyError::DegenerateNormal { face: 0 }),
-            )),
+            None => Err(body_error(work, self.last_err.unwrap_or(TopologyError::DegenerateNormal { face: 0 }))),
         }
     }
 }

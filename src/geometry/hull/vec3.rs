@@ -26,11 +26,7 @@ pub(super) fn dot(a: V3, b: V3) -> f64 {
 }
 #[inline]
 pub(super) fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 /// `a * b - c * d` with Kahan's fused-multiply-add algorithm: accurate to a couple of ulps of
 /// the *result*, where the naive formula errs by ulps of the products (fatal when they cancel).
@@ -58,11 +54,7 @@ pub(super) fn norm(a: V3) -> f64 {
 }
 #[inline]
 pub(super) fn coord3(p: V3) -> Coord3D<f64> {
-    Coord3D {
-        x: p[0],
-        y: p[1],
-        z: p[2],
-    }
+    Coord3D { x: p[0], y: p[1], z: p[2] }
 }
 
 /// Distance from `p` to the segment `a`-`b` (to `a` if the segment is degenerate): the one

@@ -27,7 +27,13 @@ pub(super) fn climb_max(poly: &[Pt3], dir: &Vec3, start: usize, slack: f64) -> (
         let (mut i, mut fi) = (start, f(start));
         let mut idle = 0;
         while visited < k && idle < CLIMB_PATIENCE {
-            let j = if forward { next(i, k) } else if i == 0 { k - 1 } else { i - 1 };
+            let j = if forward {
+                next(i, k)
+            } else if i == 0 {
+                k - 1
+            } else {
+                i - 1
+            };
             let fj = f(j);
             if fj < fi - slack {
                 break;

@@ -99,7 +99,15 @@ pub(super) fn cross_dir(fa: Option<&LoopPlane>, fb: Option<&LoopPlane>) -> Vec3 
 /// The intersection test (`docs/qldpa.md`, "Intersection test"): sidedness, coplanarity within rounding, and the
 /// transversal test of the (at most four) ends of `A ∩ plane(B)` and `B ∩ plane(A)` against the
 /// other polygon.
-pub(super) fn classify(a: &[Pt3], fa: Option<&LoopPlane>, b: &[Pt3], fb: Option<&LoopPlane>, sa: &Scan, sb: &Scan, tol: &Tol) -> Classified {
+pub(super) fn classify(
+    a: &[Pt3],
+    fa: Option<&LoopPlane>,
+    b: &[Pt3],
+    fb: Option<&LoopPlane>,
+    sa: &Scan,
+    sb: &Scan,
+    tol: &Tol,
+) -> Classified {
     let a_side = fb.is_some() && (sa.lo > 0.0 || sa.hi < 0.0);
     let b_side = fa.is_some() && (sb.lo > 0.0 || sb.hi < 0.0);
     let may_cross = !a_side && !b_side;

@@ -20,7 +20,13 @@ use super::{PolygonDistance, Pt3, Stats, Vec3};
 /// a few vertices: a smaller tolerance only makes the certificate stricter, so the full O(k)
 /// magnitude pass is deferred to the heights scans, which are needed only when that check fails
 /// or the intersection test must run.
-pub(super) fn large_impl(a: &[Pt3], fa: Option<&LoopPlane>, b: &[Pt3], fb: Option<&LoopPlane>, st: &mut Stats) -> PolygonDistance {
+pub(super) fn large_impl(
+    a: &[Pt3],
+    fa: Option<&LoopPlane>,
+    b: &[Pt3],
+    fb: Option<&LoopPlane>,
+    st: &mut Stats,
+) -> PolygonDistance {
     let (xa, ma) = sample_point(a);
     let (xb, mb) = sample_point(b);
     let mut tol = Tol::new(ma.max(mb));
@@ -74,7 +80,8 @@ pub(super) fn large_impl(a: &[Pt3], fa: Option<&LoopPlane>, b: &[Pt3], fb: Optio
     // vertex projects inside the other polygon gives the optimum outright (d >= |h_min|).
     if !certified {
         for a_to_b in [true, false] {
-            let (side, s, poly, f, other) = if a_to_b { (cl.a_side, &sa, a, fb, b) } else { (cl.b_side, &sb, b, fa, a) };
+            let (side, s, poly, f, other) =
+                if a_to_b { (cl.a_side, &sa, a, fb, b) } else { (cl.b_side, &sb, b, fa, a) };
             if let (true, Some(f)) = (side, f) {
                 let p = poly[s.low];
                 let h = f.height(&p);
@@ -124,7 +131,15 @@ pub(super) const CERT_ROUNDS: usize = 2;
 /// The exact members at the support vertices `ia` (of A along u) and `ib` (of B along -u): each
 /// vertex against the other polygon's interior, and the edges around `ia` against the edges
 /// around `ib`. Returns the best pair if it beats `best`, with its exact direction.
-pub(super) fn support_members(a: &[Pt3], fa: Option<&LoopPlane>, ia: usize, b: &[Pt3], fb: Option<&LoopPlane>, ib: usize, best: &Best) -> Option<(Best, Vec3)> {
+pub(super) fn support_members(
+    a: &[Pt3],
+    fa: Option<&LoopPlane>,
+    ia: usize,
+    b: &[Pt3],
+    fb: Option<&LoopPlane>,
+    ib: usize,
+    best: &Best,
+) -> Option<(Best, Vec3)> {
     let mut out: Option<(Best, Vec3)> = None;
     let mut bd2 = best.d2;
     if let Some(f) = fb {
@@ -156,7 +171,11 @@ pub(super) fn support_members(a: &[Pt3], fa: Option<&LoopPlane>, ia: usize, b: &
             let (s, t, p, q, d2) = seg_seg(&a[i], &a[i1], &b[j], &b[j1]);
             if d2 < bd2 {
                 bd2 = d2;
-                let u = if d2 > 0.0 { edge_pair_dir(&p, &q, &(a[i1] - a[i]), &(b[j1] - b[j]), s, t, d2.sqrt()) } else { Vec3::zeros() };
+                let u = if d2 > 0.0 {
+                    edge_pair_dir(&p, &q, &(a[i1] - a[i]), &(b[j1] - b[j]), s, t, d2.sqrt())
+                } else {
+                    Vec3::zeros()
+                };
                 out = Some((Best { d2, pa: p, pb: q }, u));
             }
         }

@@ -66,7 +66,14 @@ pub(super) fn inside_hinted(poly: &[Pt3], f: &LoopPlane, hint: &[usize; 3], nh: 
 /// projection onto a face when it falls inside) restores accurate points; the result is never
 /// farther than the candidate (up to rounding), since the candidate's points lie on those
 /// features.
-pub(super) fn polish(a: &[Pt3], fa: Option<&LoopPlane>, b: &[Pt3], fb: Option<&LoopPlane>, s: Option<&Simplex>, cand: &Best) -> Option<(Best, Option<Vec3>)> {
+pub(super) fn polish(
+    a: &[Pt3],
+    fa: Option<&LoopPlane>,
+    b: &[Pt3],
+    fb: Option<&LoopPlane>,
+    s: Option<&Simplex>,
+    cand: &Best,
+) -> Option<(Best, Option<Vec3>)> {
     let ((xa, hia, nha), (xb, hib, nhb)) = match s {
         Some(s) => (feature(&s.ia[..s.n], a.len()), feature(&s.ib[..s.n], b.len())),
         None => ((LoopFeature::Interior, [0; 3], 0), (LoopFeature::Interior, [0; 3], 0)),

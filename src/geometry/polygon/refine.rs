@@ -16,7 +16,16 @@ const SURVIVOR_CAP: usize = 64;
 /// `max(D + slack_A + slack_B, distance to the other plane)` against `best - tol.cert`.
 /// Support values are relative to the certificate's local origin.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn refine(a: &[Pt3], fa: Option<&LoopPlane>, b: &[Pt3], fb: Option<&LoopPlane>, c: &DualityCert, best: &mut Best, tol: &Tol, st: &mut Stats) {
+pub(super) fn refine(
+    a: &[Pt3],
+    fa: Option<&LoopPlane>,
+    b: &[Pt3],
+    fb: Option<&LoopPlane>,
+    c: &DualityCert,
+    best: &mut Best,
+    tol: &Tol,
+    st: &mut Stats,
+) {
     let (ka, kb) = (a.len(), b.len());
     let (u, o, amax, bmin) = (&c.u, c.o, c.amax, c.bmin);
     let pu = |p: &Pt3| u.dot(&(p - o));
@@ -49,18 +58,19 @@ pub(super) fn refine(a: &[Pt3], fa: Option<&LoopPlane>, b: &[Pt3], fb: Option<&L
         }
     }
 
-    let mut try_pair = |i: usize, i1: usize, j: usize, j1: usize, lb: f64, best: &mut Best, cut: &mut f64, budget: &mut f64| {
-        if lb > 0.0 && lb >= *cut {
-            return;
-        }
-        st.refined_pairs += 1;
-        let (_, _, pa, pb, d2) = seg_seg(&a[i], &a[i1], &b[j], &b[j1]);
-        if d2 < best.d2 {
-            *best = Best { d2, pa, pb };
-            *cut = d2.sqrt() - tol.cert;
-            *budget = *cut - dsep;
-        }
-    };
+    let mut try_pair =
+        |i: usize, i1: usize, j: usize, j1: usize, lb: f64, best: &mut Best, cut: &mut f64, budget: &mut f64| {
+            if lb > 0.0 && lb >= *cut {
+                return;
+            }
+            st.refined_pairs += 1;
+            let (_, _, pa, pb, d2) = seg_seg(&a[i], &a[i1], &b[j], &b[j1]);
+            if d2 < best.d2 {
+                *best = Best { d2, pa, pb };
+                *cut = d2.sqrt() - tol.cert;
+                *budget = *cut - dsep;
+            }
+        };
 
     for i in 0..edge_count(ka) {
         let i1 = next(i, ka);

@@ -92,7 +92,16 @@ pub(super) fn project_all(a: &[Pt3], b: &[Pt3], u: &Vec3, pa: &mut [f64], pb: &m
 ///   of the two features along the current `u`) reaches the best distance; the vertex–face
 ///   members (with their point-in-polygon tests) come last, when the bound is tight.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn small_distance(a: &[Pt3], fa: Option<&LoopPlane>, ha: &[f64], b: &[Pt3], fb: Option<&LoopPlane>, hb: &[f64], cl: &Classified, tol: &Tol) -> Best {
+pub(super) fn small_distance(
+    a: &[Pt3],
+    fa: Option<&LoopPlane>,
+    ha: &[f64],
+    b: &[Pt3],
+    fb: Option<&LoopPlane>,
+    hb: &[f64],
+    cl: &Classified,
+    tol: &Tol,
+) -> Best {
     let (ka, kb) = (a.len(), b.len());
     if let (true, Some(f)) = (cl.a_side, fb) {
         let i = argmin_abs(&ha[..ka]);
@@ -129,8 +138,24 @@ pub(super) fn small_distance(a: &[Pt3], fa: Option<&LoopPlane>, ha: &[f64], b: &
     let (imax, jmin) = (argmax_dot(a, &dir), argmax_dot(b, &(-dir)));
     let (nea, neb) = (edge_count(ka), edge_count(kb));
     // Start with the edge ending at the support vertex, then the one leaving it, and so on.
-    let i0 = if nea > 1 { if imax == 0 { nea - 1 } else { imax - 1 } } else { 0 };
-    let j0 = if neb > 1 { if jmin == 0 { neb - 1 } else { jmin - 1 } } else { 0 };
+    let i0 = if nea > 1 {
+        if imax == 0 {
+            nea - 1
+        } else {
+            imax - 1
+        }
+    } else {
+        0
+    };
+    let j0 = if neb > 1 {
+        if jmin == 0 {
+            neb - 1
+        } else {
+            jmin - 1
+        }
+    } else {
+        0
+    };
     let (mut amax, mut bmin) = (f64::NEG_INFINITY, f64::INFINITY);
     for ii in 0..nea {
         let i = if i0 + ii >= nea { i0 + ii - nea } else { i0 + ii };

@@ -29,7 +29,12 @@ pub(super) fn poly_in_frame(o: &Pt3, e1: &Vec3, e2: &Vec3, pts2: &[(f64, f64)]) 
 }
 
 pub(super) fn square_z(z: f64, half: f64, cx: f64, cy: f64) -> Poly {
-    let v = vec![p3(cx - half, cy - half, z), p3(cx + half, cy - half, z), p3(cx + half, cy + half, z), p3(cx - half, cy + half, z)];
+    let v = vec![
+        p3(cx - half, cy - half, z),
+        p3(cx + half, cy - half, z),
+        p3(cx + half, cy + half, z),
+        p3(cx - half, cy + half, z),
+    ];
     (v, Plane { normal: Vec3::z(), offset: z })
 }
 
@@ -94,7 +99,12 @@ pub(super) fn check(a: &Poly, b: &Poly, slack: f64) -> PolygonDistance {
     let s = polygon_distance(&b.0, &b.1, &a.0, &a.1);
     let scale = scale_of(&a.0, &b.0).max(1e-300);
     let tol = slack * 64.0 * EPS * scale;
-    assert!((s.dist_sq.sqrt() - r.dist_sq.sqrt()).abs() <= tol, "asymmetric: {} vs {}", s.dist_sq.sqrt(), r.dist_sq.sqrt());
+    assert!(
+        (s.dist_sq.sqrt() - r.dist_sq.sqrt()).abs() <= tol,
+        "asymmetric: {} vs {}",
+        s.dist_sq.sqrt(),
+        r.dist_sq.sqrt()
+    );
     r
 }
 
@@ -110,12 +120,22 @@ pub(super) fn worst_and_reset() -> f64 {
 pub(super) fn check_result(a: &Poly, b: &Poly, r: &PolygonDistance, slack: f64) {
     let scale = scale_of(&a.0, &b.0).max(1e-300);
     let tol = slack * 64.0 * EPS * scale;
-    assert!(r.dist_sq.is_finite() && r.point_a.coords.iter().all(|x| x.is_finite()) && r.point_b.coords.iter().all(|x| x.is_finite()), "{r:?}");
+    assert!(
+        r.dist_sq.is_finite()
+            && r.point_a.coords.iter().all(|x| x.is_finite())
+            && r.point_b.coords.iter().all(|x| x.is_finite()),
+        "{r:?}"
+    );
     let d = r.dist_sq.sqrt();
     // Points on their polygons.
     let (_, ea) = reference::point_polygon(&r.point_a, a);
     let (_, eb) = reference::point_polygon(&r.point_b, b);
-    assert!(ea.sqrt() <= tol && eb.sqrt() <= tol, "points off polygons: {} {} (tol {tol:e}) {r:?}", ea.sqrt(), eb.sqrt());
+    assert!(
+        ea.sqrt() <= tol && eb.sqrt() <= tol,
+        "points off polygons: {} {} (tol {tol:e}) {r:?}",
+        ea.sqrt(),
+        eb.sqrt()
+    );
     // Consistency of dist_sq with the points.
     assert!(((r.point_b - r.point_a).norm() - d).abs() <= tol, "inconsistent {r:?}");
     if r.intersecting {
@@ -131,7 +151,13 @@ pub(super) fn check_result(a: &Poly, b: &Poly, r: &PolygonDistance, slack: f64) 
             w.set(e);
         }
     });
-    assert!((d - rd).abs() <= tol, "distance {d:e} vs reference {rd:e} (diff {:e}, tol {tol:e})\nA = {:?}\nB = {:?}\n{r:?}", d - rd, a, b);
+    assert!(
+        (d - rd).abs() <= tol,
+        "distance {d:e} vs reference {rd:e} (diff {:e}, tol {tol:e})\nA = {:?}\nB = {:?}\n{r:?}",
+        d - rd,
+        a,
+        b
+    );
     // Optimality certificate (independent of the reference).
     if d > 1e3 * tol {
         // The direction of the computed pair is known to ~2 tol / d radians; over the
@@ -141,7 +167,15 @@ pub(super) fn check_result(a: &Poly, b: &Poly, r: &PolygonDistance, slack: f64) 
         let u = (r.point_b - r.point_a) / d;
         let amax = a.0.iter().map(|p| u.dot(&p.coords)).fold(f64::NEG_INFINITY, f64::max);
         let bmin = b.0.iter().map(|p| u.dot(&p.coords)).fold(f64::INFINITY, f64::min);
-        assert!(amax <= u.dot(&r.point_a.coords) + tol, "not a supporting point on A: {:e}", amax - u.dot(&r.point_a.coords));
-        assert!(bmin >= u.dot(&r.point_b.coords) - tol, "not a supporting point on B: {:e}", u.dot(&r.point_b.coords) - bmin);
+        assert!(
+            amax <= u.dot(&r.point_a.coords) + tol,
+            "not a supporting point on A: {:e}",
+            amax - u.dot(&r.point_a.coords)
+        );
+        assert!(
+            bmin >= u.dot(&r.point_b.coords) - tol,
+            "not a supporting point on B: {:e}",
+            u.dot(&r.point_b.coords) - bmin
+        );
     }
 }

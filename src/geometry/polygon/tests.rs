@@ -87,12 +87,22 @@ fn vertex_touching_face_and_shared_edge() {
     let r = check(&a, &t2, 1.0);
     assert!(!r.intersecting && (r.dist_sq.sqrt() - 1e-12).abs() <= 1e-15, "{r:?}");
     // Shared edge (hinge): two squares at an angle.
-    let b = poly_in_frame(&p3(1.0, -1.0, 0.0), &Vec3::new(1.0, 0.0, 1.0).normalize(), &Vec3::y(), &[(0.0, 0.0), (1.0, 0.0), (1.0, 2.0), (0.0, 2.0)]);
+    let b = poly_in_frame(
+        &p3(1.0, -1.0, 0.0),
+        &Vec3::new(1.0, 0.0, 1.0).normalize(),
+        &Vec3::y(),
+        &[(0.0, 0.0), (1.0, 0.0), (1.0, 2.0), (0.0, 2.0)],
+    );
     let r = check(&a, &b, 1.0);
     assert!(r.dist_sq.sqrt() <= 1e-15);
     // Edge-edge parallel contact at a gap and touching.
     for &g in &[0.5, 1e-9, 0.0] {
-        let c = poly_in_frame(&p3(1.0 + g, -0.5, 0.0), &Vec3::new(1.0, 0.0, 1.0).normalize(), &Vec3::y(), &[(0.0, 0.0), (1.0, 0.0), (1.0, 2.0), (0.0, 2.0)]);
+        let c = poly_in_frame(
+            &p3(1.0 + g, -0.5, 0.0),
+            &Vec3::new(1.0, 0.0, 1.0).normalize(),
+            &Vec3::y(),
+            &[(0.0, 0.0), (1.0, 0.0), (1.0, 2.0), (0.0, 2.0)],
+        );
         let r = check(&a, &c, 1.0);
         assert!((r.dist_sq.sqrt() - g).abs() <= 1e-15, "{g}: {r:?}");
     }
@@ -106,7 +116,8 @@ fn crossing_and_coplanar() {
     let r = check(&a, &b, 1.0);
     assert!(r.intersecting && r.dist_sq == 0.0);
     // Chain-link style: each pierces the other only through one edge.
-    let b2 = poly_in_frame(&p3(0., 0.5, 0.), &Vec3::y(), &Vec3::z(), &[(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]);
+    let b2 =
+        poly_in_frame(&p3(0., 0.5, 0.), &Vec3::y(), &Vec3::z(), &[(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]);
     let r = check(&a, &b2, 1.0);
     assert!(r.intersecting);
     // Coplanar overlapping (star of David: no vertex inside the other... both ways).
@@ -171,10 +182,18 @@ fn polygon_vs_segment_and_point() {
 fn offsets_sizes_slivers_duplicates() {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let base_a = square_z(0.0, 1.0, 0.0, 0.0);
-    let base_b = poly_in_frame(&p3(0.3, 0.2, 0.5), &Vec3::new(1.0, 0.2, 0.4).normalize(), &Vec3::new(-0.2, 1.0, 0.1).normalize(), &[(0.0, 0.0), (1.0, 0.0), (0.7, 0.8), (-0.1, 0.5)]);
+    let base_b = poly_in_frame(
+        &p3(0.3, 0.2, 0.5),
+        &Vec3::new(1.0, 0.2, 0.4).normalize(),
+        &Vec3::new(-0.2, 1.0, 0.1).normalize(),
+        &[(0.0, 0.0), (1.0, 0.0), (0.7, 0.8), (-0.1, 0.5)],
+    );
     for &(off, size) in &[(0.0, 1.0), (1e6, 1.0), (0.0, 1e-4), (1e6, 1e-4), (-3e5, 1e3)] {
         for _ in 0..20 {
-            let rot = nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(random_unit(&mut rng)), rng.random_range(0.0..6.0));
+            let rot = nalgebra::Rotation3::from_axis_angle(
+                &nalgebra::Unit::new_normalize(random_unit(&mut rng)),
+                rng.random_range(0.0..6.0),
+            );
             let shift = Vec3::new(off, -off, off * 0.5);
             let sc = |p: &Poly| -> Poly {
                 let v: Vec<Pt3> = p.0.iter().map(|q| Pt3::from(q.coords * size)).collect();
@@ -185,13 +204,22 @@ fn offsets_sizes_slivers_duplicates() {
             let r = check(&a, &b, 4.0);
             let expect = 0.5 * size;
             let scale = scale_of(&a.0, &b.0);
-            assert!((r.dist_sq.sqrt() - expect).abs() <= 64.0 * EPS * scale, "off {off} size {size}: {} vs {expect}", r.dist_sq.sqrt());
+            assert!(
+                (r.dist_sq.sqrt() - expect).abs() <= 64.0 * EPS * scale,
+                "off {off} size {size}: {} vs {expect}",
+                r.dist_sq.sqrt()
+            );
         }
     }
     // Slivers and needles.
     let needle = poly_in_frame(&p3(0.0, 0.0, 0.3), &Vec3::x(), &Vec3::z(), &[(-1.0, 0.0), (1.0, -1e-9), (1.0, 1e-9)]);
     check(&base_a, &needle, 1.0);
-    let sliver = poly_in_frame(&p3(0.0, 0.0, 0.0), &Vec3::x(), &Vec3::z(), &[(-3.0, -1e-12), (3.0, -1e-12), (3.0, 1e-12), (-3.0, 1e-12)]);
+    let sliver = poly_in_frame(
+        &p3(0.0, 0.0, 0.0),
+        &Vec3::x(),
+        &Vec3::z(),
+        &[(-3.0, -1e-12), (3.0, -1e-12), (3.0, 1e-12), (-3.0, 1e-12)],
+    );
     let r = check(&base_a, &sliver, 1.0);
     assert!(r.intersecting);
     // Duplicate consecutive vertices (zero-length edges) in both loops, small and large.
@@ -259,32 +287,42 @@ fn near_degenerate(seed: u64, n: usize) {
         let b = match kind {
             // stacked, overlapping in projection
             0 => {
-                let pts: Vec<(f64, f64)> = regular_z(kb, 0.0, 0.6, rng.random_range(0.0..1.0), (0.0, 0.0)).0.iter().map(|p| (p.x, p.y)).collect();
+                let pts: Vec<(f64, f64)> = regular_z(kb, 0.0, 0.6, rng.random_range(0.0..1.0), (0.0, 0.0))
+                    .0
+                    .iter()
+                    .map(|p| (p.x, p.y))
+                    .collect();
                 poly_in_frame(&p3(0.2, -0.1, gap + tilt * 0.6), &e1, &e2, &pts)
             }
             // coplanar side by side (2D gap)
             1 => {
                 let r = 0.5;
-                let pts: Vec<(f64, f64)> = regular_z(kb, 0.0, r, 0.0, (0.0, 0.0)).0.iter().map(|p| (p.x, p.y)).collect();
+                let pts: Vec<(f64, f64)> =
+                    regular_z(kb, 0.0, r, 0.0, (0.0, 0.0)).0.iter().map(|p| (p.x, p.y)).collect();
                 // leftmost vertex of b at x = r cos(pi) = -r when kb even
                 poly_in_frame(&p3(1.0 + r + gap, 0.0, 0.0), &e1, &e2, &pts)
             }
             // parallel planes, offset laterally (edge–edge or vertex–edge optimum)
             2 => {
-                let pts: Vec<(f64, f64)> = regular_z(kb, 0.0, 0.5, 0.3, (0.0, 0.0)).0.iter().map(|p| (p.x, p.y)).collect();
+                let pts: Vec<(f64, f64)> =
+                    regular_z(kb, 0.0, 0.5, 0.3, (0.0, 0.0)).0.iter().map(|p| (p.x, p.y)).collect();
                 poly_in_frame(&p3(1.6 + gap, 0.3, gap), &e1, &e2, &pts)
             }
             // tilted polygon touching / hovering by a vertex
             _ => {
                 let f1 = Vec3::new(1.0, 0.0, 1.0).normalize();
                 let f2 = Vec3::new(0.0, 1.0, 0.5).normalize();
-                let pts: Vec<(f64, f64)> = regular_z(kb, 0.0, 0.5, 0.0, (0.5, 0.0)).0.iter().map(|p| (p.x, p.y)).collect();
+                let pts: Vec<(f64, f64)> =
+                    regular_z(kb, 0.0, 0.5, 0.0, (0.5, 0.0)).0.iter().map(|p| (p.x, p.y)).collect();
                 // vertex 0 of b is at local (1.0, 0): place it at height `gap` above A
                 let o = p3(0.1, 0.1, gap) - f1 * 1.0;
                 poly_in_frame(&o, &f1, &f2, &pts)
             }
         };
-        let rot = nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(random_unit(&mut rng)), rng.random_range(0.0..6.0));
+        let rot = nalgebra::Rotation3::from_axis_angle(
+            &nalgebra::Unit::new_normalize(random_unit(&mut rng)),
+            rng.random_range(0.0..6.0),
+        );
         let shift = if it % 5 == 0 { Vec3::new(1e6, 2e6, -1e6) } else { Vec3::zeros() };
         let a = rotate(&a, &rot, &shift);
         let b = rotate(&b, &rot, &shift);
@@ -310,13 +348,17 @@ fn coplanar_tilted(seed: u64, n: usize) {
         let lateral = [0.0, 0.0, 1e-12, 1e-9, 1e-6, 0.3][rng.random_range(0..6)];
         let a = regular_z(ka, 0.0, 1.0, rng.random_range(0.0..1.0), (0.0, 0.0));
         let rb = 0.5;
-        let pts: Vec<(f64, f64)> = regular_z(kb, 0.0, rb, rng.random_range(0.0..1.0), (0.0, 0.0)).0.iter().map(|p| (p.x, p.y)).collect();
+        let pts: Vec<(f64, f64)> =
+            regular_z(kb, 0.0, rb, rng.random_range(0.0..1.0), (0.0, 0.0)).0.iter().map(|p| (p.x, p.y)).collect();
         // Tilt about the y axis through B's center; B's center at x = cx: inside A when
         // `lateral == 0` (crossing), beyond A's rightmost point otherwise.
         let cx = if lateral == 0.0 { rng.random_range(-0.3..0.3) } else { 1.0 + rb + lateral };
         let e1 = Vec3::new(tilt.cos(), 0.0, tilt.sin());
         let b = poly_in_frame(&p3(cx, rng.random_range(-0.2..0.2), 0.0), &e1, &Vec3::y(), &pts);
-        let rot = nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(random_unit(&mut rng)), rng.random_range(0.0..6.0));
+        let rot = nalgebra::Rotation3::from_axis_angle(
+            &nalgebra::Unit::new_normalize(random_unit(&mut rng)),
+            rng.random_range(0.0..6.0),
+        );
         let shift = if it % 3 == 0 { Vec3::new(-2e5, 1e6, 3e5) } else { Vec3::zeros() };
         let (a, b) = (rotate(&a, &rot, &shift), rotate(&b, &rot, &shift));
         let r = check(&a, &b, 1.0);
@@ -390,7 +432,11 @@ fn contacts_cad_faces_near_duplicates() {
                 cad_rect(&p3(0.2, 0.1, gap), &f1, &f2, 0.6, 0.4, rng.random_range(1..30))
             }
         };
-        let a = if it % 5 == 4 && it % 4 == 3 { cad_rect(&p3(-0.5, -0.5, 0.0), &Vec3::x(), &Vec3::y(), 1.0, 1.0, 25) } else { a };
+        let a = if it % 5 == 4 && it % 4 == 3 {
+            cad_rect(&p3(-0.5, -0.5, 0.0), &Vec3::x(), &Vec3::y(), 1.0, 1.0, 25)
+        } else {
+            a
+        };
         // Near-duplicate vertices: split some vertices into two 1e-15-apart copies.
         let jitter = |p: &Poly, rng: &mut ChaCha8Rng| -> Poly {
             let mut v = Vec::new();
@@ -403,7 +449,10 @@ fn contacts_cad_faces_near_duplicates() {
             (v, p.1)
         };
         let (a, b) = if it % 3 == 0 { (jitter(&a, &mut rng), jitter(&b, &mut rng)) } else { (a, b) };
-        let rot = nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(random_unit(&mut rng)), rng.random_range(0.0..6.0));
+        let rot = nalgebra::Rotation3::from_axis_angle(
+            &nalgebra::Unit::new_normalize(random_unit(&mut rng)),
+            rng.random_range(0.0..6.0),
+        );
         let shift = if it % 7 == 0 { Vec3::new(1e6, -1e6, 5e5) } else { Vec3::zeros() };
         let (a, b) = (rotate(&a, &rot, &shift), rotate(&b, &rot, &shift));
         let mut st = Stats::default();
@@ -417,7 +466,10 @@ fn contacts_cad_faces_near_duplicates() {
             worst_contact = worst_contact.max(r.dist_sq.sqrt() / es);
         }
     }
-    println!("contacts: max refined members {}, fallbacks {}, worst contact distance {worst_contact:.1} eps*scale", stats.0, stats.1);
+    println!(
+        "contacts: max refined members {}, fallbacks {}, worst contact distance {worst_contact:.1} eps*scale",
+        stats.0, stats.1
+    );
 }
 
 /// The large-polygon path must not degrade to the quadratic enumeration in the common cases.
@@ -442,8 +494,15 @@ fn large_path_prunes() {
     for it in 0..48 {
         let gap = [1.0, 1e-6, 1e-9, 0.0][it % 4];
         let a = regular_z(64, 0.0, 1.0, 0.0, (0.0, 0.0));
-        let b = if it % 8 < 4 { regular_z(64, gap, 1.0, 0.0, (0.0, 0.0)) } else { regular_z(64, 0.0, 1.0, 0.0, (2.0 + gap, 0.0)) };
-        let rot = nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(random_unit(&mut rng)), rng.random_range(0.0..6.0));
+        let b = if it % 8 < 4 {
+            regular_z(64, gap, 1.0, 0.0, (0.0, 0.0))
+        } else {
+            regular_z(64, 0.0, 1.0, 0.0, (2.0 + gap, 0.0))
+        };
+        let rot = nalgebra::Rotation3::from_axis_angle(
+            &nalgebra::Unit::new_normalize(random_unit(&mut rng)),
+            rng.random_range(0.0..6.0),
+        );
         let (a, b) = (rotate(&a, &rot, &Vec3::zeros()), rotate(&b, &rot, &Vec3::zeros()));
         let mut st = Stats::default();
         let r = distance_impl(&a.0, &a.1, &b.0, &b.1, &mut st);
@@ -467,7 +526,10 @@ fn no_nan_on_degenerate_input() {
     for (x, px) in [(&same, &z), (&line, &z), (&sq.0, &z), (&sq.0, &sq.1)] {
         for (y, py) in [(&same, &z), (&line, &z), (&sq.0, &z), (&sq.0, &sq.1)] {
             let r = polygon_distance(x, px, y, py);
-            assert!(r.dist_sq.is_finite() && r.point_a.coords.iter().chain(r.point_b.coords.iter()).all(|c| c.is_finite()), "{r:?}");
+            assert!(
+                r.dist_sq.is_finite() && r.point_a.coords.iter().chain(r.point_b.coords.iter()).all(|c| c.is_finite()),
+                "{r:?}"
+            );
         }
     }
     let r = polygon_distance(&[], &z, &sq.0, &sq.1);

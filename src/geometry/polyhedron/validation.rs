@@ -72,7 +72,11 @@ impl ConvexPolyhedron {
                 let rev: Vec<u32> = f1.iter().rev().copied().collect();
                 let same = (0..f0.len()).any(|s| (0..f0.len()).all(|i| f0[(i + s) % f0.len()] == rev[i]));
                 if f0.len() != f1.len() || !same {
-                    return Err(TopologyError::FaceCount { kind: self.kind, expected: "two opposite copies of one polygon", got: 2 });
+                    return Err(TopologyError::FaceCount {
+                        kind: self.kind,
+                        expected: "two opposite copies of one polygon",
+                        got: 2,
+                    });
                 }
             }
             BodyKind::Solid => {
@@ -154,7 +158,12 @@ impl ConvexPolyhedron {
                         let h = self.planes[f as usize].height(p);
                         let beyond = h - granted(f as usize, p);
                         if beyond > tol {
-                            return Err(TopologyError::NotConvex { face: f as usize, vertex: w as usize, height: h, tolerance: tol });
+                            return Err(TopologyError::NotConvex {
+                                face: f as usize,
+                                vertex: w as usize,
+                                height: h,
+                                tolerance: tol,
+                            });
                         }
                         worst = worst.max(beyond);
                     }
@@ -174,10 +183,8 @@ impl ConvexPolyhedron {
         let pts = &self.vertices;
         let ids = self.face(f);
         let k = ids.len();
-        let c = ids
-            .iter()
-            .fold(Point3::origin(), |acc: Point3<f64>, &v| acc + pts[v as usize].coords)
-            / k.max(1) as f64;
+        let c =
+            ids.iter().fold(Point3::origin(), |acc: Point3<f64>, &v| acc + pts[v as usize].coords) / k.max(1) as f64;
         let mut area2 = nalgebra::Vector3::zeros();
         let mut perimeter = 0.0;
         let mut magnitude: f64 = 0.0;
@@ -203,9 +210,8 @@ mod tests {
 
     /// The unit cube with vertex 7 lifted by `lift` along z: three faces bent by `lift`.
     fn bent_cube(lift: f64) -> ConvexPolyhedron {
-        let mut v: Vec<Point3<f64>> = (0..8)
-            .map(|i| Point3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
-            .collect();
+        let mut v: Vec<Point3<f64>> =
+            (0..8).map(|i| Point3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64)).collect();
         v[7].z += lift;
         let faces = vec![
             vec![0, 2, 3, 1],
@@ -228,10 +234,7 @@ mod tests {
         for slack in [1.0, 2.0, 4.0, 8.0, 16.0, 64.0] {
             assert_eq!(bent.validate(slack).is_ok(), excess <= slack, "slack {slack}, excess {excess}");
         }
-        assert!(matches!(
-            bent.validate(1.0),
-            Err(TopologyError::NotPlanar { .. } | TopologyError::NotConvex { .. })
-        ));
+        assert!(matches!(bent.validate(1.0), Err(TopologyError::NotPlanar { .. } | TopologyError::NotConvex { .. })));
         // Granting each face its plane error can only lower the excess.
         let granted = bent.check(Slack::with_plane_error(f64::INFINITY)).unwrap();
         assert!(granted <= excess, "{granted} > {excess}");

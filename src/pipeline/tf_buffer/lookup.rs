@@ -63,7 +63,14 @@ impl TfBuffer {
     }
 
     fn walk_from<'a>(&'a self, frame: &'a str) -> Walk<'a> {
-        Walk { at: frame, depth: self.depth(frame), pose: Isometry3::identity(), stamps: None, superseded: None, out_of_range: None }
+        Walk {
+            at: frame,
+            depth: self.depth(frame),
+            pose: Isometry3::identity(),
+            stamps: None,
+            superseded: None,
+            out_of_range: None,
+        }
     }
 
     /// One transform up: the walk's frame moves to its parent.

@@ -28,9 +28,9 @@ mod lookup;
 mod rejection;
 mod retention;
 mod stamps;
-mod transform;
 #[cfg(test)]
 mod tests;
+mod transform;
 
 use std::cell::Cell;
 use std::collections::{BTreeMap, HashMap, HashSet};
@@ -38,7 +38,7 @@ use std::collections::{BTreeMap, HashMap, HashSet};
 use nalgebra::Isometry3;
 
 use crate::limits::shown_name;
-use crate::msgs::{TransformStamped, TFMessage};
+use crate::msgs::{TFMessage, TransformStamped};
 
 pub use lookup::{LookupError, StampedPose, Superseded};
 pub use rejection::TfRejected;
@@ -252,7 +252,12 @@ impl TfBuffer {
     }
 
     /// Takes one transform arriving when the clock reads `clock_ns` (see [`Self::apply_at`]).
-    pub fn insert_at(&mut self, t: &TransformStamped, is_static: bool, clock_ns: Option<i64>) -> Result<bool, TfRejected> {
+    pub fn insert_at(
+        &mut self,
+        t: &TransformStamped,
+        is_static: bool,
+        clock_ns: Option<i64>,
+    ) -> Result<bool, TfRejected> {
         let r = self.insert_one(t, is_static, clock_ns);
         if let Err(e) = &r {
             *self.refused.entry(e.kind()).or_insert(0) += 1;
@@ -283,7 +288,14 @@ impl TfBuffer {
 
     /// Every check of a transform against itself and the tree: its isometry, and whether it
     /// comes after a clock jump back.
-    fn check(&mut self, t: &TransformStamped, parent: &str, child: &str, is_static: bool, clock_ns: Option<i64>) -> Result<(Isometry3<f64>, bool), TfRejected> {
+    fn check(
+        &mut self,
+        t: &TransformStamped,
+        parent: &str,
+        child: &str,
+        is_static: bool,
+        clock_ns: Option<i64>,
+    ) -> Result<(Isometry3<f64>, bool), TfRejected> {
         let iso = transform_to_isometry(t)?;
         let stamp_ns = t.header.stamp.as_nanos();
         if !is_static && stamp_ns <= 0 {
@@ -291,7 +303,11 @@ impl TfBuffer {
         }
         let mut jumped = false;
         if let Some(held) = self.edges.get(child) {
-            if !is_static && !held.is_static && stamp_ns < held.stamp_ns && !held_only_ahead_of_the_clock(held.stamp_ns, stamp_ns, clock_ns) {
+            if !is_static
+                && !held.is_static
+                && stamp_ns < held.stamp_ns
+                && !held_only_ahead_of_the_clock(held.stamp_ns, stamp_ns, clock_ns)
+            {
                 if held.stamp_ns - stamp_ns <= TIME_JUMP_BACK_NS {
                     self.out_of_order += 1;
                     return Err(TfRejected::OutOfOrder {

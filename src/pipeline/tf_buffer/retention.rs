@@ -17,7 +17,8 @@ impl TfBuffer {
         if self.scene_frames.is_none() {
             return found;
         }
-        let parent_of: HashMap<&str, &str> = msg.transforms.iter().filter_map(|t| frame_ids(t).ok()).map(|(p, c)| (c, p)).collect();
+        let parent_of: HashMap<&str, &str> =
+            msg.transforms.iter().filter_map(|t| frame_ids(t).ok()).map(|(p, c)| (c, p)).collect();
         for (&child, &parent) in &parent_of {
             if !self.needed.contains(child) {
                 continue;
@@ -47,7 +48,11 @@ impl TfBuffer {
         let needed = self.is_needed(child);
         let refuse_full = |limit: usize, needed: bool| {
             let (parent, child) = (edge.parent.clone(), child.to_string());
-            if needed { TfRejected::BufferFull { parent, child, limit } } else { TfRejected::NotNeeded { parent, child, limit } }
+            if needed {
+                TfRejected::BufferFull { parent, child, limit }
+            } else {
+                TfRejected::NotNeeded { parent, child, limit }
+            }
         };
         let old = self.edges.get(child).map(|e| (e.parent.clone(), e.is_static));
         if old.is_none() {
@@ -92,7 +97,11 @@ impl TfBuffer {
             } else {
                 self.spare_dynamic.remove(child);
                 self.spare_static.remove(child);
-                if is_static { self.spare_static.insert(child.to_string()) } else { self.spare_dynamic.insert(child.to_string()) };
+                if is_static {
+                    self.spare_static.insert(child.to_string())
+                } else {
+                    self.spare_dynamic.insert(child.to_string())
+                };
             }
         }
         Ok(())
@@ -149,7 +158,11 @@ impl TfBuffer {
         }
         for (child, e) in &self.edges {
             if !self.needed.contains(child) {
-                if e.is_static { self.spare_static.insert(child.clone()) } else { self.spare_dynamic.insert(child.clone()) };
+                if e.is_static {
+                    self.spare_static.insert(child.clone())
+                } else {
+                    self.spare_dynamic.insert(child.clone())
+                };
             }
         }
         let mut dropped = 0;

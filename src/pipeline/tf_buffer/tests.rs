@@ -116,7 +116,10 @@ fn a_transform_beyond_the_range_is_refused_where_it_is_composed() {
 fn out_of_order_is_dropped_and_a_big_jump_back_is_taken() {
     let mut b = TfBuffer::new("world");
     b.insert(&tf("world", "a", [1.0, 0.0, 0.0], ID, 5_000_000_000), false).unwrap();
-    assert!(matches!(b.insert(&tf("world", "a", [2.0, 0.0, 0.0], ID, 4_500_000_000), false), Err(TfRejected::OutOfOrder { .. })));
+    assert!(matches!(
+        b.insert(&tf("world", "a", [2.0, 0.0, 0.0], ID, 4_500_000_000), false),
+        Err(TfRejected::OutOfOrder { .. })
+    ));
     assert_eq!(b.out_of_order_count(), 1);
     assert_eq!(b.insert(&tf("world", "a", [3.0, 0.0, 0.0], ID, 1_000_000_000), false), Ok(true));
     assert_eq!(b.lookup("a").unwrap().pose.translation.x, 3.0);
@@ -137,7 +140,10 @@ fn refuses_loops_and_names_unconnected_frames() {
 fn static_transforms_may_be_stamped_zero_dynamic_ones_may_not() {
     let mut b = TfBuffer::new("world");
     assert_eq!(b.insert(&tf("world", "s", [1.0, 0.0, 0.0], ID, 0), true), Ok(false));
-    assert!(matches!(b.insert(&tf("world", "d", [1.0, 0.0, 0.0], ID, 0), false), Err(TfRejected::Undated { stamp_ns: 0, .. })));
+    assert!(matches!(
+        b.insert(&tf("world", "d", [1.0, 0.0, 0.0], ID, 0), false),
+        Err(TfRejected::Undated { stamp_ns: 0, .. })
+    ));
     assert_eq!(b.refused_counts().get("undated"), Some(&1));
 }
 
@@ -178,9 +184,15 @@ fn a_post_dated_transform_holds_back_only_others_stamped_ahead_of_the_clock() {
     let now = 10_000_000_000;
     b.insert_at(&tf("world", "a", [1.0, 0.0, 0.0], ID, now + 490_000_000), false, Some(now)).unwrap();
     // Both ahead of the clock (a publisher whose clock runs ahead): ordered by stamp.
-    assert!(matches!(b.insert_at(&tf("world", "a", [2.0, 0.0, 0.0], ID, now + 400_000_000), false, Some(now + 10)), Err(TfRejected::OutOfOrder { .. })));
+    assert!(matches!(
+        b.insert_at(&tf("world", "a", [2.0, 0.0, 0.0], ID, now + 400_000_000), false, Some(now + 10)),
+        Err(TfRejected::OutOfOrder { .. })
+    ));
     // Stamped at or before the clock: current, taken.
-    assert_eq!(b.insert_at(&tf("world", "a", [3.0, 0.0, 0.0], ID, now + 5_000_000), false, Some(now + 10_000_000)), Ok(false));
+    assert_eq!(
+        b.insert_at(&tf("world", "a", [3.0, 0.0, 0.0], ID, now + 5_000_000), false, Some(now + 10_000_000)),
+        Ok(false)
+    );
     assert_eq!(b.lookup("a").unwrap().pose.translation.x, 3.0);
     // Without a clock: by stamp alone, as before.
     let mut c = TfBuffer::new("world");

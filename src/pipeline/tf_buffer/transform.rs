@@ -34,7 +34,10 @@ pub fn transform_to_isometry(t: &TransformStamped) -> Result<Isometry3<f64>, TfR
     }
     if translation.iter().any(|v| v.abs() > MAX_HELD_TRANSLATION_M) {
         let (parent, child) = names();
-        let error = CoordinateError::OutOfRange { value: translation.into_iter().fold(0.0, |m, v| v.abs().max(m)), limit: MAX_HELD_TRANSLATION_M };
+        let error = CoordinateError::OutOfRange {
+            value: translation.into_iter().fold(0.0, |m, v| v.abs().max(m)),
+            limit: MAX_HELD_TRANSLATION_M,
+        };
         return Err(TfRejected::OutOfRange { parent, child, translation, error });
     }
     let unit = unit_quaternion(q.x, q.y, q.z, q.w).map_err(|e| {
@@ -53,7 +56,10 @@ pub fn isometry_to_transform(parent: &str, child: &str, iso: &Isometry3<f64>, st
     TransformStamped {
         header: Header { stamp: Time::from_nanos(stamp_ns), frame_id: parent.into() },
         child_frame_id: child.into(),
-        transform: Transform { translation: Vector3 { x: t.x, y: t.y, z: t.z }, rotation: Q { x: q.i, y: q.j, z: q.k, w: q.w } },
+        transform: Transform {
+            translation: Vector3 { x: t.x, y: t.y, z: t.z },
+            rotation: Q { x: q.i, y: q.j, z: q.k, w: q.w },
+        },
     }
 }
 

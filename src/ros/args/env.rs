@@ -123,7 +123,9 @@ impl RosEnv {
         }
 
         let (rmw, service_mapping) = match get("RMW_IMPLEMENTATION").as_deref() {
-            None | Some("rmw_fastrtps_cpp") | Some("rmw_fastrtps_dynamic_cpp") => (RmwImplementation::FastDds, ServiceMappingKind::Enhanced),
+            None | Some("rmw_fastrtps_cpp") | Some("rmw_fastrtps_dynamic_cpp") => {
+                (RmwImplementation::FastDds, ServiceMappingKind::Enhanced)
+            }
             Some("rmw_cyclonedds_cpp") => (RmwImplementation::CycloneDds, ServiceMappingKind::Cyclone),
             Some("rmw_connextdds") => {
                 let mapping = match get("RMW_CONNEXT_REQUEST_REPLY_MAPPING").as_deref() {

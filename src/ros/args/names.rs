@@ -173,7 +173,9 @@ pub fn expand_topic_name(name: &str, node_name: &str, namespace: &str) -> Result
     let fqn = node_fqn(node_name, namespace);
     let substituted = name.replace("{node}", node_name).replace("{namespace}", namespace).replace("{ns}", namespace);
     if substituted.contains(['{', '}']) {
-        return Err(format!("topic name '{name}' has an unknown substitution (known: {{node}}, {{ns}}, {{namespace}})"));
+        return Err(format!(
+            "topic name '{name}' has an unknown substitution (known: {{node}}, {{ns}}, {{namespace}})"
+        ));
     }
     let expanded = if substituted == "~" {
         fqn

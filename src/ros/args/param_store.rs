@@ -10,8 +10,8 @@
 //! because `/**` was first seen before `/node`.
 
 use super::names::{lex, Lexeme};
-use crate::yaml::{parse_documents, type_scalar, Node, Scalar, Typed, YamlError};
 use crate::ros::params::ParamValue;
+use crate::yaml::{parse_documents, type_scalar, Node, Scalar, Typed, YamlError};
 
 /// The key under a node name that holds its parameters.
 const PARAMS_KEY: &str = "ros__parameters";
@@ -88,7 +88,9 @@ impl ParamStore {
                 Node::Mapping { entries, .. } => self.node_level(&entries, &mut Vec::new(), origin)?,
                 // An empty document (a file of comments only) holds nothing, as in rcl.
                 Node::Scalar(s) if s.typed && s.value.is_empty() => {}
-                other => return yaml_err(other.line(), format!("expected a mapping of node names, not a {}", kind(&other))),
+                other => {
+                    return yaml_err(other.line(), format!("expected a mapping of node names, not a {}", kind(&other)))
+                }
             }
         }
         Ok(())
@@ -106,7 +108,15 @@ impl ParamStore {
                 validate_node_pattern(&node_name).map_err(|m| YamlError { line: key.line, message: m })?;
                 match value {
                     Node::Mapping { entries, .. } => self.params_level(&node_name, entries, "", origin)?,
-                    other => return yaml_err(other.line(), format!("'{PARAMS_KEY}' of '{node_name}' must be a mapping of parameter names, not a {}", kind(other))),
+                    other => {
+                        return yaml_err(
+                            other.line(),
+                            format!(
+                                "'{PARAMS_KEY}' of '{node_name}' must be a mapping of parameter names, not a {}",
+                                kind(other)
+                            ),
+                        )
+                    }
                 }
                 continue;
             }
@@ -127,7 +137,13 @@ impl ParamStore {
         Ok(())
     }
 
-    fn params_level(&mut self, node: &str, entries: &[(Node, Node)], prefix: &str, origin: &str) -> Result<(), YamlError> {
+    fn params_level(
+        &mut self,
+        node: &str,
+        entries: &[(Node, Node)],
+        prefix: &str,
+        origin: &str,
+    ) -> Result<(), YamlError> {
         for (key, value) in entries {
             let key = scalar_key(key)?;
             let name = if prefix.is_empty() { key.value.clone() } else { format!("{prefix}.{}", key.value) };
@@ -187,7 +203,12 @@ fn sequence_value(items: &[Node], line: usize, origin: &str) -> Result<Stored, Y
                 }
                 typed.push((type_scalar(s), s.line));
             }
-            other => return yaml_err(other.line(), format!("a {} inside a sequence: parameter arrays hold scalars only", kind(other))),
+            other => {
+                return yaml_err(
+                    other.line(),
+                    format!("a {} inside a sequence: parameter arrays hold scalars only", kind(other)),
+                )
+            }
         }
     }
     let Some((first, _)) = typed.first() else {
@@ -195,13 +216,22 @@ fn sequence_value(items: &[Node], line: usize, origin: &str) -> Result<Stored, Y
     };
     let first_type = first.type_name();
     if let Some((bad, bad_line)) = typed.iter().find(|(t, _)| t.type_name() != first_type) {
-        return yaml_err(*bad_line, format!("sequence elements must have one type: a {} among {}s (line {line})", bad.type_name(), first_type));
+        return yaml_err(
+            *bad_line,
+            format!("sequence elements must have one type: a {} among {}s (line {line})", bad.type_name(), first_type),
+        );
     }
     let value = match first {
         Typed::Bool(_) => ParamValue::BoolArray(typed.iter().map(|(t, _)| matches!(t, Typed::Bool(true))).collect()),
-        Typed::Integer(_) => ParamValue::IntegerArray(typed.iter().filter_map(|(t, _)| if let Typed::Integer(i) = t { Some(*i) } else { None }).collect()),
-        Typed::Double(_) => ParamValue::DoubleArray(typed.iter().filter_map(|(t, _)| if let Typed::Double(d) = t { Some(*d) } else { None }).collect()),
-        Typed::String(_) => ParamValue::StringArray(typed.iter().filter_map(|(t, _)| if let Typed::String(s) = t { Some(s.clone()) } else { None }).collect()),
+        Typed::Integer(_) => ParamValue::IntegerArray(
+            typed.iter().filter_map(|(t, _)| if let Typed::Integer(i) = t { Some(*i) } else { None }).collect(),
+        ),
+        Typed::Double(_) => ParamValue::DoubleArray(
+            typed.iter().filter_map(|(t, _)| if let Typed::Double(d) = t { Some(*d) } else { None }).collect(),
+        ),
+        Typed::String(_) => ParamValue::StringArray(
+            typed.iter().filter_map(|(t, _)| if let Typed::String(s) = t { Some(s.clone()) } else { None }).collect(),
+        ),
     };
     Ok(Stored::Value(value))
 }
@@ -215,7 +245,9 @@ fn parse_value_text(text: &str) -> Result<Stored, YamlError> {
     match last {
         Node::Scalar(s) => Ok(Stored::Value(scalar_value(s)?)),
         Node::Sequence { items, line } => sequence_value(items, *line, "-p"),
-        Node::Mapping { line, .. } => yaml_err(*line, "a mapping is not a parameter value (use a scalar or a [sequence])".into()),
+        Node::Mapping { line, .. } => {
+            yaml_err(*line, "a mapping is not a parameter value (use a scalar or a [sequence])".into())
+        }
     }
 }
 
@@ -241,9 +273,15 @@ fn split_param_rule(rule: &str) -> Result<(String, String, &str), String> {
             Lexeme::Token | Lexeme::ForwardSlash => need_part = false,
             Lexeme::Dot if !need_part => need_part = true,
             Lexeme::Separator if !need_part => break,
-            Lexeme::WildOne | Lexeme::WildMulti => return Err(format!("wildcards are not allowed in parameter names ('{rule}')")),
+            Lexeme::WildOne | Lexeme::WildMulti => {
+                return Err(format!("wildcards are not allowed in parameter names ('{rule}')"))
+            }
             _ => {
-                let what = if need_part { "a parameter name (letters, digits, single '_', '/')" } else { "'.', more name, or ':='" };
+                let what = if need_part {
+                    "a parameter name (letters, digits, single '_', '/')"
+                } else {
+                    "'.', more name, or ':='"
+                };
                 return Err(format!("expected {what} at '{text}' in '{rule}' (expected [node:]name:=value)"));
             }
         }

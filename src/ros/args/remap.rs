@@ -39,7 +39,9 @@ impl RemapRule {
                 p.take();
                 p.expect(Lexeme::Separator, "':=' after '__node'")?;
                 if p.peek() != Some(Lexeme::Token) {
-                    return Err("a node name (letters, digits, single '_', not starting with a digit) after '__node:='".into());
+                    return Err(
+                        "a node name (letters, digits, single '_', not starting with a digit) after '__node:='".into(),
+                    );
                 }
                 let to = p.take().to_owned();
                 RemapRule { node, kind: RemapKind::NodeName, to }
@@ -89,7 +91,13 @@ pub(crate) fn remapped_namespace<'a>(rules: &'a [RemapRule], node_name: &str) ->
 
 /// Applies the first rule matching the fully qualified `name`; `None` if no rule matches.
 /// `service` selects service rules instead of topic rules.
-pub(crate) fn remap_name(rules: &[RemapRule], name: &str, node_name: &str, namespace: &str, service: bool) -> Option<String> {
+pub(crate) fn remap_name(
+    rules: &[RemapRule],
+    name: &str,
+    node_name: &str,
+    namespace: &str,
+    service: bool,
+) -> Option<String> {
     for rule in rules {
         let RemapKind::Name { topics, services, from } = &rule.kind else { continue };
         if !(if service { *services } else { *topics }) || !rule.applies_to(node_name) {
@@ -166,7 +174,13 @@ impl<'s> Cursor<'_, 's> {
                 }
                 Some(Lexeme::Separator) if match_side => break,
                 None if !match_side => break,
-                _ => return Err(format!("'/' or {}, found {}", if match_side { "':='" } else { "the end" }, self.found())),
+                _ => {
+                    return Err(format!(
+                        "'/' or {}, found {}",
+                        if match_side { "':='" } else { "the end" },
+                        self.found()
+                    ))
+                }
             }
         }
         Ok(self.lexemes[start..self.pos].iter().map(|l| l.1).collect())

@@ -63,7 +63,11 @@ impl<'a> NodeApp<'a> {
         };
         let monitor = Monitor::new(scene.clone(), settings);
         let pairs = scene.pairs().len();
-        let node_fqn = if cfg.namespace == "/" { format!("/{}", cfg.node_name) } else { format!("{}/{}", cfg.namespace, cfg.node_name) };
+        let node_fqn = if cfg.namespace == "/" {
+            format!("/{}", cfg.node_name)
+        } else {
+            format!("{}/{}", cfg.namespace, cfg.node_name)
+        };
         println!(
             "link_distance_monitor ready: node {node_fqn}, robot {:?}, {pairs} pairs, fixed frame {:?}, domain {}, discovery {:?}, publishing {}",
             scene.robot_name(),
@@ -72,10 +76,18 @@ impl<'a> NodeApp<'a> {
             cfg.discovery,
             cfg.topics.distances
         );
-        log.log(Some(node), LogLevel::Info, &format!("monitoring {pairs} pairs of robot {:?} in frame {:?}", scene.robot_name(), monitor.fixed_frame()));
+        log.log(
+            Some(node),
+            LogLevel::Info,
+            &format!("monitoring {pairs} pairs of robot {:?} in frame {:?}", scene.robot_name(), monitor.fixed_frame()),
+        );
         let path_mtu = crate::ros::dds::smallest_path_mtu(cfg.discovery);
         let reply_limit = query::reply_limit_for_mtu(path_mtu);
-        log.log(Some(node), LogLevel::Info, &format!("{}: replies of at most {reply_limit} bytes (path MTU {path_mtu})", cfg.topics.query_service));
+        log.log(
+            Some(node),
+            LogLevel::Info,
+            &format!("{}: replies of at most {reply_limit} bytes (path MTU {path_mtu})", cfg.topics.query_service),
+        );
         NodeApp {
             cfg,
             node,
@@ -182,10 +194,16 @@ impl<'a> NodeApp<'a> {
         self.summary.rejected_transforms += u.rejected_count as u64;
         for r in &u.rejected {
             let total = self.monitor.tf_buffer().refused_counts().get(r.kind()).copied().unwrap_or(0);
-            self.warn_throttled(&format!("tf-reject-{}", r.kind()), &format!("{topic}: {r} ({total} {} so far)", r.kind()));
+            self.warn_throttled(
+                &format!("tf-reject-{}", r.kind()),
+                &format!("{topic}: {r} ({total} {} so far)", r.kind()),
+            );
         }
         if let Some(f) = u.time_jumps.first() {
-            self.warn_throttled("tf-jump", &format!("{topic}: the clock of frame {f:?} jumped back by more than 1 s; taking the new transforms"));
+            self.warn_throttled(
+                "tf-jump",
+                &format!("{topic}: the clock of frame {f:?} jumped back by more than 1 s; taking the new transforms"),
+            );
         }
         if u.evicted > 0 {
             let b = self.monitor.tf_buffer();
@@ -220,7 +238,10 @@ impl<'a> NodeApp<'a> {
                 }
                 Err(e) => {
                     self.summary.rejected_joint_states += 1;
-                    let msg = format!("{topic}: {e}; the last good positions stay ({} messages refused so far)", self.summary.rejected_joint_states);
+                    let msg = format!(
+                        "{topic}: {e}; the last good positions stay ({} messages refused so far)",
+                        self.summary.rejected_joint_states
+                    );
                     self.warn_throttled("js-reject", &msg);
                     None
                 }
@@ -248,10 +269,18 @@ impl<'a> NodeApp<'a> {
                 self.summary.requests += 1;
                 let resp = query::answer_within(&self.monitor, &req, self.now(), self.reply_limit);
                 if !resp.success {
-                    self.log.log(Some(self.node), LogLevel::Warn, &format!("{service}: request refused: {}", resp.message));
+                    self.log.log(
+                        Some(self.node),
+                        LogLevel::Warn,
+                        &format!("{service}: request refused: {}", resp.message),
+                    );
                 }
                 if let Err(e) = self.ep.query.send_response(id, resp) {
-                    self.log.log(Some(self.node), LogLevel::Error, &format!("{service}: cannot send the response: {e:?}"));
+                    self.log.log(
+                        Some(self.node),
+                        LogLevel::Error,
+                        &format!("{service}: cannot send the response: {e:?}"),
+                    );
                 }
             }
             Err(e) => {
@@ -288,7 +317,10 @@ impl<'a> NodeApp<'a> {
     /// rather than stay silent.
     pub fn on_watchdog(&mut self) {
         let max_age = self.live.params.max_pose_age;
-        if max_age > 0.0 && self.last_publish.elapsed().as_secs_f64() > max_age && self.monitor.tf_buffer().frames().next().is_some() {
+        if max_age > 0.0
+            && self.last_publish.elapsed().as_secs_f64() > max_age
+            && self.monitor.tf_buffer().frames().next().is_some()
+        {
             let snap = self.evaluate();
             let stale: Vec<String> = snap.pairs.iter().filter_map(|r| r.outcome.reason()).take(3).collect();
             self.publish(snap, None);
@@ -320,7 +352,8 @@ impl<'a> NodeApp<'a> {
                 ignored_joint_names: self.summary.ignored_joint_names,
                 undecodable_messages: self.summary.undecodable_messages,
             };
-            let msg = diagnostics(snap, &self.cfg.node_name, self.live.params.warn_distance, &figures, self.now().stamp_ns());
+            let msg =
+                diagnostics(snap, &self.cfg.node_name, self.live.params.warn_distance, &figures, self.now().stamp_ns());
             let _ = self.ep.diagnostics.publish(msg);
         }
         if self.live.params.publish_markers && self.live.params.marker_hulls && !self.hulls_sent {
@@ -333,13 +366,20 @@ impl<'a> NodeApp<'a> {
         if !self.cfg.print_status {
             return;
         }
-        let rate = (self.summary.published - self.published_at_last_status) as f64 / self.last_status.elapsed().as_secs_f64();
+        let rate =
+            (self.summary.published - self.published_at_last_status) as f64 / self.last_status.elapsed().as_secs_f64();
         self.published_at_last_status = self.summary.published;
         self.last_status = Instant::now();
         if let Some(snap) = &self.last_snapshot {
             if let Some(i) = snap.closest {
                 let r = &snap.pairs[i];
-                println!("{:.1} Hz, closest {} / {}: {:.4} m", rate, r.body_a.plain(), r.body_b.plain(), r.result().map_or(f64::NAN, |x| x.distance));
+                println!(
+                    "{:.1} Hz, closest {} / {}: {:.4} m",
+                    rate,
+                    r.body_a.plain(),
+                    r.body_b.plain(),
+                    r.result().map_or(f64::NAN, |x| x.distance)
+                );
             }
         }
     }
@@ -394,7 +434,8 @@ impl<'a> NodeApp<'a> {
     /// What the node did, and the line it prints when it stops.
     pub fn finish(self) -> (NodeSummary, String) {
         let s = &self.summary;
-        let kinds: Vec<String> = self.monitor.tf_buffer().refused_counts().iter().map(|(k, v)| format!("{k} {v}")).collect();
+        let kinds: Vec<String> =
+            self.monitor.tf_buffer().refused_counts().iter().map(|(k, v)| format!("{k} {v}")).collect();
         let by_kind = if kinds.is_empty() { String::new() } else { format!(" ({})", kinds.join(", ")) };
         let line = format!(
             "link_distance_monitor stopped: {} tf messages, {} distance arrays published, {} requests, {} rejected transforms{}, {} refused joint-state messages, {} ignored joint names, {} undecodable messages, latency p50 {:.1} us p99 {:.1} us",

@@ -14,7 +14,17 @@ use crate::msgs::{
 macro_rules! impl_message {
     ($($t:ty),*) => { $(impl Message for $t {})* };
 }
-impl_message!(TFMessage, JointState, StringMsg, Clock, PairDistanceArray, MarkerArray, DiagnosticArray, QueryDistancesRequest, QueryDistancesResponse);
+impl_message!(
+    TFMessage,
+    JointState,
+    StringMsg,
+    Clock,
+    PairDistanceArray,
+    MarkerArray,
+    DiagnosticArray,
+    QueryDistancesRequest,
+    QueryDistancesResponse
+);
 
 /// The node's DDS endpoints. The optional subscriptions exist only when their input is used:
 /// `/joint_states` with `use_joint_states`, the robot description without `urdf_file`, `/clock`
@@ -32,7 +42,10 @@ pub(super) struct Endpoints {
 }
 
 /// What a failed creation of `what` called `name` becomes.
-pub(super) fn create_err<'a, E: std::fmt::Display>(what: &'static str, name: &'a str) -> impl FnOnce(E) -> NodeError + 'a {
+pub(super) fn create_err<'a, E: std::fmt::Display>(
+    what: &'static str,
+    name: &'a str,
+) -> impl FnOnce(E) -> NodeError + 'a {
     move |e| NodeError::Create { what, name: name.to_string(), message: e.to_string() }
 }
 
@@ -53,21 +66,34 @@ fn type_name<T: RosMessage>() -> MessageTypeName {
 }
 
 fn name(full: &str) -> Result<Name, NodeError> {
-    Name::parse(full).map_err(|e| NodeError::Create { what: "topic name", name: full.into(), message: format!("{e:?}") })
+    Name::parse(full).map_err(|e| NodeError::Create {
+        what: "topic name",
+        name: full.into(),
+        message: format!("{e:?}"),
+    })
 }
 
 fn topic<M: RosMessage>(node: &Node, full: &str, qos: &QosProfile) -> Result<Topic, NodeError> {
     node.create_topic(&name(full)?, type_name::<M>(), qos).map_err(create_err("topic", full))
 }
 
-fn subscribe<M: RosMessage + 'static>(node: &mut Node, full: &str, qos: QosProfile) -> Result<Subscription<M>, NodeError> {
+fn subscribe<M: RosMessage + 'static>(
+    node: &mut Node,
+    full: &str,
+    qos: QosProfile,
+) -> Result<Subscription<M>, NodeError> {
     let t = topic::<M>(node, full, &qos)?;
     node.create_subscription::<M>(&t, None).map_err(create_err("subscription", full))
 }
 
 /// A subscription to `full` when `wanted`. The topic is created either way, so that a bad name
 /// fails the start whatever the parameters say.
-fn subscribe_if<M: RosMessage + 'static>(node: &mut Node, full: &str, qos: QosProfile, wanted: bool) -> Result<Option<Subscription<M>>, NodeError> {
+fn subscribe_if<M: RosMessage + 'static>(
+    node: &mut Node,
+    full: &str,
+    qos: QosProfile,
+    wanted: bool,
+) -> Result<Option<Subscription<M>>, NodeError> {
     if wanted {
         return subscribe(node, full, qos).map(Some);
     }

@@ -60,7 +60,11 @@ pub(super) enum Retime {
 }
 
 fn period(rate_hz: f64) -> Duration {
-    if rate_hz > 0.0 { Duration::from_secs_f64(1.0 / rate_hz) } else { Duration::from_secs(3600) }
+    if rate_hz > 0.0 {
+        Duration::from_secs_f64(1.0 / rate_hz)
+    } else {
+        Duration::from_secs(3600)
+    }
 }
 
 impl Live {
@@ -74,7 +78,11 @@ impl Live {
         period(self.params.diagnostics_rate)
     }
     fn watchdog_period(&self) -> Duration {
-        if self.params.max_pose_age > 0.0 { Duration::from_secs_f64((self.params.max_pose_age / 4.0).max(0.01)) } else { Duration::from_secs(3600) }
+        if self.params.max_pose_age > 0.0 {
+            Duration::from_secs_f64((self.params.max_pose_age / 4.0).max(0.01))
+        } else {
+            Duration::from_secs(3600)
+        }
     }
     /// `Some(max distance)` of the witness markers when they are published.
     pub fn markers(&self) -> Option<f64> {

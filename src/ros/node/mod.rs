@@ -115,7 +115,10 @@ const MAX_COALESCED: usize = 1000;
 
 /// Runs the node until `shutdown` resolves. Loads the scene first (from the file, or from the
 /// robot description topic), then serves.
-pub async fn run_node(cfg: NodeConfig, shutdown: impl std::future::Future<Output = ()>) -> Result<NodeSummary, NodeError> {
+pub async fn run_node(
+    cfg: NodeConfig,
+    shutdown: impl std::future::Future<Output = ()>,
+) -> Result<NodeSummary, NodeError> {
     let log = Logger::new(&cfg.node_name, cfg.log_level);
     let ctx = make_context(cfg.domain_id, cfg.discovery)?;
     let (options, param_rx) = node_options(&cfg);

@@ -21,11 +21,8 @@ fn single_point_and_copies_give_a_point_body() {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let cluster: Vec<_> = (0..500)
         .map(|_| {
-            c + Vector3::new(
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            ) * 0.2
+            c + Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))
+                * 0.2
                 * tol
         })
         .collect();
@@ -43,11 +40,7 @@ fn two_points_give_a_segment() {
     assert_eq!(poly.kind(), BodyKind::Segment);
     assert_eq!(poly.num_vertices(), 2);
     assert_eq!(poly.face(0).len(), 2);
-    let vs: HashSet<[u64; 3]> = poly
-        .vertices()
-        .iter()
-        .map(|q| [q.x.to_bits(), q.y.to_bits(), q.z.to_bits()])
-        .collect();
+    let vs: HashSet<[u64; 3]> = poly.vertices().iter().map(|q| [q.x.to_bits(), q.y.to_bits(), q.z.to_bits()]).collect();
     assert!(vs.contains(&[a.x.to_bits(), a.y.to_bits(), a.z.to_bits()]));
     assert!(vs.contains(&[b.x.to_bits(), b.y.to_bits(), b.z.to_bits()]));
 }
@@ -89,13 +82,7 @@ fn coplanar_points_give_a_polygon_without_collinear_vertices() {
     assert_eq!(poly.kind(), BodyKind::Polygon);
     assert_eq!(face_sizes(&poly), vec![4, 4]);
     let mut more = square.to_vec();
-    more.extend([
-        p(0.5, 0.5, 1.0),
-        p(0.5, 0.0, 1.0),
-        p(1.0, 0.25, 1.0),
-        p(0.0, 0.75, 1.0),
-        p(0.5, 1.0, 1.0),
-    ]);
+    more.extend([p(0.5, 0.5, 1.0), p(0.5, 0.0, 1.0), p(1.0, 0.25, 1.0), p(0.0, 0.75, 1.0), p(0.5, 1.0, 1.0)]);
     let poly = hull_ok(&more);
     assert_eq!(face_sizes(&poly), vec![4, 4]);
     assert_eq!(poly.num_vertices(), 4);
@@ -105,18 +92,12 @@ fn coplanar_points_give_a_polygon_without_collinear_vertices() {
 fn flat_clouds_give_polygons() {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     for trial in 0..20 {
-        let flat: Vec<_> = (0..300)
-            .map(|_| p(rng.random_range(-1.0..1.0), rng.random_range(-2.0..2.0), 0.0))
-            .collect();
+        let flat: Vec<_> = (0..300).map(|_| p(rng.random_range(-1.0..1.0), rng.random_range(-2.0..2.0), 0.0)).collect();
         let poly = hull_ok(&flat);
         assert_eq!(poly.kind(), BodyKind::Polygon);
         // Rotated (planar only up to rounding) and translated.
         let offset = if trial % 2 == 0 { 0.0 } else { 1e6 };
-        let pts = transform(
-            &flat,
-            &random_rotation(&mut rng),
-            Vector3::new(offset, 0.3 * offset, -offset),
-        );
+        let pts = transform(&flat, &random_rotation(&mut rng), Vector3::new(offset, 0.3 * offset, -offset));
         let rotated = hull_ok(&pts);
         assert_eq!(rotated.kind(), BodyKind::Polygon, "trial {trial}");
         assert_eq!(rotated.num_faces(), 2);
@@ -129,9 +110,7 @@ fn flat_clouds_give_polygons() {
 #[test]
 fn rotated_grid_square_keeps_only_its_corners() {
     let mut rng = ChaCha8Rng::seed_from_u64(4);
-    let grid: Vec<_> = (0..2500)
-        .map(|i| p((i % 50) as f64 / 49.0, (i / 50) as f64 / 49.0, 0.0))
-        .collect();
+    let grid: Vec<_> = (0..2500).map(|i| p((i % 50) as f64 / 49.0, (i / 50) as f64 / 49.0, 0.0)).collect();
     for _ in 0..5 {
         let pts = transform(&grid, &random_rotation(&mut rng), Vector3::new(3.0, -2.0, 1.0));
         let poly = hull_ok(&pts);
@@ -161,13 +140,7 @@ fn thin_clouds_with_noise_are_solids() {
         let rot = random_rotation(&mut rng);
         let noise = if trial < 10 { 1e-9 } else { 1e-11 };
         let thin: Vec<_> = (0..400)
-            .map(|_| {
-                p(
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-noise..noise),
-                )
-            })
+            .map(|_| p(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-noise..noise)))
             .collect();
         let poly = hull_conditioned(&transform(&thin, &rot, Vector3::new(0.5, 0.0, -0.25)));
         assert_eq!(poly.kind(), BodyKind::Solid, "trial {trial}");
@@ -180,14 +153,9 @@ fn slabs_near_the_tolerance_are_valid_either_way() {
     let mut rng = ChaCha8Rng::seed_from_u64(6);
     for trial in 0..40 {
         let k = 0.5 + trial as f64 * 0.25;
-        let base: Vec<_> = (0..200)
-            .map(|_| p(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), 0.0))
-            .collect();
+        let base: Vec<_> = (0..200).map(|_| p(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), 0.0)).collect();
         let tol = cloud_tol(&base);
-        let mut pts: Vec<_> = base
-            .iter()
-            .map(|q| p(q.x, q.y, rng.random_range(-1.0..1.0) * k * tol))
-            .collect();
+        let mut pts: Vec<_> = base.iter().map(|q| p(q.x, q.y, rng.random_range(-1.0..1.0) * k * tol)).collect();
         if trial % 2 == 1 {
             pts = transform(&pts, &random_rotation(&mut rng), Vector3::zeros());
         }

@@ -19,17 +19,11 @@ fn non_finite_coordinates_are_reported_with_their_index() {
     pts[5].z = f64::INFINITY;
     assert_eq!(
         convex_hull(&pts).unwrap_err(),
-        HullError::NonFinite {
-            index: 5,
-            coordinate: [pts[5].x, pts[5].y, f64::INFINITY]
-        }
+        HullError::NonFinite { index: 5, coordinate: [pts[5].x, pts[5].y, f64::INFINITY] }
     );
     pts[5].z = 1.0;
     pts[0].x = f64::NEG_INFINITY;
-    assert!(matches!(
-        convex_hull(&pts).unwrap_err(),
-        HullError::NonFinite { index: 0, .. }
-    ));
+    assert!(matches!(convex_hull(&pts).unwrap_err(), HullError::NonFinite { index: 0, .. }));
 }
 
 #[test]

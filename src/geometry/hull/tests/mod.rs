@@ -59,11 +59,7 @@ fn transform(points: &[Point3<f64>], rot: &UnitQuaternion<f64>, offset: Vector3<
 fn on_sphere(rng: &mut ChaCha8Rng, n: usize) -> Vec<Point3<f64>> {
     (0..n)
         .map(|_| loop {
-            let v = Vector3::new(
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            );
+            let v = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
             let l = v.norm();
             if l > 0.1 && l <= 1.0 {
                 break Point3::from(v / l);
@@ -74,13 +70,7 @@ fn on_sphere(rng: &mut ChaCha8Rng, n: usize) -> Vec<Point3<f64>> {
 
 fn cube_corners(h: f64) -> Vec<Point3<f64>> {
     (0..8)
-        .map(|i| {
-            p(
-                if i & 1 == 0 { -h } else { h },
-                if i & 2 == 0 { -h } else { h },
-                if i & 4 == 0 { -h } else { h },
-            )
-        })
+        .map(|i| p(if i & 1 == 0 { -h } else { h }, if i & 2 == 0 { -h } else { h }, if i & 4 == 0 { -h } else { h }))
         .collect()
 }
 
@@ -92,17 +82,13 @@ fn seg_dist(q: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
 /// Distance from `q` to the triangle `a b c`: to its interior when `q` projects inside
 /// (normal from the accurate cross product, so slivers are handled), else to its edges.
 fn triangle_distance(q: V3, a: V3, b: V3, c: V3) -> f64 {
-    let edges = segment_distance(q, a, b)
-        .min(segment_distance(q, b, c))
-        .min(segment_distance(q, c, a));
+    let edges = segment_distance(q, a, b).min(segment_distance(q, b, c)).min(segment_distance(q, c, a));
     let n = cross_accurate(sub(b, a), sub(c, a));
     let nl = norm(n);
     if nl <= 0.0 {
         return edges;
     }
-    let inside = [(a, b), (b, c), (c, a)]
-        .iter()
-        .all(|&(u, v)| dot(cross_accurate(sub(v, u), sub(q, u)), n) >= 0.0);
+    let inside = [(a, b), (b, c), (c, a)].iter().all(|&(u, v)| dot(cross_accurate(sub(v, u), sub(q, u)), n) >= 0.0);
     if inside {
         edges.min(dot(sub(q, a), n).abs() / nl)
     } else {
@@ -116,10 +102,7 @@ fn polygon_distance(poly: &ConvexPolyhedron, q: &Point3<f64>, s: f64) -> f64 {
     let f = poly.face(0);
     let v = |i: usize| -> V3 { (poly.vertex(f[i]).coords * s).into() };
     let q: V3 = (q.coords * s).into();
-    (1..f.len() - 1)
-        .map(|i| triangle_distance(q, v(0), v(i), v(i + 1)))
-        .fold(f64::INFINITY, f64::min)
-        / s
+    (1..f.len() - 1).map(|i| triangle_distance(q, v(0), v(i), v(i + 1))).fold(f64::INFINITY, f64::min) / s
 }
 
 /// Every property a hull must have: vertices are bitwise input points, every input point is
@@ -131,30 +114,17 @@ fn check_with(points: &[Point3<f64>], poly: &ConvexPolyhedron, strict: bool) {
     let tol = cloud_tol(points);
     let (v, f) = (poly.num_vertices(), poly.num_faces());
     if strict && v * f <= 4_000_000 {
-        poly.validate(4.0)
-            .unwrap_or_else(|e| panic!("validate failed: {e} ({:?}, V {v} F {f})", poly.kind()));
+        poly.validate(4.0).unwrap_or_else(|e| panic!("validate failed: {e} ({:?}, V {v} F {f})", poly.kind()));
     }
-    let excess = poly
-        .check(Slack::with_plane_error(f64::INFINITY))
-        .unwrap_or_else(|e| panic!("invalid body: {e}"));
+    let excess = poly.check(Slack::with_plane_error(f64::INFINITY)).unwrap_or_else(|e| panic!("invalid body: {e}"));
     assert!(excess <= 4.0, "excess {excess} (V {v} F {f})");
-    let inputs: HashSet<[u64; 3]> = points
-        .iter()
-        .map(|q| [q.x.to_bits(), q.y.to_bits(), q.z.to_bits()])
-        .collect();
+    let inputs: HashSet<[u64; 3]> = points.iter().map(|q| [q.x.to_bits(), q.y.to_bits(), q.z.to_bits()]).collect();
     for q in poly.vertices() {
-        assert!(
-            inputs.contains(&[q.x.to_bits(), q.y.to_bits(), q.z.to_bits()]),
-            "vertex {q:?} is not an input point"
-        );
+        assert!(inputs.contains(&[q.x.to_bits(), q.y.to_bits(), q.z.to_bits()]), "vertex {q:?} is not an input point");
     }
     // Point and segment bodies may have any magnitude: measure in a frame scaled to ~1.
     let m = points.iter().fold(0.0f64, |m, q| m.max(q.coords.amax()));
-    let s = if m > 0.0 {
-        2f64.powi(-(binary_exponent(m) + 1))
-    } else {
-        1.0
-    };
+    let s = if m > 0.0 { 2f64.powi(-(binary_exponent(m) + 1)) } else { 1.0 };
     let faces: Vec<(f64, Point3<f64>)> = (0..f as u32)
         .map(|fi| {
             let ids = poly.face(fi);
@@ -177,11 +147,7 @@ fn check_with(points: &[Point3<f64>], poly: &ConvexPolyhedron, strict: bool) {
                 .map(|fi| poly.plane(fi as u32).height(q) - faces[fi].0 * (q - faces[fi].1).norm())
                 .fold(f64::NEG_INFINITY, f64::max),
         };
-        assert!(
-            out <= CONTAIN * tol,
-            "point {q:?} is {out:e} outside ({:?}, tol {tol:e})",
-            poly.kind()
-        );
+        assert!(out <= CONTAIN * tol, "point {q:?} is {out:e} outside ({:?}, tol {tol:e})", poly.kind());
     }
 }
 

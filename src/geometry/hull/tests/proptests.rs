@@ -84,16 +84,10 @@ fn shape_points(shape: u8, n: usize, aspect: f64, rng: &mut ChaCha8Rng) -> (Vec<
     match shape {
         0 => {
             let h = Vector3::new(1.0, aspect, 0.5);
-            let mut pts: Vec<_> = cube_corners(1.0)
-                .iter()
-                .map(|c| Point3::from(c.coords.component_mul(&h)))
-                .collect();
+            let mut pts: Vec<_> = cube_corners(1.0).iter().map(|c| Point3::from(c.coords.component_mul(&h))).collect();
             for _ in 0..n {
-                let mut v = Vector3::new(
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                );
+                let mut v =
+                    Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
                 v[rng.random_range(0..3)] = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
                 pts.push(Point3::from(v.component_mul(&h)));
             }

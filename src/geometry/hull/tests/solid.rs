@@ -9,19 +9,10 @@ fn platonic() -> Vec<(&'static str, Vec<Point3<f64>>, usize, usize)> {
     for s1 in [-1.0, 1.0] {
         for s2 in [-1.0, 1.0] {
             ico.extend([p(0.0, s1, s2 * phi), p(s1, s2 * phi, 0.0), p(s1 * phi, 0.0, s2)]);
-            dod.extend([
-                p(0.0, s1 / phi, s2 * phi),
-                p(s1 / phi, s2 * phi, 0.0),
-                p(s1 * phi, 0.0, s2 / phi),
-            ]);
+            dod.extend([p(0.0, s1 / phi, s2 * phi), p(s1 / phi, s2 * phi, 0.0), p(s1 * phi, 0.0, s2 / phi)]);
         }
     }
-    let tet = vec![
-        p(1.0, 1.0, 1.0),
-        p(1.0, -1.0, -1.0),
-        p(-1.0, 1.0, -1.0),
-        p(-1.0, -1.0, 1.0),
-    ];
+    let tet = vec![p(1.0, 1.0, 1.0), p(1.0, -1.0, -1.0), p(-1.0, 1.0, -1.0), p(-1.0, -1.0, 1.0)];
     let oct = vec![
         p(1.0, 0.0, 0.0),
         p(-1.0, 0.0, 0.0),
@@ -47,22 +38,14 @@ fn platonic_solids_have_their_faces() {
             let pts = if trial == 0 {
                 pts.clone()
             } else {
-                let o = if trial % 2 == 0 {
-                    Vector3::new(1e6, -2e6, 5e5)
-                } else {
-                    Vector3::new(0.1, 0.2, 0.3)
-                };
+                let o = if trial % 2 == 0 { Vector3::new(1e6, -2e6, 5e5) } else { Vector3::new(0.1, 0.2, 0.3) };
                 transform(&pts, &random_rotation(&mut rng), o)
             };
             let poly = hull_ok(&pts);
             assert_eq!(poly.kind(), BodyKind::Solid);
             assert_eq!(poly.num_faces(), faces, "{name} trial {trial}");
             assert_eq!(poly.num_vertices(), pts.len(), "{name}");
-            assert!(
-                face_sizes(&poly).iter().all(|&s| s == size),
-                "{name}: {:?}",
-                face_sizes(&poly)
-            );
+            assert!(face_sizes(&poly).iter().all(|&s| s == size), "{name}: {:?}", face_sizes(&poly));
         }
     }
 }
@@ -75,9 +58,8 @@ fn thin_rods_are_boxes() {
     let mut rng = ChaCha8Rng::seed_from_u64(22);
     for &w in &[1e-2, 1e-3, 1e-4, 1e-6] {
         for _ in 0..20 {
-            let rod: Vec<_> = (0..8)
-                .map(|i| p((i & 1) as f64, ((i >> 1) & 1) as f64 * w, ((i >> 2) & 1) as f64 * w))
-                .collect();
+            let rod: Vec<_> =
+                (0..8).map(|i| p((i & 1) as f64, ((i >> 1) & 1) as f64 * w, ((i >> 2) & 1) as f64 * w)).collect();
             let pts = transform(&rod, &random_rotation(&mut rng), Vector3::new(0.3, 0.2, 0.1));
             let poly = hull_conditioned(&pts);
             assert_eq!(face_sizes(&poly), vec![4; 6], "width {w}");
@@ -89,11 +71,7 @@ fn thin_rods_are_boxes() {
 fn cube_with_extras(rng: &mut ChaCha8Rng, h: f64) -> Vec<Point3<f64>> {
     let mut pts = cube_corners(h);
     for _ in 0..300 {
-        let mut v = [
-            rng.random_range(-h..h),
-            rng.random_range(-h..h),
-            rng.random_range(-h..h),
-        ];
+        let mut v = [rng.random_range(-h..h), rng.random_range(-h..h), rng.random_range(-h..h)];
         let kind = rng.random_range(0..3);
         let a = rng.random_range(0..3);
         if kind >= 1 {
@@ -125,11 +103,7 @@ fn cube_with_points_inside_and_on_faces_and_edges() {
 fn rotated_and_translated_cubes_keep_six_faces() {
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     for trial in 0..40 {
-        let base = if trial % 2 == 0 {
-            cube_corners(0.5)
-        } else {
-            cube_with_extras(&mut rng, 0.5)
-        };
+        let base = if trial % 2 == 0 { cube_corners(0.5) } else { cube_with_extras(&mut rng, 0.5) };
         let o = match trial % 4 {
             0 | 1 => Vector3::new(0.2, -0.1, 0.05),
             _ => Vector3::new(1e6, 1e6, -1e6),
@@ -147,11 +121,7 @@ fn tiny_bodies_keep_their_shape() {
     for &size in &[1e-4, 1e-8] {
         for trial in 0..10 {
             let base = cube_with_extras(&mut rng, size / 2.0);
-            let o = if trial < 5 {
-                Vector3::zeros()
-            } else {
-                Vector3::new(3.0 * size, -size, 0.5)
-            };
+            let o = if trial < 5 { Vector3::zeros() } else { Vector3::new(3.0 * size, -size, 0.5) };
             let pts = transform(&base, &random_rotation(&mut rng), o);
             let poly = hull_ok(&pts);
             assert_eq!(face_sizes(&poly), vec![4; 6], "size {size} trial {trial}");
@@ -159,11 +129,7 @@ fn tiny_bodies_keep_their_shape() {
     }
     // 1e-4 at an offset of 1e6: 1e-10 rounding on a 1e-8 tolerance, still a cube.
     for _ in 0..5 {
-        let pts = transform(
-            &cube_corners(0.5e-4),
-            &random_rotation(&mut rng),
-            Vector3::new(1e6, 2e6, -1e6),
-        );
+        let pts = transform(&cube_corners(0.5e-4), &random_rotation(&mut rng), Vector3::new(1e6, 2e6, -1e6));
         let poly = hull_ok(&pts);
         assert_eq!(face_sizes(&poly), vec![4; 6]);
     }
@@ -219,20 +185,12 @@ fn rotated_grid_on_cube_faces_merges_to_six_faces() {
     let mut rng = ChaCha8Rng::seed_from_u64(12);
     let grid = grid_on_cube_faces(60);
     for trial in 0..4 {
-        let o = if trial % 2 == 0 {
-            Vector3::zeros()
-        } else {
-            Vector3::new(1e6, 0.0, 1e6)
-        };
+        let o = if trial % 2 == 0 { Vector3::zeros() } else { Vector3::new(1e6, 0.0, 1e6) };
         let pts = transform(&grid, &random_rotation(&mut rng), o);
         let poly = timed_hull("rotated grid", &pts, true);
         assert_eq!(poly.num_faces(), 6, "trial {trial}: {:?}", face_sizes(&poly));
     }
-    let pts = transform(
-        &grid_on_cube_faces(200),
-        &random_rotation(&mut rng),
-        Vector3::new(0.1, 0.2, 0.3),
-    );
+    let pts = transform(&grid_on_cube_faces(200), &random_rotation(&mut rng), Vector3::new(0.1, 0.2, 0.3));
     let poly = timed_hull("rotated grid", &pts, true);
     assert_eq!(poly.num_faces(), 6);
 }
@@ -253,11 +211,7 @@ fn hundred_thousand_points_on_a_sphere() {
     let pts = on_sphere(&mut rng, 100_000);
     let start = Instant::now();
     let poly = convex_hull(&pts).expect("hull");
-    eprintln!(
-        "sphere of 100k points: {:?} ({} faces)",
-        start.elapsed(),
-        poly.num_faces()
-    );
+    eprintln!("sphere of 100k points: {:?} ({} faces)", start.elapsed(), poly.num_faces());
     check(&pts, &poly);
     assert_eq!(poly.num_vertices(), 100_000);
 }
@@ -307,11 +261,8 @@ fn duplicates_and_near_duplicates_are_welded() {
         for c in cube_corners(1.0) {
             pts.push(c);
             pts.push(
-                c + Vector3::new(
-                    rng.random_range(-0.3..0.3),
-                    rng.random_range(-0.3..0.3),
-                    rng.random_range(-0.3..0.3),
-                ) * tol,
+                c + Vector3::new(rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3))
+                    * tol,
             );
         }
     }
@@ -328,11 +279,8 @@ fn random_clouds_of_many_shapes() {
         let coarse = rng.random_range(0..3);
         let mut pts: Vec<_> = (0..n)
             .map(|_| {
-                let mut v = Vector3::new(
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                );
+                let mut v =
+                    Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
                 if coarse > 0 {
                     v = (v * 4.0 * coarse as f64).map(f64::round);
                 }
@@ -346,17 +294,12 @@ fn random_clouds_of_many_shapes() {
     }
 }
 
-
 #[test]
 fn cylinder_meshes_like_robot_links() {
     let mut rng = ChaCha8Rng::seed_from_u64(17);
     for &segments in &[16usize, 64, 256] {
         for trial in 0..6 {
-            let o = if trial < 3 {
-                Vector3::new(0.3, -0.2, 0.8)
-            } else {
-                Vector3::new(1e3, 2e3, -5e2)
-            };
+            let o = if trial < 3 { Vector3::new(0.3, -0.2, 0.8) } else { Vector3::new(1e3, 2e3, -5e2) };
             let pts = transform(&cylinder(segments, 0.05, 0.3), &random_rotation(&mut rng), o);
             let poly = hull_conditioned(&pts);
             assert_eq!(poly.num_faces(), segments + 2, "segments {segments} trial {trial}");
@@ -370,11 +313,7 @@ fn random_points_on_rotated_cube_faces() {
     let mut rng = ChaCha8Rng::seed_from_u64(18);
     let mut base = cube_corners(1.0);
     for _ in 0..100_000 {
-        let mut v = [
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        ];
+        let mut v = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
         v[rng.random_range(0..3)] = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
         base.push(p(v[0], v[1], v[2]));
     }
@@ -426,11 +365,7 @@ fn large_clusters_weld_quickly() {
     let tol = cloud_tol(&pts);
     for c in cube_corners(1.0) {
         for _ in 0..20_000 {
-            let d = Vector3::new(
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            );
+            let d = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
             pts.push(c + d * 0.25 * tol);
         }
     }
@@ -471,8 +406,5 @@ fn point_beyond_a_needle_tip_is_kept() {
     let pts: Vec<_> = raw.iter().map(|c| p(c[0], c[1], c[2])).collect();
     let poly = hull_conditioned(&pts);
     let q = pts[13];
-    assert!(
-        poly.vertices().contains(&q),
-        "the point beyond the tip must be a vertex"
-    );
+    assert!(poly.vertices().contains(&q), "the point beyond the tip must be a vertex");
 }
