@@ -1,5 +1,5 @@
 //! Criterion micro-benchmarks of the core's inner pieces. The side-by-side comparison with other
-//! libraries is `examples/bench_report.rs` (docs/benchmarks.md); these track regressions.
+//! libraries is `examples/bench_report/` (docs/benchmarks.md); these track regressions.
 //!
 //!     cargo bench --bench micro
 //!     cargo bench --bench micro -- 'polygon cases'   (the polygon distance per loop size)

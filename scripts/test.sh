@@ -29,6 +29,11 @@ if ! command -v cmake >/dev/null || ! command -v make >/dev/null || ! command -v
 fi
 echo "== Python peers (Pinocchio, example-robot-data, Coal, rosbags, cyclonedds, catkin_pkg) in .venv =="
 bash scripts/setup-python.sh
+echo "== format and lints: cargo fmt --check (rustfmt.toml), cargo clippy with warnings as errors =="
+if ! cargo fmt --version >/dev/null 2>&1; then rustup component add rustfmt; fi
+if ! cargo clippy --version >/dev/null 2>&1; then rustup component add clippy; fi
+cargo fmt --check || { echo "the tree is not formatted: run cargo fmt" >&2; exit 1; }
+cargo clippy --all-targets --profile test -- -D warnings
 echo "== cargo test (all targets) =="
 cargo test --all-targets
 echo "== doc tests (README examples included) =="

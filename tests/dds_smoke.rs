@@ -2,7 +2,7 @@
 //! between RustDDS (ros2-client, what the node uses) and Eclipse Cyclone DDS (the Python peer,
 //! tests/peers/cyclone_peer.py) in both directions, the garbage injector the node's fault test
 //! relies on, and the network isolation itself. Every test runs in its own network namespace
-//! (see tests/dds_support/mod.rs and docs/testing_dds.md).
+//! (see tests/dds_support/ and docs/testing_dds.md).
 
 mod dds_support;
 

@@ -1,19 +1,6 @@
 //! Coal, timed by its own Python bindings (`scripts/bench_coal.py`) on the same cases.
 
-use crate::{families::*, measure::*, report::*, stability::*};
-use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, ladder, parallelepiped, tetrahedron};
-use link_distance_monitor::geometry::{
-    certify, convex_hull, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, Exit,
-    QueryParams, WarmStart,
-};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use std::collections::BTreeMap;
-use std::fmt::Write as _;
-use std::hint::black_box;
-use std::io::Write as _;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-use std::time::Instant;
+use super::*;
 
 pub(crate) fn python() -> Option<PathBuf> {
     if let Ok(p) = std::env::var("LDM_PYTHON") {

@@ -1,19 +1,6 @@
 //! The case families: the paper's tables, relative positions, robot links, tracking.
 
-use crate::{coal::*, measure::*, report::*, stability::*};
-use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, ladder, parallelepiped, tetrahedron};
-use link_distance_monitor::geometry::{
-    certify, convex_hull, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, Exit,
-    QueryParams, WarmStart,
-};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use std::collections::BTreeMap;
-use std::fmt::Write as _;
-use std::hint::black_box;
-use std::io::Write as _;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-use std::time::Instant;
+use super::*;
 
 pub(crate) fn pose(t: [f64; 3], r: [f64; 3]) -> Isometry3<f64> {
     Isometry3::from_parts(Translation3::new(t[0], t[1], t[2]), UnitQuaternion::from_scaled_axis(Vector3::from(r)))

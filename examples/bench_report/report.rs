@@ -1,19 +1,6 @@
 //! Tables, summaries and the speed–accuracy chart of `docs/benchmarks.md`.
 
-use crate::{coal::*, families::*, measure::*, stability::*};
-use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, ladder, parallelepiped, tetrahedron};
-use link_distance_monitor::geometry::{
-    certify, convex_hull, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, Exit,
-    QueryParams, WarmStart,
-};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use std::collections::BTreeMap;
-use std::fmt::Write as _;
-use std::hint::black_box;
-use std::io::Write as _;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-use std::time::Instant;
+use super::*;
 
 pub(crate) fn us(ns: f64) -> String {
     if ns.is_nan() {
