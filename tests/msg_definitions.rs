@@ -214,13 +214,8 @@ fn standard_messages_match_the_jazzy_definitions_of_rosbags() {
             .into_iter()
             .map(|(ty, a, n)| (definitions::full_type_name(&ty, t.split('/').next().unwrap()), a, n))
             .collect();
-        let theirs: Vec<(String, bool, String)> = reference[t]
-            .iter()
-            .map(|(ty, a, n)| {
-                let full = if definitions::PRIMITIVES.contains(&ty.as_str()) { ty.clone() } else { ty.clone() };
-                (full, *a, n.clone())
-            })
-            .collect();
+        let theirs: Vec<(String, bool, String)> =
+            reference[t].iter().map(|(ty, a, n)| (ty.clone(), *a, n.clone())).collect();
         let norm = |v: Vec<(String, bool, String)>| -> Vec<(String, bool, String)> {
             v.into_iter()
                 .map(|(ty, a, n)| {

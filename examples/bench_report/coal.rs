@@ -23,12 +23,11 @@ pub(crate) fn write_cases_jsonl(cases: &[&Case], path: &Path) {
     }
 }
 
+/// Coal's (distance, time_ns) by case id; a NaN time marks a case Coal could not take.
+pub(crate) type CoalResults = BTreeMap<String, (f64, f64)>;
+
 /// Coal results by case id: (distance, time_ns); and the measured call overhead.
-pub(crate) fn run_coal(
-    cases: &[&Case],
-    quick: bool,
-    tmp: &Path,
-) -> Result<(BTreeMap<String, (f64, f64)>, f64), String> {
+pub(crate) fn run_coal(cases: &[&Case], quick: bool, tmp: &Path) -> Result<(CoalResults, f64), String> {
     let py = python().ok_or("no Python with coal found (run scripts/setup-python.sh, or set LDM_PYTHON)")?;
     let input = tmp.join("coal_cases.jsonl");
     let output = tmp.join("coal_out.jsonl");

@@ -62,7 +62,7 @@ pub(crate) fn summarise(
     cases: &[Case],
     methods: &[Method],
     timer: &Timer,
-    coal: &BTreeMap<String, (f64, f64)>,
+    coal: &CoalResults,
 ) -> Row {
     let mut times: BTreeMap<Method, Vec<f64>> = BTreeMap::new();
     let mut errs: BTreeMap<Method, Vec<f64>> = BTreeMap::new();

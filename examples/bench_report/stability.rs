@@ -22,7 +22,7 @@ pub(crate) fn stability_families(quick: bool) -> Vec<(&'static str, Vec<Case>)> 
     fam.push(("touching faces", v));
     let mut v = Vec::new();
     for k in 0..n {
-        let gap = 10f64.powi(-(3 + (k as i32 % 7)));
+        let gap = 10f64.powi(-(3 + (k % 7)));
         let m = pose([0.0; 3], rot(&mut rng));
         v.push(Case::new(format!("parallel/{k}"), &cube, m, &cube, m * pose([0.2, 0.1, 1.0 + gap], [0.0, 0.0, 0.0])));
     }
@@ -35,7 +35,7 @@ pub(crate) fn stability_families(quick: bool) -> Vec<(&'static str, Vec<Case>)> 
     fam.push(("containment", v));
     let mut v = Vec::new();
     for k in 0..n {
-        let depth = 10f64.powi(-(3 + (k as i32 % 7)));
+        let depth = 10f64.powi(-(3 + (k % 7)));
         let m = pose([0.0; 3], rot(&mut rng));
         v.push(Case::new(format!("overlap/{k}"), &cube, m, &cube, m * pose([0.2, 0.1, 1.0 - depth], [0.0, 0.0, 0.0])));
     }
@@ -55,7 +55,7 @@ pub(crate) fn stability_families(quick: bool) -> Vec<(&'static str, Vec<Case>)> 
     let tiny = parallelepiped(1e-4, 1e-4, 1e-4);
     let mut v = Vec::new();
     for k in 0..n {
-        let gap = 10f64.powi(-(6 + (k as i32 % 4)));
+        let gap = 10f64.powi(-(6 + (k % 4)));
         let m = pose([0.0; 3], rot(&mut rng));
         v.push(Case::new(format!("tiny/{k}"), &tiny, m, &tiny, m * pose([3e-5, 0.0, 2e-4 + gap], [0.0, 0.0, 0.0])));
     }
@@ -89,7 +89,7 @@ pub(crate) fn stability_families(quick: bool) -> Vec<(&'static str, Vec<Case>)> 
             })
             .collect();
         let thin = convex_hull(&pts).unwrap();
-        let gap = 10f64.powi(-(3 + (k as i32 % 6)));
+        let gap = 10f64.powi(-(3 + (k % 6)));
         v.push(Case::new(
             format!("coplanar/{k}"),
             &thin,
@@ -115,7 +115,7 @@ pub(crate) struct Failures {
 pub(crate) fn stability(
     quick: bool,
     methods: &[Method],
-    coal: &BTreeMap<String, (f64, f64)>,
+    coal: &CoalResults,
 ) -> Vec<(&'static str, BTreeMap<Method, Failures>)> {
     let timer = Timer { repeat: 1, batch: 1 };
     let mut rows = Vec::new();

@@ -3,6 +3,9 @@
 
 use super::*;
 
+/// Per-thread CPU ticks, the process's ticks and when they were read.
+type CpuSnapshot = (HashMap<u32, (String, u64)>, u64, Instant);
+
 #[derive(Clone, Debug)]
 pub(crate) struct RunSpec {
     pub(crate) label: String,
@@ -175,7 +178,7 @@ pub(crate) fn publisher_thread(
                     }
                     Err(e) => {
                         publish_errors += 1;
-                        if publish_errors == 1 || publish_errors % 1000 == 0 {
+                        if publish_errors == 1 || publish_errors.is_multiple_of(1000) {
                             eprintln!("node_latency: publishing /tf failed ({publish_errors} so far): {e:?}");
                         }
                     }
@@ -374,7 +377,7 @@ pub(crate) fn run_one(
     let win_end = win_start + spec.measure;
     let total = (spec.warmup + spec.measure).as_secs_f64();
 
-    let mut cpu_before: Option<(HashMap<u32, (String, u64)>, u64, Instant)> = None;
+    let mut cpu_before: Option<CpuSnapshot> = None;
     let mut machine_before = None;
     if spec.warmup.is_zero() {
         cpu_before = Some((thread_times(), process_ticks().unwrap_or(0), Instant::now()));

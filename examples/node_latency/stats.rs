@@ -1,7 +1,5 @@
 //! Quantiles of latency samples.
 
-use super::*;
-
 /// Nearest-rank quantile of sorted values.
 pub(crate) fn quantile(sorted: &[f64], q: f64) -> f64 {
     if sorted.is_empty() {

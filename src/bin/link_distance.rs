@@ -23,6 +23,8 @@ struct Cli {
     command: Command,
 }
 
+// One value, parsed once at start-up: the size difference of the variants costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
     /// Run the ROS 2 node (ROS arguments: `link_distance node --ros-args -p config_file:=...`;
@@ -162,11 +164,11 @@ enum Command {
 /// FIFOs and devices are accepted, since the command streams (`query <(producer)`), and the
 /// line limit bounds what they can make it hold.
 fn open_query_input(path: &Path) -> Result<File, InputFileError> {
-    match check_regular(path, "query input") {
-        Err(
-            e @ (InputFileError::NotFound { .. } | InputFileError::NotRegular { kind: SpecialFile::Directory, .. }),
-        ) => return Err(e),
-        _ => {}
+    if let Err(
+        e @ (InputFileError::NotFound { .. } | InputFileError::NotRegular { kind: SpecialFile::Directory, .. }),
+    ) = check_regular(path, "query input")
+    {
+        return Err(e);
     }
     File::open(path).map_err(|source| InputFileError::Io { what: "query input", path: path.to_path_buf(), source })
 }

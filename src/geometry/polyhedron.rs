@@ -638,7 +638,7 @@ impl DirectionMap {
         } else {
             (if d.z >= 0.0 { 4 } else { 5 }, az, d.x, d.y)
         };
-        if !(major > 0.0) {
+        if major.is_nan() || major <= 0.0 {
             return Some(self.cells[0]);
         }
         let n = self.grid;

@@ -444,10 +444,7 @@ impl Monitor {
         now: impl Into<EvalTime>,
     ) -> Snapshot {
         let at: EvalTime = now.into();
-        let mut o: Overrides = match self.current_overrides() {
-            Ok(o) => o,
-            Err(_) => HashMap::new(),
-        };
+        let mut o: Overrides = self.current_overrides().unwrap_or_default();
         for (n, p) in poses {
             o.insert(n.clone(), (*p, None, None));
         }
@@ -539,18 +536,19 @@ impl Monitor {
     /// A body's pose in the fixed frame, or its frame and why not. Each transform was checked
     /// against the coordinate range where it entered; a composition of many can still leave
     /// it, and is refused here rather than handed to the geometry, whose rounding would then
-    /// exceed the distances it reports.
-    fn body_pose(&self, id: BodyId, o: &Overrides) -> Result<FramePose, (String, PoseMissingReason)> {
+    /// exceed the distances it reports. The error (the frame and the reason) is boxed: it is
+    /// the rare path, and keeps the cached `Result`s small.
+    fn body_pose(&self, id: BodyId, o: &Overrides) -> Result<FramePose, Box<(String, PoseMissingReason)>> {
         let (frame, origin) = self.body_frame(id);
-        let (pose, stamps, superseded) = self.frame_pose(&frame, o).map_err(|e| (frame.clone(), e.into()))?;
+        let (pose, stamps, superseded) = self.frame_pose(&frame, o).map_err(|e| Box::new((frame.clone(), e.into())))?;
         let pose = pose * origin;
         let t = pose.translation.vector;
         if let Err(error) = check_coordinates([t.x, t.y, t.z]) {
             let position = [t.x, t.y, t.z];
-            return Err((
+            return Err(Box::new((
                 frame,
                 PoseMissingReason::OutOfRange { fixed_frame: self.fixed_frame.clone(), position, error },
-            ));
+            )));
         }
         Ok((pose, stamps, superseded))
     }
@@ -576,7 +574,7 @@ impl Monitor {
         let mut oldest: Option<i64> = None;
         let (max_age, max_ahead) = (self.settings.max_pose_age, self.settings.max_future_stamp);
         // Each body's pose once per evaluation: a link is in many pairs.
-        let mut body_poses: HashMap<BodyId, Result<FramePose, (String, PoseMissingReason)>> = HashMap::new();
+        let mut body_poses: HashMap<BodyId, Result<FramePose, Box<(String, PoseMissingReason)>>> = HashMap::new();
         for &i in pairs {
             let p = &self.scene.pairs()[i];
             let (body_a, body_b) = (self.scene.body_name(p.a), self.scene.body_name(p.b));
@@ -586,8 +584,9 @@ impl Monitor {
             let poses = (pose_of(p.a), pose_of(p.b));
             let (outcome, warm) = 'pair: {
                 let ((pa, sa, supa), (pb, sb, supb)) = match poses {
-                    (Err((frame, reason)), _) | (_, Err((frame, reason))) => {
-                        break 'pair (PairOutcome::PoseMissing { frame, reason }, None)
+                    (Err(missing), _) | (_, Err(missing)) => {
+                        let (frame, reason) = *missing;
+                        break 'pair (PairOutcome::PoseMissing { frame, reason }, None);
                     }
                     (Ok(a), Ok(b)) => (a, b),
                 };

@@ -234,7 +234,7 @@ impl CyclonePeer {
 }
 
 impl Drop for CyclonePeer {
-    pub(crate) fn drop(&mut self) {
+    fn drop(&mut self) {
         if matches!(self.child.try_wait(), Ok(None)) {
             let _ = self.child.kill();
             let _ = self.child.wait();

@@ -32,7 +32,7 @@ pub(crate) fn loopback_is_up() -> bool {
     // IFF_UP is bit 0 of the flags; /sys/class/net/lo exists in every view, but its flags are
     // those of the namespace of the sysfs mount: only trust it once that shows only `lo`.
     match std::fs::read_to_string("/sys/class/net/lo/flags") {
-        Ok(s) => u32::from_str_radix(s.trim().trim_start_matches("0x"), 16).map_or(false, |f| f & 1 == 1),
+        Ok(s) => u32::from_str_radix(s.trim().trim_start_matches("0x"), 16).is_ok_and(|f| f & 1 == 1),
         Err(_) => false,
     }
 }

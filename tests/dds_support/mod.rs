@@ -28,10 +28,16 @@ mod json;
 mod node_process;
 mod ros;
 
+// Each test binary includes this module and uses a part of it (hence also `dead_code` above).
+#[allow(unused_imports)]
 pub use cyclone::*;
+#[allow(unused_imports)]
 pub use isolation::*;
+#[allow(unused_imports)]
 pub use json::*;
+#[allow(unused_imports)]
 pub use node_process::*;
+#[allow(unused_imports)]
 pub use ros::*;
 
 use std::collections::VecDeque;

@@ -145,7 +145,7 @@ impl NodeProcess {
 }
 
 impl Drop for NodeProcess {
-    pub(crate) fn drop(&mut self) {
+    fn drop(&mut self) {
         if self.exited.is_none() && matches!(self.child.try_wait(), Ok(None)) {
             let _ = self.child.kill();
             let _ = self.child.wait();

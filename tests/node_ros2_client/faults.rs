@@ -383,7 +383,7 @@ fn fault_10khz_burst_and_malformed_payloads() {
     // Sane: every message counted once at most, the garbage counted exactly.
     assert_eq!(summary.undecodable_messages, sent_garbage, "{summary:?}");
     assert!(
-        summary.tf_messages >= 1 + sent_garbage + 1 && summary.tf_messages <= n as u64 + sent_garbage + 1,
+        summary.tf_messages > sent_garbage + 1 && summary.tf_messages <= n as u64 + sent_garbage + 1,
         "tf messages {summary:?}"
     );
     assert_eq!(summary.rejected_transforms, 0, "{summary:?}");

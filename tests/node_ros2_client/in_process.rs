@@ -105,7 +105,7 @@ impl InProcessNode {
 }
 
 impl Drop for InProcessNode {
-    pub(crate) fn drop(&mut self) {
+    fn drop(&mut self) {
         if let Some(s) = self.stop.take() {
             let _ = s.send(());
         }

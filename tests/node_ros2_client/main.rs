@@ -23,7 +23,7 @@ mod peer;
 mod two_process;
 mod values;
 
-use crate::{faults::*, in_process::*, oracle::*, peer::*, two_process::*, values::*};
+use crate::{in_process::*, oracle::*, peer::*};
 use dds_support::*;
 use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus, DistanceResult};
 use link_distance_monitor::msgs::{

@@ -18,7 +18,6 @@ mod node_params;
 mod params_files;
 mod remapping;
 
-use crate::{errors::*, launch::*, node_params::*, params_files::*, remapping::*};
 use link_distance_monitor::ros::args::{
     DiscoveryRange, EnvError, LogLevel, NodeIdentity, RemapKind, RmwImplementation, RosArgs, RosArgsError, RosEnv,
     ServiceMappingKind,

@@ -174,7 +174,7 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
 
     #[test]
-    pub(crate) fn arbitrary_argv_never_panics(argv in prop::collection::vec(arg_strategy(), 0..12)) {
+    fn arbitrary_argv_never_panics(argv in prop::collection::vec(arg_strategy(), 0..12)) {
         if let Ok(a) = RosArgs::parse(&argv) {
             // Everything downstream of a successful parse must not panic either.
             if let Ok(node) = a.node_identity("n", "/") {
@@ -193,7 +193,7 @@ proptest! {
     }
 
     #[test]
-    pub(crate) fn arbitrary_params_file_never_panics(text in "([a-z/*_]{0,6}(:|: |:\n  |- |\n|  |\\[|\\]|, |&a |\\*a|'|\"|#|---\n|ros__parameters)){0,20}") {
+    fn arbitrary_params_file_never_panics(text in "([a-z/*_]{0,6}(:|: |:\n  |- |\n|  |\\[|\\]|, |&a |\\*a|'|\"|#|---\n|ros__parameters)){0,20}") {
         let path = write_temp("fuzz.yaml", &text);
         if let Ok(a) = RosArgs::parse(["--ros-args", "--params-file", &path.display().to_string()]) {
             let _ = a.parameter_overrides("/a/b");
