@@ -48,14 +48,17 @@ fn fault_publisher_stops_pairs_go_stale_then_fresh() {
         s
     };
     let from = peer.received.len();
+    // Wait for the stale array stamped with `last_sent`: on a loaded machine the checks above can
+    // take longer than max_pose_age, and the node then rightly reports the previous poses stale
+    // before `last_sent` arrives (this test failed so, twice, under load).
     let at = peer.wait_array(
         from,
-        "an array with the pairs that use /tf STATUS_POSE_STALE (the node's own timer, max_pose_age 0.3 s)",
+        "an array stamped with the last poses sent, the pairs that use /tf STATUS_POSE_STALE (the node's own \
+         timer, max_pose_age 0.3 s)",
         DATA_TIMEOUT,
-        |m| m.pairs.iter().any(|p| p.status == PairDistance::STATUS_POSE_STALE),
+        |m| stamp_ns(&m.header) == last_sent && m.pairs.iter().any(|p| p.status == PairDistance::STATUS_POSE_STALE),
     );
     let stale = peer.received[at].clone();
-    assert_eq!(stamp_ns(&stale.header), last_sent, "the stale array is stamped with the last poses received");
     let computed = check_array(&robot, &stale, &pairs, &poses, Expect::Stale, None, "stale array");
     assert!(computed >= 1, "pairs without /tf stay computed while the others are stale");
     // It keeps saying so (republish on the timer), and never makes up a distance.
