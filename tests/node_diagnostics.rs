@@ -9,8 +9,8 @@ mod dds_support;
 use std::time::{Duration, Instant};
 
 use dds_support::{
-    isolated, message_type, repo, ros_context, spinning_node, topic_name, wait_for, wait_publishers, wait_subscribers,
-    NodeProcess,
+    isolated, message_type, repo, ros_context, spinning_node, summary_value, topic_name, wait_for, wait_publishers,
+    wait_subscribers, NodeProcess,
 };
 use link_distance_monitor::msgs::{DiagnosticArray, Header, JointState, Time};
 use link_distance_monitor::scene::Scene;
@@ -19,16 +19,6 @@ use ros2_client::{QosProfile, Subscription};
 
 /// Joint-state messages per second the peer sends.
 const INPUT_HZ: f64 = 40.0;
-
-fn summary_value(d: &DiagnosticArray, key: &str) -> Option<String> {
-    d.status
-        .iter()
-        .find(|s| s.name.ends_with(": summary"))?
-        .values
-        .iter()
-        .find(|kv| kv.key == key)
-        .map(|kv| kv.value.clone())
-}
 
 /// `publish_rate_hz` of the newest summary waiting on `diag`, if any arrived.
 fn newest_rate(diag: &Subscription<DiagnosticArray>) -> Option<f64> {

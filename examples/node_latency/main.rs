@@ -24,17 +24,16 @@ use crate::{cpu::*, report::*, robot::*, run::*, stats::*};
 use clap::Parser;
 use futures::{pin_mut, StreamExt};
 use link_distance_monitor::msgs::{
-    Header, PairDistanceArray, Quaternion, RosMessage, TFMessage, Time, Transform, TransformStamped, Vector3,
+    Header, PairDistanceArray, Quaternion, TFMessage, Time, Transform, TransformStamped, Vector3,
 };
-use link_distance_monitor::ros::dds::{make_context, DiscoveryScope};
+use link_distance_monitor::ros::dds::{make_context, qos, type_name, DiscoveryScope};
 use link_distance_monitor::ros::isolation::{ensure_private_network, interfaces, Isolation};
 use link_distance_monitor::ros::node::{run_node, NodeConfig, NodeSummary, Topics};
 use link_distance_monitor::ros::params::NodeParams;
 use link_distance_monitor::scene::{Kinematics, Scene};
 use nalgebra::Isometry3;
 use ros2_client::log::LogLevel;
-use ros2_client::qos::{Durability, History, Reliability, WhenFull};
-use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, Publisher, QosProfile, ServiceMapping, Subscription};
+use ros2_client::{Name, NodeName, NodeOptions, Publisher, ServiceMapping, Subscription};
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;

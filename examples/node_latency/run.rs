@@ -61,21 +61,6 @@ pub(crate) struct RunResult {
     pub(crate) load_after: String,
 }
 
-pub(crate) fn qos(reliable: bool, transient_local: bool, depth: usize) -> QosProfile {
-    let q = QosProfile::subscription_default().history(History::KeepLast { depth });
-    let q = if reliable {
-        q.reliability(Reliability::Reliable { when_full: WhenFull::DEFAULT })
-    } else {
-        q.reliability(Reliability::BestEffort)
-    };
-    q.durability(if transient_local { Durability::TransientLocal } else { Durability::Volatile })
-}
-
-pub(crate) fn type_name<T: RosMessage>() -> MessageTypeName {
-    let parts: Vec<&str> = T::TYPE_NAME.split('/').collect();
-    MessageTypeName::new(parts[0], parts[parts.len() - 1])
-}
-
 pub(crate) fn topic_name(full: &str) -> Result<Name, String> {
     Name::parse(full).map_err(|e| format!("topic name {full:?}: {e:?}"))
 }

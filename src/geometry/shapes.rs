@@ -28,6 +28,11 @@ pub fn tetrahedron(s: f64) -> ConvexPolyhedron {
     build(v, vec![vec![0, 1, 2], vec![0, 3, 1], vec![0, 2, 3], vec![1, 3, 2]])
 }
 
+/// Faces of a box whose vertex `i` has its x, y, z at the high end where bits 0, 1, 2 of `i`
+/// are set; counter-clockwise seen from outside.
+pub(crate) const BOX_FACES: [[u32; 4]; 6] =
+    [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+
 /// Axis-aligned box with half-extents `(hx, hy, hz)` centred at the origin.
 pub fn parallelepiped(hx: f64, hy: f64, hz: f64) -> ConvexPolyhedron {
     let v: Vec<Point3<f64>> = (0..8)
@@ -39,17 +44,7 @@ pub fn parallelepiped(hx: f64, hy: f64, hz: f64) -> ConvexPolyhedron {
             )
         })
         .collect();
-    build(
-        v,
-        vec![
-            vec![0, 2, 3, 1],
-            vec![4, 5, 7, 6],
-            vec![0, 1, 5, 4],
-            vec![2, 6, 7, 3],
-            vec![0, 4, 6, 2],
-            vec![1, 3, 7, 5],
-        ],
-    )
+    build(v, BOX_FACES.iter().map(|f| f.to_vec()).collect())
 }
 
 /// The paper's reference icosahedron, scaled by `s`.

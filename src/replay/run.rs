@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use crate::bag::{cdr, Bag, BagError, McapBagWriter, Progress, TopicFilter};
+use crate::bag::{cdr, Bag, BagError, McapBagWriter, Progress, RawMessage, TopicFilter};
 use crate::msgs::{JointState, MarkerArray, PairDistanceArray, RosMessage, TFMessage};
 use crate::pipeline::markers::witness_markers;
 use crate::pipeline::{Monitor, MonitorSettings, PoseInput};
@@ -225,15 +225,7 @@ pub fn replay(
                     }
                 },
                 Err(e) => {
-                    decode_errors += 1;
-                    if decode_errors <= LISTED_DECODE_ERRORS {
-                        warnings.push(format!(
-                            "{bag_name}: pose message #{} (in read order) on {} at {} ns is undecodable: {e}; skipped",
-                            m.index + 1,
-                            m.topic,
-                            m.log_time_ns
-                        ));
-                    }
+                    note_undecodable(&mut warnings, &mut decode_errors, &bag_name, &m, &e);
                     false
                 }
             }
@@ -258,15 +250,7 @@ pub fn replay(
                     monitor.update_due(&u, is_static)
                 }
                 Err(e) => {
-                    decode_errors += 1;
-                    if decode_errors <= LISTED_DECODE_ERRORS {
-                        warnings.push(format!(
-                            "{bag_name}: pose message #{} (in read order) on {} at {} ns is undecodable: {e}; skipped",
-                            m.index + 1,
-                            m.topic,
-                            m.log_time_ns
-                        ));
-                    }
+                    note_undecodable(&mut warnings, &mut decode_errors, &bag_name, &m, &e);
                     false
                 }
             }
@@ -409,4 +393,24 @@ pub fn replay(
     report.warnings = warnings;
     report.wall_time = started.elapsed();
     Ok(report)
+}
+
+/// Counts a pose message that does not decode, and lists the first [`LISTED_DECODE_ERRORS`] of
+/// them by their place in the bag.
+fn note_undecodable(
+    warnings: &mut Vec<String>,
+    count: &mut usize,
+    bag_name: &str,
+    m: &RawMessage,
+    e: &dyn std::fmt::Display,
+) {
+    *count += 1;
+    if *count <= LISTED_DECODE_ERRORS {
+        warnings.push(format!(
+            "{bag_name}: pose message #{} (in read order) on {} at {} ns is undecodable: {e}; skipped",
+            m.index + 1,
+            m.topic,
+            m.log_time_ns
+        ));
+    }
 }

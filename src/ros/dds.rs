@@ -4,7 +4,10 @@
 use std::net::IpAddr;
 
 use ros2_client::dds::rustdds::DomainParticipantBuilder;
-use ros2_client::Context;
+use ros2_client::qos::{Durability, History, Reliability, WhenFull};
+use ros2_client::{Context, MessageTypeName, QosProfile};
+
+use crate::msgs::RosMessage;
 
 /// How far discovery reaches (`ROS_AUTOMATIC_DISCOVERY_RANGE`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -58,4 +61,21 @@ pub fn smallest_path_mtu(scope: DiscoveryScope) -> usize {
     let mtus = interface_mtus();
     let relevant = mtus.iter().filter(|(name, _)| (scope == DiscoveryScope::Localhost) == (name == "lo"));
     relevant.map(|(_, mtu)| *mtu).min().unwrap_or(1500)
+}
+
+/// QoS: reliable or best effort, transient-local or volatile, keeping the last `depth` samples.
+pub fn qos(reliable: bool, transient_local: bool, depth: usize) -> QosProfile {
+    let q = QosProfile::subscription_default().history(History::KeepLast { depth });
+    let q = if reliable {
+        q.reliability(Reliability::Reliable { when_full: WhenFull::DEFAULT })
+    } else {
+        q.reliability(Reliability::BestEffort)
+    };
+    q.durability(if transient_local { Durability::TransientLocal } else { Durability::Volatile })
+}
+
+/// The DDS type name of a ROS message type (`pkg/msg/Name` -> `pkg`, `Name`).
+pub fn type_name<T: RosMessage>() -> MessageTypeName {
+    let parts: Vec<&str> = T::TYPE_NAME.split('/').collect();
+    MessageTypeName::new(parts[0], parts[parts.len() - 1])
 }

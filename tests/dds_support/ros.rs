@@ -119,3 +119,14 @@ pub fn take_within<M: 'static + serde::de::DeserializeOwned>(
         Err(e) => Some(Err(format!("{e:?}"))),
     })
 }
+
+/// A value of the node's `/diagnostics` summary status (the status named `...: summary`).
+pub fn summary_value(d: &link_distance_monitor::msgs::DiagnosticArray, key: &str) -> Option<String> {
+    d.status
+        .iter()
+        .find(|s| s.name.ends_with(": summary"))?
+        .values
+        .iter()
+        .find(|kv| kv.key == key)
+        .map(|kv| kv.value.clone())
+}

@@ -214,16 +214,6 @@ impl Message for OneByte {}
 pub(crate) struct Raw12([u8; 12]);
 impl Message for Raw12 {}
 
-pub(crate) fn diag_value(d: &DiagnosticArray, key: &str) -> Option<String> {
-    d.status
-        .iter()
-        .find(|s| s.name.ends_with(": summary"))?
-        .values
-        .iter()
-        .find(|kv| kv.key == key)
-        .map(|kv| kv.value.clone())
-}
-
 #[test]
 fn fault_10khz_burst_and_malformed_payloads() {
     let Some(iso) = isolated("faults::fault_10khz_burst_and_malformed_payloads") else { return };
@@ -327,7 +317,7 @@ fn fault_10khz_burst_and_malformed_payloads() {
         let t0 = Instant::now();
         while v.is_none() && t0.elapsed() < DATA_TIMEOUT {
             if let Ok(Some((d, _))) = diag.take() {
-                v = diag_value(&d, "undecodable_messages");
+                v = summary_value(&d, "undecodable_messages");
             }
             std::thread::sleep(Duration::from_millis(10));
         }
@@ -350,7 +340,7 @@ fn fault_10khz_burst_and_malformed_payloads() {
         &format!("the node's /diagnostics to count {sent_garbage} undecodable messages"),
         || {
             while let Ok(Some((d, _))) = diag.take() {
-                if let Some(v) = diag_value(&d, "undecodable_messages") {
+                if let Some(v) = summary_value(&d, "undecodable_messages") {
                     let v: u64 = v.parse().expect("a count");
                     if v >= sent_garbage {
                         return Some(v);

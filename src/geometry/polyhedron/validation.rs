@@ -213,14 +213,7 @@ mod tests {
         let mut v: Vec<Point3<f64>> =
             (0..8).map(|i| Point3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64)).collect();
         v[7].z += lift;
-        let faces = vec![
-            vec![0, 2, 3, 1],
-            vec![4, 5, 7, 6],
-            vec![0, 1, 5, 4],
-            vec![2, 6, 7, 3],
-            vec![0, 4, 6, 2],
-            vec![1, 3, 7, 5],
-        ];
+        let faces: Vec<Vec<u32>> = crate::geometry::shapes::BOX_FACES.iter().map(|f| f.to_vec()).collect();
         ConvexPolyhedron::from_faces(BodyKind::Solid, v, &faces).unwrap()
     }
 

@@ -1,8 +1,7 @@
 //! Everything the node reads and writes on DDS: its topics, subscriptions, publishers and the
 //! query service, created in one place with one error mapping.
 
-use ros2_client::qos::{Durability, History, Reliability, WhenFull};
-use ros2_client::{Message, MessageTypeName, Name, Node, Publisher, QosProfile, Server, ServiceTypeName, Subscription};
+use ros2_client::{Message, Name, Node, Publisher, QosProfile, Server, ServiceTypeName, Subscription};
 use rustdds::Topic;
 
 use super::{NodeConfig, NodeError};
@@ -10,6 +9,7 @@ use crate::msgs::{
     Clock, DiagnosticArray, JointState, MarkerArray, PairDistanceArray, QueryDistancesRequest, QueryDistancesResponse,
     RosMessage, StringMsg, TFMessage,
 };
+use crate::ros::dds::{qos, type_name};
 
 macro_rules! impl_message {
     ($($t:ty),*) => { $(impl Message for $t {})* };
@@ -47,22 +47,6 @@ pub(super) fn create_err<'a, E: std::fmt::Display>(
     name: &'a str,
 ) -> impl FnOnce(E) -> NodeError + 'a {
     move |e| NodeError::Create { what, name: name.to_string(), message: e.to_string() }
-}
-
-/// QoS: reliable or best effort, transient-local or volatile, keeping the last `depth` samples.
-fn qos(reliable: bool, transient_local: bool, depth: usize) -> QosProfile {
-    let q = QosProfile::subscription_default().history(History::KeepLast { depth });
-    let q = if reliable {
-        q.reliability(Reliability::Reliable { when_full: WhenFull::DEFAULT })
-    } else {
-        q.reliability(Reliability::BestEffort)
-    };
-    q.durability(if transient_local { Durability::TransientLocal } else { Durability::Volatile })
-}
-
-fn type_name<T: RosMessage>() -> MessageTypeName {
-    let parts: Vec<&str> = T::TYPE_NAME.split('/').collect();
-    MessageTypeName::new(parts[0], parts[parts.len() - 1])
 }
 
 fn name(full: &str) -> Result<Name, NodeError> {
