@@ -100,6 +100,7 @@ pub(super) struct Tol {
 }
 
 impl Tol {
+    #[inline]
     pub(super) fn new(scale: f64) -> Self {
         let scale = scale.max(TINY);
         Tol {

@@ -99,6 +99,7 @@ pub(super) fn cross_dir(fa: Option<&LoopPlane>, fb: Option<&LoopPlane>) -> Vec3 
 /// The intersection test (`docs/qldpa.md`, "Intersection test"): sidedness, coplanarity within rounding, and the
 /// transversal test of the (at most four) ends of `A ∩ plane(B)` and `B ∩ plane(A)` against the
 /// other polygon.
+#[inline]
 pub(super) fn classify(
     a: &[Pt3],
     fa: Option<&LoopPlane>,

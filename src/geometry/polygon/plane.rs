@@ -37,6 +37,7 @@ impl LoopPlane {
 /// unit; a non-unit normal is normalized; a zero or non-finite one is replaced by Newell's
 /// normal of the loop (relative to its first vertex, the anchor). `None` for points, segments
 /// and loops without area.
+#[inline]
 pub(super) fn loop_plane(poly: &[Pt3], plane: &Plane) -> Option<LoopPlane> {
     if poly.len() < 3 {
         return None;
@@ -115,6 +116,7 @@ pub(super) fn inside_with(poly: &[Pt3], q: &Pt3, f: impl Fn(&Pt3) -> (f64, f64))
 }
 
 /// Nearest point of `poly` (its plane given as `face`, `None` for points and segments) to `p`.
+#[inline]
 pub(super) fn closest_on_poly(p: &Pt3, poly: &[Pt3], face: Option<&LoopPlane>) -> (Pt3, f64) {
     match poly.len() {
         0 => (*p, f64::INFINITY),

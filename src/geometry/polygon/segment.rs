@@ -18,6 +18,7 @@ use crate::geometry::numerics::clamp01;
 /// parallel segments (`|u1|` below `1e-15 |d1|`) take `s = 0`; the clamp-and-reproject steps
 /// (`t` from `s`, then `s` from a clamped `t`) then return an exact nearest pair, including for
 /// overlapping collinear segments. Zero-length segments are points; no division by zero occurs.
+#[inline]
 pub fn segment_segment(
     p0: &Point3<f64>,
     p1: &Point3<f64>,

@@ -13,6 +13,7 @@ pub(super) const SMALL_MAX: usize = 8;
 pub(super) const SMALL_PAIRS: usize = 16;
 
 /// Small loops: heights, intersection test, enumeration with early certificates.
+#[inline]
 pub(super) fn small_impl(a: &[Pt3], fa: Option<&LoopPlane>, b: &[Pt3], fb: Option<&LoopPlane>) -> PolygonDistance {
     let mut ha = [0.0f64; SMALL_MAX];
     let mut hb = [0.0f64; SMALL_MAX];
@@ -92,6 +93,7 @@ pub(super) fn project_all(a: &[Pt3], b: &[Pt3], u: &Vec3, pa: &mut [f64], pb: &m
 ///   of the two features along the current `u`) reaches the best distance; the vertex–face
 ///   members (with their point-in-polygon tests) come last, when the bound is tight.
 #[allow(clippy::too_many_arguments)]
+#[inline]
 pub(super) fn small_distance(
     a: &[Pt3],
     fa: Option<&LoopPlane>,
