@@ -42,6 +42,24 @@ fn rmw_env() -> Vec<(&'static str, &'static str)> {
     }
 }
 
+/// The node binary on the demo robot and config, with the RMW environment of the service mapping
+/// under test, ready.
+fn demo_node() -> NodeProcess {
+    let mut node = NodeProcess::spawn_with_env(
+        &[
+            "node",
+            "--ros-args",
+            "-p",
+            "urdf_file:=robots/demo/demo_arm.urdf",
+            "-p",
+            "config_file:=config/demo_pairs.yaml",
+        ],
+        &rmw_env(),
+    );
+    node.wait_ready(Duration::from_secs(120));
+    node
+}
+
 fn client(node: &mut Node, rt: &tokio::runtime::Runtime) -> Client<Req, Resp> {
     let qos = QosProfile::publisher_default().durability(Durability::Volatile).history(History::KeepLast { depth: 10 });
     let c = node
@@ -91,18 +109,7 @@ fn one_pair(a: &str, b: &str, n: usize) -> Req {
 #[test]
 fn bug_oversized_query_never_answered_and_client_stuck() {
     let Some(_iso) = isolated("bug_oversized_query_never_answered_and_client_stuck") else { return };
-    let mut node = NodeProcess::spawn_with_env(
-        &[
-            "node",
-            "--ros-args",
-            "-p",
-            "urdf_file:=robots/demo/demo_arm.urdf",
-            "-p",
-            "config_file:=config/demo_pairs.yaml",
-        ],
-        &rmw_env(),
-    );
-    node.wait_ready(Duration::from_secs(120));
+    let mut node = demo_node();
     let ctx = ros_context();
     let mut peer = spinning_node(&ctx, "issue10_query_client");
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().expect("client runtime");
@@ -224,18 +231,7 @@ fn query_flood_keeps_tf_answered() {
     let urdf = repo().join("robots/demo/demo_arm.urdf");
     let scene = Scene::load(Some(&urdf), &repo().join("config/demo_pairs.yaml")).expect("demo scene");
     let dof = scene.kinematics().expect("kinematics").joint_names().len();
-    let mut node = NodeProcess::spawn_with_env(
-        &[
-            "node",
-            "--ros-args",
-            "-p",
-            "urdf_file:=robots/demo/demo_arm.urdf",
-            "-p",
-            "config_file:=config/demo_pairs.yaml",
-        ],
-        &rmw_env(),
-    );
-    node.wait_ready(Duration::from_secs(120));
+    let mut node = demo_node();
     let ctx = ros_context();
     let mut peer = spinning_node(&ctx, "issue10_flood_peer");
     let qos =
@@ -373,18 +369,7 @@ fn bug_fragmented_service_reply_never_arrived() {
     let Some(_iso) = isolated("bug_fragmented_service_reply_never_arrived") else { return };
     let st = std::process::Command::new("ip").args(["link", "set", "lo", "mtu", "1500"]).status().expect("run ip");
     assert!(st.success(), "ip link set lo mtu 1500 (in the test's own network namespace)");
-    let mut node = NodeProcess::spawn_with_env(
-        &[
-            "node",
-            "--ros-args",
-            "-p",
-            "urdf_file:=robots/demo/demo_arm.urdf",
-            "-p",
-            "config_file:=config/demo_pairs.yaml",
-        ],
-        &rmw_env(),
-    );
-    node.wait_ready(Duration::from_secs(120));
+    let mut node = demo_node();
     let ctx = ros_context();
     let mut peer = spinning_node(&ctx, "issue10_mtu_client");
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().expect("client runtime");
