@@ -10,6 +10,7 @@ pub mod exhaustive;
 pub mod hull;
 pub(crate) mod numerics;
 pub(crate) mod pair;
+pub mod penetration;
 pub mod polygon;
 pub mod polyhedron;
 pub mod projection;
@@ -24,7 +25,9 @@ pub use hull::{convex_hull, HullError};
 pub use polyhedron::{BodyKind, ConvexPolyhedron, FaceId, Feature, Plane, TopologyError, VertexId};
 pub use projection::{project_point, Projection};
 pub use qldpa::qldpa_distance;
-pub use result::{ContactStatus, DistanceResult, Exit, QueryParams, QueryStats, WarmStart};
+pub use result::{
+    ContactStatus, DepthBounds, DepthExit, DepthSeed, DistanceResult, Exit, QueryParams, QueryStats, WarmStart,
+};
 pub use swap::swap_distance;
 
 use nalgebra::Isometry3;

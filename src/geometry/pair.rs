@@ -7,9 +7,10 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::numerics::{point_segment, FEATURE_CLASSIFICATION, TOUCHING, WITNESS_FEATURE};
+use super::penetration::penetration;
 use super::polygon::{closest_point_on_polygon, polygon_distance, PolygonDistance};
 use super::polyhedron::{BodyKind, ConvexPolyhedron, FaceId, Feature, Plane, VertexId, ROUNDING_FACTOR};
-use super::result::{ContactStatus, DistanceResult, Exit, QueryStats};
+use super::result::{ContactStatus, DepthSeed, DistanceResult, Exit, QueryStats};
 
 /// Faces of up to this many vertices are transformed into a stack buffer; larger ones use a heap
 /// buffer kept in the frame (allocated at most once per frame).
@@ -36,6 +37,8 @@ pub(crate) struct PairFrame<'a> {
     /// vertices use the array, larger ones the vector (allocated at most once per frame).
     small: [Point3<f64>; SMALL_FACE],
     large: Vec<Point3<f64>>,
+    /// Where a penetration-depth computation of this pair starts (a warm start's seed).
+    depth_seed: Option<DepthSeed>,
 }
 
 impl<'a> PairFrame<'a> {
@@ -58,7 +61,14 @@ impl<'a> PairFrame<'a> {
             tol,
             small: [Point3::origin(); SMALL_FACE],
             large: Vec::new(),
+            depth_seed: None,
         }
+    }
+
+    /// Starts penetration-depth computations of this pair from `seed` (see [`DepthSeed`]).
+    pub(crate) fn with_depth_seed(mut self, seed: Option<DepthSeed>) -> Self {
+        self.depth_seed = seed;
+        self
     }
 
     /// Body A (its local frame is the frame of every computation).
@@ -283,11 +293,35 @@ impl PairFrame<'_> {
         fa: FaceId,
         fb: FaceId,
         exit: Exit,
-        stats: QueryStats,
+        mut stats: QueryStats,
     ) -> DistanceResult {
+        let feature_a = classify_on_face(self.a, fa, p, self.feature_tol());
+        let feature_b = classify_on_face(self.b, fb, &self.to_b(p), self.feature_tol());
+        if status.penetrates() {
+            // The interiors intersect: the result is the penetration (signed distance -depth,
+            // the deepest points, the push-out normal), computed with its certificate.
+            let pen = penetration(self, self.depth_seed, &mut stats);
+            return DistanceResult {
+                distance: 0.0,
+                signed_distance: -pen.bounds.upper,
+                point_a: self.pose_a * pen.point_a,
+                point_b: self.pose_a * pen.point_b,
+                normal: self.pose_a.rotation * pen.normal,
+                status,
+                exit,
+                face_a: fa,
+                face_b: fb,
+                feature_a,
+                feature_b,
+                depth: Some(pen.bounds),
+                depth_seed: Some(pen.seed),
+                stats,
+            };
+        }
         let w = self.pose_a * p;
         DistanceResult {
             distance: 0.0,
+            signed_distance: 0.0,
             point_a: w,
             point_b: w,
             normal: self.pose_a.rotation * normal,
@@ -295,8 +329,10 @@ impl PairFrame<'_> {
             exit,
             face_a: fa,
             face_b: fb,
-            feature_a: classify_on_face(self.a, fa, p, self.feature_tol()),
-            feature_b: classify_on_face(self.b, fb, &self.to_b(p), self.feature_tol()),
+            feature_a,
+            feature_b,
+            depth: None,
+            depth_seed: None,
             stats,
         }
     }
@@ -407,8 +443,10 @@ impl PairFrame<'_> {
         exit: Exit,
         stats: QueryStats,
     ) -> DistanceResult {
+        let distance = (pb - pa).norm();
         DistanceResult {
-            distance: (pb - pa).norm(),
+            distance,
+            signed_distance: distance,
             point_a: self.pose_a * pa,
             point_b: self.pose_a * pb,
             normal: self.pose_a.rotation * normal,
@@ -418,6 +456,8 @@ impl PairFrame<'_> {
             face_b: fb,
             feature_a,
             feature_b,
+            depth: None,
+            depth_seed: None,
             stats,
         }
     }

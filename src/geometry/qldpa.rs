@@ -39,7 +39,11 @@ pub fn qldpa_distance(
     params: &QueryParams,
     warm: Option<WarmStart>,
 ) -> DistanceResult {
-    let mut q = Qldpa { frame: PairFrame::new(a, pose_a, b, pose_b), params, stats: QueryStats::default() };
+    let mut q = Qldpa {
+        frame: PairFrame::new(a, pose_a, b, pose_b).with_depth_seed(warm.and_then(|w| w.depth_seed)),
+        params,
+        stats: QueryStats::default(),
+    };
     q.run(warm)
 }
 

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use super::polyhedron::{FaceId, Feature};
 
 /// How two bodies relate. Every status except `Separated` has distance 0 (or, for `Touching`, a
-/// distance at rounding level).
+/// distance at rounding level). For every status `point_b - point_a = signed_distance · normal`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ContactStatus {
@@ -16,15 +16,24 @@ pub enum ContactStatus {
     /// The boundaries meet (distance 0 to rounding) and a plane separates the bodies; `normal` is
     /// that plane's normal, from A to B.
     Touching,
-    /// The interiors intersect; distance 0, witness points are one common point, `normal` is zero.
+    /// The interiors intersect; distance 0, `signed_distance` is minus the penetration depth,
+    /// `normal` the unit direction (from A to B) that separates them fastest: translating B by
+    /// `depth · normal` separates the bodies; the witness points are the deepest points.
     Overlapping,
-    /// Body A lies inside body B; distance 0, witness points are a point of A (inside B).
+    /// Body A lies inside body B; the depth is that of the translation taking A out of B (as for
+    /// `Overlapping`).
     ContainedAInB,
     /// Body B lies inside body A.
     ContainedBInA,
 }
 
 impl ContactStatus {
+    /// Whether the interiors intersect (overlap or containment): the statuses with a penetration
+    /// depth.
+    pub fn penetrates(self) -> bool {
+        matches!(self, ContactStatus::Overlapping | ContactStatus::ContainedAInB | ContactStatus::ContainedBInA)
+    }
+
     /// The name used on the wire (JSON, messages): `separated`, `touching`, `overlapping`, `contained`.
     pub fn wire_name(self) -> &'static str {
         match self {
@@ -64,6 +73,45 @@ impl Exit {
     }
 }
 
+/// Which branch ended a penetration-depth computation (see `penetration.rs`). Bounded, like
+/// every loop here.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DepthExit {
+    /// The expanding inner polytope of `A - B` met the support plane of its nearest facet: the
+    /// depth lies between that facet's offset and the support overlap, which agree to rounding.
+    /// Exact.
+    PolytopeConverged,
+    /// Every candidate direction (face normals of both bodies, edge-pair normals whose Gauss arcs
+    /// cross) was evaluated: the least support overlap is the depth. Exact.
+    CandidateScan,
+    /// The polytope expansion reached its bound (or rounding broke its surface) and the candidate
+    /// scan was beyond its budget: `upper` is a translation that separates, `lower` a proven lower
+    /// bound; the depth is not exact.
+    IterationLimit,
+}
+
+impl DepthExit {
+    /// Whether the depth is exact to floating-point accuracy.
+    pub fn is_exact(self) -> bool {
+        matches!(self, DepthExit::PolytopeConverged | DepthExit::CandidateScan)
+    }
+}
+
+/// The certificate of a penetration depth `p`: `lower <= p <= upper`, both proven.
+/// `upper = h_A(n) + h_B(-n)` is the support overlap along the reported normal `n` (translating B
+/// by `upper · n` separates the bodies); `lower` is the distance from the origin to the nearest
+/// facet of an inner polytope of `A - B` (vertices are differences of vertices of A and B, a closed
+/// surface around the origin), or the least support overlap over every candidate direction.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DepthBounds {
+    pub lower: f64,
+    pub upper: f64,
+    pub exit: DepthExit,
+    /// Support queries of `A - B` evaluated.
+    pub supports: u32,
+}
+
 /// Work done by one query.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct QueryStats {
@@ -84,11 +132,15 @@ pub struct QueryStats {
 pub struct DistanceResult {
     /// Euclidean distance (0 for overlapping and contained bodies).
     pub distance: f64,
-    /// Witness point on A (world frame).
+    /// `distance` when separated or touching; minus the penetration depth when the interiors
+    /// intersect (overlap, containment). Always `point_b - point_a = signed_distance · normal`.
+    pub signed_distance: f64,
+    /// Witness point on A (world frame); the deepest point of A in B when they overlap.
     pub point_a: Point3<f64>,
-    /// Witness point on B (world frame).
+    /// Witness point on B (world frame); the deepest point of B in A when they overlap.
     pub point_b: Point3<f64>,
-    /// Unit normal from A to B (world frame); zero when undefined (overlap, containment).
+    /// Unit normal from A to B (world frame), for every status: the separating direction when
+    /// apart or touching, the direction that pushes B out of A fastest when they overlap.
     pub normal: Vector3<f64>,
     pub status: ContactStatus,
     pub exit: Exit,
@@ -98,13 +150,23 @@ pub struct DistanceResult {
     /// The lowest-dimensional feature of A / B containing the witness point.
     pub feature_a: Feature,
     pub feature_b: Feature,
+    /// The penetration depth's certificate (overlap and containment only).
+    pub depth: Option<DepthBounds>,
+    /// Where the next depth computation of this pair should start (overlaps only).
+    pub depth_seed: Option<DepthSeed>,
     pub stats: QueryStats,
 }
 
 impl DistanceResult {
-    /// Whether the distance is exact to floating-point accuracy (see [`Exit::is_exact`]).
+    /// Whether the signed distance is exact to floating-point accuracy (see [`Exit::is_exact`]
+    /// and [`DepthExit::is_exact`]).
     pub fn is_exact(&self) -> bool {
-        self.exit.is_exact()
+        self.exit.is_exact() && self.depth.is_none_or(|d| d.exit.is_exact())
+    }
+
+    /// The penetration depth (0 unless the interiors intersect).
+    pub fn penetration_depth(&self) -> f64 {
+        (-self.signed_distance).max(0.0)
     }
 }
 
@@ -157,15 +219,44 @@ impl Default for QueryParams {
     }
 }
 
-/// Face pair to start from: the previous result's faces (the paper's "with initialization").
+/// Capacity of [`DepthSeed`]: vertex pairs kept from one depth computation for the next.
+pub const DEPTH_SEED_PAIRS: usize = 16;
+
+/// Vertex pairs `(vertex of A, vertex of B)` whose differences spanned the facets nearest the
+/// origin in the previous penetration-depth computation: the next one starts its inner polytope
+/// from them (see `penetration.rs`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DepthSeed {
+    pub pairs: [[u32; 2]; DEPTH_SEED_PAIRS],
+    pub len: u8,
+}
+
+impl DepthSeed {
+    /// The stored pairs.
+    pub fn pairs(&self) -> &[[u32; 2]] {
+        &self.pairs[..(self.len as usize).min(DEPTH_SEED_PAIRS)]
+    }
+}
+
+/// Face pair to start from: the previous result's faces (the paper's "with initialization"), and
+/// for overlapping pairs the previous inner polytope's nearest vertex pairs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct WarmStart {
     pub face_a: FaceId,
     pub face_b: FaceId,
+    #[serde(default)]
+    pub depth_seed: Option<DepthSeed>,
+}
+
+impl WarmStart {
+    /// A warm start from a face pair alone.
+    pub fn faces(face_a: FaceId, face_b: FaceId) -> Self {
+        WarmStart { face_a, face_b, depth_seed: None }
+    }
 }
 
 impl From<&DistanceResult> for WarmStart {
     fn from(r: &DistanceResult) -> Self {
-        WarmStart { face_a: r.face_a, face_b: r.face_b }
+        WarmStart { face_a: r.face_a, face_b: r.face_b, depth_seed: r.depth_seed }
     }
 }
