@@ -5,13 +5,16 @@
 //! slab between the planes `u · x = max_A u · x` and `u · x = min_B u · x` gives a lower bound
 //! `min_B u · x - max_A u · x` (support queries). The result is certified when the two bounds agree
 //! to rounding. For distance-0 results the certificate is a common point (checked to lie in both)
-//! and, for touching, the separating plane through it.
+//! and, for touching, the separating plane through it. For overlapping and nested bodies the bounds
+//! are on the signed distance `-p`: the support overlap along the normal bounds the depth `p` from
+//! above, the least overlap over every candidate direction from below (see `certify_depth`).
 
-use nalgebra::{Isometry3, Point3};
+use nalgebra::{Isometry3, Point3, Vector3};
 use serde::Serialize;
 
 use super::contact::{frame_support_a, frame_support_b};
 use super::pair::PairFrame;
+use super::penetration;
 use super::polyhedron::{BodyKind, ConvexPolyhedron, ROUNDING_FACTOR};
 use super::projection::contains_point;
 use super::result::{ContactStatus, DistanceResult, QueryStats};
@@ -24,9 +27,11 @@ pub const CERTIFICATE_SLACK: f64 = 64.0;
 pub struct Certificate {
     /// Every check passed.
     pub holds: bool,
-    /// Proven upper bound on the distance (`|a - b|`, or 0 for a common point).
+    /// Proven upper bound on the signed distance (`|a - b|` when apart; minus the proven lower
+    /// bound on the depth when the bodies overlap).
     pub upper: f64,
-    /// Proven lower bound on the distance from the separating slab (0 when none applies).
+    /// Proven lower bound on the signed distance (the separating slab when apart; minus the
+    /// support overlap along the normal when they overlap).
     pub lower: f64,
     /// What failed, if anything.
     pub failure: Option<String>,
@@ -63,13 +68,13 @@ pub fn certify(
         return fail(f64::NAN, f64::NAN, "witness point B does not lie on body B".into());
     }
     let upper = (pb - pa).norm();
-    if (upper - result.distance).abs() > tol {
+    if !result.status.penetrates() && (upper - result.distance).abs() > tol {
         return fail(upper, 0.0, format!("distance {} differs from |a - b| = {}", result.distance, upper));
     }
     match result.status {
         ContactStatus::Overlapping | ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => {
-            if upper > tol {
-                return fail(upper, 0.0, "a distance-0 status with distinct witness points".into());
+            if upper > tol && result.distance != 0.0 {
+                return fail(upper, 0.0, "a penetrating status with a positive distance".into());
             }
             if result.status == ContactStatus::ContainedBInA {
                 if let Some(v) = b.vertices().iter().find(|v| !contains_point(a, &frame.to_a(v), None, tol).0) {
@@ -81,7 +86,7 @@ pub fn certify(
                     return fail(0.0, 0.0, format!("status says A inside B, but A's vertex {:?} is outside B", v));
                 }
             }
-            Certificate { holds: true, upper: 0.0, lower: 0.0, failure: None }
+            certify_depth(&frame, result, &pa, &pb, inv.rotation * result.normal, tol, &mut stats)
         }
         ContactStatus::Separated | ContactStatus::Touching => {
             let u = inv.rotation * result.normal;
@@ -106,6 +111,61 @@ pub fn certify(
             Certificate { holds: true, upper, lower, failure: None }
         }
     }
+}
+
+/// The certificate of a penetration depth `p = -signed_distance` along the unit normal `n` (A
+/// frame): the rule `b - a = -p n`; the upper bound `h_A(n) + h_B(-n)` (translating B by it along
+/// `n` separates the bodies), which must equal `p`; and a lower bound from every candidate
+/// direction of `A - B` (the candidate scan, an exact method independent of the inner polytope
+/// that produced most results), or for bodies beyond the scan's budget the result's own proven
+/// lower bound (its inner polytope's nearest facet).
+fn certify_depth(
+    frame: &PairFrame<'_>,
+    result: &DistanceResult,
+    pa: &Point3<f64>,
+    pb: &Point3<f64>,
+    u: Vector3<f64>,
+    tol: f64,
+    stats: &mut QueryStats,
+) -> Certificate {
+    let fail = |upper: f64, lower: f64, why: String| Certificate { holds: false, upper, lower, failure: Some(why) };
+    let sd = result.signed_distance;
+    if !(sd.is_finite() && sd <= 0.0) {
+        return fail(f64::NAN, f64::NAN, format!("signed distance {sd} of a penetrating status is not <= 0"));
+    }
+    let depth = -sd;
+    if (u.norm() - 1.0).abs() > 1e-9 {
+        return fail(sd, sd, format!("normal {:?} is not a unit vector", result.normal));
+    }
+    if ((pb - pa) - u * sd).norm() > tol {
+        return fail(sd, sd, "point_b - point_a differs from signed_distance · normal".into());
+    }
+    let overlap = frame_support_a(frame, &u, stats) + frame_support_b(frame, &(-u), stats);
+    if (overlap - depth).abs() > tol {
+        return fail(
+            -overlap,
+            sd,
+            format!("depth {depth:e} differs from the support overlap {overlap:e} along the normal"),
+        );
+    }
+    let lower_depth = match penetration::candidate_depth(frame, stats) {
+        Some(p) => p,
+        None => match result.depth {
+            Some(d) if d.exit.is_exact() => d.lower,
+            Some(d) => {
+                return fail(-d.lower, -d.upper, format!("depth not proven: between {:e} and {:e}", d.lower, d.upper))
+            }
+            None => return fail(0.0, sd, "a penetrating status without depth bounds".into()),
+        },
+    };
+    if depth - lower_depth > tol {
+        return fail(
+            -lower_depth,
+            sd,
+            format!("not optimal: depth {depth:e} but a shallower way out exists ({lower_depth:e})"),
+        );
+    }
+    Certificate { holds: true, upper: -lower_depth.min(depth), lower: sd, failure: None }
 }
 
 /// Whether `p` (local frame) lies on or in `body` within `tol`.

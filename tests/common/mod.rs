@@ -1,6 +1,7 @@
 //! Shared test support: compare every method against the exhaustive oracle and the certificate.
 #![allow(dead_code)]
 
+use link_distance_monitor::geometry::penetration::exhaustive_depth;
 use link_distance_monitor::geometry::{
     certify, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, DistanceResult, Exit,
     QueryParams, WarmStart,
@@ -58,6 +59,7 @@ pub fn check_pair(
     let oc = certify(a, pa, b, pb, &oracle);
     assert!(oc.holds, "{label}: oracle certificate fails: {oc:?}\noracle={oracle:?}");
 
+    let mut oracle_depth: Option<f64> = None;
     let mut results = vec![("qldpa", qldpa_distance(a, pa, b, pb, &params, None))];
     results.push(("qldpa-warm", qldpa_distance(a, pa, b, pb, &params, Some(WarmStart::from(&oracle)))));
     // The paper's own descent: full neighbour scans, no local slab proof.
@@ -87,6 +89,18 @@ pub fn check_pair(
         );
         let c = certify(a, pa, b, pb, r);
         assert!(c.holds, "{label}: {name} certificate fails: {c:?}\n{r:?}\noracle={oracle:?}");
+        if r.status.penetrates() {
+            let depth = oracle_depth.get_or_insert_with(|| exhaustive_depth(a, pa, b, pb).0);
+            assert!(
+                (r.signed_distance + *depth).abs() <= tol,
+                "{label}: {name} signed distance {:e} vs oracle depth {:e} (diff {:e}, tol {tol:e})\n{r:?}",
+                r.signed_distance,
+                depth,
+                (r.signed_distance + *depth).abs()
+            );
+        } else {
+            assert_eq!(r.signed_distance, r.distance, "{label}: {name} signed distance of a non-penetrating status");
+        }
     }
     Checked { oracle, qldpa: results[0].1 }
 }
@@ -118,6 +132,15 @@ pub fn assert_result_sane(r: &DistanceResult, scale: f64, label: &str, name: &st
         }
         ContactStatus::Overlapping | ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => {
             assert_eq!(r.distance, 0.0, "{label}: {name} positive distance for bodies that overlap");
+            assert!(r.signed_distance <= 0.0, "{label}: {name} overlap with signed distance {}", r.signed_distance);
+            assert!(r.depth.is_some(), "{label}: {name} overlap without depth bounds");
+            assert!((r.normal.norm() - 1.0).abs() < 1e-9, "{label}: {name} overlap normal not unit: {:?}", r.normal);
+            let rule = (r.point_b - r.point_a) - r.normal * r.signed_distance;
+            assert!(
+                rule.norm() <= 1e-12 * scale,
+                "{label}: {name} point_b - point_a differs from signed_distance * normal by {:e}",
+                rule.norm()
+            );
         }
         ContactStatus::Touching => {
             assert!(

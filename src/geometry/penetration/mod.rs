@@ -70,6 +70,12 @@ pub(crate) fn penetration(frame: &PairFrame<'_>, seed: Option<DepthSeed>, stats:
     grown
 }
 
+/// The exact depth by the candidate scan alone (the certificate's independent lower bound), or
+/// `None` beyond its budget.
+pub(crate) fn candidate_depth(frame: &PairFrame<'_>, stats: &mut QueryStats) -> Option<f64> {
+    scan::candidate_scan(frame, stats).map(|p| p.bounds.upper)
+}
+
 /// `h_M(u) = h_A(u) + h_B(-u)` for unit `u` in A's frame, with the support vertices (A's in A's
 /// frame, B's id) and the support point `a - b` of `M`. Hill climbing from `start` hints.
 #[derive(Clone, Copy, Debug)]

@@ -184,25 +184,24 @@ impl Growth<'_, '_, '_> {
             return Ok(Penetration { bounds, normal: n, point_a, point_b, seed });
         }
         let lower = poly.lower_bound().ok_or(Broken::Surface)?;
-        // The deepest points: the origin's foot on the facet, `d · n`, in barycentric coordinates
-        // of the facet's vertices, applied to their A and B vertices.
-        let w = facet.v.map(|i| poly.verts[i as usize]);
-        let q = n * facet.d;
-        let mut lambda = [0.0; 3];
-        for (i, l) in lambda.iter_mut().enumerate() {
-            let (p1, p2) = (w[(i + 1) % 3].w - q, w[(i + 2) % 3].w - q);
-            *l = p1.cross(&p2).dot(&n).max(0.0);
-        }
-        let total: f64 = lambda.iter().sum();
-        let a = self.frame.a();
-        let point_a = if total > 0.0 && total.is_finite() {
-            Point3::from(
-                (0..3).map(|i| a.vertex(w[i].va).coords * (lambda[i] / total)).fold(Vector3::zeros(), |s, x| s + x),
-            )
-        } else {
-            *a.vertex(w[0].va)
-        };
+        // The deepest points: the origin's foot `d · n` on the facet in barycentric coordinates
+        // of the facet's vertices, applied to their A vertices (each within the convergence
+        // tolerance of A's support plane along `n`, since `d <= n · (a_i - b_i) <= value`).
         let depth = value;
+        let point_a = match poly.foot(f, self.frame.touching_tol()) {
+            Some((g, lambda)) => {
+                let a = self.frame.a();
+                let v = poly.facets[g as usize].v;
+                Point3::from(
+                    (0..3).fold(Vector3::zeros(), |s, i| s + a.vertex(poly.verts[v[i] as usize].va).coords * lambda[i]),
+                )
+            }
+            None => {
+                let hint = poly.verts[facet.v[0] as usize];
+                let s = minkowski_support(self.frame, &n, Some((hint.va, hint.vb)), self.stats);
+                deepest_points(self.frame, &n, depth, s.va, s.vb).0
+            }
+        };
         let bounds = DepthBounds {
             lower: lower.min(depth),
             upper: depth,
@@ -418,6 +417,41 @@ impl Polytope {
             lower = lower.min(facet.d);
         }
         lower.is_finite().then_some(lower)
+    }
+
+    /// The facet containing the origin's foot `d · n` on the nearest facet `f`'s plane, with the
+    /// foot's barycentric coordinates. The foot lies in `f` when the facet is alone in its plane;
+    /// a face of `M` split into coplanar triangles can put it in a neighbour, reached by stepping
+    /// across the edge of a negative coordinate while the foot stays within `tol` of the
+    /// neighbour's plane. Bounded by the facet count; `None` when the walk leaves the plane.
+    fn foot(&self, f: u32, tol: f64) -> Option<(u32, [f64; 3])> {
+        let facet = &self.facets[f as usize];
+        let (n, q) = (facet.n, facet.n * facet.d);
+        let mut g = f;
+        for _ in 0..self.facets.len() {
+            let cur = &self.facets[g as usize];
+            let w = cur.v.map(|i| self.verts[i as usize].w);
+            let mut lambda = [0.0; 3];
+            for (i, l) in lambda.iter_mut().enumerate() {
+                *l = (w[(i + 1) % 3] - q).cross(&(w[(i + 2) % 3] - q)).dot(&cur.n);
+            }
+            let total: f64 = lambda.iter().sum();
+            if !(total > 0.0 && total.is_finite()) {
+                return None;
+            }
+            let worst = (0..3).min_by(|&i, &j| lambda[i].total_cmp(&lambda[j])).unwrap_or(0);
+            // Rounding-level negative coordinates put the foot on an edge.
+            if lambda[worst] >= -1e-12 * total {
+                return Some((g, lambda.map(|l| l.max(0.0) / total)));
+            }
+            let next = cur.adj[(worst + 1) % 3];
+            let nf = &self.facets[next as usize];
+            if !nf.alive || !nf.d.is_finite() || (nf.n.dot(&q) - nf.d).abs() > tol {
+                return None;
+            }
+            g = next;
+        }
+        None
     }
 
     /// The vertex pairs of the facets nearest the origin, nearest first.
