@@ -382,3 +382,33 @@ fn bug_swap_overlap_at_large_scale_reported_touching_without_normal() {
     assert_eq!(r.distance, 0.0, "{r:?}");
     assert!(r.stats.swap_iterations < QueryParams::default().max_swap_iterations, "ran to the iteration limit: {r:?}");
 }
+
+/// A vertex of A 5.4e-13 from a face of B (a separated pair moved 1e-12 past contact, found by
+/// `penetration_vs_oracle`): the witness features came out vertex-vertex, the true normal (B's face
+/// normal) lay 0.12 rad from the rounded witness direction, beyond the 0.1 the normal search looked
+/// at, and the certificate refuted the normal (its slab proved -0.157).
+#[test]
+fn bug_vertex_face_gap_5e_13_normal_search_too_narrow_certificate_failed() {
+    let a = hull(&[
+        [-0.20870455215139652, -0.28820675878775187, 0.9985330732160278],
+        [-0.023596147945781853, -0.3724121260609975, 1.1627685800836562],
+        [0.0, 0.0, 0.0],
+        [-0.24213717464623571, 0.0, 0.0],
+    ]);
+    let b = hull(&[
+        [-1.6542521589230286, 0.0, 0.7506509456274435],
+        [0.0, -0.035600572194441786, -0.532261114533521],
+        [0.0, -0.04540493288626005, 0.14728590705996225],
+        [0.0, 0.0, 0.6979439889265676],
+        [-1.953938686044263, -0.02714862304108978, -0.4948919370362725],
+    ]);
+    let pa = pose([0.0; 3], [-2.9508928951072098, -1.8434858782129318, -2.022584989902063]);
+    let pb = pose([3.0, 0.5, -0.2], [-1.7891782717402707, -0.6439710164209262, 0.48620100852792814]);
+    let o = link_distance_monitor::geometry::exhaustive_distance(&a, &pa, &b, &pb);
+    assert_eq!(o.status, ContactStatus::Separated);
+    for delta in [1e-9, 1e-12] {
+        let moved = nalgebra::Translation3::from(-o.normal * (o.distance + delta)) * pb;
+        let c = check_pair(&a, &pa, &b, &moved, 1e-12, &format!("{delta:e} past contact"));
+        assert_eq!(c.qldpa.status, ContactStatus::Separated);
+    }
+}

@@ -20,7 +20,7 @@ use link_distance_monitor::geometry::{
     convex_hull, exhaustive_distance, qldpa_distance, ContactStatus, ConvexPolyhedron, DepthExit, DistanceResult,
     QueryParams, WarmStart,
 };
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
 
@@ -81,6 +81,37 @@ fn checked(
     c.qldpa
 }
 
+/// A pair 1e-12 past contact can end a few rounding tolerances apart, overlapping or touching
+/// (features slide past each other), where touching and separated are one rounding apart and
+/// two exact methods may name it differently. Checked: QLDPA's signed distance agrees with the
+/// oracle's (the depth oracle when either overlaps) to 1e-12, it is certified, and any status
+/// disagreement lies within 16 rounding tolerances of contact.
+fn in_rounding_band(
+    a: &ConvexPolyhedron,
+    pa: &Isometry3<f64>,
+    b: &ConvexPolyhedron,
+    pb: &Isometry3<f64>,
+    label: &str,
+    tally: &RefCell<Tally>,
+) -> DistanceResult {
+    let r = qldpa_distance(a, pa, b, pb, &QueryParams::default(), None);
+    let o = exhaustive_distance(a, pa, b, pb);
+    let c = link_distance_monitor::geometry::certify(a, pa, b, pb, &r);
+    assert!(c.holds, "{label}: certificate fails: {c:?}\n{r:?}");
+    tally.borrow_mut().see(&r, label);
+    let reference = if r.status.penetrates() || o.status.penetrates() {
+        -exhaustive_depth(a, pa, b, pb).0.max(0.0)
+    } else {
+        o.signed_distance
+    };
+    assert!((r.signed_distance - reference).abs() <= 1e-12, "{label}: {r:?} vs {reference:e}");
+    if r.status != o.status {
+        let band = 16.0 * 64.0 * f64::EPSILON * 8.0;
+        assert!(r.signed_distance.abs() <= band, "{label}: {:?} vs oracle {:?}: {r:?}", r.status, o.status);
+    }
+    r
+}
+
 /// Random pairs moved along the separating normal `depth` past contact, for depths from 1e-3
 /// down to 1e-12 of the bodies' size: the depth is at most the shift (often equal) and matches
 /// the oracle to 1e-12 of the size, with a certificate.
@@ -93,10 +124,14 @@ fn random_pairs_moved_past_contact_by_1e_3_down_to_1e_12() {
             let (pa, pb) = (pose([0.0; 3], ra), pose([3.0, 0.5, -0.2], rb));
             let o = exhaustive_distance(&a, &pa, &b, &pb);
             prop_assume!(o.status == ContactStatus::Separated);
-            for delta in [1e-3, 1e-6, 1e-9, 1e-12] {
+            for delta in [1e-3, 1e-6, 1e-9, 1e-11, 1e-12] {
                 let moved = Translation3::from(-o.normal * (o.distance + delta)) * pb;
                 let label = format!("moved {delta:e} past contact");
-                let r = checked(&a, &pa, &b, &moved, &label, &tally);
+                let r = if delta < 1e-11 {
+                    in_rounding_band(&a, &pa, &b, &moved, &label, &tally)
+                } else {
+                    checked(&a, &pa, &b, &moved, &label, &tally)
+                };
                 assert!(
                     r.signed_distance >= -delta - 1e-13,
                     "{label}: depth {:e} deeper than the shift",

@@ -64,6 +64,12 @@ pub(crate) fn classify_common_point(
 
 /// When every vertex of `inner` (mapped into `outer`'s frame by `map`) lies in `outer`, returns
 /// one of them (in `inner`'s frame). Stops at the first vertex outside.
+///
+/// Large inner bodies first try the vertices most likely to be outside (its support vertices
+/// along the direction from the outer body's centroid to its own, and along the six axes): hull
+/// vertices come in sorted order, so a plain scan of two overlapping dense hulls meets a long run
+/// of inside vertices before the first outside one (it made the containment test 60 % of an
+/// overlapping query on 20 000-vertex hulls).
 pub(crate) fn inside_all(
     inner: &ConvexPolyhedron,
     outer: &ConvexPolyhedron,
@@ -72,15 +78,50 @@ pub(crate) fn inside_all(
     stats: &mut QueryStats,
 ) -> Option<Point3<f64>> {
     let mut start = None;
-    for v in inner.vertices() {
-        let (inside, face, steps) = contains_point(outer, &map(v), start, tol);
+    let check = |v: &Point3<f64>, start: &mut Option<FaceId>, stats: &mut QueryStats| {
+        let (inside, face, steps) = contains_point(outer, &map(v), *start, tol);
         stats.walk_steps += steps;
-        if !inside {
+        *start = Some(face);
+        inside
+    };
+    if inner.num_vertices() > LIKELY_OUTSIDE_FROM {
+        // Directions in inner's frame: from the outer centroid (mapped) towards inner's centroid.
+        let c = inner.centroid();
+        let origin = map(c);
+        let away = -map_back_direction(&map, c, &(outer.centroid() - origin));
+        let mut dirs = vec![away];
+        for k in 0..3 {
+            let mut u = Vector3::zeros();
+            u[k] = 1.0;
+            dirs.push(u);
+            dirs.push(-u);
+        }
+        for u in dirs.iter().filter(|u| u.norm() > 0.0) {
+            let (v, steps) = inner.support_vertex(u);
+            stats.walk_steps += steps as u32;
+            if !check(inner.vertex(v), &mut start, stats) {
+                return None;
+            }
+        }
+    }
+    for v in inner.vertices() {
+        if !check(v, &mut start, stats) {
             return None;
         }
-        start = Some(face);
     }
     inner.vertices().first().copied()
+}
+
+/// Inner bodies with more vertices than this try their likely-outside vertices first.
+const LIKELY_OUTSIDE_FROM: usize = 32;
+
+/// The direction in inner's frame of `d` (outer's frame), found through `map` (a rigid motion):
+/// `map(c + x) - map(c)` is the rotation of `x`, so rotating back is solving for `x`; with the
+/// three axes that is the transpose.
+fn map_back_direction(map: &impl Fn(&Point3<f64>) -> Point3<f64>, c: &Point3<f64>, d: &Vector3<f64>) -> Vector3<f64> {
+    let origin = map(c);
+    let cols: [Vector3<f64>; 3] = [Vector3::x(), Vector3::y(), Vector3::z()].map(|e| map(&(c + e)) - origin);
+    Vector3::new(cols[0].dot(d), cols[1].dot(d), cols[2].dot(d))
 }
 
 /// A separating plane normal (A frame, from A to B) at the common boundary point `p`, if one

@@ -393,8 +393,12 @@ impl PairFrame<'_> {
                 break;
             }
             let mut scratch = QueryStats::default();
-            let best =
-                super::contact::best_slab_normal(self, &pa, fa, &pb, fb, &normal, (1e3 * tilt).min(0.1), &mut scratch);
+            // Candidates within `max_tilt` (chord) of the witness direction. A slab along an axis
+            // tilted by `θ` from the true normal loses `d (1 - cos θ)` by the tilt alone, so at a gap
+            // of a few tolerances (chord `4 sqrt(tol / d)`: the loss is then `8 tol`) any feature
+            // direction may be the one that proves the distance.
+            let max_tilt = (1e3 * tilt).min(0.1).max(4.0 * tilt.sqrt()).min(2.0);
+            let best = super::contact::best_slab_normal(self, &pa, fa, &pb, fb, &normal, max_tilt, &mut scratch);
             normal = best.axis;
             if best.reached || status != ContactStatus::Separated {
                 break;

@@ -20,7 +20,7 @@ use nalgebra::{Point3, Vector3};
 use super::{deepest_points, inexact, minkowski_support, seed_from, MinkowskiSupport, Penetration};
 use crate::geometry::pair::PairFrame;
 use crate::geometry::polyhedron::VertexId;
-use crate::geometry::result::{DepthBounds, DepthExit, DepthSeed, QueryStats};
+use crate::geometry::result::{DepthBounds, DepthExit, DepthSeed, QueryStats, DEPTH_SEED_PAIRS};
 
 /// Bound on support queries in one growth (each adds one vertex of `M`).
 pub(crate) const MAX_SUPPORTS: u32 = 1024;
@@ -57,6 +57,9 @@ struct Polytope {
     /// Per-facet visit marks for the horizon search.
     mark: Vec<u32>,
     epoch: u32,
+    /// Scratch of [`Polytope::insert`], kept to avoid allocating per insertion.
+    visible: Vec<u32>,
+    horizon: Vec<(u32, u32, u32)>,
 }
 
 /// Why a growth stopped short of a proof.
@@ -256,9 +259,18 @@ impl Polytope {
         }
         let (i1, i2) = if height > 0.0 { (i2, i1) } else { (i1, i2) };
         let order = [i0, i1, i2, i3];
-        let verts: Vec<Vertex> = order.iter().map(|&i| points[i]).collect();
+        let mut verts: Vec<Vertex> = Vec::with_capacity(64);
+        verts.extend(order.iter().map(|&i| points[i]));
         let inside = verts.iter().fold(Vector3::zeros(), |s, v| s + v.w) / 4.0;
-        let mut poly = Polytope { verts, facets: Vec::new(), inside, mark: Vec::new(), epoch: 0 };
+        let mut poly = Polytope {
+            verts,
+            facets: Vec::with_capacity(256),
+            inside,
+            mark: Vec::with_capacity(256),
+            epoch: 0,
+            visible: Vec::with_capacity(32),
+            horizon: Vec::with_capacity(32),
+        };
         // With vertex 3 below the plane of (0, 1, 2) (normal (1-0)x(2-0)), these face outwards.
         for v in [[0, 1, 2], [0, 3, 1], [1, 3, 2], [0, 2, 3]] {
             let facet = poly.facet(v);
@@ -347,7 +359,11 @@ impl Polytope {
         self.epoch += 1;
         self.mark.resize(self.facets.len(), 0);
         let epoch = self.epoch;
-        let mut visible = vec![start];
+        let mut visible = std::mem::take(&mut self.visible);
+        let mut horizon = std::mem::take(&mut self.horizon);
+        visible.clear();
+        horizon.clear();
+        visible.push(start);
         self.mark[start as usize] = epoch;
         let mut i = 0;
         while i < visible.len() {
@@ -362,7 +378,6 @@ impl Polytope {
             }
         }
         // Horizon edges, in the removed facets' orientation, with the facet kept beyond each.
-        let mut horizon: Vec<(u32, u32, u32)> = Vec::new();
         for &f in &visible {
             let facet = self.facets[f as usize];
             for k in 0..3 {
@@ -375,8 +390,16 @@ impl Polytope {
         for &f in &visible {
             self.facets[f as usize].alive = false;
         }
+        let result = self.fan(w, &horizon);
+        self.visible = visible;
+        self.horizon = horizon;
+        result
+    }
+
+    /// Fans new facets from the horizon edges `(u, v, facet beyond)` to vertex `w`.
+    fn fan(&mut self, w: u32, horizon: &[(u32, u32, u32)]) -> Result<(), Broken> {
         let first = self.facets.len() as u32;
-        for &(u, v, beyond) in &horizon {
+        for &(u, v, beyond) in horizon {
             let mut facet = self.facet([u, v, w]);
             if facet.d.is_finite() && facet.n.dot(&(self.verts[u as usize].w - self.inside)) <= 0.0 {
                 return Err(Broken::Surface);
@@ -426,7 +449,7 @@ impl Polytope {
     /// neighbour's plane. Bounded by the facet count; `None` when the walk leaves the plane.
     fn foot(&self, f: u32, tol: f64) -> Option<(u32, [f64; 3])> {
         let facet = &self.facets[f as usize];
-        let (n, q) = (facet.n, facet.n * facet.d);
+        let q = facet.n * facet.d;
         let mut g = f;
         for _ in 0..self.facets.len() {
             let cur = &self.facets[g as usize];
@@ -456,8 +479,16 @@ impl Polytope {
 
     /// The vertex pairs of the facets nearest the origin, nearest first.
     fn seed(&self) -> DepthSeed {
-        let mut live: Vec<u32> = self.live().filter(|&f| self.facets[f as usize].d.is_finite()).collect();
-        live.sort_by(|&f, &g| self.facets[f as usize].d.total_cmp(&self.facets[g as usize].d));
+        let mut live: Vec<(f64, u32)> =
+            self.live().map(|f| (self.facets[f as usize].d, f)).filter(|(d, _)| d.is_finite()).collect();
+        // Neighbouring facets share vertices: the nearest 16 facets fill the seed.
+        let keep = DEPTH_SEED_PAIRS.min(live.len());
+        if keep < live.len() {
+            live.select_nth_unstable_by(keep, |x, y| x.0.total_cmp(&y.0));
+            live.truncate(keep);
+        }
+        live.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let live: Vec<u32> = live.into_iter().map(|(_, f)| f).collect();
         seed_from(live.iter().flat_map(|&f| self.facets[f as usize].v).map(|i| {
             let v = &self.verts[i as usize];
             (v.va, v.vb)
