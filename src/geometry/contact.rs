@@ -16,6 +16,7 @@
 use nalgebra::{Point3, Vector3};
 
 use super::pair::{classify_on_face, faces_of_feature_iter, normalize_or_zero, PairFrame};
+use super::penetration::Penetration;
 use super::polyhedron::{ConvexPolyhedron, FaceId, Feature, VertexId};
 use super::projection::contains_point;
 use super::result::{ContactStatus, QueryStats};
@@ -31,6 +32,8 @@ pub(crate) struct CommonPointVerdict {
     pub(crate) normal: Vector3<f64>,
     /// A common point in A's frame: `p` itself, or for containment a vertex of the inner body.
     pub(crate) point: Point3<f64>,
+    /// The penetration, when it was computed to decide the status (see [`classify_common_point`]).
+    pub(crate) penetration: Option<Penetration>,
 }
 
 /// Classifies a common point `p` (A's frame) of the two bodies. `face_a` / `face_b` are faces
@@ -44,9 +47,16 @@ pub(crate) fn classify_common_point(
     on_boundary: bool,
     stats: &mut QueryStats,
 ) -> CommonPointVerdict {
+    // Touching means a slab of at least `-4 tol` along some axis, that is a penetration depth of at
+    // most `4 tol`: an exact depth above that rules touching out without the axis search (the
+    // costly part of classifying an overlap). At or below it, the axis search decides, as always.
+    let mut penetration = None;
     if on_boundary {
-        if let Some(normal) = separating_axis_at(frame, p, face_a, face_b, stats) {
-            return CommonPointVerdict { status: ContactStatus::Touching, normal, point: *p };
+        let pen = super::penetration::penetration(frame, frame.depth_seed(), stats);
+        if pen.bounds.exit.is_exact() && pen.bounds.lower > frame.touching_tol() {
+            penetration = Some(pen);
+        } else if let Some(normal) = separating_axis_at(frame, p, face_a, face_b, stats) {
+            return CommonPointVerdict { status: ContactStatus::Touching, normal, point: *p, penetration: None };
         }
     }
     if let Some(v) = inside_all(frame.b(), frame.a(), |q| frame.to_a(q), frame.tol(), stats) {
@@ -54,12 +64,18 @@ pub(crate) fn classify_common_point(
             status: ContactStatus::ContainedBInA,
             normal: Vector3::zeros(),
             point: frame.to_a(&v),
+            penetration,
         };
     }
     if let Some(v) = inside_all(frame.a(), frame.b(), |q| frame.to_b(q), frame.tol(), stats) {
-        return CommonPointVerdict { status: ContactStatus::ContainedAInB, normal: Vector3::zeros(), point: v };
+        return CommonPointVerdict {
+            status: ContactStatus::ContainedAInB,
+            normal: Vector3::zeros(),
+            point: v,
+            penetration,
+        };
     }
-    CommonPointVerdict { status: ContactStatus::Overlapping, normal: Vector3::zeros(), point: *p }
+    CommonPointVerdict { status: ContactStatus::Overlapping, normal: Vector3::zeros(), point: *p, penetration }
 }
 
 /// When every vertex of `inner` (mapped into `outer`'s frame by `map`) lies in `outer`, returns
@@ -89,13 +105,8 @@ pub(crate) fn inside_all(
         let c = inner.centroid();
         let origin = map(c);
         let away = -map_back_direction(&map, c, &(outer.centroid() - origin));
-        let mut dirs = vec![away];
-        for k in 0..3 {
-            let mut u = Vector3::zeros();
-            u[k] = 1.0;
-            dirs.push(u);
-            dirs.push(-u);
-        }
+        let (x, y, z) = (Vector3::x(), Vector3::y(), Vector3::z());
+        let dirs = [away, x, -x, y, -y, z, -z];
         for u in dirs.iter().filter(|u| u.norm() > 0.0) {
             let (v, steps) = inner.support_vertex(u);
             stats.walk_steps += steps as u32;

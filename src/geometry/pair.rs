@@ -7,7 +7,7 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::numerics::{point_segment, FEATURE_CLASSIFICATION, TOUCHING, WITNESS_FEATURE};
-use super::penetration::penetration;
+use super::penetration::{penetration, Penetration};
 use super::polygon::{closest_point_on_polygon, polygon_distance, PolygonDistance};
 use super::polyhedron::{BodyKind, ConvexPolyhedron, FaceId, Feature, Plane, VertexId, ROUNDING_FACTOR};
 use super::result::{ContactStatus, DepthSeed, DistanceResult, Exit, QueryStats};
@@ -63,6 +63,12 @@ impl<'a> PairFrame<'a> {
             large: Vec::new(),
             depth_seed: None,
         }
+    }
+
+    /// Where this pair's penetration-depth computations start.
+    #[inline]
+    pub(crate) fn depth_seed(&self) -> Option<DepthSeed> {
+        self.depth_seed
     }
 
     /// Starts penetration-depth computations of this pair from `seed` (see [`DepthSeed`]).
@@ -293,14 +299,30 @@ impl PairFrame<'_> {
         fa: FaceId,
         fb: FaceId,
         exit: Exit,
+        stats: QueryStats,
+    ) -> DistanceResult {
+        self.contact_result_with(status, p, normal, (fa, fb), exit, stats, None)
+    }
+
+    /// [`Self::contact_result`] with the penetration already computed (when the status decision
+    /// needed it), so it is not computed twice.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn contact_result_with(
+        &self,
+        status: ContactStatus,
+        p: &Point3<f64>,
+        normal: &Vector3<f64>,
+        (fa, fb): (FaceId, FaceId),
+        exit: Exit,
         mut stats: QueryStats,
+        known: Option<Penetration>,
     ) -> DistanceResult {
         let feature_a = classify_on_face(self.a, fa, p, self.feature_tol());
         let feature_b = classify_on_face(self.b, fb, &self.to_b(p), self.feature_tol());
         if status.penetrates() {
             // The interiors intersect: the result is the penetration (signed distance -depth,
             // the deepest points, the push-out normal), computed with its certificate.
-            let pen = penetration(self, self.depth_seed, &mut stats);
+            let pen = known.unwrap_or_else(|| penetration(self, self.depth_seed, &mut stats));
             return DistanceResult {
                 distance: 0.0,
                 signed_distance: -pen.bounds.upper,

@@ -383,7 +383,8 @@ impl Qldpa<'_, '_> {
         } else {
             exit
         };
-        self.frame.contact_result(verdict.status, &verdict.point, &verdict.normal, fa, fb, exit, self.stats)
+        let (point, normal) = (verdict.point, verdict.normal);
+        self.frame.contact_result_with(verdict.status, &point, &normal, (fa, fb), exit, self.stats, verdict.penetration)
     }
 
     /// Result for a face pair at positive distance: containment test, then the separated (or, at

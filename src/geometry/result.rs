@@ -220,31 +220,52 @@ impl Default for QueryParams {
 }
 
 /// Capacity of [`DepthSeed`]: vertex pairs kept from one depth computation for the next.
-pub const DEPTH_SEED_PAIRS: usize = 16;
+pub const DEPTH_SEED_PAIRS: usize = 48;
 
-/// Vertex pairs `(vertex of A, vertex of B)` whose differences spanned the facets nearest the
-/// origin in the previous penetration-depth computation: the next one starts its inner polytope
-/// from them (see `penetration.rs`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+/// Capacity of [`DepthSeed`]'s surface: a closed triangulated surface on `DEPTH_SEED_PAIRS`
+/// vertices has at most `2 V - 4` facets.
+pub const DEPTH_SEED_FACETS: usize = 2 * DEPTH_SEED_PAIRS - 4;
+
+/// What the previous penetration-depth computation of a pair leaves for the next: its inner
+/// polytope of `A - B`, as vertex pairs `(vertex of A, vertex of B)` and, when it fits, the surface
+/// on them (facets and their neighbours). The next computation re-evaluates the surface at the new
+/// pose and usually proves the depth with one support query (see `penetration/polytope.rs`); a
+/// polytope too large to keep leaves the vertex pairs of its facets nearest the origin.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct DepthSeed {
-    pub pairs: [[u32; 2]; DEPTH_SEED_PAIRS],
-    pub len: u8,
+    pub(crate) pairs: [[u32; 2]; DEPTH_SEED_PAIRS],
+    pub(crate) len: u8,
+    /// Per facet: three vertex indices into `pairs` (counter-clockwise from outside), then the
+    /// facets across the edges `v0 v1`, `v1 v2`, `v2 v0`.
+    pub(crate) facets: [[u8; 6]; DEPTH_SEED_FACETS],
+    /// Facets stored (0: vertex pairs only).
+    pub(crate) num_facets: u8,
+}
+
+impl Default for DepthSeed {
+    fn default() -> Self {
+        DepthSeed { pairs: [[0; 2]; DEPTH_SEED_PAIRS], len: 0, facets: [[0; 6]; DEPTH_SEED_FACETS], num_facets: 0 }
+    }
 }
 
 impl DepthSeed {
-    /// The stored pairs.
+    /// The stored vertex pairs.
     pub fn pairs(&self) -> &[[u32; 2]] {
         &self.pairs[..(self.len as usize).min(DEPTH_SEED_PAIRS)]
+    }
+
+    /// The stored surface (empty when only pairs were kept).
+    pub(crate) fn facets(&self) -> &[[u8; 6]] {
+        &self.facets[..(self.num_facets as usize).min(DEPTH_SEED_FACETS)]
     }
 }
 
 /// Face pair to start from: the previous result's faces (the paper's "with initialization"), and
-/// for overlapping pairs the previous inner polytope's nearest vertex pairs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+/// for overlapping pairs the previous inner polytope (see [`DepthSeed`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct WarmStart {
     pub face_a: FaceId,
     pub face_b: FaceId,
-    #[serde(default)]
     pub depth_seed: Option<DepthSeed>,
 }
 

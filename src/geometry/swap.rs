@@ -32,7 +32,7 @@ pub fn swap_distance(
         } else {
             Exit::CommonPoint
         };
-        frame.contact_result(v.status, &v.point, &v.normal, fa, fb, exit, *stats)
+        frame.contact_result_with(v.status, &v.point, &v.normal, (fa, fb), exit, *stats, v.penetration)
     };
 
     let cq = frame.to_a(b.centroid());
@@ -75,7 +75,7 @@ pub fn swap_distance(
         // a common point, keeping the swap exit (the result is still not exact).
         let mid = Point3::from((pa.coords + pb.coords) * 0.5);
         let v = classify_common_point(&frame, &mid, fa, fb, true, &mut stats);
-        return frame.contact_result(v.status, &v.point, &v.normal, fa, fb, exit, stats);
+        return frame.contact_result_with(v.status, &v.point, &v.normal, (fa, fb), exit, stats, v.penetration);
     }
     frame.pair_result(ContactStatus::Separated, &pa, &pb, None, fa, fb, exit, stats)
 }

@@ -20,7 +20,7 @@ use nalgebra::{Point3, Vector3};
 use super::{deepest_points, inexact, minkowski_support, seed_from, MinkowskiSupport, Penetration};
 use crate::geometry::pair::PairFrame;
 use crate::geometry::polyhedron::VertexId;
-use crate::geometry::result::{DepthBounds, DepthExit, DepthSeed, QueryStats, DEPTH_SEED_PAIRS};
+use crate::geometry::result::{DepthBounds, DepthExit, DepthSeed, QueryStats, DEPTH_SEED_FACETS, DEPTH_SEED_PAIRS};
 
 /// Bound on support queries in one growth (each adds one vertex of `M`).
 pub(crate) const MAX_SUPPORTS: u32 = 1024;
@@ -84,19 +84,22 @@ pub(crate) fn grow(
     stats: &mut QueryStats,
 ) -> Result<Penetration, Penetration> {
     let mut g = Growth { frame, supports: 0, best: None, stats };
-    let mut poly = None;
+    // Warm: the previous surface re-evaluated at this pose, or the previous nearest vertex pairs;
+    // cold (or when the warm surface breaks): the axis supports.
     if let Some(seed) = seed {
-        let starts = g.seed_vertices(&seed);
-        poly = Polytope::start(starts, frame.tol()).ok();
-    }
-    let poly = match poly {
-        Some(p) => Ok(p),
-        None => {
-            let starts = g.axis_vertices();
-            Polytope::start(starts, frame.tol())
+        let warm = if seed.facets().is_empty() {
+            Polytope::start(g.seed_vertices(&seed), frame.tol())
+        } else {
+            Polytope::from_surface(&seed, &g)
+        };
+        if let Ok(mut p) = warm {
+            if let Ok(r) = g.run(&mut p) {
+                return Ok(r);
+            }
         }
-    };
-    match poly {
+    }
+    let starts = g.axis_vertices();
+    match Polytope::start(starts, frame.tol()) {
         Ok(mut p) => match g.run(&mut p) {
             Ok(r) => Ok(r),
             Err(_) => Err(g.partial(Some(&p))),
@@ -295,6 +298,50 @@ impl Polytope {
         Ok(poly)
     }
 
+    /// The surface a [`DepthSeed`] kept, at the current pose. The vertices' mean is inside it (it
+    /// was convex up to rounding and the motion since is small); a facet facing inwards, an index
+    /// out of range or an unmatched edge refuses the seed.
+    fn from_surface(seed: &DepthSeed, g: &Growth<'_, '_, '_>) -> Result<Polytope, Broken> {
+        let (na, nb) = (g.frame.a().num_vertices() as u32, g.frame.b().num_vertices() as u32);
+        let pairs = seed.pairs();
+        if pairs.len() < 4 || pairs.iter().any(|&[va, vb]| va >= na || vb >= nb) {
+            return Err(Broken::Flat);
+        }
+        let mut verts: Vec<Vertex> = Vec::with_capacity(64);
+        verts.extend(pairs.iter().map(|&[va, vb]| g.vertex(va, vb)));
+        let inside = verts.iter().fold(Vector3::zeros(), |s, v| s + v.w) / verts.len() as f64;
+        let mut poly = Polytope {
+            verts,
+            facets: Vec::with_capacity(256),
+            inside,
+            mark: Vec::with_capacity(256),
+            epoch: 0,
+            visible: Vec::with_capacity(32),
+            horizon: Vec::with_capacity(32),
+        };
+        let (nv, nf) = (pairs.len(), seed.facets().len());
+        for f in seed.facets() {
+            if f[..3].iter().any(|&i| i as usize >= nv) || f[3..].iter().any(|&i| i as usize >= nf) {
+                return Err(Broken::Surface);
+            }
+            let mut facet = poly.facet([f[0] as u32, f[1] as u32, f[2] as u32]);
+            facet.adj = [f[3] as u32, f[4] as u32, f[5] as u32];
+            if !facet.d.is_finite() || facet.n.dot(&(poly.verts[f[0] as usize].w - inside)) <= 0.0 {
+                return Err(Broken::Surface);
+            }
+            poly.facets.push(facet);
+        }
+        for f in 0..nf as u32 {
+            let facet = poly.facets[f as usize];
+            for k in 0..3 {
+                if poly.edge_slot(facet.adj[k], facet.v[(k + 1) % 3], facet.v[k]).is_none() {
+                    return Err(Broken::Surface);
+                }
+            }
+        }
+        Ok(poly)
+    }
+
     fn facet(&self, v: [u32; 3]) -> Facet {
         let w = v.map(|i| self.verts[i as usize].w);
         let cross = (w[1] - w[0]).cross(&(w[2] - w[0]));
@@ -477,22 +524,64 @@ impl Polytope {
         None
     }
 
-    /// The vertex pairs of the facets nearest the origin, nearest first.
+    /// What the next computation starts from: the whole surface when it fits a [`DepthSeed`],
+    /// else the vertex pairs of the facets nearest the origin, nearest first.
     fn seed(&self) -> DepthSeed {
-        let mut live: Vec<(f64, u32)> =
-            self.live().map(|f| (self.facets[f as usize].d, f)).filter(|(d, _)| d.is_finite()).collect();
-        // Neighbouring facets share vertices: the nearest 16 facets fill the seed.
-        let keep = DEPTH_SEED_PAIRS.min(live.len());
-        if keep < live.len() {
-            live.select_nth_unstable_by(keep, |x, y| x.0.total_cmp(&y.0));
-            live.truncate(keep);
+        let live: Vec<u32> = self.live().collect();
+        if live.len() <= DEPTH_SEED_FACETS {
+            if let Some(seed) = self.surface_seed(&live) {
+                return seed;
+            }
         }
-        live.sort_by(|x, y| x.0.total_cmp(&y.0));
-        let live: Vec<u32> = live.into_iter().map(|(_, f)| f).collect();
-        seed_from(live.iter().flat_map(|&f| self.facets[f as usize].v).map(|i| {
+        let mut near: Vec<(f64, u32)> =
+            live.iter().map(|&f| (self.facets[f as usize].d, f)).filter(|(d, _)| d.is_finite()).collect();
+        // Neighbouring facets share vertices: the nearest facets fill the seed.
+        let keep = DEPTH_SEED_PAIRS.min(near.len());
+        if keep < near.len() {
+            near.select_nth_unstable_by(keep, |x, y| x.0.total_cmp(&y.0));
+            near.truncate(keep);
+        }
+        near.sort_by(|x, y| x.0.total_cmp(&y.0));
+        seed_from(near.iter().flat_map(|&(_, f)| self.facets[f as usize].v).map(|i| {
             let v = &self.verts[i as usize];
             (v.va, v.vb)
         }))
+    }
+
+    /// The live surface, renumbered compactly, when its vertices fit.
+    fn surface_seed(&self, live: &[u32]) -> Option<DepthSeed> {
+        const UNUSED: u16 = u16::MAX;
+        let mut vmap = vec![UNUSED; self.verts.len()];
+        let mut fmap = vec![UNUSED; self.facets.len()];
+        let mut seed = DepthSeed::default();
+        for (i, &f) in live.iter().enumerate() {
+            fmap[f as usize] = i as u16;
+        }
+        for (i, &f) in live.iter().enumerate() {
+            let facet = &self.facets[f as usize];
+            let mut out = [0u8; 6];
+            for k in 0..3 {
+                let v = facet.v[k] as usize;
+                if vmap[v] == UNUSED {
+                    let n = seed.len as usize;
+                    if n == DEPTH_SEED_PAIRS {
+                        return None;
+                    }
+                    seed.pairs[n] = [self.verts[v].va, self.verts[v].vb];
+                    seed.len += 1;
+                    vmap[v] = n as u16;
+                }
+                out[k] = vmap[v] as u8;
+                let adj = fmap[facet.adj[k] as usize];
+                if adj == UNUSED {
+                    return None;
+                }
+                out[3 + k] = adj as u8;
+            }
+            seed.facets[i] = out;
+        }
+        seed.num_facets = live.len() as u8;
+        Some(seed)
     }
 }
 
