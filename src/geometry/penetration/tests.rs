@@ -75,3 +75,22 @@ fn nested_boxes_off_centre_push_out_the_short_way() {
     assert!((d - 0.7).abs() < 1e-14, "{d}");
     let _ = (ContactStatus::Overlapping, DepthExit::CandidateScan);
 }
+
+#[test]
+fn a_point_inside_a_box_comes_out_through_the_nearest_face() {
+    let a = parallelepiped(1.0, 2.0, 3.0);
+    let p = hull(&[[0.0, 0.0, 0.0]]);
+    let frame = pose([0.4, -0.2, 1.0], [0.3, -0.5, 0.2]);
+    let at = frame * pose([0.7, 0.5, -0.3], [0.0; 3]);
+    assert!((check(&a, &frame, &p, &at) - 0.3).abs() < 1e-14);
+    assert!((check(&p, &at, &a, &frame) - 0.3).abs() < 1e-14);
+}
+
+#[test]
+fn a_segment_across_a_box_comes_out_sideways() {
+    // A segment through the box along x, off-centre in y: the way out is +y, 0.25.
+    let a = parallelepiped(1.0, 1.0, 1.0);
+    let s = hull(&[[-3.0, 0.0, 0.0], [3.0, 0.0, 0.0]]);
+    let d = check(&a, &pose([0.0; 3], [0.0; 3]), &s, &pose([0.0, 0.75, 0.1], [0.0; 3]));
+    assert!((d - 0.25).abs() < 1e-14, "{d}");
+}
