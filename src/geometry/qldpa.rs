@@ -55,6 +55,8 @@ struct FacePair {
     pd: PolygonDistance,
 }
 
+// `Done` holds the result by value (about 1 KB with its depth seed); it is moved once per query.
+#[allow(clippy::large_enum_variant)]
 enum Next {
     Descend(FacePair),
     Project(FacePair),

@@ -231,6 +231,9 @@ pub const DEPTH_SEED_FACETS: usize = 2 * DEPTH_SEED_PAIRS - 4;
 /// on them (facets and their neighbours). The next computation re-evaluates the surface at the new
 /// pose and usually proves the depth with one support query (see `penetration/polytope.rs`); a
 /// polytope too large to keep leaves the vertex pairs of its facets nearest the origin.
+///
+/// It is kept by value (about 1 KB) so that results and warm starts stay `Copy` and a warm start
+/// allocates nothing; a copy costs tens of nanoseconds against microseconds per query.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct DepthSeed {
     pub(crate) pairs: [[u32; 2]; DEPTH_SEED_PAIRS],

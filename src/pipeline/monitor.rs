@@ -96,6 +96,9 @@ impl Default for MonitorSettings {
 }
 
 /// Why a pair has no distance.
+// `Computed` holds a `DistanceResult` by value (about 1 KB with its depth seed, see
+// `geometry::DepthSeed`); boxing it would allocate per pair per update to save a copy.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum PairOutcome {
     /// The distance was computed.

@@ -78,6 +78,8 @@ enum Broken {
 /// Grows the inner polytope from `seed` (or from supports along the axes) to a certified depth;
 /// `Err` carries the best unproven answer (a separating translation and a lower bound) when the
 /// polytope could not prove one.
+// Both variants are a `Penetration` (about 1 KB with its seed), returned once per depth query.
+#[allow(clippy::result_large_err)]
 pub(crate) fn grow(
     frame: &PairFrame<'_>,
     seed: Option<DepthSeed>,
