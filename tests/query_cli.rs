@@ -3,6 +3,10 @@
 use std::io::Write;
 use std::process::{Command, Stdio};
 
+use link_distance_monitor::cli::query::parse_pose;
+use link_distance_monitor::geometry::penetration::exhaustive_depth;
+use link_distance_monitor::geometry::{self, certify, convex_hull, ConvexPolyhedron, Method, QueryParams};
+use nalgebra::{Point3, Vector3};
 use serde_json::Value;
 
 fn run(input: &str, args: &[&str]) -> (Vec<Value>, i32, String) {
@@ -51,9 +55,20 @@ fn answers_every_method_and_reports_statuses() {
     assert!(lines[0]["polygon_distances"].as_u64().unwrap() >= 1);
     assert!(lines[0]["time_ns"].as_u64().is_some());
     assert_eq!(lines[0]["certificate"]["holds"], true);
+    assert_eq!(lines[0]["signed_distance"], lines[0]["distance"], "separated: signed distance = distance");
+    assert!(lines[0].get("depth").is_none(), "no depth bounds when apart: {}", lines[0]);
     assert_eq!(lines[1]["status"], "touching");
+    assert_eq!(lines[1]["signed_distance"], lines[1]["distance"], "touching: signed distance = distance");
     assert_eq!(lines[2]["status"], "overlapping");
     assert_eq!(lines[2]["distance"].as_f64().unwrap(), 0.0);
+    // Unit cubes 0.5 apart along x: depth 0.5, pushed out along +x, the deepest points 0.5 apart.
+    assert!((lines[2]["signed_distance"].as_f64().unwrap() + 0.5).abs() < 1e-14, "{}", lines[2]);
+    assert_eq!(lines[2]["normal"], serde_json::json!([1.0, 0.0, 0.0]), "{}", lines[2]);
+    let gap = vec3(&lines[2]["point_b"]) - vec3(&lines[2]["point_a"]);
+    assert!((gap - Vector3::new(-0.5, 0.0, 0.0)).norm() < 1e-14, "point_b - point_a = {gap:?}");
+    assert!(lines[2]["depth"]["lower"].as_f64().unwrap() <= 0.5 + 1e-14, "{}", lines[2]);
+    assert!((lines[2]["depth"]["upper"].as_f64().unwrap() - 0.5).abs() < 1e-14, "{}", lines[2]);
+    assert!(lines[2]["depth"]["exit"].is_string() && lines[2]["certificate"].is_object(), "{}", lines[2]);
     assert_eq!(lines[3]["method"], "sa");
     assert!((lines[3]["distance"].as_f64().unwrap() - 2.0).abs() < 1e-9);
 }
@@ -114,4 +129,96 @@ fn reads_the_bundled_example_files() {
     assert_eq!(lines.len(), 2);
     assert!(lines[0]["error"].as_str().unwrap().contains("quaternion"));
     assert!(lines[1]["error"].as_str().unwrap().contains("unknown method"));
+}
+
+fn vec3(v: &Value) -> Vector3<f64> {
+    let c = |i: usize| v[i].as_f64().unwrap_or_else(|| panic!("not a 3-vector: {v}"));
+    Vector3::new(c(0), c(1), c(2))
+}
+
+fn scaled_cube(h: f64) -> Vec<[f64; 3]> {
+    let mut v = Vec::new();
+    for i in 0..8 {
+        v.push([[-h, h][i & 1], [-h, h][(i >> 1) & 1], [-h, h][(i >> 2) & 1]]);
+    }
+    v
+}
+
+fn hull(v: &[[f64; 3]]) -> ConvexPolyhedron {
+    convex_hull(&v.iter().map(|p| Point3::new(p[0], p[1], p[2])).collect::<Vec<_>>()).unwrap()
+}
+
+/// Overlapping and nested bodies (both ways, off-centre, rotated, shallow), with every method:
+/// each line's signed distance is minus the depth of the exhaustive oracle, the normal its unit
+/// direction, the witness points on the boundaries with `point_b - point_a = signed_distance ·
+/// normal`, the depth bounds around the depth, and `--certify` the library's certificate of that
+/// very result, passed through unchanged.
+#[test]
+fn overlaps_and_containment_carry_the_signed_distance_by_the_rule() {
+    let s20 = (10f64.to_radians().sin(), 10f64.to_radians().cos());
+    // (id, half size a, half size b, pose_b, status, contained)
+    let cases: Vec<(&str, f64, f64, [f64; 7], &str, Option<&str>)> = vec![
+        ("rotated", 0.5, 0.5, [0.75, 0.1, 0.05, 0.0, 0.0, s20.0, s20.1], "overlapping", None),
+        ("shallow", 0.5, 0.5, [0.999_999, 0.2, -0.1, 0.0, 0.0, 0.0, 1.0], "overlapping", None),
+        ("b-in-a", 0.5, 0.1, [0.2, 0.1, 0.0, 0.0, 0.0, 0.0, 1.0], "contained", Some("b_in_a")),
+        ("a-in-b", 0.1, 0.5, [-0.25, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0], "contained", Some("a_in_b")),
+    ];
+    let mut input = Vec::new();
+    for (id, ha, hb, pose_b, ..) in &cases {
+        for m in ["qldpa", "exhaustive", "sa"] {
+            input.push(
+                serde_json::json!({
+                    "id": format!("{id}/{m}"), "a": {"vertices": scaled_cube(*ha)}, "b": {"vertices": scaled_cube(*hb)},
+                    "pose_a": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], "pose_b": pose_b, "method": m,
+                })
+                .to_string(),
+            );
+        }
+    }
+    let (lines, code, stderr) = run(&input.join("\n"), &["--certify"]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(lines.len(), cases.len() * 3);
+    for (k, l) in lines.iter().enumerate() {
+        let (id, ha, hb, pose_b, status, contained) = &cases[k / 3];
+        let ctx = format!("{id}: {l}");
+        assert_eq!(l["status"], *status, "{ctx}");
+        assert_eq!(l["contained"].as_str(), *contained, "{ctx}");
+        let (a, b) = (hull(&scaled_cube(*ha)), hull(&scaled_cube(*hb)));
+        let pa = parse_pose(None, "pose_a").unwrap();
+        let pb = parse_pose(Some(pose_b), "pose_b").unwrap();
+        let (depth, dir) = exhaustive_depth(&a, &pa, &b, &pb);
+        assert!(depth > 0.0, "{ctx}: the oracle says they do not overlap");
+        let sd = l["signed_distance"].as_f64().unwrap();
+        assert!((sd + depth).abs() <= 1e-12, "{ctx}: signed distance {sd:e}, oracle depth {depth:e}");
+        assert_eq!(l["distance"].as_f64(), Some(0.0), "{ctx}");
+        let n = vec3(&l["normal"]);
+        assert!((n.norm() - 1.0).abs() <= 1e-12, "{ctx}: normal not unit");
+        assert!((n - dir).norm() <= 1e-9, "{ctx}: normal {n:?}, oracle direction {dir:?}");
+        let (wa, wb) = (Point3::from(vec3(&l["point_a"])), Point3::from(vec3(&l["point_b"])));
+        assert!(((wb - wa) - sd * n).norm() <= 1e-12, "{ctx}: point_b - point_a is not signed_distance · normal");
+        let (h_a, h_b) =
+            (a.max_face_height(&pa.inverse_transform_point(&wa)), b.max_face_height(&pb.inverse_transform_point(&wb)));
+        assert!(
+            h_a.abs() <= 1e-12 && h_b.abs() <= 1e-12,
+            "{ctx}: witness points off the boundaries ({h_a:e}, {h_b:e})"
+        );
+        let (lower, upper) = (l["depth"]["lower"].as_f64().unwrap(), l["depth"]["upper"].as_f64().unwrap());
+        assert!(lower <= depth + 1e-12 && depth <= upper + 1e-12 && (upper + sd).abs() <= 1e-15, "{ctx}: depth bounds");
+        let exit = l["depth"]["exit"].as_str().unwrap();
+        assert!(["polytope_converged", "candidate_scan", "iteration_limit"].contains(&exit), "{ctx}: depth exit");
+        assert_eq!(l["exact"], exit != "iteration_limit", "{ctx}: exact");
+        // The certificate is the library's, of the same result.
+        let method = match l["method"].as_str().unwrap() {
+            "qldpa" => Method::Qldpa,
+            "exhaustive" => Method::Exhaustive,
+            _ => Method::Sa,
+        };
+        let r = geometry::distance(&a, &pa, &b, &pb, method, &QueryParams::default(), None);
+        assert_eq!(r.signed_distance, sd, "{ctx}: the library's result");
+        assert_eq!(
+            l["certificate"],
+            serde_json::to_value(certify(&a, &pa, &b, &pb, &r)).unwrap(),
+            "{ctx}: certificate"
+        );
+    }
 }

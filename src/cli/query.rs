@@ -6,8 +6,13 @@
 //! (vertices in each body's own frame, the body is their convex hull; poses body-to-world with the
 //! quaternion in ROS order x, y, z, w; poses default to identity, method to qldpa).
 //!
-//! Output line: `{"id", "distance", "point_a", "point_b", "normal", "status", "polygon_distances",
-//! "projections", "time_ns", ...}` or `{"id", "error"}`. A bad line never stops the run; input
+//! Output line: `{"id", "distance", "signed_distance", "point_a", "point_b", "normal", "status",
+//! "depth", "polygon_distances", "projections", "time_ns", ...}` or `{"id", "error"}`. For every
+//! status `point_b - point_a = signed_distance · normal` with a unit normal: `signed_distance` is
+//! the distance when apart or touching and minus the penetration depth when the bodies overlap or
+//! one contains the other; then `normal` is the direction that pushes B out of A fastest, the
+//! points are the deepest points, and `depth` holds the depth's proven bounds
+//! (`{"lower", "upper", "exit", "supports"}`). A bad line never stops the run; input
 //! that cannot be read at all (a directory, a failing device) or a line longer than
 //! [`MAX_QUERY_LINE_BYTES`] stops it with [`QueryInputError`], since no later line could be found.
 
@@ -86,6 +91,9 @@ struct CaseIn {
 pub struct CaseOut {
     pub id: Value,
     pub distance: f64,
+    /// `distance` when apart or touching, minus the penetration depth when the interiors
+    /// intersect: `point_b - point_a = signed_distance · normal`.
+    pub signed_distance: f64,
     pub point_a: [f64; 3],
     pub point_b: [f64; 3],
     pub normal: [f64; 3],
@@ -93,6 +101,10 @@ pub struct CaseOut {
     /// `contained` says which way: `a_in_b` or `b_in_a`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contained: Option<&'static str>,
+    /// The penetration depth's certificate (`lower <= depth <= upper`, the exit that ended its
+    /// computation): overlapping and contained bodies only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub depth: Option<geometry::DepthBounds>,
     pub exit: geometry::Exit,
     pub exact: bool,
     pub method: Method,
@@ -150,8 +162,11 @@ pub fn answer_line(line: &str, line_no: usize, opts: &QueryOptions) -> Result<Ca
     times.sort_unstable();
     let time_ns = times[times.len() / 2];
     let r = result.expect("repeat >= 1");
-    if !r.distance.is_finite() {
-        return Err(err(format!("internal error: non-finite distance {} (please report this case)", r.distance)));
+    if !r.distance.is_finite() || !r.signed_distance.is_finite() {
+        return Err(err(format!(
+            "internal error: non-finite distance {} / signed distance {} (please report this case)",
+            r.distance, r.signed_distance
+        )));
     }
     let certificate = opts.certify.then(|| certify(&body_a, &pose_a, &body_b, &pose_b, &r));
     let contained = match r.status {
@@ -162,11 +177,13 @@ pub fn answer_line(line: &str, line_no: usize, opts: &QueryOptions) -> Result<Ca
     Ok(CaseOut {
         id,
         distance: r.distance,
+        signed_distance: r.signed_distance,
         point_a: r.point_a.coords.into(),
         point_b: r.point_b.coords.into(),
         normal: r.normal.into(),
         status: r.status.wire_name(),
         contained,
+        depth: r.depth,
         exit: r.exit,
         exact: r.is_exact(),
         method,
