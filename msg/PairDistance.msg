@@ -3,11 +3,19 @@
 # enclosing PairDistanceArray's header.
 
 # status: what `distance` means. Only SEPARATED .. CONTAINED carry a computed distance; for the
-# others distance, points and normal are NaN, never a silent 0.
+# others distance, signed_distance, points and normal are NaN, never a silent 0.
+#
+# Signed distance: signed_distance = distance when the hulls are apart or touching, and minus the
+# penetration depth p when their interiors intersect (OVERLAPPING, CONTAINED). p is the length of
+# the shortest translation of body_b that makes the interiors disjoint: translating body_b by
+# p * normal separates the hulls. For every computed status, with a unit normal:
+#     point_b - point_a = signed_distance * normal
 uint8 STATUS_SEPARATED=0      # distance > 0; normal points from point_a to point_b
 uint8 STATUS_TOUCHING=1       # boundaries meet (distance 0 to rounding); normal separates a from b
-uint8 STATUS_OVERLAPPING=2    # interiors intersect; distance 0, point_a == point_b, normal zero
-uint8 STATUS_CONTAINED=3      # one hull inside the other (see a_inside_b); distance 0, normal zero
+uint8 STATUS_OVERLAPPING=2    # interiors intersect; distance 0, signed_distance = -depth < 0; normal is the push-out
+                              # direction of body_b (from a to b); point_a, point_b are the deepest points
+uint8 STATUS_CONTAINED=3      # one hull inside the other (see a_inside_b); as OVERLAPPING: signed_distance = -depth,
+                              # normal the push-out direction, point_a, point_b the deepest points
 uint8 STATUS_POSE_MISSING=4   # a body's frame has no pose (yet) in the TF buffer
 uint8 STATUS_POSE_STALE=5     # a body's pose is older than max_pose_age, or stamped max_future_stamp ahead of the clock,
                               # or superseded: a newer transform of its chain was refused (exit pose_superseded)
@@ -19,13 +27,15 @@ bool body_a_is_obstacle
 bool body_b_is_obstacle
 uint8 status
 bool a_inside_b               # with STATUS_CONTAINED: true if a lies inside b, false if b inside a
-bool exact                    # distance exact to floating-point accuracy (false: an upper bound)
+bool exact                    # signed_distance exact to floating-point accuracy (false: distance an upper bound, or
+                              # depth only bounded: the true depth lies between its proven bounds)
 string exit                   # branch that ended the query: global_minimum, common_point, ...
 
-float64 distance              # metres, between the hulls
-geometry_msgs/Point point_a   # witness point on body_a
-geometry_msgs/Point point_b   # witness point on body_b
-geometry_msgs/Vector3 normal  # unit normal from body_a to body_b (zero when undefined)
+float64 distance              # metres, between the hulls (0 when they overlap or one contains the other)
+float64 signed_distance       # metres: distance when apart or touching, -penetration depth when they overlap
+geometry_msgs/Point point_a   # witness point on body_a (its deepest point in body_b when they overlap)
+geometry_msgs/Point point_b   # witness point on body_b (its deepest point in body_a when they overlap)
+geometry_msgs/Vector3 normal  # unit normal from body_a to body_b, every computed status (see the rule above)
 float64 approximation_error   # metres: hulls may reach this much beyond the true geometry (sum of both)
 float64 pose_age              # seconds from the oldest transform used to the time of evaluation (< 0: stale, stamped ahead)
 

@@ -3,5 +3,5 @@
 # header.frame_id: the fixed frame all points and normals are expressed in.
 std_msgs/Header header
 PairDistance[] pairs
-int32 closest_index           # index in pairs of the smallest computed distance; -1 if none
+int32 closest_index           # index in pairs of the smallest computed signed_distance (deepest overlap); -1 if none
 float64 compute_time          # seconds spent computing all pairs

@@ -127,6 +127,12 @@ fn tricky_distances() -> PairDistanceArray {
             exact: computed,
             exit: PairDistance::status_name(status).into(),
             distance: nan_or(0.1 * f + 1.0 / 3.0),
+            // Negative for the penetrating statuses, as the node sends them.
+            signed_distance: nan_or(if status >= PairDistance::STATUS_OVERLAPPING {
+                -1e-3 * f - 1e-300
+            } else {
+                0.1 * f + 1.0 / 3.0
+            }),
             point_a: Point { x: nan_or(-f), y: nan_or(1e-310), z: nan_or(-0.0) },
             point_b: Point { x: nan_or(f * 1e10), y: nan_or(2.5), z: nan_or(7.0 / 9.0) },
             normal: Vector3 { x: nan_or(0.6), y: nan_or(0.0), z: nan_or(-0.8) },

@@ -63,6 +63,7 @@ fn big_array(n: usize, tag: &str) -> PairDistanceArray {
                 exact: i % 3 != 0,
                 exit: "global_minimum".into(),
                 distance: 0.001 * f + 1.0 / 3.0,
+                signed_distance: -0.002 * f - 1.0 / 7.0,
                 point_a: Point { x: f, y: -f / 7.0, z: f * 1e-3 },
                 point_b: Point { x: f + 0.5, y: f / 11.0, z: -f * 1e-4 },
                 normal: Vector3 { x: 0.6, y: 0.0, z: -0.8 },

@@ -16,6 +16,7 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::time::Duration;
 
 use dds_support::*;
+use link_distance_monitor::geometry::penetration::exhaustive_depth;
 use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus, ConvexPolyhedron, DistanceResult};
 use link_distance_monitor::msgs::{PairDistance, PairDistanceArray};
 use link_distance_monitor::scene::{BodyId, Scene};
@@ -309,6 +310,25 @@ fn check_computed(exp: &Expected, p: &PairDistance, pair: usize, cfg: &Config, c
         "{ctx}: witness points not in their hulls (heights {ha:e}, {hb:e}, tol {tol:e})\n{p:?}"
     );
     let gap = (wb - wa).norm();
+    // Every computed status: a unit normal and point_b - point_a = signed_distance · normal.
+    let n = Vector3::new(p.normal.x, p.normal.y, p.normal.z);
+    assert!((n.norm() - 1.0).abs() <= 1e-9, "{ctx}: normal not unit: {n:?}\n{p:?}");
+    assert!(
+        ((wb - wa) - p.signed_distance * n).norm() <= tol,
+        "{ctx}: point_b - point_a is not signed_distance · normal\n{p:?}"
+    );
+    if oracle.status.penetrates() {
+        // The depth against the exhaustive depth oracle (every face normal and edge pair).
+        let (depth, _) = exhaustive_depth(hulls[0], &poses[0], hulls[1], &poses[1]);
+        assert!(
+            (p.signed_distance + depth).abs() <= tol,
+            "{ctx}: signed distance {:e} vs oracle depth {depth:e} (tol {tol:e})\n{p:?}",
+            p.signed_distance
+        );
+        assert!(ha >= -tol && hb >= -tol, "{ctx}: deepest points not on the hull boundaries ({ha:e}, {hb:e})\n{p:?}");
+    } else {
+        assert_eq!(p.signed_distance.to_bits(), p.distance.to_bits(), "{ctx}: signed distance of a pair apart\n{p:?}");
+    }
     match oracle.status {
         ContactStatus::Separated => {
             assert!(
@@ -326,9 +346,8 @@ fn check_computed(exp: &Expected, p: &PairDistance, pair: usize, cfg: &Config, c
         }
         ContactStatus::Overlapping => {
             assert_eq!(p.distance, 0.0, "{ctx}: overlapping with distance {}", p.distance);
-            assert!(gap <= tol, "{ctx}: overlapping but point_a != point_b ({gap:e})");
-            let hba = hulls[1].max_face_height(&poses[1].inverse_transform_point(&wa));
-            assert!(hba <= tol, "{ctx}: common point not in body b ({hba:e})");
+            // The deepest points: as far apart as the depth (on the boundaries, checked above).
+            assert!((gap + p.signed_distance).abs() <= tol, "{ctx}: deepest points {gap:e} apart\n{p:?}");
         }
         ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => {
             assert_eq!(p.distance, 0.0, "{ctx}: contained with distance {}", p.distance)
@@ -431,9 +450,9 @@ fn check_message(
             tally.stale_messages += 1;
         }
     }
-    // closest_index: the smallest computed distance.
+    // closest_index: the smallest computed signed distance (the deepest overlap, if any).
     let computed: Vec<(usize, f64)> =
-        m.pairs.iter().enumerate().filter(|(_, p)| p.has_distance()).map(|(i, p)| (i, p.distance)).collect();
+        m.pairs.iter().enumerate().filter(|(_, p)| p.has_distance()).map(|(i, p)| (i, p.signed_distance)).collect();
     if computed.is_empty() {
         assert_eq!(m.closest_index, -1, "{ctx}: closest_index with no computed pair");
     } else {
@@ -445,10 +464,10 @@ fn check_message(
         );
         let c = &m.pairs[m.closest_index as usize];
         assert!(
-            c.has_distance() && c.distance == min,
-            "{ctx}: closest_index {} has distance {} but the smallest is {min}",
+            c.has_distance() && c.signed_distance == min,
+            "{ctx}: closest_index {} has signed distance {} but the smallest is {min}",
             m.closest_index,
-            c.distance
+            c.signed_distance
         );
     }
 }

@@ -515,7 +515,7 @@ fn msg_json(m: &PairDistanceArray) -> Value {
             "body_a": p.body_a, "body_b": p.body_b,
             "body_a_is_obstacle": p.body_a_is_obstacle, "body_b_is_obstacle": p.body_b_is_obstacle,
             "status": p.status, "a_inside_b": p.a_inside_b, "exact": p.exact, "exit": p.exit,
-            "distance": fj(p.distance),
+            "distance": fj(p.distance), "signed_distance": fj(p.signed_distance),
             "point_a": point_json(p.point_a.x, p.point_a.y, p.point_a.z),
             "point_b": point_json(p.point_b.x, p.point_b.y, p.point_b.z),
             "normal": point_json(p.normal.x, p.normal.y, p.normal.z),
@@ -649,6 +649,7 @@ fn check_output_bag(name: &str, robot: Robot, joint_states: bool, markers: bool)
             assert_eq!(p.status, code, "{what}: status");
             assert_eq!(p.exact, x.is_exact(), "{what}: exact");
             assert_eq!(p.distance.to_bits(), x.distance.to_bits(), "{what}: distance");
+            assert_eq!(p.signed_distance.to_bits(), x.signed_distance.to_bits(), "{what}: signed distance");
             for (w, v) in [(&p.point_a, &x.point_a), (&p.point_b, &x.point_b)] {
                 assert_eq!(
                     [w.x, w.y, w.z].map(f64::to_bits),

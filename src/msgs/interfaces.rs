@@ -7,8 +7,9 @@ use serde::{Deserialize, Serialize};
 use super::standard::{Header, Point, Pose, Vector3};
 
 /// `link_distance_monitor/msg/PairDistance`: one monitored pair at one instant. See the `.msg`
-/// file for the meaning of each field; distance, points and normal are NaN unless `status` is
-/// one of the computed statuses (`SEPARATED` .. `CONTAINED`).
+/// file for the meaning of each field; distance, signed distance, points and normal are NaN
+/// unless `status` is one of the computed statuses (`SEPARATED` .. `CONTAINED`). For those,
+/// `point_b - point_a = signed_distance · normal` with a unit normal.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PairDistance {
     pub body_a: String,
@@ -20,6 +21,7 @@ pub struct PairDistance {
     pub exact: bool,
     pub exit: String,
     pub distance: f64,
+    pub signed_distance: f64,
     pub point_a: Point,
     pub point_b: Point,
     pub normal: Vector3,

@@ -169,7 +169,8 @@ pub struct Snapshot {
     /// Frame of every point and normal.
     pub frame_id: String,
     pub pairs: Vec<PairReport>,
-    /// Index in `pairs` of the smallest computed distance.
+    /// Index in `pairs` of the smallest computed signed distance (the deepest overlap when hulls
+    /// overlap; otherwise the smallest distance).
     pub closest: Option<usize>,
     pub compute_time: Duration,
 }
@@ -635,7 +636,7 @@ impl Monitor {
         let closest = reports
             .iter()
             .enumerate()
-            .filter_map(|(k, r)| r.result().map(|res| (k, res.distance)))
+            .filter_map(|(k, r)| r.result().map(|res| (k, res.signed_distance)))
             .min_by(|x, y| x.1.total_cmp(&y.1))
             .map(|(k, _)| k);
         let snap = Snapshot {

@@ -1,7 +1,7 @@
 //! [`Snapshot`] → `PairDistanceArray`, the one place results become messages, and the wire
 //! names of statuses and exits that the diagnostics, the replay summary and its CSV share.
 
-use crate::geometry::{ContactStatus, Exit};
+use crate::geometry::{ContactStatus, DepthExit, Exit};
 use crate::msgs::{Header, PairDistance, PairDistanceArray, Point, Time, Vector3};
 use crate::scene::BodyName;
 
@@ -14,8 +14,8 @@ fn is_obstacle(n: &BodyName) -> bool {
     matches!(n, BodyName::Obstacle(_))
 }
 
-/// The message entry of one pair. Without a computed distance, distance, points and normal are
-/// NaN and `status` says why (never a silent 0).
+/// The message entry of one pair. Without a computed distance, distance, signed distance, points
+/// and normal are NaN and `status` says why (never a silent 0).
 pub fn pair_to_msg(r: &PairReport) -> PairDistance {
     let mut m = PairDistance {
         body_a: r.body_a.plain().to_string(),
@@ -25,6 +25,7 @@ pub fn pair_to_msg(r: &PairReport) -> PairDistance {
         approximation_error: r.approximation_error,
         pose_age: r.pose_age,
         distance: f64::NAN,
+        signed_distance: f64::NAN,
         point_a: NAN_POINT,
         point_b: NAN_POINT,
         normal: NAN_VECTOR,
@@ -36,6 +37,7 @@ pub fn pair_to_msg(r: &PairReport) -> PairDistance {
             m.a_inside_b = result.status == ContactStatus::ContainedAInB;
             m.exact = result.is_exact();
             m.distance = result.distance;
+            m.signed_distance = result.signed_distance;
             m.point_a = Point { x: result.point_a.x, y: result.point_a.y, z: result.point_a.z };
             m.point_b = Point { x: result.point_b.x, y: result.point_b.y, z: result.point_b.z };
             m.normal = Vector3 { x: result.normal.x, y: result.normal.y, z: result.normal.z };
@@ -64,6 +66,16 @@ pub fn exit_name(e: Exit) -> &'static str {
         Exit::SwapConverged => "swap_converged",
         Exit::Exhaustive => "exhaustive",
         Exit::IterationLimit => "iteration_limit",
+    }
+}
+
+/// The wire name of a penetration-depth exit (`polytope_converged`, `candidate_scan`,
+/// `iteration_limit`), as serde writes it in `query`'s output.
+pub fn depth_exit_name(e: DepthExit) -> &'static str {
+    match e {
+        DepthExit::PolytopeConverged => "polytope_converged",
+        DepthExit::CandidateScan => "candidate_scan",
+        DepthExit::IterationLimit => "iteration_limit",
     }
 }
 

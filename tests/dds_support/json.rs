@@ -101,6 +101,7 @@ pub fn pair_distance_from_json(v: &Value) -> PairDistance {
         exact: json_bool(v, "exact"),
         exit: json_str(v, "exit"),
         distance: json_f64(v, "distance"),
+        signed_distance: json_f64(v, "signed_distance"),
         point_a: point_from_json(field(v, "point_a")),
         point_b: point_from_json(field(v, "point_b")),
         normal: vector_from_json(field(v, "normal")),
@@ -140,7 +141,7 @@ pub fn pair_distance_array_to_json(m: &PairDistanceArray) -> Value {
             "body_a": p.body_a, "body_b": p.body_b,
             "body_a_is_obstacle": p.body_a_is_obstacle, "body_b_is_obstacle": p.body_b_is_obstacle,
             "status": p.status, "a_inside_b": p.a_inside_b, "exact": p.exact, "exit": p.exit,
-            "distance": f64_to_json(p.distance),
+            "distance": f64_to_json(p.distance), "signed_distance": f64_to_json(p.signed_distance),
             "point_a": point_to_json(&p.point_a), "point_b": point_to_json(&p.point_b), "normal": vector_to_json(&p.normal),
             "approximation_error": f64_to_json(p.approximation_error), "pose_age": f64_to_json(p.pose_age),
             "polygon_distances": p.polygon_distances, "projections": p.projections,
@@ -172,6 +173,7 @@ pub fn assert_pair_distance_arrays_equal(got: &PairDistanceArray, want: &PairDis
         let floats = |p: &PairDistance| {
             [
                 p.distance,
+                p.signed_distance,
                 p.point_a.x,
                 p.point_a.y,
                 p.point_a.z,
@@ -192,6 +194,7 @@ pub fn assert_pair_distance_arrays_equal(got: &PairDistanceArray, want: &PairDis
         let mut w2 = w.clone();
         for p in [&mut g2, &mut w2] {
             p.distance = 0.0;
+            p.signed_distance = 0.0;
             p.point_a = Point::default();
             p.point_b = Point::default();
             p.normal = Vector3::default();

@@ -85,6 +85,7 @@ class PairDistance(IdlStruct, typename="link_distance_monitor::msg::dds_::PairDi
     exact: bool
     exit: str
     distance: types.float64
+    signed_distance: types.float64
     point_a: Point
     point_b: Point
     normal: Vector3
@@ -190,6 +191,7 @@ def pair_distance_from_json(d):
         exact=bool(d["exact"]),
         exit=d["exit"],
         distance=float_from_json(d["distance"]),
+        signed_distance=float_from_json(d["signed_distance"]),
         point_a=point_from_json(d["point_a"]),
         point_b=point_from_json(d["point_b"]),
         normal=vector3_from_json(d["normal"]),
