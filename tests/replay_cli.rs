@@ -74,10 +74,15 @@ fn read_json(p: &Path) -> Value {
         .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
-const CSV_HEADER: &str = "log_time_ns,time_s,pose_stamp_s,body_a,body_b,distance_m,status,exit,ax,ay,az,bx,by,bz";
+const CSV_HEADER: &str =
+    "log_time_ns,time_s,pose_stamp_s,body_a,body_b,distance_m,status,exit,ax,ay,az,bx,by,bz,signed_distance_m";
 
-/// Parses the CSV: (log_time_ns, body_a, body_b, distance or None, status) per row.
-fn csv_rows(p: &Path) -> Vec<(i64, String, String, Option<f64>, String)> {
+/// A CSV row: (log_time_ns, body_a, body_b, distance or None, status, signed distance or None).
+type CsvRow = (i64, String, String, Option<f64>, String, Option<f64>);
+
+/// Parses the CSV, checking every row's shape: a distance comes with its witness points and its
+/// signed distance (equal to the distance unless the hulls overlap, then negative).
+fn csv_rows(p: &Path) -> Vec<CsvRow> {
     let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     let mut lines = text.lines();
     assert_eq!(lines.next(), Some(CSV_HEADER), "{}: header", p.display());
@@ -85,7 +90,7 @@ fn csv_rows(p: &Path) -> Vec<(i64, String, String, Option<f64>, String)> {
         .enumerate()
         .map(|(i, l)| {
             let f: Vec<&str> = l.split(',').collect();
-            assert_eq!(f.len(), 14, "{} row {i}: {l:?}", p.display());
+            assert_eq!(f.len(), 15, "{} row {i}: {l:?}", p.display());
             let d = (!f[5].is_empty())
                 .then(|| f[5].parse::<f64>().unwrap_or_else(|e| panic!("row {i} distance {:?}: {e}", f[5])));
             if d.is_some() {
@@ -93,7 +98,16 @@ fn csv_rows(p: &Path) -> Vec<(i64, String, String, Option<f64>, String)> {
                     c.parse::<f64>().unwrap_or_else(|e| panic!("row {i} witness coordinate {c:?}: {e}"));
                 }
             } else {
-                assert!(f[8..14].iter().all(|c| c.is_empty()), "row {i}: no distance but witness points: {l:?}");
+                assert!(f[8..15].iter().all(|c| c.is_empty()), "row {i}: no distance but witness points: {l:?}");
+            }
+            let sd = (!f[14].is_empty())
+                .then(|| f[14].parse::<f64>().unwrap_or_else(|e| panic!("row {i} signed distance {:?}: {e}", f[14])));
+            assert_eq!(d.is_some(), sd.is_some(), "row {i}: a distance without a signed distance: {l:?}");
+            if let (Some(d), Some(sd)) = (d, sd) {
+                match f[6] {
+                    "overlapping" | "contained" => assert!(d == 0.0 && sd < 0.0, "row {i}: overlap: {l:?}"),
+                    _ => assert_eq!(d, sd, "row {i}: apart, the signed distance is the distance: {l:?}"),
+                }
             }
             (
                 f[0].parse().unwrap_or_else(|e| panic!("row {i} log time {:?}: {e}", f[0])),
@@ -101,6 +115,7 @@ fn csv_rows(p: &Path) -> Vec<(i64, String, String, Option<f64>, String)> {
                 f[4].into(),
                 d,
                 f[6].into(),
+                sd,
             )
         })
         .collect()
@@ -217,7 +232,7 @@ fn bundled_bag_with_every_output() {
     let jp = j["pairs"].as_array().unwrap();
     assert_eq!(jp.len() as u64, pairs);
     let mut csv_min: BTreeMap<(String, String), (f64, i64)> = BTreeMap::new();
-    for (t, a, b, d, _) in &rows {
+    for (t, a, b, d, ..) in &rows {
         let e = csv_min.entry((a.clone(), b.clone())).or_insert((f64::INFINITY, 0));
         if d.unwrap() < e.0 {
             *e = (d.unwrap(), *t);
@@ -559,5 +574,86 @@ fn nonexistent_and_garbage_inputs_fail_with_the_reason() {
     let r = replay(&["--bag", s(&folder), "--config", s(&demo_config())]);
     assert_eq!(r.code, 1, "{}", r.ctx());
     assert!(r.stderr.contains("metadata.yaml") && r.stderr.contains("invalid"), "{}", r.ctx());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Issue 12, item 4: the demo bag against a copy of the table raised by 5 mm, so the finger
+/// (designed to come within 1 mm of the table) dips about 4 mm into it. The CSV's
+/// `signed_distance_m` goes negative (checked row by row in `csv_rows`), the summary gives the
+/// minimum signed distance and the deepest overlap with its time (both agreeing with the CSV),
+/// the table lists the overlapping pair first, and the plot reaches below 0 with the overlap
+/// band.
+#[test]
+fn an_overlap_in_the_bag_shows_in_the_csv_the_summary_and_the_plot() {
+    let dir = sup::scratch("cli_overlap");
+    let repo = sup::repo();
+    let config = dir.join("raised_table.yaml");
+    std::fs::write(
+        &config,
+        format!(
+            "urdf: {}\npackage_paths: [{}]\nobstacles:\n  - name: raised_table\n    frame: world\n    \
+             origin: {{xyz: [0.0, 0.0, -0.020], rpy: [0, 0, 0]}}\n    geometry: {{box: {{size: [1.2, 0.8, 0.05]}}}}\n    \
+             against: [finger_left]\n",
+            repo.join("robots/demo/demo_arm.urdf").display(),
+            repo.join("robots/demo").display()
+        ),
+    )
+    .unwrap();
+    let (csv, json, svg) = (dir.join("o.csv"), dir.join("o.json"), dir.join("o.svg"));
+    let bag = repo.join("bags/demo_arm.mcap");
+    let r = replay(&[
+        "--bag",
+        s(&bag),
+        "--config",
+        s(&config),
+        "--csv",
+        s(&csv),
+        "--summary-json",
+        s(&json),
+        "--plot",
+        s(&svg),
+        "--quiet",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.ctx());
+    let rows = csv_rows(&csv);
+    let ours: Vec<&CsvRow> = rows.iter().filter(|r| r.1 == "raised_table" && r.2 == "finger_left").collect();
+    assert!(!ours.is_empty(), "no raised_table / finger_left rows");
+    let overlapping = ours.iter().filter(|r| r.4 == "overlapping").count() as u64;
+    assert!(overlapping > 0 && (overlapping as usize) < ours.len(), "overlapping {overlapping} of {}", ours.len());
+    let min_row = ours.iter().min_by(|x, y| x.5.unwrap().total_cmp(&y.5.unwrap())).unwrap();
+    let min_signed = min_row.5.unwrap();
+    // Designed: 1 mm clearance to the table's top at z = 0, the copy's top at z = 5 mm.
+    assert!((min_signed + 0.004).abs() < 2e-4, "deepest overlap {min_signed}, designed -4 mm");
+
+    let j = read_json(&json);
+    let p = j["pairs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["body_a"] == "raised_table" && p["body_b"] == "finger_left")
+        .unwrap();
+    let tol = 1e-11;
+    assert!((p["min_signed_distance_m"].as_f64().unwrap() - min_signed).abs() <= tol, "{p}");
+    assert!((p["deepest_overlap_m"].as_f64().unwrap() + min_signed).abs() <= tol, "{p}");
+    assert_eq!(p["min_distance_m"].as_f64(), Some(0.0), "{p}");
+    assert_eq!(p["overlapping_updates"].as_u64(), Some(overlapping), "{p}");
+    assert_eq!(p["statuses"]["overlapping"].as_u64(), Some(overlapping), "{p}");
+    let t = p["deepest_overlap_time_ns"].as_i64().unwrap();
+    let at = ours.iter().find(|r| r.0 == t).unwrap_or_else(|| panic!("no CSV row at the deepest overlap's time {t}"));
+    assert!((at.5.unwrap() - min_signed).abs() <= tol, "CSV at the deepest overlap's time: {at:?}");
+    assert_eq!(p["min_signed_time_ns"].as_i64(), Some(t), "{p}");
+
+    // The table: the overlapping pair first, its minimum signed distance and deepest overlap shown.
+    assert!(r.stdout.contains("min signed m") && r.stdout.contains("deepest overlap m @ s"), "{}", r.ctx());
+    let first_row = r.stdout.lines().nth(2).unwrap();
+    assert!(first_row.starts_with("raised_table / finger_left"), "deepest overlap first: {first_row:?}");
+    assert!(first_row.contains(&format!("{min_signed:.6}")), "{first_row:?}");
+    assert!(first_row.contains(&format!("{:.6} @ ", -min_signed)), "{first_row:?}");
+
+    // The plot: the overlap band below 0 (labelled in the legend) and the overlapping samples as dots.
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains(link_distance_monitor::replay::plot::OVERLAP_LABEL), "no overlap band in the plot");
+    assert!(text.contains("<circle"), "no overlap dots in the plot");
+    assert!(text.contains("minimum signed distance (m)"), "y axis label");
     let _ = std::fs::remove_dir_all(&dir);
 }

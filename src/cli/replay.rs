@@ -66,7 +66,7 @@ impl ReplayObserver for Observer {
         for r in &s.pairs {
             let row = match &r.outcome {
                 PairOutcome::Computed { result: x, .. } => format!(
-                    "{},{},{:.9},{},{},{:.12e},{},{},{},{},{},{},{},{}\n",
+                    "{},{},{:.9},{},{},{:.12e},{},{},{},{},{},{},{},{},{:.12e}\n",
                     t,
                     (t - first) as f64 * 1e-9,
                     s.stamp_ns as f64 * 1e-9,
@@ -80,12 +80,13 @@ impl ReplayObserver for Observer {
                     x.point_a.z,
                     x.point_b.x,
                     x.point_b.y,
-                    x.point_b.z
+                    x.point_b.z,
+                    x.signed_distance
                 ),
                 other => {
                     let status = other.exit_name();
                     format!(
-                        "{},{},{:.9},{},{},,{status},,,,,,,\n",
+                        "{},{},{:.9},{},{},,{status},,,,,,,,\n",
                         t,
                         (t - first) as f64 * 1e-9,
                         s.stamp_ns as f64 * 1e-9,
@@ -114,7 +115,7 @@ pub fn run_replay_command(cmd: &ReplayCommand, out: &mut dyn Write) -> Result<Re
             let f = std::fs::File::create(p)
                 .map_err(|source| ReplayCommandError::Io { path: p.display().to_string(), source })?;
             let mut w = std::io::BufWriter::new(f);
-            let header = "log_time_ns,time_s,pose_stamp_s,body_a,body_b,distance_m,status,exit,ax,ay,az,bx,by,bz\n";
+            let header = "log_time_ns,time_s,pose_stamp_s,body_a,body_b,distance_m,status,exit,ax,ay,az,bx,by,bz,signed_distance_m\n";
             w.write_all(header.as_bytes())
                 .map_err(|source| ReplayCommandError::Io { path: p.display().to_string(), source })?;
             Some((p.display().to_string(), w))

@@ -1,4 +1,6 @@
-//! Distance over time of the closest pairs, as SVG or PNG (by the file's extension).
+//! Signed distance over time of the closest pairs, as SVG or PNG (by the file's extension). The
+//! axis reaches below 0 when a pair overlapped: the overlap band (signed distance < 0, minus the
+//! penetration depth) is shaded and labelled, and overlapping samples are marked with dots.
 
 use std::path::Path;
 
@@ -40,7 +42,22 @@ fn register_font() -> Result<(), String> {
     .clone()
 }
 
-/// Draws the `count` closest pairs of `summary` to `path`, with the threshold as a dashed line.
+/// Fill of the band below 0 (overlap) and the legend entry naming it.
+const OVERLAP_FILL: RGBColor = RGBColor(255, 215, 215);
+pub const OVERLAP_LABEL: &str = "overlap: signed distance below 0 (minus the depth)";
+
+/// The y range of the plot: from 0 (or 5 % below the deepest overlap) to 5 % above the largest
+/// value and the threshold.
+pub fn y_range(series: &[(String, Vec<(f64, f64)>)], threshold: f64) -> (f64, f64) {
+    let values = || series.iter().flat_map(|s| s.1.iter().map(|p| p.1)).filter(|d| d.is_finite());
+    let d_max = values().fold(threshold, f64::max).max(1e-3) * 1.05;
+    let d_min = values().fold(0.0, f64::min);
+    let d_min = if d_min < 0.0 { d_min - 0.05 * (d_max - d_min) } else { 0.0 };
+    (d_min, d_max)
+}
+
+/// Draws the `count` closest pairs of `summary` (smallest signed distance first) to `path`, with
+/// the threshold as a dashed line and, when a pair overlapped, the overlap band below 0.
 pub fn plot_closest(summary: &ReplaySummary, count: usize, title: &str, path: &Path) -> Result<(), PlotError> {
     let p = path.display().to_string();
     let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
@@ -60,14 +77,14 @@ pub fn plot_closest(summary: &ReplaySummary, count: usize, title: &str, path: &P
         })
         .collect();
     let t_max = series.iter().flat_map(|s| s.1.iter().map(|p| p.0)).fold(0.0, f64::max).max(1e-3);
-    let d_max = series.iter().flat_map(|s| s.1.iter().map(|p| p.1)).fold(summary.threshold, f64::max).max(1e-3) * 1.05;
+    let d = y_range(&series, summary.threshold);
     let size = (1000, 560);
     match ext.as_deref() {
         Some("svg") => {
-            draw(SVGBackend::new(path, size).into_drawing_area(), title, &series, t_max, d_max, summary.threshold)
+            draw(SVGBackend::new(path, size).into_drawing_area(), title, &series, t_max, d, summary.threshold)
         }
         Some("png") => {
-            draw(BitMapBackend::new(path, size).into_drawing_area(), title, &series, t_max, d_max, summary.threshold)
+            draw(BitMapBackend::new(path, size).into_drawing_area(), title, &series, t_max, d, summary.threshold)
         }
         _ => return Err(PlotError::Extension { path: p }),
     }
@@ -79,7 +96,7 @@ fn draw<DB: DrawingBackend>(
     title: &str,
     series: &[(String, Vec<(f64, f64)>)],
     t_max: f64,
-    d_max: f64,
+    (d_min, d_max): (f64, f64),
     threshold: f64,
 ) -> Result<(), String>
 where
@@ -91,14 +108,26 @@ where
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t_max, 0.0..d_max)
+        .build_cartesian_2d(0.0..t_max, d_min..d_max)
         .map_err(|e| e.to_string())?;
+    if d_min < 0.0 {
+        chart
+            .draw_series(std::iter::once(Rectangle::new([(0.0, d_min), (t_max, 0.0)], OVERLAP_FILL.filled())))
+            .map_err(|e| e.to_string())?
+            .label(OVERLAP_LABEL)
+            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], OVERLAP_FILL.filled()));
+    }
     chart
         .configure_mesh()
         .x_desc("time since first update (s)")
-        .y_desc("minimum distance (m)")
+        .y_desc("minimum signed distance (m)")
         .draw()
         .map_err(|e| e.to_string())?;
+    if d_min < 0.0 {
+        chart
+            .draw_series(LineSeries::new(vec![(0.0, 0.0), (t_max, 0.0)], BLACK.stroke_width(1)))
+            .map_err(|e| e.to_string())?;
+    }
     for (k, (name, pts)) in series.iter().enumerate() {
         let color = Palette99::pick(k).to_rgba();
         chart
@@ -106,6 +135,10 @@ where
             .map_err(|e| e.to_string())?
             .label(name.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+        // Overlapping samples: dots on the line, so an overlap stands out even where it is brief.
+        chart
+            .draw_series(pts.iter().filter(|p| p.1 < 0.0).map(|&p| Circle::new(p, 3, color.filled())))
+            .map_err(|e| e.to_string())?;
     }
     if threshold > 0.0 {
         let th = threshold;

@@ -1,6 +1,7 @@
-//! What a replay found: per pair, the minimum distance and when it happened, how long the pair
-//! spent below a threshold, and which statuses it went through; plus a bounded distance-over-
-//! time envelope of every pair for the plot.
+//! What a replay found: per pair, the minimum distance and when it happened, the minimum signed
+//! distance and the deepest overlap (depth and when), how long the pair spent below a threshold,
+//! and which statuses it went through; plus a bounded signed-distance-over-time envelope of every
+//! pair for the plot (negative where the hulls overlap).
 
 use std::collections::BTreeMap;
 
@@ -13,11 +14,11 @@ use crate::pipeline::{PairOutcome, Snapshot};
 /// brief close approach is never averaged away.
 pub const ENVELOPE_POINTS: usize = 4096;
 
-/// Distance over time of one pair, at most [`ENVELOPE_POINTS`] points, each the minimum over
-/// its time span.
+/// Signed distance over time of one pair, at most [`ENVELOPE_POINTS`] points, each the minimum
+/// over its time span (so the deepest overlap of a span is kept).
 #[derive(Clone, Debug, Default)]
 pub struct Envelope {
-    /// (seconds since the bag's first update, distance).
+    /// (seconds since the bag's first update, signed distance: minus the depth when overlapping).
     pub points: Vec<(f64, f64)>,
     /// Updates merged into each point (a power of two).
     stride: usize,
@@ -62,6 +63,13 @@ pub struct PairSummary {
     pub body_b: String,
     /// Smallest computed distance, its bag time (ns) and witness points.
     pub min: Option<(f64, i64, Point3<f64>, Point3<f64>)>,
+    /// Smallest signed distance (minus the depth when the hulls overlapped) and its bag time (ns).
+    pub min_signed: Option<(f64, i64)>,
+    /// Deepest overlap (penetration depth > 0, overlapping or contained) and its bag time (ns);
+    /// `None` if the hulls never overlapped.
+    pub deepest: Option<(f64, i64)>,
+    /// Updates in which the hulls overlapped (or one contained the other).
+    pub overlapping: u64,
     /// Seconds spent below the threshold (each update holds until the next one).
     pub time_below: f64,
     /// Updates per status name (`separated`, `touching`, ..., `pose_stale`).
@@ -138,6 +146,9 @@ impl ReplaySummary {
                     body_a: a.clone(),
                     body_b: b.clone(),
                     min: None,
+                    min_signed: None,
+                    deepest: None,
+                    overlapping: 0,
                     time_below: 0.0,
                     statuses: BTreeMap::new(),
                     inexact: 0,
@@ -179,7 +190,17 @@ impl ReplaySummary {
                     if p.min.is_none_or(|m| res.distance < m.0) {
                         p.min = Some((res.distance, t_ns, res.point_a, res.point_b));
                     }
-                    p.envelope.push(t_s, res.distance);
+                    if p.min_signed.is_none_or(|m| res.signed_distance < m.0) {
+                        p.min_signed = Some((res.signed_distance, t_ns));
+                    }
+                    if res.status.penetrates() {
+                        p.overlapping += 1;
+                        let depth = res.penetration_depth();
+                        if p.deepest.is_none_or(|m| depth > m.0) {
+                            p.deepest = Some((depth, t_ns));
+                        }
+                    }
+                    p.envelope.push(t_s, res.signed_distance);
                     res.distance < self.threshold
                 }
                 None => false,
@@ -188,11 +209,12 @@ impl ReplaySummary {
         }
     }
 
-    /// Pair indices by increasing minimum distance (pairs never computed last).
+    /// Pair indices by increasing minimum signed distance, so the deepest overlaps come first
+    /// (pairs never computed last).
     pub fn closest_pairs(&self) -> Vec<usize> {
         let mut idx: Vec<usize> = (0..self.pairs.len()).collect();
         idx.sort_by(|&i, &j| {
-            let d = |k: usize| self.pairs[k].min.map_or(f64::INFINITY, |m| m.0);
+            let d = |k: usize| self.pairs[k].min_signed.map_or(f64::INFINITY, |m| m.0);
             d(i).total_cmp(&d(j))
         });
         idx
@@ -203,7 +225,7 @@ impl ReplaySummary {
         let first = self.first_ns.unwrap_or(0);
         let span = (self.last_ns.unwrap_or(first) - first) as f64 * 1e-9;
         let mut s = format!(
-            "{} updates over {span:.3} s; {} pairs; threshold {} m\n{:<34} {:>12} {:>10} {:>11}  {}\n",
+            "{} updates over {span:.3} s; {} pairs; threshold {} m\n{:<34} {:>12} {:>10} {:>11} {:>13} {:>22}  {}\n",
             self.updates,
             self.pairs.len(),
             self.threshold,
@@ -211,6 +233,8 @@ impl ReplaySummary {
             "min dist m",
             "at s",
             "below s",
+            "min signed m",
+            "deepest overlap m @ s",
             "statuses"
         );
         for &i in self.closest_pairs().iter().take(max_rows) {
@@ -219,10 +243,12 @@ impl ReplaySummary {
                 Some((d, t, _, _)) => (format!("{d:.6}"), format!("{:.3}", (t - first) as f64 * 1e-9)),
                 None => ("-".into(), "-".into()),
             };
+            let signed = p.min_signed.map_or("-".into(), |(d, _)| format!("{d:.6}"));
+            let deepest = p.deepest.map_or("-".into(), |(d, t)| format!("{d:.6} @ {:.3}", (t - first) as f64 * 1e-9));
             let st: Vec<String> = p.statuses.iter().map(|(k, v)| format!("{k} {v}")).collect();
-            let inexact = if p.inexact > 0 { format!(", {} upper bounds only", p.inexact) } else { String::new() };
+            let inexact = if p.inexact > 0 { format!(", {} not exact", p.inexact) } else { String::new() };
             s.push_str(&format!(
-                "{:<34} {d:>12} {at:>10} {:>11.3}  {}{inexact}\n",
+                "{:<34} {d:>12} {at:>10} {:>11.3} {signed:>13} {deepest:>22}  {}{inexact}\n",
                 format!("{} / {}", p.body_a, p.body_b),
                 p.time_below,
                 st.join(", ")
@@ -261,6 +287,12 @@ impl ReplaySummary {
                 "min_time_s": p.min.map(|m| (m.1 - first) as f64 * 1e-9),
                 "min_point_a": p.min.map(|m| [m.2.x, m.2.y, m.2.z]),
                 "min_point_b": p.min.map(|m| [m.3.x, m.3.y, m.3.z]),
+                "min_signed_distance_m": p.min_signed.map(|m| m.0),
+                "min_signed_time_ns": p.min_signed.map(|m| m.1),
+                "deepest_overlap_m": p.deepest.map(|m| m.0),
+                "deepest_overlap_time_ns": p.deepest.map(|m| m.1),
+                "deepest_overlap_time_s": p.deepest.map(|m| (m.1 - first) as f64 * 1e-9),
+                "overlapping_updates": p.overlapping,
                 "time_below_threshold_s": p.time_below,
                 "statuses": p.statuses,
                 "inexact_updates": p.inexact,
