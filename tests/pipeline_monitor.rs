@@ -9,14 +9,18 @@ use std::sync::Arc;
 mod pipeline_support;
 use pipeline_support::{demo_scene, rsp_messages};
 
+use link_distance_monitor::geometry::penetration::exhaustive_depth;
 use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus};
 use link_distance_monitor::msgs::{
-    Header, JointState, PairDistance, Pose, Quaternion, QueryDistancesRequest as Req, TFMessage, Time,
+    DiagnosticStatus, Header, JointState, Marker, PairDistance, Pose, Quaternion, QueryDistancesRequest as Req,
+    TFMessage, Time,
 };
+use link_distance_monitor::pipeline::diagnostics::{diagnostics, NodeFigures};
+use link_distance_monitor::pipeline::markers::{witness_markers, OVERLAP_COLOR};
 use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform as transform;
 use link_distance_monitor::pipeline::{query, EvalTime, Monitor, MonitorSettings, PairOutcome, PoseInput};
 use link_distance_monitor::scene::{BodyId, LinkPoses, Scene};
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 
 /// A monitor on the demo robot with every joint at `q`, its transforms taken as
@@ -521,4 +525,137 @@ fn which_pose_messages_yield_output() {
     let snap = m.evaluate(t0 + 1_000_000);
     assert!(snap.has_output(), "{snap:?}");
     assert!(snap.pairs.iter().any(|r| matches!(r.outcome, PairOutcome::PoseSuperseded { .. })), "{snap:?}");
+}
+
+/// Issue 12, item 4: links piled up near the origin (so many hulls overlap) come out of the
+/// monitor with the signed distance everywhere it goes: the message (signed distance minus the
+/// depth of the exhaustive depth oracle, unit normal, `point_b - point_a = signed_distance ·
+/// normal`, closest_index the deepest overlap), the RViz markers (an arrow of the depth along the
+/// normal from point_a) and /diagnostics (signed distance and depth per pair, the deepest overlap
+/// in the summary).
+#[test]
+fn overlapping_links_carry_the_signed_distance_to_messages_markers_and_diagnostics() {
+    let scene = demo_scene();
+    let m = Monitor::new(scene.clone(), MonitorSettings { max_pose_age: 0.0, ..Default::default() });
+    let all: Vec<usize> = (0..scene.pairs().len()).collect();
+    let poses: Vec<(String, Isometry3<f64>)> = scene
+        .links()
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            let f = i as f64;
+            let pose = Isometry3::new(
+                Vector3::new(0.02 * f, -0.013 * f, 0.011 * f),
+                Vector3::new(0.05 * f, 0.03 - 0.01 * f, -0.02 * f),
+            );
+            (l.name.clone(), pose)
+        })
+        .collect();
+    let pose_of = |id: BodyId| match id {
+        BodyId::Link(i) => Some(poses[i].1),
+        BodyId::Obstacle(_) => None,
+    };
+    let snap = m.query_link_poses(&all, &poses, 0);
+    let msg = snap.to_msg();
+    let (mut overlapping, mut apart) = (0, 0);
+    let mut deepest: Option<(usize, f64)> = None;
+    for (k, (r, p)) in snap.pairs.iter().zip(&msg.pairs).enumerate() {
+        let x = r.result().unwrap_or_else(|| panic!("pair {k} not computed: {:?}", r.outcome));
+        assert_eq!(p.signed_distance.to_bits(), x.signed_distance.to_bits(), "pair {k}: message signed distance");
+        let n = Vector3::new(p.normal.x, p.normal.y, p.normal.z);
+        let (wa, wb) =
+            (Point3::new(p.point_a.x, p.point_a.y, p.point_a.z), Point3::new(p.point_b.x, p.point_b.y, p.point_b.z));
+        assert!((n.norm() - 1.0).abs() <= 1e-9, "pair {k}: normal not unit: {p:?}");
+        assert!(((wb - wa) - p.signed_distance * n).norm() <= 1e-9, "pair {k}: rule broken: {p:?}");
+        let sp = &scene.pairs()[r.pair];
+        if !x.status.penetrates() {
+            apart += 1;
+            assert_eq!(p.signed_distance, p.distance, "pair {k}: apart, signed distance = distance");
+            continue;
+        }
+        overlapping += 1;
+        assert!(p.status == PairDistance::STATUS_OVERLAPPING || p.status == PairDistance::STATUS_CONTAINED);
+        let depth = -p.signed_distance;
+        if let (Some(pa), Some(pb)) = (pose_of(sp.a), pose_of(sp.b)) {
+            let (want, _) = exhaustive_depth(scene.hull(sp.a), &pa, scene.hull(sp.b), &pb);
+            assert!((depth - want).abs() <= 1e-9, "pair {k}: depth {depth:e}, oracle {want:e}");
+        }
+        if deepest.is_none_or(|(_, d)| depth > d) {
+            deepest = Some((k, depth));
+        }
+        // The marker: an arrow from point_a along the normal, as long as the depth.
+        let mk = &witness_markers(&snap, 0.3, 0.005).markers[k];
+        assert_eq!((mk.type_, mk.action, mk.color), (Marker::ARROW, Marker::ADD, OVERLAP_COLOR), "pair {k}");
+        let (s0, s1) = (
+            Point3::new(mk.points[0].x, mk.points[0].y, mk.points[0].z),
+            Point3::new(mk.points[1].x, mk.points[1].y, mk.points[1].z),
+        );
+        assert!((s0 - wa).norm() <= 1e-12 && ((s1 - s0) - depth * n).norm() <= 1e-12, "pair {k}: arrow {mk:?}");
+    }
+    assert!(
+        overlapping >= 3 && apart >= 1,
+        "the pile-up should give overlaps and separated pairs: {overlapping}, {apart}"
+    );
+    let (deep_k, deep_d) = deepest.unwrap();
+    let min_signed = msg.pairs.iter().map(|p| p.signed_distance).fold(f64::INFINITY, f64::min);
+    assert_eq!(msg.pairs[msg.closest_index as usize].signed_distance, min_signed, "closest_index: the deepest overlap");
+    assert_eq!(min_signed, -deep_d);
+    // Separated pairs keep the line.
+    let markers = witness_markers(&snap, 0.3, 0.005);
+    for (r, mk) in snap.pairs.iter().zip(&markers.markers) {
+        if !r.result().unwrap().status.penetrates() {
+            assert_eq!(mk.type_, Marker::LINE_LIST, "{mk:?}");
+        }
+    }
+    // /diagnostics: per pair and in the summary.
+    let d = diagnostics(&snap, "ldm", 0.01, &NodeFigures::default(), 0);
+    let value = |st: &DiagnosticStatus, key: &str| -> String {
+        st.values.iter().find(|v| v.key == key).unwrap_or_else(|| panic!("{key} missing in {st:?}")).value.clone()
+    };
+    let summary = &d.status[0];
+    assert!(summary.name.ends_with(": summary"));
+    let r = &snap.pairs[deep_k];
+    assert_eq!(value(summary, "deepest_overlap"), format!("{} / {}", r.body_a.plain(), r.body_b.plain()));
+    assert_eq!(value(summary, "penetration_depth_m"), format!("{deep_d:.9}"));
+    assert_eq!(value(summary, "overlapping_pairs"), overlapping.to_string());
+    assert!(summary.message.contains("overlapping, deepest"), "{}", summary.message);
+    for (r, st) in snap.pairs.iter().zip(&d.status[1..]) {
+        let x = r.result().unwrap();
+        assert_eq!(value(st, "signed_distance_m"), format!("{:.9}", x.signed_distance), "{st:?}");
+        assert_eq!(value(st, "penetration_depth_m"), format!("{:.9}", x.penetration_depth()), "{st:?}");
+        if x.status.penetrates() {
+            assert_eq!(st.level, DiagnosticStatus::WARN, "{st:?}");
+            assert!(st.message.contains(" by "), "{st:?}");
+            assert!(!value(st, "depth_exit").is_empty(), "{st:?}");
+        }
+    }
+}
+
+/// The reply budget documented in srv/QueryDistances.srv (loopback ~300 pairs, MTU 1500 ~6
+/// pairs) still holds with the signed distance in every pair: the demo's longest-named pair
+/// asked 300 times fits the largest reply, 6 times one Ethernet datagram.
+#[test]
+fn the_reply_budget_holds_with_the_signed_distance() {
+    let scene = demo_scene();
+    let m = Monitor::new(scene.clone(), MonitorSettings::default());
+    let k = scene.kinematics().unwrap();
+    let longest = scene
+        .pairs()
+        .iter()
+        .max_by_key(|p| scene.body_name(p.a).plain().len() + scene.body_name(p.b).plain().len())
+        .unwrap();
+    let (a, b) = (scene.body_name(longest.a).plain().to_string(), scene.body_name(longest.b).plain().to_string());
+    for (n, limit) in [(300, query::MAX_REPLY_BYTES), (6, query::reply_limit_for_mtu(1500))] {
+        let req = Req {
+            pairs_a: vec![a.clone(); n],
+            pairs_b: vec![b.clone(); n],
+            source: Req::SOURCE_JOINT_POSITIONS,
+            joint_names: k.joint_names().to_vec(),
+            joint_positions: vec![0.1; k.joint_names().len()],
+            ..Default::default()
+        };
+        let r = query::answer_within(&m, &req, 0, limit);
+        assert!(r.success && r.distances.pairs.len() == n, "{n} pairs within {limit} bytes: {}", r.message);
+        assert!(r.distances.pairs.iter().all(|p| p.signed_distance.is_finite()), "{n} pairs");
+    }
 }

@@ -190,6 +190,7 @@ pub struct Marker {
 }
 
 impl Marker {
+    pub const ARROW: i32 = 0;
     pub const LINE_LIST: i32 = 5;
     pub const SPHERE_LIST: i32 = 7;
     pub const TEXT_VIEW_FACING: i32 = 9;

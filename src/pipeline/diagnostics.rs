@@ -1,11 +1,13 @@
-//! `/diagnostics` of a [`Snapshot`]: one status per pair (OK, WARN below the warning distance or
-//! when the distance is only an upper bound, STALE without a fresh pose, ERROR when not
-//! computed) and one summary status for the node.
+//! `/diagnostics` of a [`Snapshot`]: one status per pair (OK, WARN below the warning distance,
+//! when the hulls overlap or when the result is not exact, STALE without a fresh pose, ERROR when
+//! not computed) and one summary status for the node. Every computed pair reports its
+//! `signed_distance_m` and `penetration_depth_m` (0 unless the hulls overlap; then also the
+//! depth's proven bounds and exit); the summary reports the deepest overlap.
 
 use crate::msgs::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
 
 use super::monitor::{PairOutcome, Snapshot};
-use super::output::exit_name;
+use super::output::{depth_exit_name, exit_name};
 
 /// Node-wide figures reported with the per-pair statuses.
 #[derive(Clone, Debug, Default)]
@@ -50,14 +52,43 @@ pub fn diagnostics(
         let (level, message) = match &r.outcome {
             PairOutcome::Computed { result, warm_started } => {
                 values.push(kv("distance_m", format!("{:.9}", result.distance)));
+                values.push(kv("signed_distance_m", format!("{:.9}", result.signed_distance)));
+                values.push(kv("penetration_depth_m", format!("{:.9}", result.penetration_depth())));
+                if let Some(d) = &result.depth {
+                    values.push(kv("penetration_depth_lower_m", format!("{:.9}", d.lower)));
+                    values.push(kv("penetration_depth_upper_m", format!("{:.9}", d.upper)));
+                    values.push(kv("depth_exit", depth_exit_name(d.exit)));
+                }
                 values.push(kv("status", result.status.wire_name()));
                 values.push(kv("exit", exit_name(result.exit)));
                 values.push(kv("warm_started", warm_started));
                 values.push(kv("polygon_distances", result.stats.polygon_distances));
-                if !result.is_exact() {
+                if let Some(d) = result.depth.filter(|d| !d.exit.is_exact()) {
+                    (
+                        DiagnosticStatus::WARN,
+                        format!(
+                            "{} by {:.4} m (depth between {:.4} and {:.4} m only: depth exit {})",
+                            result.status.wire_name(),
+                            result.penetration_depth(),
+                            d.lower,
+                            d.upper,
+                            depth_exit_name(d.exit)
+                        ),
+                    )
+                } else if !result.is_exact() {
                     (
                         DiagnosticStatus::WARN,
                         format!("{:.4} m (an upper bound: exit {})", result.distance, exit_name(result.exit)),
+                    )
+                } else if result.status.penetrates() {
+                    (
+                        DiagnosticStatus::WARN,
+                        format!(
+                            "{} by {:.4} m (signed distance {:.4} m)",
+                            result.status.wire_name(),
+                            result.penetration_depth(),
+                            result.signed_distance
+                        ),
                     )
                 } else if warn_distance > 0.0 && result.distance < warn_distance {
                     (
@@ -82,24 +113,51 @@ pub fn diagnostics(
             values,
         });
     }
+    // The deepest overlap of this snapshot (the first pair of the greatest depth).
+    let penetrating = || {
+        snapshot
+            .pairs
+            .iter()
+            .filter_map(|r| r.result().filter(|x| x.status.penetrates()).map(|x| (r, x.penetration_depth())))
+    };
+    let overlapping = penetrating().count();
+    let deepest = penetrating().fold(None, |best: Option<(&_, f64)>, (r, d)| match best {
+        Some((_, bd)) if bd >= d => best,
+        _ => Some((r, d)),
+    });
     let summary = DiagnosticStatus {
         level: worst,
         name: format!("{name_prefix}: summary"),
         message: match snapshot.closest {
             Some(i) => {
                 let r = &snapshot.pairs[i];
-                let d = r.result().map_or(f64::NAN, |x| x.distance);
-                format!(
-                    "{} pairs, closest {} / {} at {d:.4} m",
-                    snapshot.pairs.len(),
-                    r.body_a.plain(),
-                    r.body_b.plain()
-                )
+                match r.result() {
+                    Some(x) if x.status.penetrates() => format!(
+                        "{} pairs, {overlapping} overlapping, deepest {} / {} by {:.4} m",
+                        snapshot.pairs.len(),
+                        r.body_a.plain(),
+                        r.body_b.plain(),
+                        x.penetration_depth()
+                    ),
+                    x => format!(
+                        "{} pairs, closest {} / {} at {:.4} m",
+                        snapshot.pairs.len(),
+                        r.body_a.plain(),
+                        r.body_b.plain(),
+                        x.map_or(f64::NAN, |x| x.distance)
+                    ),
+                }
             }
             None => format!("{} pairs, none computed", snapshot.pairs.len()),
         },
         hardware_id: String::new(),
         values: vec![
+            kv(
+                "deepest_overlap",
+                deepest.map_or("none".to_string(), |(r, _)| format!("{} / {}", r.body_a.plain(), r.body_b.plain())),
+            ),
+            kv("penetration_depth_m", format!("{:.9}", deepest.map_or(0.0, |(_, d)| d))),
+            kv("overlapping_pairs", overlapping),
             kv("updates", figures.updates),
             kv("publish_rate_hz", format!("{:.2}", figures.publish_rate_hz)),
             kv("compute_time_s", format!("{:.6}", snapshot.compute_time.as_secs_f64())),

@@ -1,5 +1,7 @@
 //! RViz markers of a [`Snapshot`]: one line per pair between its witness points, coloured from
-//! red (touching) to green (`max_distance` or more), and, on request, the hulls themselves.
+//! red (touching) to green (`max_distance` or more); for a pair whose hulls overlap (or nest), an
+//! arrow in [`OVERLAP_COLOR`] from `point_a` along the push-out normal, as long as the depth;
+//! and, on request, the hulls themselves.
 
 use crate::geometry::{ConvexPolyhedron, FaceId};
 use crate::msgs::{ColorRGBA, Duration, Header, Marker, MarkerArray, Point, Pose, Quaternion, Time, Vector3};
@@ -12,8 +14,11 @@ pub const LINES_NS: &str = "distances";
 /// Namespace of the hull markers (`id` = body index, links first).
 pub const HULLS_NS: &str = "hulls";
 
-/// Red at 0, yellow halfway, green at `max_distance` and beyond; grey-blue for pairs in contact
-/// beyond touching (overlap, containment) is not needed: those are red too.
+/// Colour of the depth arrow of an overlapping pair (magenta: not on the red-green scale).
+pub const OVERLAP_COLOR: ColorRGBA = ColorRGBA { r: 1.0, g: 0.0, b: 1.0, a: 1.0 };
+
+/// Red at 0, yellow halfway, green at `max_distance` and beyond (overlaps are drawn as arrows in
+/// [`OVERLAP_COLOR`] instead).
 pub fn distance_color(distance: f64, max_distance: f64) -> ColorRGBA {
     let t = if max_distance > 0.0 { (distance / max_distance).clamp(0.0, 1.0) } else { 1.0 } as f32;
     let (r, g) = if t < 0.5 { (1.0, 2.0 * t) } else { (2.0 * (1.0 - t), 1.0) };
@@ -25,7 +30,9 @@ fn point(p: &nalgebra::Point3<f64>) -> Point {
 }
 
 /// Witness lines of every pair: ADD for pairs with a distance, DELETE for the others (so a
-/// stale line never lingers in RViz).
+/// stale line never lingers in RViz). A pair whose interiors intersect gets an ARROW instead
+/// (same namespace and id): from `point_a` to `point_a + depth · normal`, the translation of
+/// body B that separates the hulls (shaft `line_width`, head twice as wide).
 pub fn witness_markers(snapshot: &Snapshot, max_distance: f64, line_width: f64) -> MarkerArray {
     let header = Header { stamp: Time::from_nanos(snapshot.stamp_ns), frame_id: snapshot.frame_id.clone() };
     let markers = snapshot
@@ -40,6 +47,21 @@ pub fn witness_markers(snapshot: &Snapshot, max_distance: f64, line_width: f64) 
                 ..Default::default()
             };
             match &r.outcome {
+                PairOutcome::Computed { result, .. } if result.status.penetrates() => {
+                    let depth = result.penetration_depth();
+                    m.type_ = Marker::ARROW;
+                    m.action = Marker::ADD;
+                    m.scale = Vector3 { x: line_width, y: 2.0 * line_width, z: 0.0 };
+                    m.color = OVERLAP_COLOR;
+                    m.points = vec![point(&result.point_a), point(&(result.point_a + result.normal * depth))];
+                    m.text = format!(
+                        "{} - {}: overlap {:.4} m (signed distance {:.4} m)",
+                        r.body_a.plain(),
+                        r.body_b.plain(),
+                        depth,
+                        result.signed_distance
+                    );
+                }
                 PairOutcome::Computed { result, .. } => {
                     m.type_ = Marker::LINE_LIST;
                     m.action = Marker::ADD;
