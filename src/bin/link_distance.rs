@@ -56,7 +56,8 @@ enum Command {
         domain: Option<u16>,
     },
     /// Replay a recorded pose bag through the node's pipeline offline: summary (minimum distance
-    /// per pair, when, time below a threshold, statuses), optional output bag, CSV, JSON, plot.
+    /// and signed distance per pair, the deepest overlap, when, time below a threshold,
+    /// statuses), optional output bag, CSV, JSON, plot.
     Replay {
         /// Input bag: a rosbag2 folder (metadata.yaml) or an .mcap / .db3 file.
         #[arg(long)]
@@ -76,13 +77,15 @@ enum Command {
         /// Also write RViz markers to the output bag.
         #[arg(long)]
         markers: bool,
-        /// Every pair at every update as CSV.
+        /// Every pair at every update as CSV (with signed_distance_m: minus the depth when the
+        /// hulls overlap).
         #[arg(long)]
         csv: Option<PathBuf>,
         /// The summary as JSON.
         #[arg(long)]
         summary_json: Option<PathBuf>,
-        /// Plot of distance over time for the closest pairs (.svg or .png).
+        /// Plot of signed distance over time for the closest pairs (.svg or .png); overlaps
+        /// reach below 0.
         #[arg(long)]
         plot: Option<PathBuf>,
         /// Pairs in the plot.
@@ -130,7 +133,8 @@ enum Command {
         /// Relaxation parameter t of the swap step (0 <= t < 1).
         #[arg(long, default_value_t = 0.0)]
         t: f64,
-        /// Attach an optimality certificate (separating-plane check) to every answer.
+        /// Attach an optimality certificate (`geometry::certify` of the result: the separating-plane
+        /// check, and for overlaps what it checks of the depth) to every answer.
         #[arg(long)]
         certify: bool,
         /// Run QLDPA's descent exactly as the paper does: scan all of N(A) and N(B) instead of only

@@ -309,8 +309,9 @@ async fn play_and_watch(
                     latency.record(at.elapsed());
                 }
                 for (i, p) in msg.pairs.iter().enumerate() {
-                    if p.status <= PairDistance::STATUS_CONTAINED && i < mins.len() && p.distance < mins[i].0 {
-                        mins[i] = (p.distance, stamp);
+                    // The signed distance: an overlap (negative) counts as closer than any contact.
+                    if p.status <= PairDistance::STATUS_CONTAINED && i < mins.len() && p.signed_distance < mins[i].0 {
+                        mins[i] = (p.signed_distance, stamp);
                     }
                 }
                 received.insert(stamp, msg.pairs.iter().map(|p| p.distance).collect());
