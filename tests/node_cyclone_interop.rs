@@ -360,8 +360,12 @@ fn check_computed(exp: &Expected, p: &PairDistance, pair: usize, cfg: &Config, c
 
 fn check_not_computed(p: &PairDistance, ctx: &str) {
     assert!(
-        p.distance.is_nan() && p.point_a.x.is_nan() && p.point_b.z.is_nan() && p.normal.y.is_nan(),
-        "{ctx}: pair {} / {} without a distance (status {}) must carry NaN distance, points and normal\n{p:?}",
+        p.distance.is_nan()
+            && p.signed_distance.is_nan()
+            && p.point_a.x.is_nan()
+            && p.point_b.z.is_nan()
+            && p.normal.y.is_nan(),
+        "{ctx}: pair {} / {} without a distance (status {}) must carry NaN distances, points and normal\n{p:?}",
         p.body_a,
         p.body_b,
         p.status

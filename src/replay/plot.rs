@@ -42,8 +42,9 @@ fn register_font() -> Result<(), String> {
     .clone()
 }
 
-/// Fill of the band below 0 (overlap) and the legend entry naming it.
+/// Fill of the band below 0 (overlap).
 const OVERLAP_FILL: RGBColor = RGBColor(255, 215, 215);
+/// The legend entry of the overlap band.
 pub const OVERLAP_LABEL: &str = "overlap: signed distance below 0 (minus the depth)";
 
 /// The y range of the plot: from 0 (or 5 % below the deepest overlap) to 5 % above the largest

@@ -74,7 +74,8 @@ pub struct PairSummary {
     pub time_below: f64,
     /// Updates per status name (`separated`, `touching`, ..., `pose_stale`).
     pub statuses: BTreeMap<&'static str, u64>,
-    /// Updates whose distance was only an upper bound (inexact exit).
+    /// Updates whose signed distance was not exact (the distance only an upper bound, or the
+    /// depth only bounded).
     pub inexact: u64,
     pub envelope: Envelope,
     last: Option<(i64, bool)>,

@@ -25,6 +25,7 @@ mod values;
 
 use crate::{in_process::*, oracle::*, peer::*};
 use dds_support::*;
+use link_distance_monitor::geometry::penetration::exhaustive_depth;
 use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus, DistanceResult};
 use link_distance_monitor::msgs::{
     DiagnosticArray, Header, PairDistance, PairDistanceArray, Point, Pose, QueryDistancesRequest as Req,

@@ -150,6 +150,25 @@ pub(crate) fn check_computed(robot: &Robot, p: &PairDistance, pair: usize, poses
     let hb = hb_hull.max_face_height(&pb.inverse_transform_point(&wb));
     assert!(ha <= TOL && hb <= TOL, "{ctx}: witness points outside their hulls (heights {ha:e}, {hb:e})\n{p:?}");
     let gap = (wb - wa).norm();
+    // Every computed status: a unit normal and point_b - point_a = signed_distance · normal.
+    let n = nalgebra::Vector3::new(p.normal.x, p.normal.y, p.normal.z);
+    assert!((n.norm() - 1.0).abs() <= 1e-9, "{ctx}: normal not unit: {n:?}\n{p:?}");
+    assert!(
+        ((wb - wa) - p.signed_distance * n).norm() <= TOL,
+        "{ctx}: point_b - point_a is not signed_distance · normal\n{p:?}"
+    );
+    if o.status.penetrates() {
+        // Minus the depth of the exhaustive depth oracle; the deepest points on the boundaries.
+        let (depth, _) = exhaustive_depth(ha_hull, &pa, hb_hull, &pb);
+        assert!(
+            (p.signed_distance + depth).abs() <= TOL,
+            "{ctx}: signed distance {:e} vs oracle depth {depth:e}\n{p:?}",
+            p.signed_distance
+        );
+        assert!(ha >= -TOL && hb >= -TOL, "{ctx}: deepest points not on the hull boundaries ({ha:e}, {hb:e})\n{p:?}");
+    } else {
+        assert_eq!(p.signed_distance.to_bits(), p.distance.to_bits(), "{ctx}: signed distance of a pair apart\n{p:?}");
+    }
     match o.status {
         ContactStatus::Separated => {
             assert!(
@@ -169,9 +188,7 @@ pub(crate) fn check_computed(robot: &Robot, p: &PairDistance, pair: usize, poses
         }
         ContactStatus::Overlapping => {
             assert_eq!(p.distance, 0.0, "{ctx}: overlapping with distance {}", p.distance);
-            assert!(gap <= TOL, "{ctx}: overlapping but point_a != point_b ({gap:e})");
-            let hba = hb_hull.max_face_height(&pb.inverse_transform_point(&wa));
-            assert!(hba <= TOL, "{ctx}: the common point is not in body b ({hba:e})");
+            assert!((gap + p.signed_distance).abs() <= TOL, "{ctx}: deepest points {gap:e} apart\n{p:?}");
         }
         ContactStatus::ContainedAInB | ContactStatus::ContainedBInA => {
             assert_eq!(p.distance, 0.0, "{ctx}: contained with distance {}", p.distance)
@@ -182,8 +199,12 @@ pub(crate) fn check_computed(robot: &Robot, p: &PairDistance, pair: usize, poses
 
 pub(crate) fn check_not_computed(p: &PairDistance, ctx: &str) {
     assert!(
-        p.distance.is_nan() && p.point_a.x.is_nan() && p.point_b.z.is_nan() && p.normal.y.is_nan(),
-        "{ctx}: pair {} / {} without a distance (status {}) must carry NaN distance, points and normal\n{p:?}",
+        p.distance.is_nan()
+            && p.signed_distance.is_nan()
+            && p.point_a.x.is_nan()
+            && p.point_b.z.is_nan()
+            && p.normal.y.is_nan(),
+        "{ctx}: pair {} / {} without a distance (status {}) must carry NaN distances, points and normal\n{p:?}",
         p.body_a,
         p.body_b,
         p.status
@@ -191,7 +212,8 @@ pub(crate) fn check_not_computed(p: &PairDistance, ctx: &str) {
 }
 
 pub(crate) fn check_closest(m: &PairDistanceArray, ctx: &str) {
-    let computed: Vec<f64> = m.pairs.iter().filter(|p| p.has_distance()).map(|p| p.distance).collect();
+    // The smallest signed distance (the deepest overlap, if any).
+    let computed: Vec<f64> = m.pairs.iter().filter(|p| p.has_distance()).map(|p| p.signed_distance).collect();
     if computed.is_empty() {
         assert_eq!(m.closest_index, -1, "{ctx}: closest_index with no computed pair");
         return;
@@ -204,10 +226,10 @@ pub(crate) fn check_closest(m: &PairDistanceArray, ctx: &str) {
     );
     let c = &m.pairs[m.closest_index as usize];
     assert!(
-        c.has_distance() && c.distance == min,
-        "{ctx}: closest_index {} has distance {} but the smallest is {min}",
+        c.has_distance() && c.signed_distance == min,
+        "{ctx}: closest_index {} has signed distance {} but the smallest is {min}",
         m.closest_index,
-        c.distance
+        c.signed_distance
     );
 }
 

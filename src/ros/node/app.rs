@@ -373,13 +373,12 @@ impl<'a> NodeApp<'a> {
         if let Some(snap) = &self.last_snapshot {
             if let Some(i) = snap.closest {
                 let r = &snap.pairs[i];
-                println!(
-                    "{:.1} Hz, closest {} / {}: {:.4} m",
-                    rate,
-                    r.body_a.plain(),
-                    r.body_b.plain(),
-                    r.result().map_or(f64::NAN, |x| x.distance)
-                );
+                // The signed distance: negative (minus the depth) when the hulls overlap.
+                let (d, what) = match r.result() {
+                    Some(x) if x.status.penetrates() => (x.signed_distance, " (overlap)"),
+                    x => (x.map_or(f64::NAN, |x| x.signed_distance), ""),
+                };
+                println!("{rate:.1} Hz, closest {} / {}: {d:.4} m{what}", r.body_a.plain(), r.body_b.plain());
             }
         }
     }
