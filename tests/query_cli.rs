@@ -148,6 +148,9 @@ fn hull(v: &[[f64; 3]]) -> ConvexPolyhedron {
     convex_hull(&v.iter().map(|p| Point3::new(p[0], p[1], p[2])).collect::<Vec<_>>()).unwrap()
 }
 
+/// (id, half size of cube a, half size of cube b, pose_b, status, contained).
+type NestCase = (&'static str, f64, f64, [f64; 7], &'static str, Option<&'static str>);
+
 /// Overlapping and nested bodies (both ways, off-centre, rotated, shallow), with every method:
 /// each line's signed distance is minus the depth of the exhaustive oracle, the normal its unit
 /// direction, the witness points on the boundaries with `point_b - point_a = signed_distance ·
@@ -156,8 +159,7 @@ fn hull(v: &[[f64; 3]]) -> ConvexPolyhedron {
 #[test]
 fn overlaps_and_containment_carry_the_signed_distance_by_the_rule() {
     let s20 = (10f64.to_radians().sin(), 10f64.to_radians().cos());
-    // (id, half size a, half size b, pose_b, status, contained)
-    let cases: Vec<(&str, f64, f64, [f64; 7], &str, Option<&str>)> = vec![
+    let cases: Vec<NestCase> = vec![
         ("rotated", 0.5, 0.5, [0.75, 0.1, 0.05, 0.0, 0.0, s20.0, s20.1], "overlapping", None),
         ("shallow", 0.5, 0.5, [0.999_999, 0.2, -0.1, 0.0, 0.0, 0.0, 1.0], "overlapping", None),
         ("b-in-a", 0.5, 0.1, [0.2, 0.1, 0.0, 0.0, 0.0, 0.0, 1.0], "contained", Some("b_in_a")),
