@@ -68,7 +68,8 @@ fn answers_every_method_and_reports_statuses() {
     assert!((gap - Vector3::new(-0.5, 0.0, 0.0)).norm() < 1e-14, "point_b - point_a = {gap:?}");
     assert!(lines[2]["depth"]["lower"].as_f64().unwrap() <= 0.5 + 1e-14, "{}", lines[2]);
     assert!((lines[2]["depth"]["upper"].as_f64().unwrap() - 0.5).abs() < 1e-14, "{}", lines[2]);
-    assert!(lines[2]["depth"]["exit"].is_string() && lines[2]["certificate"].is_object(), "{}", lines[2]);
+    assert!(lines[2]["depth"]["exit"].is_string(), "{}", lines[2]);
+    assert_eq!(lines[2]["certificate"]["holds"], true, "the depth is certified: {}", lines[2]);
     assert_eq!(lines[3]["method"], "sa");
     assert!((lines[3]["distance"].as_f64().unwrap() - 2.0).abs() < 1e-9);
 }
@@ -209,7 +210,10 @@ fn overlaps_and_containment_carry_the_signed_distance_by_the_rule() {
         let exit = l["depth"]["exit"].as_str().unwrap();
         assert!(["polytope_converged", "candidate_scan", "iteration_limit"].contains(&exit), "{ctx}: depth exit");
         assert_eq!(l["exact"], exit != "iteration_limit", "{ctx}: exact");
-        // The certificate is the library's, of the same result.
+        // The certificate is the library's, of the same result, and it holds for exact depths.
+        if exit != "iteration_limit" {
+            assert_eq!(l["certificate"]["holds"], true, "{ctx}: certificate {}", l["certificate"]);
+        }
         let method = match l["method"].as_str().unwrap() {
             "qldpa" => Method::Qldpa,
             "exhaustive" => Method::Exhaustive,
