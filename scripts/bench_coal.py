@@ -3,7 +3,14 @@
 
 Reads cases in the `link_distance query` JSON Lines format (vertices in each body's frame,
 poses [x, y, z, qx, qy, qz, qw] body to world), builds Coal convex hulls once per case, and writes
-one JSON line per case: {"id", "distance", "time_ns", "overhead_ns", "tolerance"}.
+one JSON line per case: {"id", "distance", "signed_distance", "normal", "point1", "point2",
+"time_ns", "overhead_ns", "tolerance", "epa_tolerance"}.
+
+`distance` is Coal's `min_distance` clamped at 0 (the distance benchmarks); `signed_distance` is
+`min_distance` itself, which Coal makes negative (minus the penetration depth found by its EPA) for
+overlapping convex shapes, with `normal` (from the first shape to the second) and the nearest points
+(`point2 - point1 = signed_distance * normal`). GJK and EPA run with the same `--tolerance` (Coal's
+default for both is 1e-6).
 
 time_ns is the median over `--repeat` batches of `--batch` calls of coal.distance, per call, and
 includes the Python call overhead; overhead_ns is the same measurement for a trivial bound call
@@ -55,6 +62,12 @@ def hull(vertices):
     return coal.Convex.convexHull(v, False, "")
 
 
+def finite(x):
+    """A float for JSON, or None (JSON has no NaN; a non-finite result is reported as null)."""
+    x = float(x)
+    return x if x == x and abs(x) != float("inf") else None
+
+
 def timed(fn, repeat, batch):
     per_call = []
     for _ in range(repeat):
@@ -88,6 +101,7 @@ def main():
                 ta, tb = transform(case.get("pose_a")), transform(case.get("pose_b"))
                 req = coal.DistanceRequest()
                 req.gjk_tolerance = args.tolerance
+                req.epa_tolerance = args.tolerance
                 res = coal.DistanceResult()
 
                 def query():
@@ -95,9 +109,17 @@ def main():
                     coal.distance(a, ta, b, tb, req, res)
 
                 query()
-                distance = max(res.min_distance, 0.0)
+                signed = finite(res.min_distance)
+                distance = None if signed is None else max(signed, 0.0)
+                normal = [finite(x) for x in res.normal]
+                p1 = [finite(x) for x in res.getNearestPoint1()]
+                p2 = [finite(x) for x in res.getNearestPoint2()]
                 t = timed(query, args.repeat, args.batch)
-                out.write(json.dumps({"id": cid, "distance": distance, "time_ns": t, "overhead_ns": overhead, "tolerance": args.tolerance}) + "\n")
+                out.write(json.dumps({
+                    "id": cid, "distance": distance, "signed_distance": signed, "normal": normal,
+                    "point1": p1, "point2": p2, "time_ns": t, "overhead_ns": overhead,
+                    "tolerance": args.tolerance, "epa_tolerance": args.tolerance,
+                }) + "\n")
             except Exception as e:  # a case Coal cannot take is reported, the rest go on
                 failed += 1
                 out.write(json.dumps({"id": cid, "error": f"line {line_no}: {type(e).__name__}: {e}"}) + "\n")

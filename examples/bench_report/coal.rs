@@ -26,8 +26,12 @@ pub(crate) fn write_cases_jsonl(cases: &[&Case], path: &Path) {
 /// Coal's (distance, time_ns) by case id; a NaN time marks a case Coal could not take.
 pub(crate) type CoalResults = BTreeMap<String, (f64, f64)>;
 
-/// Coal results by case id: (distance, time_ns); and the measured call overhead.
-pub(crate) fn run_coal(cases: &[&Case], quick: bool, tmp: &Path) -> Result<(CoalResults, f64), String> {
+/// Coal's signed result by case id: (signed distance, unit normal from A to B, world frame); the
+/// signed distance is minus the depth found by Coal's EPA when the bodies overlap.
+pub(crate) type CoalSigned = BTreeMap<String, (f64, Vector3<f64>)>;
+
+/// Coal results by case id: (distance, time_ns), the signed results; and the measured call overhead.
+pub(crate) fn run_coal(cases: &[&Case], quick: bool, tmp: &Path) -> Result<(CoalResults, CoalSigned, f64), String> {
     let py = python().ok_or("no Python with coal found (run scripts/setup-python.sh, or set LDM_PYTHON)")?;
     let input = tmp.join("coal_cases.jsonl");
     let output = tmp.join("coal_out.jsonl");
@@ -46,16 +50,26 @@ pub(crate) fn run_coal(cases: &[&Case], quick: bool, tmp: &Path) -> Result<(Coal
     }
     let text = std::fs::read_to_string(&output).map_err(|e| e.to_string())?;
     let mut out = BTreeMap::new();
+    let mut signed = BTreeMap::new();
     let mut overhead = f64::NAN;
     for line in text.lines() {
         let v: serde_json::Value = serde_json::from_str(line).map_err(|e| e.to_string())?;
-        if let (Some(id), Some(d), Some(t)) = (v["id"].as_str(), v["distance"].as_f64(), v["time_ns"].as_f64()) {
+        if let (Some(id), Some(t)) = (v["id"].as_str(), v["time_ns"].as_f64()) {
+            // A non-finite result comes as null (JSON has no NaN): kept as NaN, counted as such.
+            let d = v["distance"].as_f64().unwrap_or(f64::NAN);
             out.insert(id.to_string(), (d, t));
+            let n = &v["normal"];
+            let normal = Vector3::new(
+                n[0].as_f64().unwrap_or(f64::NAN),
+                n[1].as_f64().unwrap_or(f64::NAN),
+                n[2].as_f64().unwrap_or(f64::NAN),
+            );
+            signed.insert(id.to_string(), (v["signed_distance"].as_f64().unwrap_or(f64::NAN), normal));
             overhead = v["overhead_ns"].as_f64().unwrap_or(f64::NAN);
         } else if let (Some(id), Some(_)) = (v["id"].as_str(), v["error"].as_str()) {
             // A case Coal could not take (it crashes on nearly flat clouds): NaN time marks it.
             out.insert(id.to_string(), (f64::NAN, f64::NAN));
         }
     }
-    Ok((out, overhead))
+    Ok((out, signed, overhead))
 }

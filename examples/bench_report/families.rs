@@ -195,13 +195,9 @@ pub(crate) fn replay_rows(quick: bool) -> Vec<Result<ReplayRow, String>> {
     rows
 }
 
-pub(crate) fn robot_cases(quick: bool) -> Result<Vec<Case>, String> {
-    let py = python().ok_or("no Python venv")?;
-    let out = Command::new(&py)
-        .args(["-c", "import sysconfig,os;print(os.path.join(sysconfig.get_paths()['purelib'],'cmeel.prefix','share','example-robot-data'))"])
-        .output()
-        .map_err(|e| e.to_string())?;
-    let root = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim().to_string());
+/// Convex hulls of the Panda collision meshes (example-robot-data), by mesh name, sorted.
+pub(crate) fn robot_hulls() -> Result<Vec<(String, ConvexPolyhedron)>, String> {
+    let root = example_robot_data()?;
     let dir = root.join("robots/panda_description/meshes/collision");
     let mut hulls = Vec::new();
     let mut entries: Vec<_> =
@@ -220,6 +216,11 @@ pub(crate) fn robot_cases(quick: bool) -> Result<Vec<Case>, String> {
     if hulls.len() < 2 {
         return Err(format!("too few meshes in {}", dir.display()));
     }
+    Ok(hulls)
+}
+
+pub(crate) fn robot_cases(quick: bool) -> Result<Vec<Case>, String> {
+    let hulls = robot_hulls()?;
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(42);
     let n = if quick { 10 } else { 120 };

@@ -1,6 +1,7 @@
 //! Regenerates `docs/benchmarks.md` and the speed–accuracy chart: QLDPA (cold and warm), the
 //! swap algorithm, the exhaustive method, GJK from parry3d-f64 and parry3d (f32), and Coal (through
-//! its Python bindings, `scripts/bench_coal.py`), all on the same cases in one run.
+//! its Python bindings, `scripts/bench_coal.py`), all on the same cases in one run; and the
+//! penetration depth of overlapping pairs against parry3d-f64's and Coal's EPA (`penetration.rs`).
 //!
 //!     cargo run --release --example bench_report            # full report (~10 min on 2 cores)
 //!     cargo run --release --example bench_report -- --quick # CI: checks the harness runs
@@ -11,10 +12,12 @@
 mod coal;
 mod families;
 mod measure;
+mod pen_report;
+mod penetration;
 mod report;
 mod stability;
 
-use crate::{coal::*, families::*, measure::*, report::*, stability::*};
+use crate::{coal::*, families::*, measure::*, pen_report::*, penetration::*, report::*, stability::*};
 use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, ladder, parallelepiped, tetrahedron};
 use link_distance_monitor::geometry::{
     certify, convex_hull, exhaustive_distance, qldpa_distance, swap_distance, ContactStatus, ConvexPolyhedron, Exit,
@@ -45,6 +48,9 @@ fn main() {
     let robots = robot_cases(quick);
     let tracking = tracking_cases(quick);
     let stab = stability_families(quick);
+    let hulls = robot_hulls();
+    let pen_fams = penetration_families(quick, hulls.as_ref().ok().map(|h| h.as_slice()));
+    let pen_track = hulls.as_ref().map(|h| tracked_overlap(quick, h)).unwrap_or_default();
 
     // Coal in one Python run over every case.
     let mut all: Vec<&Case> = Vec::new();
@@ -61,12 +67,16 @@ fn main() {
     for (_, cs) in &stab {
         all.extend(cs.iter());
     }
+    for f in &pen_fams {
+        all.extend(f.cases.iter().map(|pc| &pc.case));
+    }
+    all.extend(pen_track.iter());
     progress(&format!("running Coal on {} cases", all.len()));
-    let (coal, coal_overhead, coal_note) = match run_coal(&all, quick, &tmp) {
-        Ok((c, o)) => (c, o, String::new()),
+    let (coal, coal_signed, coal_overhead, coal_note) = match run_coal(&all, quick, &tmp) {
+        Ok((c, s, o)) => (c, s, o, String::new()),
         Err(e) => {
             eprintln!("warning: Coal not measured: {e}");
-            (BTreeMap::new(), f64::NAN, format!("Coal was not measured in this run: {e}."))
+            (BTreeMap::new(), BTreeMap::new(), f64::NAN, format!("Coal was not measured in this run: {e}."))
         }
     };
 
@@ -85,7 +95,7 @@ fn main() {
     )
     .unwrap();
     writeln!(md, "- Errors are |d − d_ref| / body size; d_ref is the exhaustive oracle, or for the largest bodies QLDPA's result proven by its separating-slab certificate.").unwrap();
-    writeln!(md, "- Coal: `coal.distance` on `coal.Convex` hulls, GJK tolerance 1e-6 (its default), timed from Python; the call overhead of a trivial bound call is {:.0} ns and is included in Coal's figures. {coal_note}\n", coal_overhead).unwrap();
+    writeln!(md, "- Coal: `coal.distance` on `coal.Convex` hulls, GJK tolerance 1e-6 (its default; EPA tolerance 1e-6 too, its default, for the penetration cases), timed from Python; the call overhead of a trivial bound call is {:.0} ns and is included in Coal's figures. {coal_note}\n", coal_overhead).unwrap();
 
     // Tables 1–2.
     progress("tables 1-2");
@@ -229,6 +239,12 @@ fn main() {
     writeln!(md, "| parry3d-f64 GJK | {} | |", us(t_parry)).unwrap();
     writeln!(md, "| Coal (Python, cold) | {} | |", us(coal_track)).unwrap();
 
+    // Penetration depth.
+    progress("penetration");
+    let mut findings: Vec<String> = Vec::new();
+    let pen = run_penetration(&pen_fams, &timer, &coal, &coal_signed, &mut findings, &progress);
+    let pen_track_row = penetration_section(&pen, &pen_track, &hulls, quick, &coal, &coal_signed, &mut md);
+
     // Speed–accuracy chart.
     progress("speed-accuracy");
     let mut points: Vec<(String, &'static str, f64, f64, f64)> = Vec::new();
@@ -278,7 +294,9 @@ fn main() {
             ));
         }
     }
-    writeln!(md, "\n## 5. Speed against accuracy\n").unwrap();
+    pen_points(&pen, &mut points);
+    writeln!(md, "\n## 6. Speed against accuracy\n").unwrap();
+    writeln!(md, "Distance groups: separated pairs of sections 1–3. Penetration groups: the overlapping pairs of section 5 (signed-distance error; a method with failures in a group is drawn at worst error 1).\n").unwrap();
     writeln!(md, "![speed-accuracy](speed_accuracy.svg)\n").unwrap();
     writeln!(md, "| method | bodies | median µs | worst error | median error |").unwrap();
     writeln!(md, "|---|---|---:|---:|---:|").unwrap();
@@ -294,7 +312,7 @@ fn main() {
     progress("stability map");
     let stab_methods = [Method::QldpaCold, Method::QldpaWarm, Method::Sa10, Method::ParryF64, Method::ParryF32];
     let map = stability(quick, &stab_methods, &coal);
-    writeln!(md, "\n## 6. Stability map\n").unwrap();
+    writeln!(md, "\n## 7. Stability map\n").unwrap();
     writeln!(md, "Per family and method: cases wrong beyond 1e-9 relative to the body size / NaN / panicked (caught; for Coal: cases it cannot take because its hull builder crashes the process) / iteration limit or inexact exit / 0 returned for separated bodies, out of N cases. The oracle is the exhaustive method.\n").unwrap();
     write!(md, "| family | N |").unwrap();
     let all_methods: Vec<Method> = stab_methods.iter().copied().chain(std::iter::once(Method::Coal)).collect();
@@ -325,9 +343,11 @@ fn main() {
         writeln!(md).unwrap();
     }
 
+    pen_stability_rows(&pen, &mut md);
+
     // Replay throughput.
     progress("replay throughput");
-    writeln!(md, "\n## 7. Replay throughput on the fixture bags\n").unwrap();
+    writeln!(md, "\n## 8. Replay throughput on the fixture bags\n").unwrap();
     writeln!(md, "`link_distance replay`'s pipeline (decode CDR, TF buffer, QLDPA for every pair, summary) on the fixture bags of `tests/fixtures/bags` (written by `rosbags` with Pinocchio kinematics), in memory, no output bag; best of {} runs. Warm: each pair starts from the previous update's face pair (the node's default); cold: every query from scratch.\n", if quick { 1 } else { 5 }).unwrap();
     writeln!(
         md,
@@ -351,7 +371,7 @@ fn main() {
     }
 
     // Node latency: measured by its own harness (DDS, a private network namespace); quoted here.
-    writeln!(md, "\n## 8. Node latency: /tf in, distances out (50 pairs at 1 kHz)\n").unwrap();
+    writeln!(md, "\n## 9. Node latency: /tf in, distances out (50 pairs at 1 kHz)\n").unwrap();
     writeln!(md, "Measured by `cargo run --release --example node_latency -- --rate 1000 --seconds 20 --repeat 3 --out docs/node_latency.md` (the real node runtime and a publisher over loopback DDS in a private network namespace); its result section is quoted from [node_latency.md](node_latency.md):\n").unwrap();
     match std::fs::read_to_string(docs.join("node_latency.md")) {
         Ok(text) => {
@@ -403,7 +423,17 @@ fn main() {
         verdict(qldpa_failures == 0)
     )
     .unwrap();
+    pen_targets(&pen, pen_track_row.as_ref(), coal_overhead, &findings, &mut md);
     writeln!(md, "\nTotal run time: {:.0} s.", t_start.elapsed().as_secs_f64()).unwrap();
+    let findings_path = tmp.join("penetration_findings.md");
+    std::fs::write(&findings_path, findings.join("\n\n")).expect("write findings");
+    if !findings.is_empty() {
+        eprintln!(
+            "warning: {} penetration findings (QLDPA wrong or failed, or a reference not certified): {}",
+            findings.len(),
+            findings_path.display()
+        );
+    }
 
     std::fs::write(&out_md, &md).expect("write report");
     progress(&format!("wrote {}", out_md.display()));

@@ -35,6 +35,8 @@ pub(crate) enum Method {
     Exhaustive,
     ParryF64,
     ParryF32,
+    /// parry3d-f64 `query::contact` (GJK, then EPA when the shapes overlap): penetration only.
+    ParryEpa,
     Coal,
 }
 
@@ -48,6 +50,7 @@ impl Method {
             Method::Exhaustive => "exhaustive",
             Method::ParryF64 => "parry3d-f64 GJK",
             Method::ParryF32 => "parry3d (f32) GJK",
+            Method::ParryEpa => "parry3d-f64 EPA",
             Method::Coal => "Coal (Python)",
         }
     }
@@ -203,7 +206,7 @@ pub(crate) fn measure(case: &Case, methods: &[Method], timer: &Timer) -> BTreeMa
                 });
                 Measured { time_ns: t, distance: d, work: 0, exit_ok: true }
             }
-            Method::Coal => continue,
+            Method::Coal | Method::ParryEpa => continue,
         };
         out.insert(m, r);
     }

@@ -181,8 +181,9 @@ pub(crate) fn draw_chart<DB: plotters::prelude::DrawingBackend>(
         .x_label_formatter(&|v| format!("{v}"))
         .draw()
         .map_err(e)?;
-    let groups = ["small bodies", "robot links", "large bodies"];
-    let colors = [RED, BLUE, GREEN];
+    let groups =
+        ["small bodies", "robot links", "large bodies", "penetration: robot links", "penetration: hard families"];
+    let colors = [RED, BLUE, GREEN, MAGENTA, RGBColor(230, 130, 0)];
     for (g, color) in groups.iter().zip(colors) {
         let pts: Vec<(f64, f64, String)> = points
             .iter()
