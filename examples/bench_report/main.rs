@@ -242,7 +242,9 @@ fn main() {
     // Penetration depth.
     progress("penetration");
     let mut findings: Vec<String> = Vec::new();
-    let pen = run_penetration(&pen_fams, &timer, &coal, &coal_signed, &mut findings, &progress);
+    let mut pen_csv = String::new();
+    let pen = run_penetration(&pen_fams, &timer, &coal, &coal_signed, &mut findings, &mut pen_csv, &progress);
+    std::fs::write(tmp.join("penetration_cases.csv"), &pen_csv).expect("write penetration_cases.csv");
     let pen_track_row = penetration_section(&pen, &pen_track, &hulls, quick, &coal, &coal_signed, &mut md);
 
     // Speed–accuracy chart.

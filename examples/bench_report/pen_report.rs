@@ -302,6 +302,6 @@ pub(crate) fn pen_targets(
     let over: Vec<String> = erring.iter().filter(|(_, w)| *w > 1e-12).map(|(n, w)| format!("{n}: {w:.1e}")).collect();
     writeln!(md, "- Penetration accuracy where the peers err ({} of {} families have a parry3d-f64 or Coal failure): QLDPA's worst error there {:.1e} · L (target ≤ 1e-12 · L): {}{}.", erring.len(), pen.len(), worst_q, verdict(worst_q <= 1e-12), if over.is_empty() { String::new() } else { format!(" (above 1e-12 in: {})", over.join("; ")) }).unwrap();
     if !findings.is_empty() {
-        writeln!(md, "- {} penetration findings in this run (a QLDPA result wrong or unproven, or a reference that failed its certificate), written with reproducers to the run's `penetration_findings.md`.", findings.len()).unwrap();
+        writeln!(md, "- {} penetration findings in this run (a QLDPA result wrong or unproven, or a reference that failed its certificate), written with reproducers to `$TMPDIR/ldm-bench/penetration_findings.md` (per-case figures of every method: `penetration_cases.csv` there).", findings.len()).unwrap();
     }
 }

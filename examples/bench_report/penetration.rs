@@ -568,9 +568,11 @@ pub(crate) fn run_penetration(
     coal_times: &CoalResults,
     coal: &CoalSigned,
     findings: &mut Vec<String>,
+    csv: &mut String,
     progress: &dyn Fn(&str),
 ) -> Vec<PenFamilyResult> {
     let mut out = Vec::new();
+    csv.push_str("family,case,reference,sd_ref,unique,method,time_ns,sd,error_over_l,failed,depth_exit\n");
     for fam in fams {
         let mut res = PenFamilyResult {
             name: fam.name,
@@ -598,6 +600,20 @@ pub(crate) fn run_penetration(
             res.depth_range = (res.depth_range.0.min(-reference.sd), res.depth_range.1.max(-reference.sd));
             let l = pen_scale(c);
             for (m, x) in measure_pen(pc, timer, coal_times, coal) {
+                csv.push_str(&format!(
+                    "\"{}\",{},{},{:e},{},{},{:.0},{:e},{:e},{},{:?}\n",
+                    fam.name,
+                    c.id,
+                    reference.source,
+                    reference.sd,
+                    reference.unique,
+                    pen_name(m),
+                    x.time_ns,
+                    x.sd,
+                    (x.sd - reference.sd).abs() / l,
+                    x.failed,
+                    x.depth_exit
+                ));
                 let t = res.per_method.entry(m).or_default();
                 t.cases += 1;
                 if x.time_ns.is_finite() {
