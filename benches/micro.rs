@@ -3,6 +3,7 @@
 //!
 //!     cargo bench --bench micro
 //!     cargo bench --bench micro -- 'polygon cases'   (the polygon distance per loop size)
+//!     cargo bench --bench micro -- penetration       (overlapping robot-like hulls, cold and warm)
 
 use std::f64::consts::TAU;
 use std::hint::black_box;
@@ -12,7 +13,7 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use link_distance_monitor::geometry::polygon::{polygon_distance, segment_segment};
 use link_distance_monitor::geometry::shapes::{e_polyhedron, icosahedron, rigid_motion};
 use link_distance_monitor::geometry::{convex_hull, project_point, qldpa_distance, Plane, QueryParams, WarmStart};
-use nalgebra::{Isometry3, Point3, Rotation3, Unit, Vector3};
+use nalgebra::{Isometry3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -184,5 +185,53 @@ fn hulls(c: &mut Criterion) {
     c.bench_function("convex_hull 1000 points on a sphere", |b| b.iter(|| convex_hull(black_box(&pts)).unwrap()));
 }
 
-criterion_group!(benches, polygons, polygon_cases, queries, hulls);
+/// A robot-link-like hull: a capsule of radius `r` and half-length `h` along z, flattened by
+/// `squash` along y, sampled on rings (about 100 vertices, like the Panda link hulls).
+fn link_hull(r: f64, h: f64, squash: f64) -> link_distance_monitor::geometry::ConvexPolyhedron {
+    let mut pts = Vec::new();
+    for ring in 0..=8 {
+        let phi = std::f64::consts::PI * ring as f64 / 8.0;
+        let (z, rr) = (r * phi.cos(), r * phi.sin());
+        let z = if z >= 0.0 { z + h } else { z - h };
+        let k = if ring == 0 || ring == 8 { 1 } else { 12 };
+        for i in 0..k {
+            let t = TAU * (i as f64 + 0.5 * (ring % 2) as f64) / k as f64;
+            pts.push(Point3::new(rr * t.cos(), squash * rr * t.sin(), z));
+        }
+    }
+    convex_hull(&pts).unwrap()
+}
+
+/// Penetration depth of two overlapping robot-like hulls (3 mm deep): cold, warm from the same
+/// pose, and tracked (warm from the result one step earlier, B moved by 0.1 mm and turned 1 mrad).
+fn penetration_group(c: &mut Criterion) {
+    let a = link_hull(0.06, 0.08, 0.8);
+    let b = link_hull(0.05, 0.06, 1.0);
+    let p = QueryParams::default();
+    let pa = rigid_motion(Vector3::zeros(), Vector3::new(0.3, -0.2, 0.1));
+    let pb_far = rigid_motion(Vector3::new(0.09, 0.05, 0.12), Vector3::new(1.1, 0.4, -0.6));
+    let apart = qldpa_distance(&a, &pa, &b, &pb_far, &p, None);
+    assert!(apart.distance > 0.0, "the placement must start apart");
+    let pb = Translation3::from(-apart.normal * (apart.distance + 3e-3)) * pb_far;
+    let prev =
+        Translation3::new(1e-4, 0.0, -1e-4) * pb * UnitQuaternion::from_scaled_axis(Vector3::new(0.0, 1e-3, 0.0));
+    let r = qldpa_distance(&a, &pa, &b, &pb, &p, None);
+    assert!(r.status.penetrates() && r.is_exact(), "the pair must overlap: {r:?}");
+    let same = Some(WarmStart::from(&r));
+    let tracked = Some(WarmStart::from(&qldpa_distance(&a, &pa, &b, &prev, &p, None)));
+    let mut group = c.benchmark_group("penetration");
+    group.warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(2));
+    group.bench_function("robot-like hulls 3 mm overlap, cold", |bch| {
+        bch.iter(|| qldpa_distance(&a, &pa, &b, black_box(&pb), &p, None))
+    });
+    group.bench_function("robot-like hulls 3 mm overlap, warm (same pose)", |bch| {
+        bch.iter(|| qldpa_distance(&a, &pa, &b, black_box(&pb), &p, same))
+    });
+    group.bench_function("robot-like hulls 3 mm overlap, tracked (warm from the previous pose)", |bch| {
+        bch.iter(|| qldpa_distance(&a, &pa, &b, black_box(&pb), &p, tracked))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, polygons, polygon_cases, queries, hulls, penetration_group);
 criterion_main!(benches);
