@@ -221,7 +221,7 @@ pub(crate) fn pen_points(pen: &[PenFamilyResult], points: &mut Vec<(String, &'st
 /// The penetration rows of the stability map.
 pub(crate) fn pen_stability_rows(pen: &[PenFamilyResult], md: &mut String) {
     writeln!(md, "\n### Penetration rows\n").unwrap();
-    writeln!(md, "Per family and method, out of N overlapping (or near-touching) cases: wrong depth (|sd − sd_ref| > 1e-9 L) / wrong direction (when the optimal direction is unique — no other candidate direction more than 1e-6 rad away reaches the depth within 1e-9 L, counted in *unique* — the normal's angle to the reference's exceeds 1e-6 rad; otherwise the depth achieved along the returned normal, h_A(n) + h_B(−n) by brute force, differs from the reference depth by > 1e-9 L) / NaN or failure (NaN, a panic, no contact reported for overlapping bodies, a hull the library cannot build, or for QLDPA an exit without proof). References as in section 5.\n").unwrap();
+    writeln!(md, "Per family and method, out of N overlapping (or near-touching) cases: wrong depth (|sd − sd_ref| > 1e-9 L) / wrong direction (when the optimal direction is unique — no other candidate direction more than 1e-6 rad away reaches the depth within 1e-9 L, counted in *unique* — the normal's angle to the reference's exceeds 1e-6 rad; otherwise the depth achieved along the returned normal, h_A(n) + h_B(−n) by brute force, differs from the reference depth by > 1e-9 L) / NaN or failure (NaN, a panic, no contact reported for overlapping bodies, a hull the library cannot build, or for QLDPA an exit without proof). References as in section 5. Coal runs at the tolerance it uses for distances (GJK and EPA 1e-6, its defaults): its normals and near-touching depths are only that accurate by design, so most of its direction counts reflect that setting; parry3d-f64 has no tolerance parameter for `contact`.\n").unwrap();
     write!(md, "| family | N | unique |").unwrap();
     for m in PEN_METHODS {
         write!(md, " {} |", pen_name(m)).unwrap();
@@ -265,7 +265,7 @@ pub(crate) fn pen_targets(
     if qc.cases > 0 {
         let (tc, tw, tco, tp) =
             (median(qc.times.clone()), median(qw.times.clone()), median(co.times.clone()), median(pa.times.clone()));
-        writeln!(md, "- Penetration, robot-link hulls ({} overlapping Panda pairs), cold: QLDPA {} µs vs Coal EPA {} µs (Coal / QLDPA = {:.2}; Coal includes ~{:.0} ns of Python overhead; target QLDPA ≤ Coal): {}; vs parry3d-f64 EPA {} µs ({:.2}).", qc.cases, us(tc), us(tco), tco / tc, coal_overhead, verdict(tc <= tco), us(tp), tp / tc).unwrap();
+        writeln!(md, "- Penetration, robot-link hulls ({} overlapping Panda pairs), cold: QLDPA {} µs vs Coal EPA {} µs (Coal / QLDPA = {:.2}; Coal includes ~{:.0} ns of Python overhead, {} µs without it; target QLDPA ≤ Coal): {}; vs parry3d-f64 EPA {} µs ({:.2}).", qc.cases, us(tc), us(tco), tco / tc, coal_overhead, us(tco - coal_overhead), verdict(tc <= tco), us(tp), tp / tc).unwrap();
         writeln!(md, "- Penetration, robot-link hulls, tracked (warm from the previous pose): QLDPA {} µs vs Coal EPA {} µs (Coal / QLDPA = {:.2}; target \"well below\", taken as at most half of Coal's time): {}.", us(tw), us(tco), tco / tw, verdict(tw <= 0.5 * tco)).unwrap();
     } else {
         writeln!(md, "- Penetration on robot-link hulls: not measured (no robot meshes in this run): **not met**.")
