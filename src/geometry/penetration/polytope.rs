@@ -15,6 +15,9 @@
 //! any broken step (a support point already on the surface, an inverted new facet, a horizon that
 //! is not a loop) stops with an error the caller answers with the exact candidate scan.
 
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
 use nalgebra::{Point3, Vector3};
 
 use super::{deepest_points, inexact, minkowski_support, seed_from, MinkowskiSupport, Penetration};
@@ -60,6 +63,35 @@ struct Polytope {
     /// Scratch of [`Polytope::insert`], kept to avoid allocating per insertion.
     visible: Vec<u32>,
     horizon: Vec<(u32, u32, u32)>,
+    /// Facets by offset, least first (removed ones are dropped when they reach the head).
+    queue: BinaryHeap<Queued>,
+}
+
+/// A facet queued by its offset; ordered so that [`BinaryHeap`] yields the least offset first.
+#[derive(Clone, Copy, Debug)]
+struct Queued {
+    d: f64,
+    f: u32,
+}
+
+impl PartialEq for Queued {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+
+impl Eq for Queued {}
+
+impl PartialOrd for Queued {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Queued {
+    fn cmp(&self, other: &Self) -> Ordering {
+        other.d.total_cmp(&self.d).then(other.f.cmp(&self.f))
+    }
 }
 
 /// Why a growth stopped short of a proof.
@@ -275,11 +307,12 @@ impl Polytope {
             epoch: 0,
             visible: Vec::with_capacity(32),
             horizon: Vec::with_capacity(32),
+            queue: BinaryHeap::with_capacity(256),
         };
         // With vertex 3 below the plane of (0, 1, 2) (normal (1-0)x(2-0)), these face outwards.
         for v in [[0, 1, 2], [0, 3, 1], [1, 3, 2], [0, 2, 3]] {
             let facet = poly.facet(v);
-            poly.facets.push(facet);
+            poly.push(facet);
         }
         poly.link_all()?;
         if poly.facets.iter().any(|f| f.n.dot(&(poly.verts[f.v[0] as usize].w - poly.inside)) <= 0.0) {
@@ -320,6 +353,7 @@ impl Polytope {
             epoch: 0,
             visible: Vec::with_capacity(32),
             horizon: Vec::with_capacity(32),
+            queue: BinaryHeap::with_capacity(256),
         };
         let (nv, nf) = (pairs.len(), seed.facets().len());
         for f in seed.facets() {
@@ -331,7 +365,7 @@ impl Polytope {
             if !facet.d.is_finite() || facet.n.dot(&(poly.verts[f[0] as usize].w - inside)) <= 0.0 {
                 return Err(Broken::Surface);
             }
-            poly.facets.push(facet);
+            poly.push(facet);
         }
         for f in 0..nf as u32 {
             let facet = poly.facets[f as usize];
@@ -370,16 +404,26 @@ impl Polytope {
         facet.n.dot(w) - facet.d
     }
 
-    /// The live facet of least offset (degenerate ones excluded).
-    fn nearest(&self) -> Option<u32> {
-        let mut best: Option<(u32, f64)> = None;
-        for f in self.live() {
-            let d = self.facets[f as usize].d;
-            if d.is_finite() && best.is_none_or(|(_, b)| d < b) {
-                best = Some((f, d));
-            }
+    /// Adds a facet (and, with a finite offset, queues it by offset).
+    fn push(&mut self, facet: Facet) -> u32 {
+        let id = self.facets.len() as u32;
+        if facet.d.is_finite() {
+            self.queue.push(Queued { d: facet.d, f: id });
         }
-        best.map(|(f, _)| f)
+        self.facets.push(facet);
+        id
+    }
+
+    /// The live facet of least offset (degenerate ones excluded): the queue's head once the
+    /// facets removed since they were queued are dropped (each is dropped once).
+    fn nearest(&mut self) -> Option<u32> {
+        while let Some(q) = self.queue.peek() {
+            if self.facets[q.f as usize].alive {
+                return Some(q.f);
+            }
+            self.queue.pop();
+        }
+        None
     }
 
     /// Links every live facet to its neighbours by matching opposite edges (start tetrahedron).
@@ -457,7 +501,7 @@ impl Polytope {
             facet.adj[0] = beyond;
             let slot = self.edge_slot(beyond, v, u).ok_or(Broken::Surface)?;
             self.facets[beyond as usize].adj[slot] = id;
-            self.facets.push(facet);
+            self.push(facet);
         }
         // Facet (u, v, w) meets the new facet starting at v across its edge v -> w.
         for (i, &(_, v, _)) in horizon.iter().enumerate() {
