@@ -319,42 +319,28 @@ impl PairFrame<'_> {
     ) -> DistanceResult {
         let feature_a = classify_on_face(self.a, fa, p, self.feature_tol());
         let feature_b = classify_on_face(self.b, fb, &self.to_b(p), self.feature_tol());
-        if status.penetrates() {
-            // The interiors intersect: the result is the penetration (signed distance -depth,
-            // the deepest points, the push-out normal), computed with its certificate.
-            let pen = known.unwrap_or_else(|| penetration(self, self.depth_seed, &mut stats));
-            return DistanceResult {
-                distance: 0.0,
-                signed_distance: -pen.bounds.upper,
-                point_a: self.pose_a * pen.point_a,
-                point_b: self.pose_a * pen.point_b,
-                normal: self.pose_a.rotation * pen.normal,
-                status,
-                exit,
-                face_a: fa,
-                face_b: fb,
-                feature_a,
-                feature_b,
-                depth: Some(pen.bounds),
-                depth_seed: Some(pen.seed),
-                stats,
-            };
-        }
-        let w = self.pose_a * p;
+        // The interiors intersect: the result is the penetration (signed distance -depth, the
+        // deepest points, the push-out normal), computed with its certificate. Otherwise one
+        // common point and the given normal.
+        let pen = status.penetrates().then(|| known.unwrap_or_else(|| penetration(self, self.depth_seed, &mut stats)));
+        let (signed_distance, pa, pb, n) = match &pen {
+            Some(pen) => (-pen.bounds.upper, pen.point_a, pen.point_b, pen.normal),
+            None => (0.0, *p, *p, *normal),
+        };
         DistanceResult {
             distance: 0.0,
-            signed_distance: 0.0,
-            point_a: w,
-            point_b: w,
-            normal: self.pose_a.rotation * normal,
+            signed_distance,
+            point_a: self.pose_a * pa,
+            point_b: self.pose_a * pb,
+            normal: self.pose_a.rotation * n,
             status,
             exit,
             face_a: fa,
             face_b: fb,
             feature_a,
             feature_b,
-            depth: None,
-            depth_seed: None,
+            depth: pen.map(|pen| pen.bounds),
+            depth_seed: pen.map(|pen| pen.seed),
             stats,
         }
     }

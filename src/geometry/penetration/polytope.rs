@@ -271,6 +271,23 @@ impl Growth<'_, '_, '_> {
 }
 
 impl Polytope {
+    /// A polytope on `verts` with no facets yet; `inside` is the vertices' mean.
+    fn on(verts: impl Iterator<Item = Vertex>) -> Polytope {
+        let mut v: Vec<Vertex> = Vec::with_capacity(64);
+        v.extend(verts);
+        let inside = v.iter().fold(Vector3::zeros(), |s, x| s + x.w) / v.len().max(1) as f64;
+        Polytope {
+            verts: v,
+            facets: Vec::with_capacity(256),
+            inside,
+            mark: Vec::with_capacity(256),
+            epoch: 0,
+            visible: Vec::with_capacity(32),
+            horizon: Vec::with_capacity(32),
+            queue: BinaryHeap::with_capacity(256),
+        }
+    }
+
     /// A tetrahedron of four of `points` (the widest found greedily), then the rest inserted.
     fn start(points: Vec<Vertex>, tol: f64) -> Result<Polytope, Broken> {
         if points.len() < 4 {
@@ -296,19 +313,7 @@ impl Polytope {
         }
         let (i1, i2) = if height > 0.0 { (i2, i1) } else { (i1, i2) };
         let order = [i0, i1, i2, i3];
-        let mut verts: Vec<Vertex> = Vec::with_capacity(64);
-        verts.extend(order.iter().map(|&i| points[i]));
-        let inside = verts.iter().fold(Vector3::zeros(), |s, v| s + v.w) / 4.0;
-        let mut poly = Polytope {
-            verts,
-            facets: Vec::with_capacity(256),
-            inside,
-            mark: Vec::with_capacity(256),
-            epoch: 0,
-            visible: Vec::with_capacity(32),
-            horizon: Vec::with_capacity(32),
-            queue: BinaryHeap::with_capacity(256),
-        };
+        let mut poly = Polytope::on(order.iter().map(|&i| points[i]));
         // With vertex 3 below the plane of (0, 1, 2) (normal (1-0)x(2-0)), these face outwards.
         for v in [[0, 1, 2], [0, 3, 1], [1, 3, 2], [0, 2, 3]] {
             let facet = poly.facet(v);
@@ -342,19 +347,8 @@ impl Polytope {
         if pairs.len() < 4 || pairs.iter().any(|&[va, vb]| va >= na || vb >= nb) {
             return Err(Broken::Flat);
         }
-        let mut verts: Vec<Vertex> = Vec::with_capacity(64);
-        verts.extend(pairs.iter().map(|&[va, vb]| g.vertex(va, vb)));
-        let inside = verts.iter().fold(Vector3::zeros(), |s, v| s + v.w) / verts.len() as f64;
-        let mut poly = Polytope {
-            verts,
-            facets: Vec::with_capacity(256),
-            inside,
-            mark: Vec::with_capacity(256),
-            epoch: 0,
-            visible: Vec::with_capacity(32),
-            horizon: Vec::with_capacity(32),
-            queue: BinaryHeap::with_capacity(256),
-        };
+        let mut poly = Polytope::on(pairs.iter().map(|&[va, vb]| g.vertex(va, vb)));
+        let inside = poly.inside;
         let (nv, nf) = (pairs.len(), seed.facets().len());
         for f in seed.facets() {
             if f[..3].iter().any(|&i| i as usize >= nv) || f[3..].iter().any(|&i| i as usize >= nf) {
