@@ -59,7 +59,7 @@ pub(crate) fn classify_common_point(
             return CommonPointVerdict { status: ContactStatus::Touching, normal, point: *p, penetration: None };
         }
     }
-    if let Some(v) = inside_all(frame.b(), frame.a(), |q| frame.to_a(q), frame.tol(), stats) {
+    if let Some(v) = inside_all(frame.b(), frame.a(), |q| frame.to_a(q), |q| frame.to_b(q), frame.tol(), stats) {
         return CommonPointVerdict {
             status: ContactStatus::ContainedBInA,
             normal: Vector3::zeros(),
@@ -67,7 +67,7 @@ pub(crate) fn classify_common_point(
             penetration,
         };
     }
-    if let Some(v) = inside_all(frame.a(), frame.b(), |q| frame.to_b(q), frame.tol(), stats) {
+    if let Some(v) = inside_all(frame.a(), frame.b(), |q| frame.to_b(q), |q| frame.to_a(q), frame.tol(), stats) {
         return CommonPointVerdict {
             status: ContactStatus::ContainedAInB,
             normal: Vector3::zeros(),
@@ -78,7 +78,8 @@ pub(crate) fn classify_common_point(
     CommonPointVerdict { status: ContactStatus::Overlapping, normal: Vector3::zeros(), point: *p, penetration }
 }
 
-/// When every vertex of `inner` (mapped into `outer`'s frame by `map`) lies in `outer`, returns
+/// When every vertex of `inner` (mapped into `outer`'s frame by `map`; `unmap` is the inverse)
+/// lies in `outer`, returns
 /// one of them (in `inner`'s frame). Stops at the first vertex outside.
 ///
 /// Large inner bodies first try the vertices most likely to be outside (its support vertices
@@ -90,6 +91,7 @@ pub(crate) fn inside_all(
     inner: &ConvexPolyhedron,
     outer: &ConvexPolyhedron,
     map: impl Fn(&Point3<f64>) -> Point3<f64>,
+    unmap: impl Fn(&Point3<f64>) -> Point3<f64>,
     tol: f64,
     stats: &mut QueryStats,
 ) -> Option<Point3<f64>> {
@@ -101,10 +103,8 @@ pub(crate) fn inside_all(
         inside
     };
     if inner.num_vertices() > LIKELY_OUTSIDE_FROM {
-        // Directions in inner's frame: from the outer centroid (mapped) towards inner's centroid.
-        let c = inner.centroid();
-        let origin = map(c);
-        let away = -map_back_direction(&map, c, &(outer.centroid() - origin));
+        // Directions in inner's frame: from the outer centroid towards inner's centroid.
+        let away = inner.centroid() - unmap(outer.centroid());
         let (x, y, z) = (Vector3::x(), Vector3::y(), Vector3::z());
         let dirs = [away, x, -x, y, -y, z, -z];
         for u in dirs.iter().filter(|u| u.norm() > 0.0) {
@@ -125,15 +125,6 @@ pub(crate) fn inside_all(
 
 /// Inner bodies with more vertices than this try their likely-outside vertices first.
 const LIKELY_OUTSIDE_FROM: usize = 32;
-
-/// The direction in inner's frame of `d` (outer's frame), found through `map` (a rigid motion):
-/// `map(c + x) - map(c)` is the rotation of `x`, so rotating back is solving for `x`; with the
-/// three axes that is the transpose.
-fn map_back_direction(map: &impl Fn(&Point3<f64>) -> Point3<f64>, c: &Point3<f64>, d: &Vector3<f64>) -> Vector3<f64> {
-    let origin = map(c);
-    let cols: [Vector3<f64>; 3] = [Vector3::x(), Vector3::y(), Vector3::z()].map(|e| map(&(c + e)) - origin);
-    Vector3::new(cols[0].dot(d), cols[1].dot(d), cols[2].dot(d))
-}
 
 /// A separating plane normal (A frame, from A to B) at the common boundary point `p`, if one
 /// exists to rounding: an axis `u` whose slab `min_B u·y - max_A u·x` is at least minus the

@@ -22,7 +22,7 @@
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
-use super::contact::classify_common_point;
+use super::contact::{classify_common_point, CommonPointVerdict};
 use super::pair::{classify_on_face, faces_of_feature_iter, PairFrame};
 use super::polygon::PolygonDistance;
 use super::polyhedron::{BodyKind, ConvexPolyhedron, FaceId, Feature};
@@ -380,6 +380,17 @@ impl Qldpa<'_, '_> {
         exit: Exit,
     ) -> DistanceResult {
         let verdict = classify_common_point(&self.frame, p, fa, fb, on_boundary, &mut self.stats);
+        self.common_point_result(verdict, fa, fb, exit)
+    }
+
+    /// Result for a classified common point (faces `fa`, `fb`).
+    fn common_point_result(
+        &mut self,
+        verdict: CommonPointVerdict,
+        fa: FaceId,
+        fb: FaceId,
+        exit: Exit,
+    ) -> DistanceResult {
         let exit = if matches!(verdict.status, ContactStatus::ContainedAInB | ContactStatus::ContainedBInA) {
             Exit::Containment
         } else {
@@ -405,7 +416,8 @@ impl Qldpa<'_, '_> {
                     status = ContactStatus::Touching;
                     normal_a = Some(verdict.normal);
                 }
-                _ => return self.common_point(&pd.point_a, pair.fa, pair.fb, true, exit),
+                // Classified already (with its penetration): not classified again.
+                _ => return self.common_point_result(verdict, pair.fa, pair.fb, exit),
             }
         }
         // Containment. At a global-minimum exit the pair is RV with D > 0, which excludes it:
