@@ -7,7 +7,7 @@
 /**:
   ros__parameters:
     # Robot and scene (read-only: fixed at start-up).
-    urdf_file: ""                 # URDF path; "" = take it from robot_description_topic
+    urdf_file: ""                 # URDF path, used first; "" = the config's urdf:, else robot_description_topic
     config_file: ""               # pairs YAML (which link pairs to monitor); required
     fixed_frame: ""               # frame of the results; "" = the URDF root link
     use_joint_states: false       # poses from joint_states + URDF kinematics instead of /tf

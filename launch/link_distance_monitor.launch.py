@@ -31,7 +31,7 @@ def generate_launch_description():
         DeclareLaunchArgument(
             'urdf_file',
             default_value=os.path.join(share, 'robots', 'demo', 'demo_arm.urdf'),
-            description='URDF of the robot ("" = read it from the robot_description topic)'),
+            description='URDF of the robot ("" = the urdf: of config_file, else the robot_description topic)'),
         DeclareLaunchArgument(
             'config_file',
             default_value=os.path.join(share, 'config', 'demo_pairs.yaml'),

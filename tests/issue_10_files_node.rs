@@ -7,7 +7,9 @@ mod dds_support;
 
 use std::time::Duration;
 
-use dds_support::{isolated, message_type, ros_context, spinning_node, topic_name, NodeProcess};
+use dds_support::{
+    demo_config_without_urdf, isolated, message_type, ros_context, spinning_node, topic_name, NodeProcess,
+};
 use link_distance_monitor::msgs::StringMsg;
 use ros2_client::qos::{Durability, History};
 use ros2_client::QosProfile;
@@ -51,7 +53,9 @@ fn bug_deep_robot_description_aborted_the_node() {
     for d in [deep, bomb, good] {
         publisher.publish(StringMsg { data: d }).unwrap();
     }
-    let mut node = NodeProcess::spawn(&["node", "--ros-args", "-p", "config_file:=config/demo_pairs.yaml"]);
+    // A config without `urdf:`, which would come before the topic.
+    let config = format!("config_file:={}", demo_config_without_urdf("bug_deep_robot_description").display());
+    let mut node = NodeProcess::spawn(&["node", "--ros-args", "-p", &config]);
     let ready = node.wait_ready(Duration::from_secs(60));
     assert!(ready.contains("robot \"demo_arm\""), "{ready}");
     let e = node.stderr();

@@ -1,5 +1,5 @@
 //! The node's other inputs, over DDS with a Rust peer: the URDF from the latched
-//! `/robot_description` topic (no `urdf_file`), and poses from `/joint_states` through the URDF's
+//! `/robot_description` topic (no `urdf_file`, and a copy of the demo config without `urdf:`), and poses from `/joint_states` through the URDF's
 //! kinematics (`use_joint_states`). Distances are checked against the exhaustive oracle at the
 //! poses forward kinematics gives; a bad URDF on the topic is refused and a good one still taken.
 //! A DDS test: it re-runs itself in a private network namespace (tests/dds_support).
@@ -9,8 +9,8 @@ mod dds_support;
 use std::time::Duration;
 
 use dds_support::{
-    isolated, message_type, ros_context, spinning_node, take_within, topic_name, wait_publishers, wait_subscribers,
-    NodeProcess,
+    demo_config_without_urdf, isolated, message_type, ros_context, spinning_node, take_within, topic_name,
+    wait_publishers, wait_subscribers, NodeProcess,
 };
 use link_distance_monitor::geometry::{exhaustive_distance, ContactStatus};
 use link_distance_monitor::msgs::{Header, JointState, PairDistance, PairDistanceArray, StringMsg, Time};
@@ -50,11 +50,13 @@ fn urdf_from_robot_description_and_poses_from_joint_states() {
     let js_pub = peer.create_publisher::<JointState>(&js_topic, None).unwrap();
     let d_sub = peer.create_subscription::<PairDistanceArray>(&d_topic, None).unwrap();
 
+    // A config without `urdf:`, which would come before the topic.
+    let config = format!("config_file:={}", demo_config_without_urdf("urdf_from_robot_description").display());
     let mut node = NodeProcess::spawn(&[
         "node",
         "--ros-args",
         "-p",
-        "config_file:=config/demo_pairs.yaml",
+        &config,
         "-p",
         "use_joint_states:=true",
         "-p",
@@ -180,7 +182,8 @@ fn latch_descriptions(descriptions: &[&str]) -> LatchedDescriptions {
 fn urdf_latched_before_the_node_starts() {
     let Some(_iso) = isolated("urdf_latched_before_the_node_starts") else { return };
     let _latched = latch_descriptions(&[&demo_urdf_as_published()]);
-    let mut node = NodeProcess::spawn(&["node", "--ros-args", "-p", "config_file:=config/demo_pairs.yaml"]);
+    let config = format!("config_file:={}", demo_config_without_urdf("urdf_latched_before_the_node_starts").display());
+    let mut node = NodeProcess::spawn(&["node", "--ros-args", "-p", &config]);
     let ready = node.wait_ready(Duration::from_secs(30));
     assert!(ready.contains("robot \"demo_arm\""), "{ready}");
     node.interrupt_and_check_exit(Duration::from_secs(10));
@@ -192,7 +195,9 @@ fn urdf_latched_before_the_node_starts() {
 fn two_urdfs_latched_before_the_node_starts() {
     let Some(_iso) = isolated("two_urdfs_latched_before_the_node_starts") else { return };
     let _latched = latch_descriptions(&[MALFORMED_URDF, &demo_urdf_as_published()]);
-    let mut node = NodeProcess::spawn(&["node", "--ros-args", "-p", "config_file:=config/demo_pairs.yaml"]);
+    let config =
+        format!("config_file:={}", demo_config_without_urdf("two_urdfs_latched_before_the_node_starts").display());
+    let mut node = NodeProcess::spawn(&["node", "--ros-args", "-p", &config]);
     let ready = node.wait_ready(Duration::from_secs(30));
     assert!(ready.contains("robot \"demo_arm\""), "{ready}");
     assert!(node.stderr().contains("is unusable"), "the malformed description was not reported:\n{}", node.stderr());
@@ -205,7 +210,9 @@ fn two_urdfs_latched_before_the_node_starts() {
 fn only_a_malformed_urdf_latched_keeps_reminding() {
     let Some(_iso) = isolated("only_a_malformed_urdf_latched_keeps_reminding") else { return };
     let _latched = latch_descriptions(&[MALFORMED_URDF]);
-    let mut node = NodeProcess::spawn(&["node", "--ros-args", "-p", "config_file:=config/demo_pairs.yaml"]);
+    let config =
+        format!("config_file:={}", demo_config_without_urdf("only_a_malformed_urdf_latched_keeps_reminding").display());
+    let mut node = NodeProcess::spawn(&["node", "--ros-args", "-p", &config]);
     dds_support::wait_for(Duration::from_secs(12), "a reminder after the refusal", || {
         let e = node.stderr();
         let i = e.find("is unusable")?;

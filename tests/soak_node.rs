@@ -243,6 +243,8 @@ fn soak_node_rss_flat_under_mixed_flood() {
     let tf_pub: Publisher<TFMessage> = peer.create_publisher(&tf_t, None).unwrap();
     let js_pub: Publisher<JointState> = peer.create_publisher(&js_t, None).unwrap();
 
+    // A config without `urdf:`, which would come before the topic.
+    let config = format!("config_file:={}", demo_config_without_urdf("soak_node").display());
     let spawn = |name: &str, joint_states: bool| {
         NodeProcess::spawn(&[
             "node",
@@ -250,7 +252,7 @@ fn soak_node_rss_flat_under_mixed_flood() {
             "-r",
             &format!("__node:={name}"),
             "-p",
-            "config_file:=config/demo_pairs.yaml",
+            &config,
             "-p",
             &format!("use_joint_states:={joint_states}"),
             "-p",

@@ -1,6 +1,7 @@
-//! `link_distance hull`: build the scene of a URDF and a pairs config, print each monitored body's
-//! hull summary (vertices, faces, volume, bounding box, approximation error, source files), the
-//! pairs, and optionally export the hulls as STL or OBJ files.
+//! `link_distance hull`: build the scene of a URDF and a pairs config (or of a URDF alone, with
+//! the defaults of [`crate::scene::SceneConfig::for_urdf`], said on the first line), print each
+//! monitored body's hull summary (vertices, faces, volume, bounding box, approximation error,
+//! source files), the pairs, and optionally export the hulls as STL or OBJ files.
 
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
@@ -14,7 +15,8 @@ use crate::scene::{BodyId, CollisionSource, PairOrigin, Scene, SceneError, Simpl
 pub struct HullCommandOptions {
     /// URDF file; when absent, the config's `urdf:`.
     pub urdf: Option<PathBuf>,
-    pub config: PathBuf,
+    /// Pairs config; when absent, the defaults for `urdf` (one of the two must be given).
+    pub config: Option<PathBuf>,
     /// Extra `package://` search folders (after the config's).
     pub package_paths: Vec<PathBuf>,
     /// Write one file per body here.
@@ -205,9 +207,12 @@ pub fn export_hulls(scene: &Scene, dir: &Path, format: ExportFormat) -> Result<V
     Ok(written)
 }
 
-/// The whole command: build, print, export.
+/// The whole command: build, print (first, without a config, the defaults used), export.
 pub fn run_hull_command(opts: &HullCommandOptions, out: &mut impl Write) -> Result<Scene, HullCommandError> {
-    let scene = Scene::load_with(opts.urdf.as_deref(), &opts.config, &opts.package_paths)?;
+    let (scene, defaults) = Scene::load_optional(opts.urdf.as_deref(), opts.config.as_deref(), &opts.package_paths)?;
+    if let Some(d) = &defaults {
+        writeln!(out, "no --config: {}", d.describe(&scene))?;
+    }
     print_summary(&scene, out)?;
     if let Some(dir) = &opts.export_dir {
         let files = export_hulls(&scene, dir, opts.format)?;

@@ -1,5 +1,6 @@
 //! `link_distance replay`: the command-line face of [`crate::replay::run::replay`] — progress on stderr,
-//! the summary on stdout, and the optional CSV, JSON summary and plot files.
+//! the summary on stdout, and the optional CSV, JSON summary and plot files. Without a config the
+//! scene is the URDF's defaults ([`crate::scene::SceneConfig::for_urdf`]), said on stderr.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -15,8 +16,10 @@ use crate::replay::run::{replay, ReplayError, ReplayObserver, ReplayOptions, Rep
 /// Options beyond the replay itself.
 #[derive(Clone, Debug)]
 pub struct ReplayCommand {
+    /// URDF file; when absent, the config's `urdf:`.
     pub urdf: Option<PathBuf>,
-    pub config: PathBuf,
+    /// Pairs config; when absent, the defaults for `urdf` (one of the two must be given).
+    pub config: Option<PathBuf>,
     pub package_paths: Vec<PathBuf>,
     pub replay: ReplayOptions,
     /// Every pair at every update as CSV.
@@ -26,6 +29,8 @@ pub struct ReplayCommand {
     /// Distance-over-time plot (.svg or .png) of the `plot_pairs` closest pairs.
     pub plot: Option<PathBuf>,
     pub plot_pairs: usize,
+    /// The plot's distance axis (linear, symlog, log).
+    pub plot_options: crate::replay::plot::PlotOptions,
     /// No progress lines.
     pub quiet: bool,
 }
@@ -108,7 +113,11 @@ fn io(path: &str) -> impl FnOnce(std::io::Error) -> ReplayCommandError + '_ {
 
 /// Runs the command, printing the summary; returns the report.
 pub fn run_replay_command(cmd: &ReplayCommand, out: &mut dyn Write) -> Result<ReplayReport, ReplayCommandError> {
-    let scene = Scene::load_with(cmd.urdf.as_deref(), &cmd.config, &cmd.package_paths)?;
+    let (scene, defaults) = Scene::load_optional(cmd.urdf.as_deref(), cmd.config.as_deref(), &cmd.package_paths)?;
+    // Not progress: said even with --quiet, since it is what the summary is about.
+    if let Some(d) = &defaults {
+        eprintln!("replay: no --config: {}", d.describe(&scene));
+    }
     let scene = Arc::new(scene);
     let csv = match &cmd.csv {
         Some(p) => {
@@ -170,7 +179,7 @@ pub fn run_replay_command(cmd: &ReplayCommand, out: &mut dyn Write) -> Result<Re
             scene.robot_name(),
             cmd.replay.bag.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned())
         );
-        crate::replay::plot::plot_closest(&report.summary, cmd.plot_pairs, &title, p)?;
+        crate::replay::plot::plot_closest_with(&report.summary, cmd.plot_pairs, &title, p, &cmd.plot_options)?;
         writeln!(out, "plot: {}", p.display()).map_err(io("stdout"))?;
     }
     if let Some(p) = &cmd.csv {

@@ -42,7 +42,10 @@ pub fn help_text() -> String {
          this machine), ROS_LOCALHOST_ONLY, RMW_IMPLEMENTATION (picks the service mapping).\n\n\
          Publishes ~/distances (link_distance_monitor/msg/PairDistanceArray), ~/markers\n\
          (visualization_msgs/msg/MarkerArray), /diagnostics, /rosout; serves ~/query_distances\n\
-         (link_distance_monitor/srv/QueryDistances).\n\nParameters:\n",
+         (link_distance_monitor/srv/QueryDistances).\n\n\
+         The URDF: the urdf_file parameter if it is set, else the urdf: of the pairs config\n\
+         (config_file), else the first usable URDF on robot_description_topic. The start-up log\n\
+         and the ready line say which was used.\n\nParameters:\n",
     );
     for d in NodeParams::descriptors() {
         let ro = if d.read_only { ", read-only" } else { "" };

@@ -251,8 +251,8 @@ impl Default for NodeParams {
 
 /// Static facts per parameter: (name, type, read_only, description, constraints).
 const SPECS: &[(&str, ParamType, bool, &str, &str)] = &[
-    ("urdf_file", ParamType::String, true, "Path of the robot's URDF. Empty: the URDF is taken from the robot_description topic (latched, as robot_state_publisher publishes it).", ""),
-    ("config_file", ParamType::String, true, "Path of the pairs YAML: which link pairs (and obstacles) to monitor, hull options.", "required"),
+    ("urdf_file", ParamType::String, true, "Path of the robot's URDF; it comes first. Empty: the pairs config's urdf: key (relative to the config file); if the config has none either, the URDF is taken from the robot_description topic (latched, as robot_state_publisher publishes it).", ""),
+    ("config_file", ParamType::String, true, "Path of the pairs YAML: which link pairs (and obstacles) to monitor, hull options; its urdf: is used when urdf_file is empty.", "required"),
     ("fixed_frame", ParamType::String, true, "Frame all distances, points and normals are expressed in. Empty: the URDF's root link.", ""),
     ("publish_rate", ParamType::Double, false, "Rate (Hz) of the distances topic. 0: publish on every complete pose update.", ">= 0"),
     ("max_pose_age", ParamType::Double, false, "A pair whose poses are older than this (s) is reported POSE_STALE instead of computed. 0: no age limit (see max_future_stamp).", ">= 0"),
@@ -261,7 +261,7 @@ const SPECS: &[(&str, ParamType, bool, &str, &str)] = &[
     ("tf_topic", ParamType::String, true, "TF topic (remaps apply on top of this name).", "a valid topic name"),
     ("tf_static_topic", ParamType::String, true, "Static TF topic (remaps apply on top of this name).", "a valid topic name"),
     ("joint_states_topic", ParamType::String, true, "sensor_msgs/JointState topic, read when use_joint_states is true.", "a valid topic name"),
-    ("robot_description_topic", ParamType::String, true, "Topic of the URDF string, read when urdf_file is empty.", "a valid topic name"),
+    ("robot_description_topic", ParamType::String, true, "Topic of the URDF string, read only when urdf_file is empty and the pairs config has no urdf:.", "a valid topic name"),
     ("publish_markers", ParamType::Bool, false, "Publish visualization_msgs/MarkerArray lines between the closest points.", ""),
     ("marker_hulls", ParamType::Bool, false, "Also publish the convex hulls as triangle-list markers.", ""),
     ("marker_max_distance", ParamType::Double, false, "Distance (m) at which marker lines turn fully green (red at 0).", "> 0"),

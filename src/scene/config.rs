@@ -379,6 +379,70 @@ impl SceneConfig {
     }
 }
 
+/// Name of the one group of [`SceneConfig::for_urdf`] (it appears in reports as `group all`).
+pub const DEFAULT_GROUP: &str = "all";
+
+/// Where the defaults of a bare URDF look for an SRDF: in the URDF's folder, under the URDF's
+/// stem with the extension `.srdf` (`robots/x/robot.urdf` -> `robots/x/robot.srdf`). One fixed
+/// place, so that which SRDF is used never depends on what else lies around; an SRDF elsewhere
+/// (MoveIt's `config/ROBOT.srdf`) is named with `srdf:` in a config.
+pub fn srdf_beside(urdf: &Path) -> PathBuf {
+    urdf.with_extension("srdf")
+}
+
+/// The `package://` search folders of the defaults of a bare URDF: the URDF's folder (a package
+/// whose `package.xml` sits next to the URDF) and its parent (a folder of packages, or the
+/// package of a URDF kept in `PKG/urdf/`). ROS_PACKAGE_PATH and AMENT_PREFIX_PATH come after them.
+pub fn package_paths_beside(urdf: &Path) -> Vec<PathBuf> {
+    let folder = match urdf.parent() {
+        Some(f) if !f.as_os_str().is_empty() => f.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let parent = match folder.parent() {
+        Some(p) if !p.as_os_str().is_empty() => Some(p.to_path_buf()),
+        // `robot.urdf` or `robots/robot.urdf`: the parent has no name of its own.
+        Some(_) => Some(folder.join("..")),
+        // The file system's root has no parent.
+        None => None,
+    };
+    std::iter::once(folder).chain(parent).collect()
+}
+
+impl SceneConfig {
+    /// The config of a URDF given alone (`hull --urdf X`, `replay --urdf X` without `--config`),
+    /// and the base that `link_distance init` refines: one group `all` of every link with
+    /// collision geometry, adjacent (parent-child) pairs skipped, the `disable_collisions` of the
+    /// SRDF at [`srdf_beside`] if that file exists (none otherwise), `package://` searched in
+    /// [`package_paths_beside`] then ROS_PACKAGE_PATH and AMENT_PREFIX_PATH, and every other key
+    /// at the value a YAML config gets when it leaves the key out (tolerance 0.001 m, exact hulls,
+    /// no obstacles, degenerate hulls refused, the default mesh limits). Paths are kept as given
+    /// (relative ones stay relative to the working directory).
+    pub fn for_urdf(urdf: &Path) -> SceneConfig {
+        let srdf = srdf_beside(urdf);
+        SceneConfig {
+            urdf: Some(urdf.to_path_buf()),
+            srdf: srdf.is_file().then_some(srdf),
+            package_paths: package_paths_beside(urdf),
+            use_ros_env: yes(),
+            tolerance: default_tolerance(),
+            allow_degenerate: false,
+            simplify: None,
+            limits: MeshLimits::default(),
+            pairs: Vec::new(),
+            groups: vec![GroupConfig {
+                name: Some(DEFAULT_GROUP.to_string()),
+                links: LinkSet::All,
+                skip_adjacent: yes(),
+                use_srdf: yes(),
+            }],
+            exclude: Vec::new(),
+            obstacles: Vec::new(),
+            base_dir: None,
+            origin: format!("the defaults for {} (no config)", urdf.display()),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -396,6 +460,26 @@ mod tests {
         assert!(SceneConfig::from_yaml(&block, None, "b.yaml").unwrap_err().to_string().contains("nesting deeper"));
         let shallow = format!("{}1{}", "{a: ".repeat(MAX_CONFIG_DEPTH), "}".repeat(MAX_CONFIG_DEPTH));
         assert!(SceneConfig::from_yaml(&shallow, None, "s.yaml").unwrap_err().to_string().contains("unknown field"));
+    }
+
+    /// The defaults are the values a YAML config gets for the keys it leaves out: the serde
+    /// defaults of a config that only names the group.
+    #[test]
+    fn urdf_defaults_match_the_yaml_defaults() {
+        let d = SceneConfig::for_urdf(Path::new("no/such/robot.urdf"));
+        let y = SceneConfig::from_yaml("groups: [{name: all, links: all}]", None, "y.yaml").unwrap();
+        assert_eq!((d.use_ros_env, d.tolerance, d.allow_degenerate), (y.use_ros_env, y.tolerance, y.allow_degenerate));
+        assert_eq!((d.simplify, d.limits), (y.simplify, y.limits));
+        assert_eq!(
+            (d.groups[0].skip_adjacent, d.groups[0].use_srdf),
+            (y.groups[0].skip_adjacent, y.groups[0].use_srdf)
+        );
+        assert_eq!(d.groups[0].links, LinkSet::All);
+        assert_eq!(d.srdf, None, "no SRDF exists beside no/such/robot.urdf");
+        assert_eq!(d.package_paths, [PathBuf::from("no/such"), PathBuf::from("no")]);
+        assert_eq!(package_paths_beside(Path::new("robot.urdf")), [PathBuf::from("."), PathBuf::from("./..")]);
+        assert_eq!(package_paths_beside(Path::new("/robot.urdf")), [PathBuf::from("/")]);
+        assert_eq!(srdf_beside(Path::new("a/b.urdf")), PathBuf::from("a/b.srdf"));
     }
 
     #[test]

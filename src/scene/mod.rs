@@ -100,6 +100,24 @@ pub enum SceneError {
     Srdf(#[from] SrdfError),
     #[error("no URDF given: pass --urdf or set `urdf:` in the config {config}")]
     NoUrdf { config: String },
+    #[error(
+        "no robot given: pass --urdf ROBOT.urdf (without a config, every link with collision geometry is \
+         monitored against every other, adjacent pairs skipped) or --config PAIRS.yaml (a pairs config \
+         whose `urdf:` names the robot, e.g. config/demo_pairs.yaml), or both"
+    )]
+    NoRobot,
+    #[error(
+        "the SRDF found next to the URDF (same folder and stem, read because no config was given) is unusable: \
+         {source}; fix or move it, or pass a --config that names the SRDF to use (or none)"
+    )]
+    SrdfBeside { path: PathBuf, source: SrdfError },
+    #[error(
+        "{}: no pair to monitor without a config: its {links} links with collision geometry make {candidates} \
+         pairs, {adjacent} adjacent and {srdf} disabled by the SRDF; pass a --config with explicit pairs, a \
+         group with skip_adjacent: false, or obstacles",
+        urdf.display()
+    )]
+    NoDefaultPairs { urdf: PathBuf, links: usize, candidates: usize, adjacent: usize, srdf: usize },
     #[error("{body}: collision {element}: mesh {uri:?}: {reason}")]
     MeshNotFound { body: BodyName, element: usize, uri: String, tried: Vec<PathBuf>, reason: Box<ResolveError> },
     #[error("{body}: collision {element}: mesh {uri:?} ({}): {source}", path.display())]
@@ -216,6 +234,57 @@ fn parallel_map<T: Sync, R: Send>(items: &[T], threads: usize, f: impl Fn(&T) ->
     out.into_inner().unwrap().into_iter().map(|r| r.expect("every item mapped")).collect()
 }
 
+/// The `package://` search of `cfg`: its `package_paths` (resolved against its folder), then
+/// `extra`, then (unless `use_ros_env: false`) `ROS_PACKAGE_PATH` and `AMENT_PREFIX_PATH`.
+fn package_search(cfg: &SceneConfig, extra: &[PathBuf]) -> PackageSearch {
+    let mut paths: Vec<PathBuf> = cfg.package_paths.iter().map(|p| cfg.resolve_path(p)).collect();
+    paths.extend(extra.iter().cloned());
+    if cfg.use_ros_env {
+        PackageSearch::with_env(paths)
+    } else {
+        PackageSearch::new(paths)
+    }
+}
+
+/// What [`Scene::load_urdf_defaults`] chose, to tell the user (paths as given).
+#[derive(Clone, Debug, PartialEq)]
+pub struct UrdfDefaults {
+    pub urdf: PathBuf,
+    /// Where an SRDF was looked for ([`config::srdf_beside`]).
+    pub srdf_looked_for: PathBuf,
+    /// Whether it was there (and its `disable_collisions` were applied).
+    pub srdf_found: bool,
+    /// The `package://` folders searched before ROS_PACKAGE_PATH and AMENT_PREFIX_PATH.
+    pub package_paths: Vec<PathBuf>,
+}
+
+impl UrdfDefaults {
+    /// One line saying what `scene`, built with these defaults, monitors and why: the links, the
+    /// pairs, the adjacent pairs skipped, the SRDF (and the rule that found it, or where none
+    /// was), the package search and the primitive tolerance.
+    pub fn describe(&self, scene: &Scene) -> String {
+        let group = scene.report().pairs.groups.iter().find(|g| g.name == config::DEFAULT_GROUP);
+        let (links, adjacent, srdf_pairs) = group.map_or((0, 0, 0), |g| (g.links, g.removed_adjacent, g.removed_srdf));
+        let srdf = if self.srdf_found {
+            format!(
+                "SRDF {} (found next to the URDF: same folder and stem; {srdf_pairs} pairs disabled)",
+                self.srdf_looked_for.display()
+            )
+        } else {
+            format!("no SRDF (looked for {}: same folder and stem as the URDF)", self.srdf_looked_for.display())
+        };
+        let folders: Vec<String> = self.package_paths.iter().map(|p| p.display().to_string()).collect();
+        format!(
+            "monitoring all {links} links with collision geometry of {}, {} pairs ({adjacent} adjacent pairs skipped), \
+             {srdf}; package:// searched in {}, then ROS_PACKAGE_PATH and AMENT_PREFIX_PATH; primitive tolerance {} m",
+            self.urdf.display(),
+            scene.pairs().len(),
+            folders.join(", "),
+            scene.tolerance()
+        )
+    }
+}
+
 impl Scene {
     /// Reads the config at `config_path`, the URDF (`urdf`, or the config's `urdf:`), the SRDF if
     /// the config names one, and builds the scene. `package://` URIs are searched in the config's
@@ -242,6 +311,61 @@ impl Scene {
         Self::load_model(&model, &cfg, extra_package_paths, start)
     }
 
+    /// The scene of a URDF, a pairs config, or both: with a config, as [`Self::load_with`]
+    /// (`urdf` overrides its `urdf:`); with a URDF alone, the defaults of
+    /// [`SceneConfig::for_urdf`], returned with the scene so a caller can say which it used.
+    /// Neither is [`SceneError::NoRobot`].
+    pub fn load_optional(
+        urdf: Option<&Path>,
+        config_path: Option<&Path>,
+        extra_package_paths: &[PathBuf],
+    ) -> Result<(Scene, Option<UrdfDefaults>), SceneError> {
+        match (urdf, config_path) {
+            (_, Some(c)) => Ok((Self::load_with(urdf, c, extra_package_paths)?, None)),
+            (Some(u), None) => {
+                let (scene, defaults) = Self::load_urdf_defaults(u, extra_package_paths)?;
+                Ok((scene, Some(defaults)))
+            }
+            (None, None) => Err(SceneError::NoRobot),
+        }
+    }
+
+    /// The scene of `urdf` with the defaults of [`SceneConfig::for_urdf`] (extra package search
+    /// folders after the URDF's own). Defaults that leave no pair are an error
+    /// ([`SceneError::NoDefaultPairs`]): such a scene would load no body at all.
+    pub fn load_urdf_defaults(
+        urdf: &Path,
+        extra_package_paths: &[PathBuf],
+    ) -> Result<(Scene, UrdfDefaults), SceneError> {
+        let start = Instant::now();
+        let cfg = SceneConfig::for_urdf(urdf);
+        let model = RobotModel::from_file(urdf)?;
+        let disabled = match &cfg.srdf {
+            Some(p) => srdf::read_srdf_file(p).map_err(|source| SceneError::SrdfBeside { path: p.clone(), source })?,
+            None => Vec::new(),
+        };
+        let mut scene = Self::build_with_srdf(&model, &cfg, &disabled, &package_search(&cfg, extra_package_paths))?;
+        if scene.pairs.is_empty() {
+            // A scene of no pair loads no body: say why rather than show nothing.
+            let g = scene.report.pairs.groups.first().cloned().unwrap_or_default();
+            return Err(SceneError::NoDefaultPairs {
+                urdf: urdf.to_path_buf(),
+                links: g.links,
+                candidates: g.candidates,
+                adjacent: g.removed_adjacent,
+                srdf: g.removed_srdf,
+            });
+        }
+        scene.report.total_time = start.elapsed();
+        let defaults = UrdfDefaults {
+            urdf: urdf.to_path_buf(),
+            srdf_looked_for: config::srdf_beside(urdf),
+            srdf_found: cfg.srdf.is_some(),
+            package_paths: cfg.package_paths.iter().chain(extra_package_paths).cloned().collect(),
+        };
+        Ok((scene, defaults))
+    }
+
     /// As [`Self::load_with`] with the URDF given as text (e.g. from `/robot_description`);
     /// the config's `urdf:` is ignored. Relative mesh paths resolve against the config's folder.
     pub fn load_urdf_xml(xml: &str, config_path: &Path, extra_package_paths: &[PathBuf]) -> Result<Scene, SceneError> {
@@ -257,10 +381,7 @@ impl Scene {
         extra_package_paths: &[PathBuf],
         start: Instant,
     ) -> Result<Scene, SceneError> {
-        let mut paths: Vec<PathBuf> = cfg.package_paths.iter().map(|p| cfg.resolve_path(p)).collect();
-        paths.extend(extra_package_paths.iter().cloned());
-        let search = if cfg.use_ros_env { PackageSearch::with_env(paths) } else { PackageSearch::new(paths) };
-        let mut scene = Self::build(model, cfg, &search)?;
+        let mut scene = Self::build(model, cfg, &package_search(cfg, extra_package_paths))?;
         scene.report.total_time = start.elapsed();
         Ok(scene)
     }

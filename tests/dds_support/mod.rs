@@ -27,6 +27,7 @@ mod isolation;
 mod json;
 mod node_process;
 mod ros;
+mod scene_files;
 
 // Each test binary includes this module and uses a part of it (hence also `dead_code` above).
 #[allow(unused_imports)]
@@ -39,6 +40,8 @@ pub use json::*;
 pub use node_process::*;
 #[allow(unused_imports)]
 pub use ros::*;
+#[allow(unused_imports)]
+pub use scene_files::*;
 
 use std::collections::VecDeque;
 use std::io::{BufRead, BufReader, Read, Write};

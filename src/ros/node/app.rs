@@ -50,8 +50,16 @@ fn wall_now_ns() -> i64 {
 }
 
 impl<'a> NodeApp<'a> {
-    /// The node serving `scene`; says it is ready (stdout and log).
-    pub fn new(cfg: &'a NodeConfig, node: &'a Node, ep: &'a Endpoints, log: Logger, scene: Arc<Scene>) -> Self {
+    /// The node serving `scene`, whose URDF came from `urdf_source` (`UrdfSource::short`); says
+    /// it is ready (stdout and log).
+    pub fn new(
+        cfg: &'a NodeConfig,
+        node: &'a Node,
+        ep: &'a Endpoints,
+        log: Logger,
+        scene: Arc<Scene>,
+        urdf_source: &str,
+    ) -> Self {
         let p = &cfg.params;
         let settings = MonitorSettings {
             fixed_frame: (!p.fixed_frame.is_empty()).then(|| p.fixed_frame.clone()),
@@ -69,7 +77,7 @@ impl<'a> NodeApp<'a> {
             format!("{}/{}", cfg.namespace, cfg.node_name)
         };
         println!(
-            "link_distance_monitor ready: node {node_fqn}, robot {:?}, {pairs} pairs, fixed frame {:?}, domain {}, discovery {:?}, publishing {}",
+            "link_distance_monitor ready: node {node_fqn}, robot {:?}, {pairs} pairs, fixed frame {:?}, domain {}, discovery {:?}, publishing {}, URDF from {urdf_source}",
             scene.robot_name(),
             monitor.fixed_frame(),
             cfg.domain_id,

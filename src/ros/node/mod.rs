@@ -3,15 +3,16 @@
 //!
 //! All distance logic lives in [`crate::pipeline`]; this module only moves messages between
 //! DDS and the [`Monitor`](crate::pipeline::Monitor), keeps the clock, and decides when to
-//! publish. [`run_node`] creates the node and its endpoints (`endpoints.rs`), waits for the
-//! robot, then runs the event loop, handing every event to the `NodeApp` (`app.rs`); the
-//! parameters that change while it runs are in `live.rs`.
+//! publish. [`run_node`] decides where the URDF comes from ([`UrdfSource`]), creates the node and
+//! its endpoints (`endpoints.rs`), loads (or waits for) the robot, then runs the event loop,
+//! handing every event to the `NodeApp` (`app.rs`); the parameters that change while it runs are
+//! in `live.rs`.
 
 mod app;
 mod endpoints;
 mod live;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -24,7 +25,7 @@ use super::dds::{make_context, DiscoveryScope};
 use super::latency::LatencyStats;
 use super::log::Logger;
 use super::params::NodeParams;
-use crate::scene::Scene;
+use crate::scene::{Scene, SceneConfig, SceneError};
 use app::NodeApp;
 use endpoints::{create_err, Endpoints};
 use live::{node_options, Timers};
@@ -70,7 +71,8 @@ pub struct NodeConfig {
     pub discovery: DiscoveryScope,
     pub service_mapping: ServiceMapping,
     pub topics: Topics,
-    /// The URDF file; `None`: wait for `topics.robot_description`.
+    /// The `urdf_file` parameter's path; `None` (empty parameter): the config's `urdf:`, or
+    /// without one the robot description topic (the order of [`UrdfSource::resolve`]).
     pub urdf_file: Option<PathBuf>,
     pub config_file: PathBuf,
     /// The parameter values (validated); `urdf_file` and `config_file` above are the paths
@@ -82,6 +84,68 @@ pub struct NodeConfig {
     pub declared_parameters: Vec<(String, ParameterValue)>,
     /// Print a one-line summary each second on stdout (the demo reads the topic instead).
     pub print_status: bool,
+}
+
+/// Where the node's URDF comes from, in the order it looks: the `urdf_file` parameter, else the
+/// pairs config's `urdf:` key, else the robot description topic. A file named by the operator
+/// beats one named in a shared config, and both beat the topic: a URDF file is read at start-up
+/// and cannot be replaced by whichever robot_state_publisher publishes first.
+#[derive(Clone, Debug, PartialEq)]
+pub enum UrdfSource {
+    /// The `urdf_file` parameter (relative to the working directory).
+    Parameter(PathBuf),
+    /// The config's `urdf:` (resolved against the config file's folder), `urdf_file` being empty.
+    Config { urdf: PathBuf, config: PathBuf },
+    /// Neither: the first usable URDF string on this topic.
+    Topic(String),
+}
+
+impl UrdfSource {
+    /// The source for `urdf_file` (the parameter, `None` when empty), the pairs config at
+    /// `config_file` and the robot description `topic`. Reads the config only when `urdf_file`
+    /// is empty; a config that cannot be read is an error here, before any DDS traffic, since no
+    /// URDF could make a scene with it.
+    pub fn resolve(urdf_file: Option<&Path>, config_file: &Path, topic: &str) -> Result<UrdfSource, SceneError> {
+        if let Some(u) = urdf_file {
+            return Ok(UrdfSource::Parameter(u.to_path_buf()));
+        }
+        let cfg = SceneConfig::from_file(config_file)?;
+        Ok(match &cfg.urdf {
+            Some(u) => UrdfSource::Config { urdf: cfg.resolve_path(u), config: config_file.to_path_buf() },
+            None => UrdfSource::Topic(topic.to_string()),
+        })
+    }
+
+    /// The URDF file to read at start-up; `None` for the topic.
+    pub fn file(&self) -> Option<&Path> {
+        match self {
+            UrdfSource::Parameter(p) | UrdfSource::Config { urdf: p, .. } => Some(p),
+            UrdfSource::Topic(_) => None,
+        }
+    }
+
+    /// Short form for the ready line: `parameter urdf_file`, `config urdf:`, `topic /robot_description`.
+    pub fn short(&self) -> String {
+        match self {
+            UrdfSource::Parameter(_) => "parameter urdf_file".into(),
+            UrdfSource::Config { .. } => "config urdf:".into(),
+            UrdfSource::Topic(t) => format!("topic {t}"),
+        }
+    }
+}
+
+impl std::fmt::Display for UrdfSource {
+    /// The start-up log line's account: which source, which file, and why the earlier ones were
+    /// passed over.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            UrdfSource::Parameter(p) => write!(f, "the urdf_file parameter: {}", p.display()),
+            UrdfSource::Config { urdf, config } => {
+                write!(f, "the urdf: of the config {} (urdf_file is empty): {}", config.display(), urdf.display())
+            }
+            UrdfSource::Topic(t) => write!(f, "the topic {t} (urdf_file is empty and the config has no urdf:)"),
+        }
+    }
 }
 
 /// Why the node could not start.
@@ -120,6 +184,10 @@ pub async fn run_node(
     shutdown: impl std::future::Future<Output = ()>,
 ) -> Result<NodeSummary, NodeError> {
     let log = Logger::new(&cfg.node_name, cfg.log_level);
+    let source = UrdfSource::resolve(cfg.urdf_file.as_deref(), &cfg.config_file, &cfg.topics.robot_description)?;
+    // From here on `urdf_file` is the file the scene is read from (`None`: the topic), which is
+    // what the endpoints subscribe by.
+    let cfg = NodeConfig { urdf_file: source.file().map(Path::to_path_buf), ..cfg };
     let ctx = make_context(cfg.domain_id, cfg.discovery)?;
     let (options, param_rx) = node_options(&cfg);
     let node_err = |message: String| NodeError::Create { what: "node", name: cfg.node_name.clone(), message };
@@ -135,8 +203,9 @@ pub async fn run_node(
     let shutdown = shutdown.fuse();
     pin_mut!(shutdown);
 
+    log.log(Some(&node), LogLevel::Info, &format!("URDF from {source}"));
     // The scene: from the file now, or from the first robot description.
-    let scene = match &cfg.urdf_file {
+    let scene = match source.file() {
         Some(urdf) => Scene::load(Some(urdf), &cfg.config_file)?,
         None => match wait_for_urdf(&cfg, &ep, &node, &log, &mut shutdown).await {
             Some(scene) => scene,
@@ -148,7 +217,7 @@ pub async fn run_node(
             }
         },
     };
-    let mut app = NodeApp::new(&cfg, &node, &ep, log, Arc::new(scene));
+    let mut app = NodeApp::new(&cfg, &node, &ep, log, Arc::new(scene), &source.short());
 
     let js_stream = futures::stream::iter(ep.joint_states.iter()).flat_map(|s| s.async_stream()).fuse();
     let clock_stream = futures::stream::iter(ep.clock.iter()).flat_map(|s| s.async_stream()).fuse();
@@ -213,7 +282,14 @@ async fn wait_for_urdf(
     let rd_sub = ep.robot_description.as_ref().expect("subscribed when no urdf_file");
     let rd_stream = rd_sub.async_stream().fuse();
     pin_mut!(rd_stream);
-    log.log(Some(node), LogLevel::Info, &format!("no urdf_file parameter: waiting for the URDF on {topic}"));
+    log.log(
+        Some(node),
+        LogLevel::Info,
+        &format!(
+            "no urdf_file parameter and no urdf: in {}: waiting for the URDF on {topic}",
+            cfg.config_file.display()
+        ),
+    );
     let mut reminder = tokio::time::interval(Duration::from_secs(5));
     reminder.tick().await;
     loop {
