@@ -5,10 +5,13 @@
 //!
 //!     cargo run --release --example bench_report            # full report (~10 min on 2 cores)
 //!     cargo run --release --example bench_report -- --quick # CI: checks the harness runs
+//!     cargo run --release --example bench_report -- --chart-only
+//!         # redraws docs/speed_accuracy.svg/.png from docs/speed_accuracy.json (seconds)
 //!
 //! Times are medians of repeated batches on a shared machine: compare methods within a row
 //! (same run, same cases), not across machines. No timing is asserted anywhere.
 
+mod chart;
 mod coal;
 mod families;
 mod measure;
@@ -35,6 +38,17 @@ use std::time::Instant;
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let docs = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs");
+    if std::env::args().any(|a| a == "--chart-only") {
+        let json = docs.join("speed_accuracy.json");
+        match chart::chart_only(&json, &docs) {
+            Ok(n) => eprintln!("drew {n} points of {} into {}", json.display(), docs.display()),
+            Err(e) => {
+                eprintln!("error: chart not drawn: {e}");
+                std::process::exit(1);
+            }
+        }
+        return;
+    }
     let out_md = if quick { std::env::temp_dir().join("ldm-benchmarks-quick.md") } else { docs.join("benchmarks.md") };
     let tmp = std::env::temp_dir().join("ldm-bench");
     std::fs::create_dir_all(&tmp).unwrap();
@@ -299,6 +313,7 @@ fn main() {
     pen_points(&pen, &mut points);
     writeln!(md, "\n## 6. Speed against accuracy\n").unwrap();
     writeln!(md, "Distance groups: separated pairs of sections 1–3. Penetration groups: the overlapping pairs of section 5 (signed-distance error; a method with failures in a group is drawn at worst error 1).\n").unwrap();
+    writeln!(md, "{CHART_TEXT}\n").unwrap();
     writeln!(md, "![speed-accuracy](speed_accuracy.svg)\n").unwrap();
     writeln!(md, "| method | bodies | median µs | worst error | median error |").unwrap();
     writeln!(md, "|---|---|---:|---:|---:|").unwrap();
@@ -306,7 +321,17 @@ fn main() {
         writeln!(md, "| {m} | {g} | {} | {w:.1e} | {me:.1e} |", us(*t)).unwrap();
     }
     let chart_dir = if quick { tmp.clone() } else { docs.clone() };
-    if let Err(e) = chart(&points, &chart_dir) {
+    let chart_data = chart::ChartData {
+        source: format!(
+            "{} run of `cargo run --release --example bench_report`, {}; {}",
+            if quick { "quick (harness check only)" } else { "full" },
+            run_id(),
+            machine()
+        ),
+        fields: chart::FIELDS.into(),
+        points: points.iter().map(chart::ChartPoint::from_measured).collect(),
+    };
+    if let Err(e) = chart::save_and_draw(&chart_data, &chart_dir) {
         writeln!(md, "\n(chart not drawn: {e})").unwrap();
     }
 
@@ -439,4 +464,25 @@ fn main() {
 
     std::fs::write(&out_md, &md).expect("write report");
     progress(&format!("wrote {}", out_md.display()));
+}
+
+/// What section 6 says about its chart and how to redraw it.
+const CHART_TEXT: &str = "One panel per group, both axes log (zero errors drawn at the bottom edge, 1e-17); each method has one marker shape and colour in every panel; the dashed staircase is the panel's Pareto frontier (the points no other method beats on both time and error). The points are saved in [speed_accuracy.json](speed_accuracy.json) (its `source` names the run), and `cargo run --release --example bench_report -- --chart-only` redraws `speed_accuracy.svg`/`.png` from that file alone in seconds; a full run (`cargo run --release --example bench_report`) measures and redraws everything.";
+
+/// The commit and time of this run, for the chart's data file: `commit abc1234 (uncommitted
+/// changes), 2026-12-17T06:00Z`.
+fn run_id() -> String {
+    let out = |args: &[&str]| {
+        Command::new(args[0])
+            .args(&args[1..])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    let commit = out(&["git", "rev-parse", "--short", "HEAD"]).unwrap_or_else(|| "unknown".into());
+    let dirty = out(&["git", "status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+    let when = out(&["date", "-u", "+%Y-%m-%dT%H:%MZ"]).unwrap_or_else(|| "unknown time".into());
+    format!("commit {commit}{}, {when}", if dirty { " (uncommitted changes)" } else { "" })
 }

@@ -1,4 +1,4 @@
-//! Tables, summaries and the speed–accuracy chart of `docs/benchmarks.md`.
+//! Tables and summaries of `docs/benchmarks.md` (the speed–accuracy chart is in `chart.rs`).
 
 use super::*;
 
@@ -135,84 +135,4 @@ pub(crate) fn verdict(ok: bool) -> &'static str {
     } else {
         "**not met**"
     }
-}
-
-/// Speed–accuracy scatter: x = median time (log), y = worst error (log), one series per group.
-pub(crate) fn chart(points: &[(String, &'static str, f64, f64, f64)], dir: &Path) -> Result<(), String> {
-    use plotters::prelude::*;
-    let font = ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "/usr/share/fonts/TTF/DejaVuSans.ttf"]
-        .iter()
-        .find_map(|p| std::fs::read(p).ok());
-    // Text layout needs a font for both backends (plotters' pure-Rust ab_glyph renderer).
-    let bytes = font.ok_or("no DejaVuSans.ttf found (install fonts-dejavu-core)")?;
-    let leaked: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-    plotters::style::register_font("sans-serif", FontStyle::Normal, leaked)
-        .map_err(|_| "cannot register font".to_string())?;
-    let svg = dir.join("speed_accuracy.svg");
-    draw_chart(SVGBackend::new(&svg, (900, 600)).into_drawing_area(), points)?;
-    let png = dir.join("speed_accuracy.png");
-    draw_chart(BitMapBackend::new(&png, (900, 600)).into_drawing_area(), points)?;
-    Ok(())
-}
-
-pub(crate) fn draw_chart<DB: plotters::prelude::DrawingBackend>(
-    root: plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
-    points: &[(String, &'static str, f64, f64, f64)],
-) -> Result<(), String> {
-    use plotters::prelude::*;
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-    root.fill(&WHITE).map_err(e)?;
-    let floor = 1e-17;
-    let xs: Vec<f64> = points.iter().map(|p| p.2 / 1000.0).filter(|x| x.is_finite() && *x > 0.0).collect();
-    let (xmin, xmax) =
-        (xs.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0, xs.iter().cloned().fold(0.0, f64::max) * 2.0);
-    let mut chart = ChartBuilder::on(&root)
-        .caption("Speed against accuracy (worst error over the cases)", ("sans-serif", 20))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
-        .build_cartesian_2d((xmin.max(1e-3)..xmax.max(1.0)).log_scale(), (floor..1.0).log_scale())
-        .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc("median time per query (µs)")
-        .y_desc("worst error / body size (zero errors drawn at 1e-17)")
-        .y_label_formatter(&|v| format!("{v:.0e}"))
-        .x_label_formatter(&|v| format!("{v}"))
-        .draw()
-        .map_err(e)?;
-    let groups =
-        ["small bodies", "robot links", "large bodies", "penetration: robot links", "penetration: hard families"];
-    let colors = [RED, BLUE, GREEN, MAGENTA, RGBColor(230, 130, 0)];
-    for (g, color) in groups.iter().zip(colors) {
-        let pts: Vec<(f64, f64, String)> = points
-            .iter()
-            .filter(|p| p.1 == *g && p.2.is_finite())
-            .map(|p| (p.2 / 1000.0, p.3.max(floor), p.0.clone()))
-            .collect();
-        if pts.is_empty() {
-            continue;
-        }
-        chart
-            .draw_series(pts.iter().map(|(x, y, _)| Circle::new((*x, *y), 5, color.filled())))
-            .map_err(e)?
-            .label(*g)
-            .legend(move |(x, y)| Circle::new((x, y), 5, color.filled()));
-        chart
-            .draw_series(
-                pts.iter().map(|(x, y, name)| {
-                    Text::new(name.clone(), (*x, *y), ("sans-serif", 11).into_font().color(&BLACK))
-                }),
-            )
-            .map_err(e)?;
-    }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(e)?;
-    root.present().map_err(e)?;
-    Ok(())
 }
