@@ -15,4 +15,5 @@ pub mod pipeline;
 pub mod replay;
 pub mod ros;
 pub mod scene;
+pub mod survey;
 mod yaml;

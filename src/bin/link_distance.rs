@@ -7,10 +7,12 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use link_distance_monitor::cli::export::ExportFormat;
-use link_distance_monitor::cli::hull::{run_hull_command, HullCommandOptions};
+use link_distance_monitor::cli::hull::{run_hull_command, HullCommandError, HullCommandOptions};
 use link_distance_monitor::cli::query::{run_query, QueryOptions};
 use link_distance_monitor::geometry::QueryParams;
 use link_distance_monitor::input_file::{check_regular, InputFileError, SpecialFile};
+use link_distance_monitor::replay::plot::{PlotOptions, PlotScale};
+use link_distance_monitor::scene::SceneError;
 
 #[derive(Parser)]
 #[command(
@@ -62,10 +64,11 @@ enum Command {
         /// Input bag: a rosbag2 folder (metadata.yaml) or an .mcap / .db3 file.
         #[arg(long)]
         bag: PathBuf,
-        /// Pairs config (YAML).
+        /// Pairs config (YAML). Without it (and with --urdf): every link with collision geometry,
+        /// adjacent pairs skipped, the SRDF next to the URDF (same stem) if there is one.
         #[arg(long)]
-        config: PathBuf,
-        /// URDF; default: the config's `urdf:`.
+        config: Option<PathBuf>,
+        /// URDF; default: the config's `urdf:`. Give --urdf, --config or both.
         #[arg(long)]
         urdf: Option<PathBuf>,
         /// Extra folder to search for package:// URIs; repeatable.
@@ -91,6 +94,15 @@ enum Command {
         /// Pairs in the plot.
         #[arg(long, default_value_t = 6)]
         plot_pairs: usize,
+        /// Distance axis of --plot: linear, symlog (linear near 0, logarithmic beyond, both signs:
+        /// millimetre near misses and overlaps next to metre-scale motion) or log (values <= 0
+        /// drawn at the floor).
+        #[arg(long, value_enum, default_value_t = PlotScale::Linear)]
+        plot_scale: PlotScale,
+        /// Half-width (metres) of symlog's linear band around 0; default a tenth of --threshold
+        /// rounded down to a power of ten.
+        #[arg(long)]
+        plot_linear_within: Option<f64>,
         /// Time below this distance (metres) is reported per pair.
         #[arg(long, default_value_t = 0.01)]
         threshold: f64,
@@ -116,6 +128,58 @@ enum Command {
         /// Start every query cold (no warm start from the previous update).
         #[arg(long)]
         no_warm_start: bool,
+        /// No progress lines on stderr.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Write a commented pairs config for a robot from its URDF: adjacent pairs skipped, pairs in
+    /// contact in every sampled configuration and pairs proven never close excluded, each with
+    /// its reason; an SRDF next to the URDF (or --srdf) is compared with the result.
+    Init {
+        /// The robot's URDF (xacro must be expanded first).
+        #[arg(long)]
+        urdf: PathBuf,
+        /// MoveIt SRDF to compare with; default: the URDF's name with .srdf, if that file exists.
+        #[arg(long, conflicts_with = "no_srdf")]
+        srdf: Option<PathBuf>,
+        /// Do not look for an SRDF next to the URDF.
+        #[arg(long)]
+        no_srdf: bool,
+        /// Also drop the SRDF's disabled pairs (writes `srdf:` into the config).
+        #[arg(long)]
+        use_srdf: bool,
+        /// Output file; default ROBOT_pairs.yaml in the current folder; `-` writes to stdout.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite the output file if it exists.
+        #[arg(long)]
+        force: bool,
+        /// Joint configurations sampled (uniform within the limits; the first is the default one).
+        #[arg(long, default_value_t = 5000, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
+        samples: u64,
+        /// Seed of the sampling (the same seed gives the same config).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Distance (metres) that matters: a pair proven never closer is excluded, a pair never
+        /// closer in any sample is marked (and kept unless --drop-far).
+        #[arg(long, default_value_t = 0.05)]
+        keep_below: f64,
+        /// Also exclude pairs never closer than --keep-below in any sample, though not proven.
+        #[arg(long)]
+        drop_far: bool,
+        /// Keep pairs in contact in every sample whose contact is not proven (by default they are
+        /// excluded, as MoveIt's Setup Assistant does, at 100 % of the samples).
+        #[arg(long)]
+        keep_unproven_contact: bool,
+        /// Proofs over the joint ranges are tried for pairs moved by at most this many joints.
+        #[arg(long, default_value_t = 3)]
+        max_proof_joints: usize,
+        /// Extra folder to search for package:// URIs; repeatable.
+        #[arg(long = "package-path")]
+        package_paths: Vec<PathBuf>,
+        /// Every pair's figures, proof and the SRDF comparison as JSON.
+        #[arg(long)]
+        report: Option<PathBuf>,
         /// No progress lines on stderr.
         #[arg(long)]
         quiet: bool,
@@ -146,12 +210,15 @@ enum Command {
     /// (vertices, faces, volume, bounding box, error, source files) and the pairs; optionally
     /// export the hulls.
     Hull {
-        /// URDF file (xacro must be expanded first); default: the config's `urdf:`.
+        /// URDF file (xacro must be expanded first); default: the config's `urdf:`. Give
+        /// --urdf, --config or both.
         #[arg(long)]
         urdf: Option<PathBuf>,
-        /// Pairs config (YAML), e.g. config/demo_pairs.yaml.
+        /// Pairs config (YAML), e.g. config/demo_pairs.yaml. Without it (and with --urdf): every
+        /// link with collision geometry, adjacent pairs skipped, the SRDF next to the URDF (same
+        /// stem) if there is one.
         #[arg(long)]
-        config: PathBuf,
+        config: Option<PathBuf>,
         /// Extra folder to search for package:// URIs (after the config's package_paths); repeatable.
         #[arg(long = "package-path")]
         package_paths: Vec<PathBuf>,
@@ -213,6 +280,8 @@ fn main() -> ExitCode {
             summary_json,
             plot,
             plot_pairs,
+            plot_scale,
+            plot_linear_within,
             threshold,
             tf_topic,
             tf_static_topic,
@@ -252,19 +321,80 @@ fn main() -> ExitCode {
                 summary_json,
                 plot,
                 plot_pairs,
+                plot_options: PlotOptions { scale: plot_scale, linear_within: plot_linear_within },
                 quiet,
             };
             match run_replay_command(&cmd, &mut io::stdout().lock()) {
                 Ok(_) => ExitCode::SUCCESS,
                 Err(e) => {
                     eprintln!("error: {e}");
-                    ExitCode::from(1)
+                    let unusable =
+                        matches!(e, link_distance_monitor::cli::replay::ReplayCommandError::Scene(SceneError::NoRobot));
+                    ExitCode::from(if unusable { 2 } else { 1 })
                 }
             }
         }
         Command::Hull { urdf, config, package_paths, export_dir, format } => {
             let opts = HullCommandOptions { urdf, config, package_paths, export_dir, format };
             match run_hull_command(&opts, &mut io::stdout().lock()) {
+                Ok(_) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    let unusable = matches!(e, HullCommandError::Scene(SceneError::NoRobot));
+                    ExitCode::from(if unusable { 2 } else { 1 })
+                }
+            }
+        }
+        Command::Init {
+            urdf,
+            srdf,
+            no_srdf,
+            use_srdf,
+            out,
+            force,
+            samples,
+            seed,
+            keep_below,
+            drop_far,
+            keep_unproven_contact,
+            max_proof_joints,
+            package_paths,
+            report,
+            quiet,
+        } => {
+            use link_distance_monitor::cli::init::{run_init, InitOptions};
+            use link_distance_monitor::survey::SurveyOptions;
+            if !(keep_below > 0.0 && keep_below.is_finite()) {
+                eprintln!("error: --keep-below must be a positive distance in metres, got {keep_below}");
+                return ExitCode::from(2);
+            }
+            // The program as its name (not the path it was run from), the arguments as given.
+            let command_line = std::iter::once("link_distance".to_string())
+                .chain(std::env::args().skip(1).map(|a| if a.contains(' ') { format!("{a:?}") } else { a }))
+                .collect::<Vec<_>>()
+                .join(" ");
+            let opts = InitOptions {
+                urdf,
+                srdf,
+                no_srdf,
+                out,
+                force,
+                package_paths,
+                survey: SurveyOptions {
+                    samples: samples as usize,
+                    seed,
+                    keep_below,
+                    max_proof_joints,
+                    ..Default::default()
+                },
+                drop_far,
+                keep_unproven_contact,
+                use_srdf,
+                report,
+                quiet,
+                command_line,
+            };
+            match run_init(&opts, &mut io::stdout().lock()) {
                 Ok(_) => ExitCode::SUCCESS,
                 Err(e) => {
                     eprintln!("error: {e}");

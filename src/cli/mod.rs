@@ -7,5 +7,6 @@
 pub mod demo;
 pub mod export;
 pub mod hull;
+pub mod init;
 pub mod query;
 pub mod replay;

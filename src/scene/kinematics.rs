@@ -468,6 +468,102 @@ impl Kinematics {
     }
 }
 
+impl Kinematics {
+    /// The moving joints that independent joint `variable` drives (itself and its mimics): kind
+    /// and multiplier of each.
+    pub fn driven_joints(&self, variable: usize) -> Vec<(JointKind, f64)> {
+        self.joints.iter().filter_map(|j| j.source.filter(|s| s.0 == variable).map(|(_, m, _)| (j.kind, m))).collect()
+    }
+
+    /// Bounds on how fast the points of link `to` move in the frame of link `from` when one
+    /// independent joint moves: entry `v` is `L_v` (metres per radian or metre of joint `v`) such
+    /// that for any two configurations `q`, `q'` in `ranges` every point `x` of `to` within
+    /// `to_radius` of `to`'s frame origin satisfies
+    /// `|x(q) - x(q')| <= sum_v L_v |q_v - q'_v|`, measured in `from`'s frame.
+    ///
+    /// Why it holds: move one variable at a time. A revolute joint turns the far side of the path
+    /// about its axis, which passes through its child link's frame origin, so a point moves at
+    /// most (its distance to that origin) per radian; that distance is at most the sum of the
+    /// link-to-link offsets along the tree path from the joint to `to` (each joint origin's
+    /// length, plus a prismatic joint's largest travel in `ranges`) plus `to_radius`, whatever
+    /// the other joints do. A prismatic joint moves the far side by its travel. Mimic joints
+    /// add `|multiplier|` times their own rate to their source's. Joints off the path do not
+    /// move `to` relative to `from`. `None` when a link is unknown.
+    pub fn relative_motion_rates(
+        &self,
+        from: &str,
+        to: &str,
+        to_radius: f64,
+        ranges: &[(f64, f64)],
+    ) -> Option<Vec<f64>> {
+        let (&a, &b) = (self.link_index.get(from)?, self.link_index.get(to)?);
+        let mut parent_joint: Vec<Option<usize>> = vec![None; self.links.len()];
+        for (i, j) in self.joints.iter().enumerate() {
+            parent_joint[j.child] = Some(i);
+        }
+        let up = |mut l: usize| {
+            let mut chain = Vec::new();
+            while let Some(j) = parent_joint[l] {
+                chain.push(j);
+                l = self.joints[j].parent;
+            }
+            chain
+        };
+        let (mut up_a, mut up_b) = (up(a), up(b));
+        // Drop the common part above the lowest common ancestor.
+        while let (Some(x), Some(y)) = (up_a.last(), up_b.last()) {
+            if x != y {
+                break;
+            }
+            up_a.pop();
+            up_b.pop();
+        }
+        let travel = |j: &KJoint| -> f64 {
+            match (j.kind, j.source) {
+                (JointKind::Prismatic, Some((v, m, o))) => {
+                    let (lo, hi) = ranges[v];
+                    (m * lo + o).abs().max((m * hi + o).abs())
+                }
+                _ => 0.0,
+            }
+        };
+        let length = |ji: usize| {
+            let j = &self.joints[ji];
+            j.origin.translation.vector.norm() + travel(j)
+        };
+        let mut rates = vec![0.0; self.variables.len()];
+        let down_total: f64 = up_b.iter().map(|&j| length(j)).sum::<f64>();
+        // `to`'s side, listed from `to` upwards: the reach from joint k's child origin to `to`
+        // is the lengths of the joints below k.
+        let mut below = 0.0;
+        for &ji in &up_b {
+            let j = &self.joints[ji];
+            if let Some((v, m, _)) = j.source {
+                let rate = match j.kind {
+                    JointKind::Prismatic => 1.0,
+                    _ => below + to_radius,
+                };
+                rates[v] += m.abs() * rate;
+            }
+            below += length(ji);
+        }
+        // `from`'s side, listed from `from` upwards: the reach from joint k's child origin goes
+        // up through k itself, the joints above it on this side, then down to `to`.
+        let lengths_a: Vec<f64> = up_a.iter().map(|&j| length(j)).collect();
+        for (i, &ji) in up_a.iter().enumerate() {
+            let j = &self.joints[ji];
+            if let Some((v, m, _)) = j.source {
+                let rate = match j.kind {
+                    JointKind::Prismatic => 1.0,
+                    _ => lengths_a[i..].iter().sum::<f64>() + down_total + to_radius,
+                };
+                rates[v] += m.abs() * rate;
+            }
+        }
+        Some(rates)
+    }
+}
+
 /// Refuses a link pose whose translation is beyond the coordinate range (or not finite).
 fn check_placement(link: &str, pose: &Isometry3<f64>) -> Result<(), KinematicsError> {
     let t = pose.translation.vector;
