@@ -34,4 +34,8 @@
     max_descent_steps: 100000     # safety bound per query
     max_swap_iterations: 10000    # safety bound per query
 
+    # Gradient rows d(signed_distance)/dq per pair, for controllers (read-only; see README).
+    # Under /tf input, /joint_states is then also read, for joint velocities only.
+    publish_jacobians: false
+
     use_sim_time: false           # launch files pass it to every node

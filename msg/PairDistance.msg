@@ -45,3 +45,22 @@ uint32 projections            # point-to-polyhedron projections
 uint32 swap_iterations
 uint32 descent_steps
 bool warm_started             # started from the previous update's face pair
+
+# Gradient row (node parameter publish_jacobians, or a query's with_jacobians; otherwise
+# JACOBIAN_NONE with an empty row). Over the enclosing array's joint_names: the robot's
+# independent joints, a mimic joint folded into its source (multiplier times its column).
+#     jacobian[j] = d signed_distance / d q_j = normal . (J_b(point_b) - J_a(point_a))[:, j]
+# J_a, J_b: translational Jacobians, in the array's frame, of the points fixed to body_a / body_b
+# (zero for an obstacle that is not attached to a link; an obstacle whose frame is a link moves
+# with it). The robot's root is taken as fixed: a moving base is not a column.
+uint8 JACOBIAN_NONE=0           # no row: not asked for, or no signed distance (status not SEPARATED .. CONTAINED)
+uint8 JACOBIAN_SMOOTH=1         # signed_distance is differentiable here: the row is its gradient
+uint8 JACOBIAN_FEATURE_SWITCH=2 # the witness points are not unique (parallel faces or edges): signed_distance is
+                                # not differentiable here; the row is the derivative for the reported points, one of
+                                # its one-sided derivatives
+uint8 JACOBIAN_INEXACT=3        # the distance is not exact (exact false): the row is of the reported points
+uint8 JACOBIAN_UNAVAILABLE=4    # a link frame on a body's kinematic chain has no pose; the row is empty
+uint8 jacobian_status
+float64[] jacobian              # metres per radian (revolute, continuous) or per metre (prismatic)
+float64 distance_rate           # m/s: jacobian . joint_velocities of the array; NaN unless every velocity a non-zero
+                                # entry needs is known

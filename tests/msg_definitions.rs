@@ -113,6 +113,11 @@ fn own_constants_match_the_files() {
         ("STATUS_POSE_MISSING", P::STATUS_POSE_MISSING),
         ("STATUS_POSE_STALE", P::STATUS_POSE_STALE),
         ("STATUS_NOT_COMPUTED", P::STATUS_NOT_COMPUTED),
+        ("JACOBIAN_NONE", P::JACOBIAN_NONE),
+        ("JACOBIAN_SMOOTH", P::JACOBIAN_SMOOTH),
+        ("JACOBIAN_FEATURE_SWITCH", P::JACOBIAN_FEATURE_SWITCH),
+        ("JACOBIAN_INEXACT", P::JACOBIAN_INEXACT),
+        ("JACOBIAN_UNAVAILABLE", P::JACOBIAN_UNAVAILABLE),
     ];
     assert_eq!(pd, want.iter().map(|(n, v)| (n.to_string(), *v as i64)).collect::<Vec<_>>());
     let q = constants(include_str!("../srv/QueryDistances.srv"));

@@ -555,7 +555,7 @@ fn overlapping_links_carry_the_signed_distance_to_messages_markers_and_diagnosti
         BodyId::Link(i) => Some(poses[i].1),
         BodyId::Obstacle(_) => None,
     };
-    let snap = m.query_link_poses(&all, &poses, 0);
+    let snap = m.query_link_poses(&all, &poses, false, 0);
     let msg = snap.to_msg();
     let (mut overlapping, mut apart) = (0, 0);
     let mut deepest: Option<(usize, f64)> = None;

@@ -32,6 +32,9 @@ pub struct PairDistance {
     pub swap_iterations: u32,
     pub descent_steps: u32,
     pub warm_started: bool,
+    pub jacobian_status: u8,
+    pub jacobian: Vec<f64>,
+    pub distance_rate: f64,
 }
 
 impl PairDistance {
@@ -42,6 +45,11 @@ impl PairDistance {
     pub const STATUS_POSE_MISSING: u8 = 4;
     pub const STATUS_POSE_STALE: u8 = 5;
     pub const STATUS_NOT_COMPUTED: u8 = 6;
+    pub const JACOBIAN_NONE: u8 = 0;
+    pub const JACOBIAN_SMOOTH: u8 = 1;
+    pub const JACOBIAN_FEATURE_SWITCH: u8 = 2;
+    pub const JACOBIAN_INEXACT: u8 = 3;
+    pub const JACOBIAN_UNAVAILABLE: u8 = 4;
 
     /// Whether `distance` holds a computed value (statuses `SEPARATED` .. `CONTAINED`).
     pub fn has_distance(&self) -> bool {
@@ -70,6 +78,9 @@ pub struct PairDistanceArray {
     pub pairs: Vec<PairDistance>,
     pub closest_index: i32,
     pub compute_time: f64,
+    pub joint_names: Vec<String>,
+    pub joint_positions: Vec<f64>,
+    pub joint_velocities: Vec<f64>,
 }
 
 /// Request of `link_distance_monitor/srv/QueryDistances`.
@@ -82,6 +93,7 @@ pub struct QueryDistancesRequest {
     pub link_poses: Vec<Pose>,
     pub joint_names: Vec<String>,
     pub joint_positions: Vec<f64>,
+    pub with_jacobians: bool,
 }
 
 impl QueryDistancesRequest {

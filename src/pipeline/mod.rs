@@ -3,12 +3,14 @@
 //! the offline bag replay and the query service; no I/O, no clock, no DDS.
 
 pub mod diagnostics;
+pub mod gradient;
 pub mod markers;
 pub mod monitor;
 pub mod output;
 pub mod query;
 pub mod tf_buffer;
 
+pub use gradient::{GradientStatus, JointPositionSource, JointSnapshot, PairGradient};
 pub use monitor::{
     EvalTime, JointStateError, Monitor, MonitorSettings, NotComputedReason, PairOutcome, PairReport,
     PairSelectionError, PoseInput, PoseMissingReason, Snapshot,

@@ -8,6 +8,7 @@
 //! It also decides which pose messages yield output ([`Monitor::update_due`],
 //! [`Snapshot::has_output`]), so the node and the replay publish the same updates.
 
+use std::cell::RefCell;
 use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -21,6 +22,7 @@ use crate::scene::{BodyId, BodyName, KinematicsError, Scene};
 
 use crate::limits::{check_coordinate, check_coordinates, shown_name, CoordinateError};
 
+use super::gradient::{self, GradientStatus, JointPositionSource, JointSnapshot, PairGradient};
 use super::tf_buffer::{LookupError, StampRange, Superseded, TfBuffer, TfUpdate};
 
 /// Where the monitor's current poses come from.
@@ -80,6 +82,9 @@ pub struct MonitorSettings {
     /// Start each pair's query from its previous face pair.
     pub warm_start: bool,
     pub input: PoseInput,
+    /// Give every computed pair its gradient row in the joints ([`PairReport::gradient`]) and
+    /// every snapshot the joints it is over ([`Snapshot::joints`]).
+    pub jacobians: bool,
 }
 
 impl Default for MonitorSettings {
@@ -91,6 +96,7 @@ impl Default for MonitorSettings {
             params: QueryParams::default(),
             warm_start: true,
             input: PoseInput::Tf,
+            jacobians: false,
         }
     }
 }
@@ -152,6 +158,9 @@ pub struct PairReport {
     pub pose_age: f64,
     /// Sum of the two hulls' approximation errors (metres).
     pub approximation_error: f64,
+    /// The signed distance's row in the joints (computed pairs, with
+    /// [`MonitorSettings::jacobians`]).
+    pub gradient: Option<PairGradient>,
 }
 
 impl PairReport {
@@ -176,6 +185,9 @@ pub struct Snapshot {
     /// overlap; otherwise the smallest distance).
     pub closest: Option<usize>,
     pub compute_time: Duration,
+    /// The joints of the gradient rows and where the robot was (with
+    /// [`MonitorSettings::jacobians`] and a usable kinematics).
+    pub joints: Option<JointSnapshot>,
 }
 
 impl Snapshot {
@@ -225,6 +237,9 @@ pub struct Monitor {
     root_link: String,
     /// Last good position of each independent joint (joint-state input).
     joints: HashMap<String, f64>,
+    /// Velocity of each independent joint from the newest `/joint_states` that gave one
+    /// (for the distance rates of gradient rows).
+    velocities: HashMap<String, f64>,
     /// Stamp of the newest `/joint_states` message (whatever its value: a clock reset or a
     /// looping bag must not leave a stamp from the future behind). One stamp for all joints:
     /// a per-joint age would need, for each link, the joints on its chain to the root.
@@ -269,6 +284,7 @@ impl Monitor {
             fixed_frame,
             root_link,
             joints: HashMap::new(),
+            velocities: HashMap::new(),
             joint_stamp_ns: None,
             pair_names,
         }
@@ -293,6 +309,10 @@ impl Monitor {
     /// Changes [`MonitorSettings::max_future_stamp`].
     pub fn set_max_future_stamp(&mut self, seconds: f64) {
         self.settings.max_future_stamp = seconds;
+    }
+    /// Turns the gradient rows on or off ([`MonitorSettings::jacobians`]).
+    pub fn set_jacobians(&mut self, on: bool) {
+        self.settings.jacobians = on;
     }
     /// Changes the query parameters and whether queries start from the previous face pair.
     pub fn set_query(&mut self, params: QueryParams, warm_start: bool) {
@@ -370,6 +390,17 @@ impl Monitor {
                 ignored += 1;
             }
         }
+        // Velocities are optional in a JointState (empty, or one per name); a message without
+        // them says nothing about the velocities, so the ones held are dropped rather than kept
+        // from an older message.
+        self.velocities.clear();
+        if msg.velocity.len() == msg.name.len() {
+            for (n, &v) in msg.name.iter().zip(&msg.velocity) {
+                if independent(n).is_some() && v.is_finite() {
+                    self.velocities.insert(n.clone(), v);
+                }
+            }
+        }
         // The newest message wins, as for the positions.
         self.joint_stamp_ns = Some(stamp_ns);
         Ok(ignored)
@@ -430,21 +461,24 @@ impl Monitor {
             .collect()
     }
 
-    /// Distances of `pairs` at the current poses (warm starts read, not updated).
-    pub fn query_current(&self, pairs: &[usize], now: impl Into<EvalTime>) -> Snapshot {
+    /// Distances of `pairs` at the current poses (warm starts read, not updated), with gradient
+    /// rows when `jacobians`.
+    pub fn query_current(&self, pairs: &[usize], jacobians: bool, now: impl Into<EvalTime>) -> Snapshot {
         let at: EvalTime = now.into();
         match self.current_overrides() {
-            Ok(o) => self.evaluate_ro(pairs, &o, at),
+            Ok(o) => self.run(pairs, &o, at, jacobians).0,
             Err(reason) => self.not_computed(pairs, at, reason),
         }
     }
 
     /// Distances of `pairs` with the given link poses (fixed frame) in place of the buffer's;
-    /// frames not given come from the buffer.
+    /// frames not given come from the buffer. With `jacobians`, gradient rows and the joint
+    /// positions the poses imply.
     pub fn query_link_poses(
         &self,
         pairs: &[usize],
         poses: &[(String, Isometry3<f64>)],
+        jacobians: bool,
         now: impl Into<EvalTime>,
     ) -> Snapshot {
         let at: EvalTime = now.into();
@@ -452,15 +486,23 @@ impl Monitor {
         for (n, p) in poses {
             o.insert(n.clone(), (*p, None, None));
         }
-        self.evaluate_ro(pairs, &o, at)
+        let (mut snap, _) = self.run(pairs, &o, at, jacobians);
+        if let (Some(j), Ok(k)) = (&mut snap.joints, self.scene.kinematics()) {
+            // The positions the given poses imply, whatever the input.
+            let pose = |n: &str| self.frame_pose(n, &o).ok().map(|(p, _, _)| p);
+            j.positions = k.positions_from_poses(&pose).into_iter().map(|r| r.unwrap_or(f64::NAN)).collect();
+            j.position_source = JointPositionSource::LinkPoses;
+        }
+        snap
     }
 
     /// Distances of `pairs` with the given joint positions; joints not given keep their last
-    /// `/joint_states` value, or 0.
+    /// `/joint_states` value, or 0. With `jacobians`, gradient rows at those positions.
     pub fn query_joint_positions(
         &self,
         pairs: &[usize],
         positions: &[(String, f64)],
+        jacobians: bool,
         now: impl Into<EvalTime>,
     ) -> Result<Snapshot, KinematicsError> {
         let at: EvalTime = now.into();
@@ -475,7 +517,13 @@ impl Monitor {
             q.insert(n.clone(), *v);
         }
         let o = self.fk_overrides(&q, None)?;
-        Ok(self.evaluate_ro(pairs, &o, at))
+        let (mut snap, _) = self.run(pairs, &o, at, jacobians);
+        if let Some(j) = &mut snap.joints {
+            // The positions asked for (joints not given keep their current value).
+            j.positions = k.joint_names().iter().map(|n| q[n]).collect();
+            j.position_source = JointPositionSource::Given;
+        }
+        Ok(snap)
     }
 
     // ---- internals ----
@@ -557,21 +605,16 @@ impl Monitor {
         Ok((pose, stamps, superseded))
     }
 
-    /// Evaluates `pairs` from the current warm starts without changing them (queries).
-    fn evaluate_ro(&self, pairs: &[usize], o: &Overrides, at: EvalTime) -> Snapshot {
-        self.run(pairs, o, at).0
-    }
-
     /// Evaluates `pairs` and keeps their results as the next warm starts (tracking).
     fn evaluate_with(&mut self, pairs: &[usize], o: &Overrides, at: EvalTime) -> Snapshot {
-        let (snap, new_warm) = self.run(pairs, o, at);
+        let (snap, new_warm) = self.run(pairs, o, at, self.settings.jacobians);
         for (k, &i) in pairs.iter().enumerate() {
             self.warm[i] = new_warm[k];
         }
         snap
     }
 
-    fn run(&self, pairs: &[usize], o: &Overrides, at: EvalTime) -> (Snapshot, Vec<Option<WarmStart>>) {
+    fn run(&self, pairs: &[usize], o: &Overrides, at: EvalTime, jacobians: bool) -> (Snapshot, Vec<Option<WarmStart>>) {
         let start = Instant::now();
         let mut reports = Vec::with_capacity(pairs.len());
         let mut next_warm = Vec::with_capacity(pairs.len());
@@ -579,6 +622,17 @@ impl Monitor {
         let (max_age, max_ahead) = (self.settings.max_pose_age, self.settings.max_future_stamp);
         // Each body's pose once per evaluation: a link is in many pairs.
         let mut body_poses: HashMap<BodyId, Result<FramePose, Box<(String, PoseMissingReason)>>> = HashMap::new();
+        // Link frames of the gradient rows' kinematic chains, each looked up once.
+        let chain_poses: RefCell<HashMap<String, Option<Isometry3<f64>>>> = RefCell::new(HashMap::new());
+        let link_pose = |name: &str| -> Option<Isometry3<f64>> {
+            if let Some(p) = chain_poses.borrow().get(name) {
+                return *p;
+            }
+            let p = self.frame_pose(name, o).ok().map(|(p, _, _)| p);
+            chain_poses.borrow_mut().insert(name.to_string(), p);
+            p
+        };
+        let velocities = if jacobians { self.velocity_vector(at) } else { None };
         for &i in pairs {
             let p = &self.scene.pairs()[i];
             let (body_a, body_b) = (self.scene.body_name(p.a), self.scene.body_name(p.b));
@@ -586,6 +640,7 @@ impl Monitor {
             let mut pose_age = 0.0;
             let mut pose_of = |id: BodyId| body_poses.entry(id).or_insert_with(|| self.body_pose(id, o)).clone();
             let poses = (pose_of(p.a), pose_of(p.b));
+            let mut pair_gradient = None;
             let (outcome, warm) = 'pair: {
                 let ((pa, sa, supa), (pb, sb, supb)) = match poses {
                     (Err(missing), _) | (_, Err(missing)) => {
@@ -631,9 +686,21 @@ impl Monitor {
                 let result =
                     qldpa_distance(self.scene.hull(p.a), &pa, self.scene.hull(p.b), &pb, &self.settings.params, w);
                 let next = WarmStart::from(&result);
+                if jacobians {
+                    pair_gradient =
+                        Some(self.gradient_of(p.a, &pa, p.b, &pb, &result, &link_pose, velocities.as_deref()));
+                }
                 (PairOutcome::Computed { result, warm_started: w.is_some() }, Some(next))
             };
-            reports.push(PairReport { pair: i, body_a, body_b, outcome, pose_age, approximation_error });
+            reports.push(PairReport {
+                pair: i,
+                body_a,
+                body_b,
+                outcome,
+                pose_age,
+                approximation_error,
+                gradient: pair_gradient,
+            });
             next_warm.push(warm);
         }
         let closest = reports
@@ -642,12 +709,14 @@ impl Monitor {
             .filter_map(|(k, r)| r.result().map(|res| (k, res.signed_distance)))
             .min_by(|x, y| x.1.total_cmp(&y.1))
             .map(|(k, _)| k);
+        let joints = if jacobians { self.joint_snapshot(&link_pose, velocities) } else { None };
         let snap = Snapshot {
             stamp_ns: oldest.unwrap_or(at.stamp_ns()),
             frame_id: self.fixed_frame.clone(),
             pairs: reports,
             closest,
             compute_time: start.elapsed(),
+            joints,
         };
         (snap, next_warm)
     }
@@ -664,6 +733,7 @@ impl Monitor {
                     outcome: PairOutcome::NotComputed { reason: reason.clone() },
                     pose_age: 0.0,
                     approximation_error: self.scene.approximation_error(p.a) + self.scene.approximation_error(p.b),
+                    gradient: None,
                 }
             })
             .collect();
@@ -673,6 +743,105 @@ impl Monitor {
             pairs: reports,
             closest: None,
             compute_time: Duration::ZERO,
+            joints: None,
         }
+    }
+
+    /// The link a body moves with: its own for a link, its frame for an obstacle whose frame is
+    /// a link of the robot (attached); `None` for an obstacle that does not move with the joints.
+    fn moving_link(&self, id: BodyId) -> Option<String> {
+        let k = self.scene.kinematics().ok()?;
+        let (frame, _) = self.body_frame(id);
+        k.link_names().iter().any(|l| *l == frame).then_some(frame)
+    }
+
+    /// The velocity of every independent joint from the newest `/joint_states` (NaN where it gave
+    /// none); `None` without any velocity, or when that message is older than `max_pose_age`
+    /// (a joint-state publisher that stopped must not leave its last velocities behind).
+    fn velocity_vector(&self, at: EvalTime) -> Option<Vec<f64>> {
+        if self.velocities.is_empty() {
+            return None;
+        }
+        if let (EvalTime::At(now), Some(stamp)) = (at, self.joint_stamp_ns) {
+            let age = now.saturating_sub(stamp) as f64 * 1e-9;
+            if self.settings.max_pose_age > 0.0 && age > self.settings.max_pose_age {
+                return None;
+            }
+        }
+        let k = self.scene.kinematics().ok()?;
+        Some(k.joint_names().iter().map(|n| self.velocities.get(n).copied().unwrap_or(f64::NAN)).collect())
+    }
+
+    /// The gradient row of a computed pair (bodies at `pa`, `pb`).
+    #[allow(clippy::too_many_arguments)]
+    fn gradient_of(
+        &self,
+        a: BodyId,
+        pa: &Isometry3<f64>,
+        b: BodyId,
+        pb: &Isometry3<f64>,
+        result: &DistanceResult,
+        link_pose: &dyn Fn(&str) -> Option<Isometry3<f64>>,
+        velocities: Option<&[f64]>,
+    ) -> PairGradient {
+        let k = match self.scene.kinematics() {
+            Ok(k) => k,
+            Err(e) => {
+                let reason = format!("the robot's kinematics is unavailable: {e}");
+                return PairGradient { status: GradientStatus::Unavailable { reason }, row: Vec::new(), rate: None };
+            }
+        };
+        let (la, lb) = (self.moving_link(a), self.moving_link(b));
+        let side_a = la.as_deref().map(|l| (l, &result.point_a));
+        let side_b = lb.as_deref().map(|l| (l, &result.point_b));
+        match k.distance_row(side_a, side_b, &result.normal, link_pose) {
+            Ok(row) => {
+                let directions = gradient::witness_directions(self.scene.hull(a), pa, self.scene.hull(b), pb, result);
+                let smooth = directions.is_empty() || {
+                    let omega = |l: &Option<String>| l.as_deref().map(|l| k.angular_jacobian(l, link_pose)).transpose();
+                    match (omega(&la), omega(&lb)) {
+                        (Ok(wa), Ok(wb)) => gradient::row_is_smooth(
+                            &directions,
+                            wa.as_deref(),
+                            wb.as_deref(),
+                            &result.normal,
+                            row.len(),
+                        ),
+                        // The same chains as the row's: not reached once the row was formed.
+                        _ => false,
+                    }
+                };
+                let rate = velocities.and_then(|v| gradient::distance_rate(&row, v));
+                PairGradient { status: gradient::row_status(result, smooth), row, rate }
+            }
+            Err(e) => PairGradient {
+                status: GradientStatus::Unavailable { reason: e.to_string() },
+                row: Vec::new(),
+                rate: None,
+            },
+        }
+    }
+
+    /// The joints of the rows and their positions at the poses used: `/joint_states` under
+    /// joint-state input, else read off the link poses (so they are the positions the rows were
+    /// computed at, whatever a `/joint_states` topic says).
+    fn joint_snapshot(
+        &self,
+        link_pose: &dyn Fn(&str) -> Option<Isometry3<f64>>,
+        velocities: Option<Vec<f64>>,
+    ) -> Option<JointSnapshot> {
+        let k = self.scene.kinematics().ok()?;
+        let names = k.joint_names().to_vec();
+        let (positions, position_source) = match self.settings.input {
+            PoseInput::JointStates => (
+                names.iter().map(|n| self.joints.get(n).copied().unwrap_or(f64::NAN)).collect(),
+                JointPositionSource::JointStates,
+            ),
+            PoseInput::Tf => (
+                k.positions_from_poses(link_pose).into_iter().map(|r| r.unwrap_or(f64::NAN)).collect(),
+                JointPositionSource::LinkPoses,
+            ),
+        };
+        Some(JointSnapshot { names, positions, position_source, velocities: velocities.unwrap_or_default() })
     }
 }

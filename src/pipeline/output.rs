@@ -5,6 +5,7 @@ use crate::geometry::{ContactStatus, DepthExit, Exit};
 use crate::msgs::{Header, PairDistance, PairDistanceArray, Point, Time, Vector3};
 use crate::scene::BodyName;
 
+use super::gradient::GradientStatus;
 use super::monitor::{PairOutcome, PairReport, Snapshot};
 
 const NAN_POINT: Point = Point { x: f64::NAN, y: f64::NAN, z: f64::NAN };
@@ -29,8 +30,14 @@ pub fn pair_to_msg(r: &PairReport) -> PairDistance {
         point_a: NAN_POINT,
         point_b: NAN_POINT,
         normal: NAN_VECTOR,
+        distance_rate: f64::NAN,
         ..Default::default()
     };
+    if let Some(g) = &r.gradient {
+        m.jacobian_status = gradient_code(&g.status);
+        m.jacobian = g.row.clone();
+        m.distance_rate = g.rate.unwrap_or(f64::NAN);
+    }
     match &r.outcome {
         PairOutcome::Computed { result, warm_started } => {
             m.status = status_code(result.status);
@@ -79,6 +86,17 @@ pub fn depth_exit_name(e: DepthExit) -> &'static str {
     }
 }
 
+/// Wire code of a gradient row's status.
+pub fn gradient_code(s: &GradientStatus) -> u8 {
+    use crate::msgs::PairDistance as P;
+    match s {
+        GradientStatus::Smooth => P::JACOBIAN_SMOOTH,
+        GradientStatus::FeatureSwitch => P::JACOBIAN_FEATURE_SWITCH,
+        GradientStatus::Inexact => P::JACOBIAN_INEXACT,
+        GradientStatus::Unavailable { .. } => P::JACOBIAN_UNAVAILABLE,
+    }
+}
+
 /// Wire status of a computed result.
 pub fn status_code(s: ContactStatus) -> u8 {
     use crate::msgs::PairDistance as P;
@@ -98,6 +116,9 @@ impl Snapshot {
             pairs: self.pairs.iter().map(pair_to_msg).collect(),
             closest_index: self.closest.map_or(-1, |i| i as i32),
             compute_time: self.compute_time.as_secs_f64(),
+            joint_names: self.joints.as_ref().map(|j| j.names.clone()).unwrap_or_default(),
+            joint_positions: self.joints.as_ref().map(|j| j.positions.clone()).unwrap_or_default(),
+            joint_velocities: self.joints.as_ref().map(|j| j.velocities.clone()).unwrap_or_default(),
         }
     }
 }

@@ -175,8 +175,10 @@ fn answer_bounded(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>) -> Res
     if pairs.len() > MAX_QUERY_PAIRS {
         return failure(RequestLimitError::TooManyMonitoredPairs { count: pairs.len() }.to_string());
     }
+    // Rows when asked for, or when the node publishes them anyway.
+    let rows = req.with_jacobians || monitor.settings().jacobians;
     let snapshot = match req.source {
-        Req::SOURCE_CURRENT => monitor.query_current(&pairs, at),
+        Req::SOURCE_CURRENT => monitor.query_current(&pairs, rows, at),
         Req::SOURCE_LINK_POSES => {
             if req.link_names.len() != req.link_poses.len() {
                 return failure(format!(
@@ -192,7 +194,7 @@ fn answer_bounded(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>) -> Res
                     Err(e) => return failure(e),
                 }
             }
-            monitor.query_link_poses(&pairs, &poses, at)
+            monitor.query_link_poses(&pairs, &poses, rows, at)
         }
         Req::SOURCE_JOINT_POSITIONS => {
             if req.joint_names.len() != req.joint_positions.len() {
@@ -204,7 +206,7 @@ fn answer_bounded(monitor: &Monitor, req: &Req, now: impl Into<EvalTime>) -> Res
             }
             let q: Vec<(String, f64)> =
                 req.joint_names.iter().cloned().zip(req.joint_positions.iter().copied()).collect();
-            match monitor.query_joint_positions(&pairs, &q, at) {
+            match monitor.query_joint_positions(&pairs, &q, rows, at) {
                 Ok(s) => s,
                 Err(e) => return failure(format!("joint_positions: {e}")),
             }

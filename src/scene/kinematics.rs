@@ -24,6 +24,9 @@ use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 use super::urdf::RobotModel;
 use crate::limits::{check_coordinate, CoordinateError, MAX_COORDINATE_M};
 
+mod jacobian;
+pub use jacobian::{JacobianError, RecoveryError, RECOVERY_TOLERANCE};
+
 /// The joint types forward kinematics handles.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -230,6 +233,8 @@ pub struct Kinematics {
     /// Index in `variables` by name.
     variable_index: HashMap<String, usize>,
     variable_limits: Vec<(f64, f64)>,
+    /// Index in `joints` of the joint whose child each link is (`None` for the root).
+    parent_joint: Vec<Option<usize>>,
 }
 
 /// Pose of every link (link frame to world) for one configuration.
@@ -354,6 +359,10 @@ impl Kinematics {
             });
         }
         let joint_by_name = joints.iter().enumerate().map(|(i, j)| (j.name.clone(), i)).collect();
+        let mut parent_joint = vec![None; links.len()];
+        for (i, j) in joints.iter().enumerate() {
+            parent_joint[j.child] = Some(i);
+        }
         let variable_index = variables.iter().enumerate().map(|(i, n)| (n.clone(), i)).collect();
         Ok(Kinematics {
             links: links.into(),
@@ -364,6 +373,7 @@ impl Kinematics {
             variables,
             variable_index,
             variable_limits,
+            parent_joint,
         })
     }
 
@@ -497,13 +507,9 @@ impl Kinematics {
         ranges: &[(f64, f64)],
     ) -> Option<Vec<f64>> {
         let (&a, &b) = (self.link_index.get(from)?, self.link_index.get(to)?);
-        let mut parent_joint: Vec<Option<usize>> = vec![None; self.links.len()];
-        for (i, j) in self.joints.iter().enumerate() {
-            parent_joint[j.child] = Some(i);
-        }
         let up = |mut l: usize| {
             let mut chain = Vec::new();
-            while let Some(j) = parent_joint[l] {
+            while let Some(j) = self.parent_joint[l] {
                 chain.push(j);
                 l = self.joints[j].parent;
             }

@@ -96,6 +96,9 @@ class PairDistance(IdlStruct, typename="link_distance_monitor::msg::dds_::PairDi
     swap_iterations: types.uint32
     descent_steps: types.uint32
     warm_started: bool
+    jacobian_status: types.uint8
+    jacobian: types.sequence[types.float64]
+    distance_rate: types.float64
 
 
 @dataclass
@@ -104,6 +107,9 @@ class PairDistanceArray(IdlStruct, typename="link_distance_monitor::msg::dds_::P
     pairs: types.sequence[PairDistance]
     closest_index: types.int32
     compute_time: types.float64
+    joint_names: types.sequence[str]
+    joint_positions: types.sequence[types.float64]
+    joint_velocities: types.sequence[types.float64]
 
 
 # ---- garbage under a real type name ----

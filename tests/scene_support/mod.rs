@@ -181,7 +181,7 @@ pub fn monitor_distances(scene: &Arc<Scene>, poses: &LinkPoses) -> Result<Vec<Di
     let monitor = Monitor::new(scene.clone(), MonitorSettings::default());
     let given: Vec<(String, Isometry3<f64>)> = poses.iter().map(|(n, p)| (n.to_string(), *p)).collect();
     let all: Vec<usize> = (0..scene.pairs().len()).collect();
-    let snapshot = monitor.query_link_poses(&all, &given, EvalTime::ClockNotStarted);
+    let snapshot = monitor.query_link_poses(&all, &given, false, EvalTime::ClockNotStarted);
     snapshot
         .pairs
         .iter()

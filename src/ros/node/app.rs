@@ -68,6 +68,7 @@ impl<'a> NodeApp<'a> {
             params: p.query_params(),
             warm_start: p.warm_start,
             input: if p.use_joint_states { PoseInput::JointStates } else { PoseInput::Tf },
+            jacobians: p.publish_jacobians,
         };
         let monitor = Monitor::new(scene.clone(), settings);
         let pairs = scene.pairs().len();
@@ -226,7 +227,8 @@ impl<'a> NodeApp<'a> {
         }
     }
 
-    /// Takes one `/joint_states` sample; when it arrived if the monitor took it.
+    /// Takes one `/joint_states` sample; when it arrived if the monitor took it and the poses
+    /// come from it (under /tf input it is read for the joint velocities only: no update).
     pub fn take_joint_state(&mut self, m: ReadResult<(JointState, MessageInfo)>) -> Option<Instant> {
         let received = Instant::now();
         let cfg = self.cfg;
@@ -242,7 +244,7 @@ impl<'a> NodeApp<'a> {
                         );
                         self.warn_throttled("js-ignored", &msg);
                     }
-                    Some(received)
+                    (self.monitor.settings().input == PoseInput::JointStates).then_some(received)
                 }
                 Err(e) => {
                     self.summary.rejected_joint_states += 1;

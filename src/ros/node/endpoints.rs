@@ -27,7 +27,7 @@ impl_message!(
 );
 
 /// The node's DDS endpoints. The optional subscriptions exist only when their input is used:
-/// `/joint_states` with `use_joint_states`, the robot description without `urdf_file`, `/clock`
+/// `/joint_states` with `use_joint_states` (or `publish_jacobians`, for velocities), the robot description without `urdf_file`, `/clock`
 /// with `use_sim_time`.
 pub(super) struct Endpoints {
     pub tf: Subscription<TFMessage>,
@@ -97,7 +97,8 @@ impl Endpoints {
         let p = &cfg.params;
         let tf = subscribe(node, &t.tf, qos(true, false, 100))?;
         let tf_static = subscribe(node, &t.tf_static, qos(true, true, 100))?;
-        let joint_states = subscribe_if(node, &t.joint_states, qos(true, false, 100), p.use_joint_states)?;
+        let joint_states =
+            subscribe_if(node, &t.joint_states, qos(true, false, 100), p.use_joint_states || p.publish_jacobians)?;
         let robot_description = subscribe_if(node, &t.robot_description, qos(true, true, 1), cfg.urdf_file.is_none())?;
         let clock = subscribe_if(node, &t.clock, qos(false, false, 10), p.use_sim_time)?;
         let distances = advertise(node, &t.distances, qos(true, false, 10))?;
