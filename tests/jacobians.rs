@@ -550,3 +550,50 @@ fn an_obstacle_attached_to_a_link_moves_with_it_and_a_world_obstacle_does_not() 
     let (tally, _) = check_finite_differences(&scene, &configs, 6, "boxes with obstacles");
     assert!(tally.entries > 0);
 }
+
+#[test]
+fn replay_with_jacobians_writes_a_column_per_joint_and_counts_row_statuses() {
+    let dir = sup::scratch("jacobians_replay");
+    let csv = dir.join("rows.csv");
+    let json = dir.join("summary.json");
+    let out = Command::new(env!("CARGO_BIN_EXE_link_distance"))
+        .current_dir(sup::repo())
+        .args(["replay", "--config", "config/demo_pairs.yaml", "--bag", "bags/demo_arm.mcap", "--jacobians", "--quiet"])
+        .arg("--csv")
+        .arg(&csv)
+        .arg("--summary-json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("rows: smooth"), "{stdout}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(
+        header[15..],
+        ["jacobian_status", "distance_rate_mps", "dd_dq_j1", "dd_dq_j2", "dd_dq_j3", "dd_dq_j4", "dd_dq_j5"]
+    );
+    let mut smooth = 0;
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        assert_eq!(f.len(), header.len(), "{l}");
+        // A distance has a row; no distance, no row. No velocities in a TF bag: no rate.
+        assert_eq!(f[5].is_empty(), f[15].is_empty(), "{l}");
+        assert!(f[16].is_empty(), "{l}");
+        if f[15] == "smooth" {
+            smooth += 1;
+            for x in &f[17..] {
+                assert!(x.parse::<f64>().unwrap().is_finite(), "{l}");
+            }
+        }
+    }
+    assert!(smooth > 100, "{smooth} smooth rows");
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let pairs = summary["pairs"].as_array().unwrap();
+    assert!(pairs.iter().any(|p| p["gradient_statuses"]["smooth"].as_u64().unwrap_or(0) > 0));
+    // A link on the root against a world obstacle does not move with the joints: norm 0.
+    let norms: Vec<f64> = pairs.iter().filter_map(|p| p["max_gradient_norm"].as_f64()).collect();
+    assert!(norms.iter().all(|n| *n >= 0.0) && norms.iter().any(|n| *n > 0.1), "{norms:?}");
+}

@@ -128,6 +128,11 @@ enum Command {
         /// Start every query cold (no warm start from the previous update).
         #[arg(long)]
         no_warm_start: bool,
+        /// Compute each pair's gradient row d(signed distance)/dq (CSV columns jacobian_status,
+        /// distance_rate_mps and dd_dq_<joint>; row statuses and the largest row norm in the
+        /// summary); distance rates need --joint-states-topic (its velocities).
+        #[arg(long)]
+        jacobians: bool,
         /// No progress lines on stderr.
         #[arg(long)]
         quiet: bool,
@@ -290,6 +295,7 @@ fn main() -> ExitCode {
             max_pose_age,
             max_future_stamp,
             no_warm_start,
+            jacobians,
             quiet,
         } => {
             use link_distance_monitor::cli::replay::{run_replay_command, ReplayCommand};
@@ -314,6 +320,7 @@ fn main() -> ExitCode {
                         max_pose_age,
                         max_future_stamp,
                         warm_start: !no_warm_start,
+                        jacobians,
                         ..Default::default()
                     },
                 },

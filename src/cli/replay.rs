@@ -50,6 +50,8 @@ pub enum ReplayCommandError {
 
 struct Observer {
     quiet: bool,
+    /// Write each pair's gradient row (status, rate, one column per joint).
+    rows: bool,
     csv: Option<(String, std::io::BufWriter<std::fs::File>)>,
     csv_error: Option<ReplayCommandError>,
     first_ns: Option<i64>,
@@ -71,7 +73,7 @@ impl ReplayObserver for Observer {
         for r in &s.pairs {
             let row = match &r.outcome {
                 PairOutcome::Computed { result: x, .. } => format!(
-                    "{},{},{:.9},{},{},{:.12e},{},{},{},{},{},{},{},{},{:.12e}\n",
+                    "{},{},{:.9},{},{},{:.12e},{},{},{},{},{},{},{},{},{:.12e}",
                     t,
                     (t - first) as f64 * 1e-9,
                     s.stamp_ns as f64 * 1e-9,
@@ -91,7 +93,7 @@ impl ReplayObserver for Observer {
                 other => {
                     let status = other.exit_name();
                     format!(
-                        "{},{},{:.9},{},{},,{status},,,,,,,,\n",
+                        "{},{},{:.9},{},{},,{status},,,,,,,,",
                         t,
                         (t - first) as f64 * 1e-9,
                         s.stamp_ns as f64 * 1e-9,
@@ -100,6 +102,30 @@ impl ReplayObserver for Observer {
                     )
                 }
             };
+            let mut row = row;
+            if self.rows {
+                // status, rate, then one entry per joint (empty when the pair has no row).
+                match &r.gradient {
+                    Some(g) => {
+                        row.push_str(&format!(",{},", g.status.name()));
+                        if let Some(rate) = g.rate {
+                            row.push_str(&format!("{rate:.12e}"));
+                        }
+                        let n = s.joints.as_ref().map_or(0, |j| j.names.len());
+                        for k in 0..n {
+                            row.push(',');
+                            if let Some(x) = g.row.get(k) {
+                                row.push_str(&format!("{x:.12e}"));
+                            }
+                        }
+                    }
+                    None => {
+                        row.push_str(",,");
+                        row.push_str(&",".repeat(s.joints.as_ref().map_or(0, |j| j.names.len())));
+                    }
+                }
+            }
+            row.push('\n');
             if let Err(e) = w.write_all(row.as_bytes()) {
                 self.csv_error.get_or_insert(ReplayCommandError::Io { path: path.clone(), source: e });
             }
@@ -124,14 +150,25 @@ pub fn run_replay_command(cmd: &ReplayCommand, out: &mut dyn Write) -> Result<Re
             let f = std::fs::File::create(p)
                 .map_err(|source| ReplayCommandError::Io { path: p.display().to_string(), source })?;
             let mut w = std::io::BufWriter::new(f);
-            let header = "log_time_ns,time_s,pose_stamp_s,body_a,body_b,distance_m,status,exit,ax,ay,az,bx,by,bz,signed_distance_m\n";
+            let mut header =
+                "log_time_ns,time_s,pose_stamp_s,body_a,body_b,distance_m,status,exit,ax,ay,az,bx,by,bz,signed_distance_m"
+                    .to_string();
+            if cmd.replay.settings.jacobians {
+                // d(signed distance)/dq of each joint: `dd_dq_<joint>`.
+                header.push_str(",jacobian_status,distance_rate_mps");
+                for j in scene.kinematics().map(|k| k.joint_names().to_vec()).unwrap_or_default() {
+                    header.push_str(&format!(",dd_dq_{j}"));
+                }
+            }
+            header.push('\n');
             w.write_all(header.as_bytes())
                 .map_err(|source| ReplayCommandError::Io { path: p.display().to_string(), source })?;
             Some((p.display().to_string(), w))
         }
         None => None,
     };
-    let mut obs = Observer { quiet: cmd.quiet, csv, csv_error: None, first_ns: None };
+    let mut obs =
+        Observer { quiet: cmd.quiet, rows: cmd.replay.settings.jacobians, csv, csv_error: None, first_ns: None };
     if !cmd.quiet {
         eprintln!(
             "replay: robot {:?}, {} pairs, bag {}",

@@ -77,6 +77,11 @@ pub struct PairSummary {
     /// Updates whose signed distance was not exact (the distance only an upper bound, or the
     /// depth only bounded).
     pub inexact: u64,
+    /// Gradient rows by status (`smooth`, `feature_switch`, ...), when rows were computed.
+    pub gradients: BTreeMap<&'static str, u64>,
+    /// Largest Euclidean norm of a gradient row (metres per radian or per metre): how fast the
+    /// pair can close per unit of joint speed.
+    pub max_row_norm: Option<f64>,
     pub envelope: Envelope,
     last: Option<(i64, bool)>,
 }
@@ -153,6 +158,8 @@ impl ReplaySummary {
                     time_below: 0.0,
                     statuses: BTreeMap::new(),
                     inexact: 0,
+                    gradients: BTreeMap::new(),
+                    max_row_norm: None,
                     envelope: Envelope::default(),
                     last: None,
                 })
@@ -183,6 +190,13 @@ impl ReplaySummary {
                 other => other.exit_name(),
             };
             *p.statuses.entry(status).or_insert(0) += 1;
+            if let Some(g) = &r.gradient {
+                *p.gradients.entry(g.status.name()).or_insert(0) += 1;
+                let norm = g.row.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if !g.row.is_empty() && p.max_row_norm.is_none_or(|m| norm > m) {
+                    p.max_row_norm = Some(norm);
+                }
+            }
             let below = match r.result() {
                 Some(res) => {
                     if !res.is_exact() {
@@ -247,7 +261,12 @@ impl ReplaySummary {
             let signed = p.min_signed.map_or("-".into(), |(d, _)| format!("{d:.6}"));
             let deepest = p.deepest.map_or("-".into(), |(d, t)| format!("{d:.6} @ {:.3}", (t - first) as f64 * 1e-9));
             let st: Vec<String> = p.statuses.iter().map(|(k, v)| format!("{k} {v}")).collect();
-            let inexact = if p.inexact > 0 { format!(", {} not exact", p.inexact) } else { String::new() };
+            let mut inexact = if p.inexact > 0 { format!(", {} not exact", p.inexact) } else { String::new() };
+            if !p.gradients.is_empty() {
+                let g: Vec<String> = p.gradients.iter().map(|(k, v)| format!("{k} {v}")).collect();
+                let norm = p.max_row_norm.map_or(String::new(), |n| format!(", max |row| {n:.3}"));
+                inexact.push_str(&format!("; rows: {}{norm}", g.join(", ")));
+            }
             s.push_str(&format!(
                 "{:<34} {d:>12} {at:>10} {:>11.3} {signed:>13} {deepest:>22}  {}{inexact}\n",
                 format!("{} / {}", p.body_a, p.body_b),
@@ -297,6 +316,8 @@ impl ReplaySummary {
                 "time_below_threshold_s": p.time_below,
                 "statuses": p.statuses,
                 "inexact_updates": p.inexact,
+                "gradient_statuses": p.gradients,
+                "max_gradient_norm": p.max_row_norm,
             })).collect::<Vec<_>>(),
         })
     }
