@@ -106,6 +106,8 @@ struct Config {
     dynamic: Vec<(String, String, Isometry3<f64>)>,
     /// Link poses in the fixed frame, composed here from all transforms (static + dynamic).
     poses: HashMap<String, Isometry3<f64>>,
+    /// The arm joints' positions it was made from (others 0).
+    q: Vec<(&'static str, f64)>,
 }
 
 fn configuration(label: &str, joints: &[JointDef], q: &[(&'static str, f64)]) -> Config {
@@ -131,7 +133,7 @@ fn configuration(label: &str, joints: &[JointDef], q: &[(&'static str, f64)]) ->
         poses.insert(child.clone(), pose);
     }
     poses.insert(FIXED.to_string(), Isometry3::identity());
-    Config { label: label.to_string(), dynamic, poses }
+    Config { label: label.to_string(), dynamic, poses, q: q.to_vec() }
 }
 
 fn static_transforms(joints: &[JointDef]) -> Vec<(String, String, Isometry3<f64>)> {
@@ -188,6 +190,7 @@ fn published_stamp(sent: &Value) -> i64 {
 struct Expected {
     scene: Scene,
     dynamic: BTreeSet<String>,
+    joints: Vec<JointDef>,
 }
 
 impl Expected {
@@ -264,6 +267,49 @@ fn p3(p: &link_distance_monitor::msgs::Point) -> Point3<f64> {
 }
 
 /// Checks a computed pair against the oracle at `cfg`.
+/// The node's gradient row (publish_jacobians) against central differences of the oracle's
+/// signed distance in each arm joint, the configurations made by this test's own kinematics.
+/// Rows where the one-sided differences disagree (a feature switch within ±h) are not compared.
+/// Returns the entries compared.
+fn check_row(exp: &Expected, p: &PairDistance, pair: usize, cfg: &Config, ctx: &str) -> usize {
+    const H: f64 = 1e-6;
+    assert_eq!(p.jacobian.len(), 5, "{ctx}: one entry per independent joint j1..j5\n{p:?}");
+    assert!(p.distance_rate.is_nan(), "{ctx}: no /joint_states velocities, yet a rate {}", p.distance_rate);
+    if p.jacobian_status != PairDistance::JACOBIAN_SMOOTH {
+        assert_eq!(p.jacobian_status, PairDistance::JACOBIAN_FEATURE_SWITCH, "{ctx}: row status\n{p:?}");
+        return 0;
+    }
+    let signed = |c: &Config| {
+        let (o, hulls, poses, _) = exp.oracle(pair, c);
+        if o.status.penetrates() {
+            -exhaustive_depth(hulls[0], &poses[0], hulls[1], &poses[1]).0
+        } else {
+            o.distance
+        }
+    };
+    let mut compared = 0;
+    for (j, name) in ["j1", "j2", "j3", "j4"].into_iter().enumerate() {
+        let at = |h: f64| {
+            let mut q: BTreeMap<&'static str, f64> = cfg.q.iter().copied().collect();
+            *q.entry(name).or_insert(0.0) += h;
+            signed(&configuration("fd", &exp.joints, &q.into_iter().collect::<Vec<_>>()))
+        };
+        let (up, mid, down) = (at(H), at(0.0), at(-H));
+        let (fwd, bwd) = ((up - mid) / H, (mid - down) / H);
+        let row = p.jacobian[j];
+        if (fwd - bwd).abs() > 1e-3 * (1.0 + row.abs()) {
+            continue;
+        }
+        let fd = (up - down) / (2.0 * H);
+        assert!(
+            (fd - row).abs() <= 2e-5 * (1.0 + row.abs()),
+            "{ctx}: d signed_distance / d {name} = {row} in the message, {fd} by central differences of the oracle\n{p:?}"
+        );
+        compared += 1;
+    }
+    compared
+}
+
 fn check_computed(exp: &Expected, p: &PairDistance, pair: usize, cfg: &Config, ctx: &str) {
     let (oracle, hulls, poses, scale) = exp.oracle(pair, cfg);
     let tol = REL_TOL * scale;
@@ -376,6 +422,8 @@ fn check_not_computed(p: &PairDistance, ctx: &str) {
 #[derive(Default, Debug)]
 struct Tally {
     checked_computed: usize,
+    /// Gradient-row entries compared with central differences of the oracle.
+    rows_compared: usize,
     configs_seen: BTreeSet<usize>,
     stale_messages: usize,
 }
@@ -392,6 +440,27 @@ fn check_message(
     ctx: &str,
 ) {
     assert_eq!(m.header.frame_id, FIXED, "{ctx}: header.frame_id");
+    // publish_jacobians: the joints of the rows, and the positions read off /tf (continuous j4
+    // in (-π, π]; the gripper j5 from /tf_static).
+    assert_eq!(m.joint_names, ["j1", "j2", "j3", "j4", "j5"], "{ctx}: joint_names");
+    assert!(m.joint_velocities.is_empty(), "{ctx}: no velocities without /joint_states");
+    let stamp_k = {
+        let stamp = m.header.stamp.sec as i64 * 1_000_000_000 + m.header.stamp.nanosec as i64;
+        stamps.iter().position(|&s| s == stamp)
+    };
+    if let Some(k) = stamp_k {
+        for (i, name) in ["j1", "j2", "j3", "j4"].into_iter().enumerate() {
+            let q = configs[k].q.iter().find(|(n, _)| *n == name).map_or(0.0, |x| x.1);
+            let q = if q > std::f64::consts::PI { q - std::f64::consts::TAU } else { q };
+            assert!(
+                (m.joint_positions[i] - q).abs() < 1e-9,
+                "{ctx}: joint_positions[{name}] = {} read off /tf, configuration {} has {q}",
+                m.joint_positions[i],
+                configs[k].label
+            );
+        }
+        assert!((m.joint_positions[4] - GRIPPER_OPENING).abs() < 1e-12, "{ctx}: gripper {:?}", m.joint_positions);
+    }
     assert_eq!(m.pairs.len(), exp.scene.pairs().len(), "{ctx}: number of pairs");
     let indices: BTreeSet<usize> = m.pairs.iter().map(|p| exp.pair_index(p)).collect();
     assert_eq!(indices.len(), m.pairs.len(), "{ctx}: a pair appears twice");
@@ -412,6 +481,7 @@ fn check_message(
                 p.status
             );
             check_computed(exp, p, pair, static_cfg, ctx);
+            tally.rows_compared += check_row(exp, p, pair, static_cfg, ctx);
             tally.checked_computed += 1;
             continue;
         }
@@ -421,6 +491,7 @@ fn check_message(
                     panic!("{ctx}: pair {} / {} has a distance but the header stamp {stamp} is the stamp of no configuration published", p.body_a, p.body_b)
                 });
                 check_computed(exp, p, pair, &configs[k], ctx);
+                tally.rows_compared += check_row(exp, p, pair, &configs[k], ctx);
                 tally.checked_computed += 1;
             }
             PairDistance::STATUS_POSE_STALE => {
@@ -495,7 +566,7 @@ fn node_with_cyclone_peer_matches_oracle_and_survives_faults() {
     let Some(_iso) = isolated("node_with_cyclone_peer_matches_oracle_and_survives_faults") else { return };
     let joints = read_joints();
     let scene = Scene::load(Some(&repo().join(URDF)), &repo().join(CONFIG)).expect("load the demo scene");
-    let exp = Expected { dynamic: dynamic_links(&joints), scene };
+    let exp = Expected { dynamic: dynamic_links(&joints), scene, joints: joints.clone() };
     assert!(exp.scene.pairs().len() >= 10, "the demo monitors {} pairs", exp.scene.pairs().len());
     assert!(
         exp.scene.pairs().iter().any(|p| !exp.uses_tf(p.a) && !exp.uses_tf(p.b)),
@@ -552,6 +623,8 @@ fn node_with_cyclone_peer_matches_oracle_and_survives_faults() {
             &format!("max_pose_age:={MAX_POSE_AGE}"),
             "-p",
             &format!("fixed_frame:={FIXED}"),
+            "-p",
+            "publish_jacobians:=true",
         ],
         &[("RMW_IMPLEMENTATION", "rmw_cyclonedds_cpp")],
     );
@@ -656,10 +729,13 @@ fn node_with_cyclone_peer_matches_oracle_and_survives_faults() {
         last_stamp, rs,
         "the stale message is stamped with the oldest transform used (the last configuration's)"
     );
+    assert!(tally.rows_compared >= 100, "gradient-row entries compared: {}", tally.rows_compared);
     println!(
-        "checked {} messages, {} computed pairs against the oracle, {} configurations, {} stale messages",
+        "checked {} messages, {} computed pairs against the oracle ({} gradient-row entries against its central \
+         differences), {} configurations, {} stale messages",
         received.len(),
         tally.checked_computed,
+        tally.rows_compared,
         tally.configs_seen.len(),
         tally.stale_messages
     );

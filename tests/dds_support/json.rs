@@ -31,6 +31,29 @@ pub fn json_f64(v: &Value, key: &str) -> f64 {
     }
 }
 
+/// A `float64[]` field: a list of float strings.
+pub(crate) fn json_f64_list(v: &Value, key: &str) -> Vec<f64> {
+    let x = field(v, key);
+    x.as_array()
+        .unwrap_or_else(|| panic!("field {key:?} is not a list: {x}"))
+        .iter()
+        .map(|e| match e.as_str() {
+            Some(s) => s.parse().unwrap_or_else(|err| panic!("field {key:?}: {s:?} is not a float: {err}")),
+            None => panic!("field {key:?}: {e} is not a float string"),
+        })
+        .collect()
+}
+
+/// A `string[]` field.
+pub(crate) fn json_str_list(v: &Value, key: &str) -> Vec<String> {
+    let x = field(v, key);
+    x.as_array()
+        .unwrap_or_else(|| panic!("field {key:?} is not a list: {x}"))
+        .iter()
+        .map(|e| e.as_str().unwrap_or_else(|| panic!("field {key:?}: {e} is not a string")).to_string())
+        .collect()
+}
+
 pub(crate) fn json_u64(v: &Value, key: &str) -> u64 {
     field(v, key).as_u64().unwrap_or_else(|| panic!("field {key:?} is not an unsigned integer: {v}"))
 }
@@ -112,6 +135,9 @@ pub fn pair_distance_from_json(v: &Value) -> PairDistance {
         swap_iterations: json_u64(v, "swap_iterations") as u32,
         descent_steps: json_u64(v, "descent_steps") as u32,
         warm_started: json_bool(v, "warm_started"),
+        jacobian_status: json_u64(v, "jacobian_status") as u8,
+        jacobian: json_f64_list(v, "jacobian"),
+        distance_rate: json_f64(v, "distance_rate"),
     }
 }
 
@@ -122,6 +148,9 @@ pub fn pair_distance_array_from_json(v: &Value) -> PairDistanceArray {
         pairs: field(v, "pairs").as_array().expect("pairs is an array").iter().map(pair_distance_from_json).collect(),
         closest_index: json_i64(v, "closest_index") as i32,
         compute_time: json_f64(v, "compute_time"),
+        joint_names: json_str_list(v, "joint_names"),
+        joint_positions: json_f64_list(v, "joint_positions"),
+        joint_velocities: json_f64_list(v, "joint_velocities"),
     }
 }
 
