@@ -597,3 +597,46 @@ fn replay_with_jacobians_writes_a_column_per_joint_and_counts_row_statuses() {
     let norms: Vec<f64> = pairs.iter().filter_map(|p| p["max_gradient_norm"].as_f64()).collect();
     assert!(norms.iter().all(|n| *n >= 0.0) && norms.iter().any(|n| *n > 0.1), "{norms:?}");
 }
+
+#[test]
+fn the_query_service_answers_rows_at_given_joint_positions_when_asked() {
+    use link_distance_monitor::msgs::QueryDistancesRequest as Req;
+    use link_distance_monitor::pipeline::query::answer;
+    let scene = demo_scene();
+    let monitor = Monitor::new(scene.clone(), MonitorSettings::default());
+    let q = [0.4, 0.9, -0.7, 0.3, 0.015];
+    let req = Req {
+        source: Req::SOURCE_JOINT_POSITIONS,
+        joint_names: ["j1", "j2", "j3", "j4", "j5"].map(String::from).to_vec(),
+        joint_positions: q.to_vec(),
+        pairs_a: vec!["forearm".into()],
+        pairs_b: vec!["table".into()],
+        with_jacobians: true,
+        ..Default::default()
+    };
+    let resp = answer(&monitor, &req, EvalTime::ClockNotStarted);
+    assert!(resp.success, "{}", resp.message);
+    let d = &resp.distances;
+    assert_eq!(d.joint_names, ["j1", "j2", "j3", "j4", "j5"]);
+    assert_eq!(d.joint_positions, q);
+    let p = &d.pairs[0];
+    assert_eq!(p.jacobian_status, PairDistance::JACOBIAN_SMOOTH, "{p:?}");
+    // The same row as the pipeline's at q, and the finite difference in j2 agrees.
+    let reference = at(&monitor, &q);
+    let i = monitor
+        .pair_names()
+        .iter()
+        .position(|(a, b)| (a, b) == (&p.body_a, &p.body_b))
+        .unwrap_or_else(|| panic!("{} / {} in {:?}", p.body_a, p.body_b, monitor.pair_names()));
+    assert_eq!(p.jacobian, reference.pairs[i].gradient.as_ref().unwrap().row);
+    let sd = |h: f64| {
+        let mut x = q;
+        x[1] += h;
+        at(&monitor, &x).pairs[i].result().unwrap().signed_distance
+    };
+    let fd = (sd(H) - sd(-H)) / (2.0 * H);
+    assert!((fd - p.jacobian[1]).abs() <= row_tolerance(fd), "{fd} vs {}", p.jacobian[1]);
+    // Not asked for: no rows, no joints.
+    let plain = answer(&monitor, &Req { with_jacobians: false, ..req }, EvalTime::ClockNotStarted);
+    assert!(plain.distances.joint_names.is_empty() && plain.distances.pairs[0].jacobian.is_empty());
+}

@@ -14,6 +14,7 @@
 mod chart;
 mod coal;
 mod families;
+mod gradients;
 mod measure;
 mod pen_report;
 mod penetration;
@@ -47,6 +48,14 @@ fn main() {
                 std::process::exit(1);
             }
         }
+        return;
+    }
+    // The gradient-row section alone (seconds): docs/gradient_rows.md.
+    let gradients_md =
+        if quick { std::env::temp_dir().join("ldm-gradient-rows-quick.md") } else { docs.join("gradient_rows.md") };
+    if std::env::args().any(|a| a == "--gradients") {
+        std::fs::write(&gradients_md, gradients::gradient_report(quick)).expect("write the gradient report");
+        eprintln!("wrote {}", gradients_md.display());
         return;
     }
     let out_md = if quick { std::env::temp_dir().join("ldm-benchmarks-quick.md") } else { docs.join("benchmarks.md") };
@@ -411,6 +420,13 @@ fn main() {
         }
         Err(e) => writeln!(md, "(docs/node_latency.md not found: {e}; run the command above)").unwrap(),
     }
+
+    progress("gradient rows");
+    let gradient_text = gradients::gradient_report(quick);
+    std::fs::write(&gradients_md, &gradient_text).expect("write the gradient report");
+    writeln!(md, "\n## 10. Gradient rows: cost per pair\n").unwrap();
+    writeln!(md, "Also written to [gradient_rows.md](gradient_rows.md) (`cargo run --release --example bench_report -- --gradients` measures this section alone); its result:\n").unwrap();
+    writeln!(md, "{}", gradient_text.split("## Result").nth(1).unwrap_or("").trim()).unwrap();
 
     // Targets.
     writeln!(md, "\n## Targets\n").unwrap();
