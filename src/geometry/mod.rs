@@ -4,6 +4,7 @@
 //! Frames: every body is stored in its own local frame; queries take each body's pose (local to
 //! world, [`nalgebra::Isometry3`]) and compute in A's local frame; results are in the world frame.
 
+pub mod bounds;
 pub mod certificate;
 pub(crate) mod contact;
 pub mod exhaustive;
@@ -19,6 +20,7 @@ pub mod result;
 pub mod shapes;
 pub mod swap;
 
+pub use bounds::BoundingSphere;
 pub use certificate::{certify, Certificate};
 pub use exhaustive::exhaustive_distance;
 pub use hull::{convex_hull, HullError};
