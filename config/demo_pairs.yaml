@@ -46,6 +46,11 @@ groups:
     links: all
     skip_adjacent: true
     use_srdf: true
+    # Distance thresholds (metres, optional; docs/thresholds.md). Also on obstacles, and per pair
+    # under a top-level `pair_thresholds: [{pair: [a, b], warn_distance: 0.1}]` (overrides key by key).
+    # max_distance: 0.3    # pairs proven farther apart are not computed exactly (status FAR)
+    # warn_distance: 0.05  # WARN in /diagnostics below this signed distance (default: the node's warn_distance)
+    # stop_distance: 0.01  # ERROR in /diagnostics below this signed distance
 
 # Pairs removed from the groups.
 exclude:

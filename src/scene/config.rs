@@ -54,6 +54,10 @@ pub struct SceneConfig {
     /// Static obstacles.
     #[serde(default)]
     pub obstacles: Vec<ObstacleConfig>,
+    /// Distance thresholds of single pairs; each key given overrides the group's (or the
+    /// obstacle's) value of that key. See docs/thresholds.md.
+    #[serde(default)]
+    pub pair_thresholds: Vec<PairThresholdsConfig>,
     /// Folder of the config file (set by [`SceneConfig::from_file`]); relative paths resolve
     /// against it. Not read from YAML.
     #[serde(skip)]
@@ -122,6 +126,99 @@ pub struct GroupConfig {
     /// Drop the SRDF's `disable_collisions` pairs (default true; needs `srdf`).
     #[serde(default = "yes")]
     pub use_srdf: bool,
+    /// Cut-off (m) of the group's pairs: a pair whose proven lower bound exceeds it is not
+    /// computed exactly (status FAR). Absent: always computed.
+    #[serde(default)]
+    pub max_distance: Option<f64>,
+    /// `/diagnostics` WARN below this signed distance (m); absent: the node's `warn_distance`.
+    #[serde(default)]
+    pub warn_distance: Option<f64>,
+    /// `/diagnostics` ERROR below this signed distance (m); absent: none.
+    #[serde(default)]
+    pub stop_distance: Option<f64>,
+}
+
+impl GroupConfig {
+    /// The threshold keys this group sets.
+    pub fn thresholds(&self) -> DistanceThresholds {
+        DistanceThresholds {
+            max_distance: self.max_distance,
+            warn_distance: self.warn_distance,
+            stop_distance: self.stop_distance,
+        }
+    }
+}
+
+/// Distance thresholds of a pair, in metres, each optional (docs/thresholds.md).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct DistanceThresholds {
+    /// Not computed exactly (FAR) when a proven lower bound on the hull distance exceeds it.
+    pub max_distance: Option<f64>,
+    /// WARN in `/diagnostics` when the signed distance is below it.
+    pub warn_distance: Option<f64>,
+    /// ERROR in `/diagnostics` when the signed distance is below it.
+    pub stop_distance: Option<f64>,
+}
+
+impl DistanceThresholds {
+    /// `self` with every key that `over` sets replaced by its value.
+    pub fn overridden_by(self, over: DistanceThresholds) -> DistanceThresholds {
+        DistanceThresholds {
+            max_distance: over.max_distance.or(self.max_distance),
+            warn_distance: over.warn_distance.or(self.warn_distance),
+            stop_distance: over.stop_distance.or(self.stop_distance),
+        }
+    }
+
+    /// The first key that is wrong, and why: every value finite and >= 0, stop_distance <=
+    /// warn_distance when both are given.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        for (key, v) in [
+            ("max_distance", self.max_distance),
+            ("warn_distance", self.warn_distance),
+            ("stop_distance", self.stop_distance),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err((key, format!("must be a finite number of metres >= 0, got {v}")));
+                }
+            }
+        }
+        if let (Some(stop), Some(warn)) = (self.stop_distance, self.warn_distance) {
+            if stop > warn {
+                return Err((
+                    "stop_distance",
+                    format!("{stop} m is above warn_distance {warn} m; it must be at most that"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Thresholds of one monitored pair (`pair_thresholds` entry).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PairThresholdsConfig {
+    /// The two bodies (links or obstacles), in either order; the pair must be monitored.
+    pub pair: [String; 2],
+    #[serde(default)]
+    pub max_distance: Option<f64>,
+    #[serde(default)]
+    pub warn_distance: Option<f64>,
+    #[serde(default)]
+    pub stop_distance: Option<f64>,
+}
+
+impl PairThresholdsConfig {
+    /// The threshold keys this entry sets.
+    pub fn thresholds(&self) -> DistanceThresholds {
+        DistanceThresholds {
+            max_distance: self.max_distance,
+            warn_distance: self.warn_distance,
+            stop_distance: self.stop_distance,
+        }
+    }
 }
 
 /// `xyz` (metres) and `rpy` (radians, URDF convention).
@@ -237,6 +334,24 @@ pub struct ObstacleConfig {
     pub geometry: ShapeConfig,
     /// Links it is monitored against (`all`: every link with collision geometry).
     pub against: LinkSet,
+    /// Thresholds of its pairs, as a group's (docs/thresholds.md).
+    #[serde(default)]
+    pub max_distance: Option<f64>,
+    #[serde(default)]
+    pub warn_distance: Option<f64>,
+    #[serde(default)]
+    pub stop_distance: Option<f64>,
+}
+
+impl ObstacleConfig {
+    /// The threshold keys this obstacle sets for its pairs.
+    pub fn thresholds(&self) -> DistanceThresholds {
+        DistanceThresholds {
+            max_distance: self.max_distance,
+            warn_distance: self.warn_distance,
+            stop_distance: self.stop_distance,
+        }
+    }
 }
 
 fn world() -> String {
@@ -270,6 +385,13 @@ pub enum ConfigError {
     UnknownFrame { origin: String, field: String, name: String, valid: Vec<String> },
     #[error("{origin}: {field}: {message}")]
     Invalid { origin: String, field: String, message: String },
+    /// A distance threshold that cannot be used; `place` names the group, obstacle or pair
+    /// (`groups[0] (arm)`, `pair_thresholds[1] (forearm / table)`).
+    #[error("{origin}: {place}: {key}: {message}")]
+    Threshold { origin: String, place: String, key: &'static str, message: String },
+    /// A `pair_thresholds` entry naming a pair that is not monitored (or named twice).
+    #[error("{origin}: pair_thresholds[{index}]: {a:?} / {b:?} {message}")]
+    ThresholdPair { origin: String, index: usize, a: String, b: String, message: String },
     #[error("{origin}: nothing to monitor: give `pairs`, `groups` or `obstacles`")]
     NothingToMonitor { origin: String },
 }
@@ -372,6 +494,27 @@ impl SceneConfig {
                 return Err(self.invalid(format!("obstacles[{i}].origin"), "must be finite"));
             }
         }
+        let threshold = |place: String, t: DistanceThresholds| {
+            t.check().map_err(|(key, message)| ConfigError::Threshold {
+                origin: self.origin.clone(),
+                place,
+                key,
+                message,
+            })
+        };
+        for (i, g) in self.groups.iter().enumerate() {
+            let place = match &g.name {
+                Some(n) => format!("groups[{i}] ({n})"),
+                None => format!("groups[{i}]"),
+            };
+            threshold(place, g.thresholds())?;
+        }
+        for (i, o) in self.obstacles.iter().enumerate() {
+            threshold(format!("obstacles[{i}] ({})", o.name), o.thresholds())?;
+        }
+        for (i, p) in self.pair_thresholds.iter().enumerate() {
+            threshold(format!("pair_thresholds[{i}] ({} / {})", p.pair[0], p.pair[1]), p.thresholds())?;
+        }
         if self.pairs.is_empty() && self.groups.is_empty() && self.obstacles.is_empty() {
             return Err(ConfigError::NothingToMonitor { origin: self.origin.clone() });
         }
@@ -434,9 +577,13 @@ impl SceneConfig {
                 links: LinkSet::All,
                 skip_adjacent: yes(),
                 use_srdf: yes(),
+                max_distance: None,
+                warn_distance: None,
+                stop_distance: None,
             }],
             exclude: Vec::new(),
             obstacles: Vec::new(),
+            pair_thresholds: Vec::new(),
             base_dir: None,
             origin: format!("the defaults for {} (no config)", urdf.display()),
         }

@@ -37,9 +37,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Point3};
 
-use crate::geometry::{BodyKind, ConvexPolyhedron};
+use crate::geometry::{BodyKind, BoundingSphere, ConvexPolyhedron};
 use crate::limits::CoordinateError;
 
 use bodies::build_obstacle;
@@ -49,7 +49,8 @@ pub use bodies::{
     ObstacleBody, SourceGeometry,
 };
 pub use config::{
-    ConfigError, GroupConfig, LinkSet, ObstacleConfig, OriginConfig, SceneConfig, ShapeConfig, SimplifyConfig,
+    ConfigError, DistanceThresholds, GroupConfig, LinkSet, ObstacleConfig, OriginConfig, PairThresholdsConfig,
+    SceneConfig, ShapeConfig, SimplifyConfig,
 };
 pub use kinematics::{JointKind, Kinematics, KinematicsError, LinkPoses};
 pub use mesh::{MeshError, MeshFileInfo, MeshFormat, MeshLimits};
@@ -177,11 +178,13 @@ pub enum BodyId {
 }
 
 /// A pair to monitor.
-#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct MonitoredPair {
     pub a: BodyId,
     pub b: BodyId,
     pub origin: PairOrigin,
+    /// Its cut-off and diagnostics thresholds (docs/thresholds.md).
+    pub thresholds: DistanceThresholds,
 }
 
 /// What building the scene took.
@@ -207,6 +210,9 @@ pub struct Scene {
     links: Vec<LinkBody>,
     obstacles: Vec<ObstacleBody>,
     pairs: Vec<MonitoredPair>,
+    /// Bounding sphere of each link's and each obstacle's hull, in its own frame.
+    link_spheres: Vec<BoundingSphere>,
+    obstacle_spheres: Vec<BoundingSphere>,
     kinematics: Result<Kinematics, KinematicsError>,
     report: BuildReport,
     tolerance: f64,
@@ -461,14 +467,27 @@ impl Scene {
             pairs::NamedBody::Link(l) => BodyId::Link(link_id[l.as_str()]),
             pairs::NamedBody::Obstacle(o) => BodyId::Obstacle(obstacle_id[o.as_str()]),
         };
-        let pairs =
-            named.pairs.iter().map(|(a, b, o)| MonitoredPair { a: id(a), b: id(b), origin: o.clone() }).collect();
+        let pairs = named
+            .pairs
+            .iter()
+            .zip(&named.thresholds)
+            .map(|((a, b, o), t)| MonitoredPair { a: id(a), b: id(b), origin: o.clone(), thresholds: *t })
+            .collect();
+        // One bounding sphere per body, for the max_distance cut-off (a hull always has vertices).
+        let sphere = |h: &ConvexPolyhedron| {
+            BoundingSphere::enclosing(h.vertices())
+                .unwrap_or(BoundingSphere { center: Point3::origin(), radius: f64::INFINITY })
+        };
+        let link_spheres = links.iter().map(|l| sphere(&l.hull)).collect();
+        let obstacle_spheres = obstacles.iter().map(|o| sphere(&o.hull)).collect();
         let (mesh_files, mesh_bytes) = cache.totals();
         Ok(Scene {
             robot_name: model.name().to_string(),
             links,
             obstacles,
             pairs,
+            link_spheres,
+            obstacle_spheres,
             kinematics,
             report: BuildReport {
                 total_time: start.elapsed(),
@@ -521,6 +540,21 @@ impl Scene {
             BodyId::Link(i) => &self.links[i].hull,
             BodyId::Obstacle(i) => &self.obstacles[i].hull,
         }
+    }
+
+    /// Bounding sphere of a body's hull, in the body's frame (for obstacles, the frame of the
+    /// hull: the obstacle's frame placed at its origin).
+    pub fn bounding_sphere(&self, id: BodyId) -> &BoundingSphere {
+        match id {
+            BodyId::Link(i) => &self.link_spheres[i],
+            BodyId::Obstacle(i) => &self.obstacle_spheres[i],
+        }
+    }
+
+    /// A proven lower bound on the distance between the hulls of `a` at `pose_a` and `b` at
+    /// `pose_b` (bounding spheres; see [`BoundingSphere::lower_bound`]).
+    pub fn distance_lower_bound(&self, a: BodyId, pose_a: &Isometry3<f64>, b: BodyId, pose_b: &Isometry3<f64>) -> f64 {
+        self.bounding_sphere(a).lower_bound(pose_a, self.bounding_sphere(b), pose_b)
     }
 
     /// Name of a body.

@@ -4,7 +4,7 @@
 
 use std::collections::{HashMap, HashSet};
 
-use super::config::{ConfigError, LinkSet, SceneConfig};
+use super::config::{ConfigError, DistanceThresholds, LinkSet, SceneConfig};
 use super::srdf::DisabledPair;
 use super::urdf::RobotModel;
 
@@ -66,6 +66,9 @@ pub struct PairsReport {
 /// The resolved pairs, by name, in a stable order.
 pub(crate) struct NamedPairs {
     pub pairs: Vec<(NamedBody, NamedBody, PairOrigin)>,
+    /// Thresholds of each pair (same order): its group's or obstacle's, overridden key by key by
+    /// its `pair_thresholds` entry.
+    pub thresholds: Vec<DistanceThresholds>,
     pub report: PairsReport,
 }
 
@@ -108,6 +111,7 @@ pub(crate) fn resolve_pairs(
 
     let mut seen: HashSet<(String, String)> = HashSet::new();
     let mut pairs = Vec::new();
+    let mut thresholds = Vec::new();
     let mut report = PairsReport::default();
 
     for (i, [a, b]) in cfg.pairs.iter().enumerate() {
@@ -118,6 +122,7 @@ pub(crate) fn resolve_pairs(
         }
         if seen.insert(key(a, b)) {
             pairs.push((NamedBody::Link(a.clone()), NamedBody::Link(b.clone()), PairOrigin::Explicit));
+            thresholds.push(DistanceThresholds::default());
             report.explicit += 1;
         }
     }
@@ -184,6 +189,7 @@ pub(crate) fn resolve_pairs(
                         NamedBody::Link(links[j].clone()),
                         PairOrigin::Group(name.clone()),
                     ));
+                    thresholds.push(g.thresholds());
                 }
             }
         }
@@ -225,6 +231,7 @@ pub(crate) fn resolve_pairs(
         let count = obstacle_seen.entry(o.name.as_str()).or_default();
         for l in links {
             pairs.push((NamedBody::Obstacle(o.name.clone()), NamedBody::Link(l), PairOrigin::Obstacle));
+            thresholds.push(o.thresholds());
             report.obstacle_pairs += 1;
             *count += 1;
         }
@@ -232,5 +239,54 @@ pub(crate) fn resolve_pairs(
             report.unused_obstacles.push(o.name.clone());
         }
     }
-    Ok(NamedPairs { pairs, report })
+    apply_pair_thresholds(cfg, &pairs, &mut thresholds)?;
+    Ok(NamedPairs { pairs, thresholds, report })
+}
+
+fn plain(n: &NamedBody) -> &str {
+    match n {
+        NamedBody::Link(s) | NamedBody::Obstacle(s) => s,
+    }
+}
+
+/// Applies the config's `pair_thresholds` to the resolved pairs: each entry must name a
+/// monitored pair (either order), once; the merged thresholds are checked again (a group's
+/// warn_distance below a pair's stop_distance is an error of that pair).
+fn apply_pair_thresholds(
+    cfg: &SceneConfig,
+    pairs: &[(NamedBody, NamedBody, PairOrigin)],
+    thresholds: &mut [DistanceThresholds],
+) -> Result<(), ConfigError> {
+    let index: HashMap<(String, String), usize> =
+        pairs.iter().enumerate().map(|(i, (a, b, _))| (key(plain(a), plain(b)), i)).collect();
+    let mut done: HashMap<usize, usize> = HashMap::new();
+    for (k, e) in cfg.pair_thresholds.iter().enumerate() {
+        let [a, b] = &e.pair;
+        let failed = |message: String| ConfigError::ThresholdPair {
+            origin: cfg.origin.clone(),
+            index: k,
+            a: a.clone(),
+            b: b.clone(),
+            message,
+        };
+        let Some(&i) = index.get(&key(a, b)) else {
+            let valid: Vec<String> = pairs.iter().map(|(x, y, _)| format!("{}/{}", plain(x), plain(y))).collect();
+            return Err(failed(format!(
+                "is not a monitored pair; monitored pairs: {}",
+                crate::limits::shown_names(&valid, 40)
+            )));
+        };
+        if let Some(first) = done.insert(i, k) {
+            return Err(failed(format!("is already given in pair_thresholds[{first}]")));
+        }
+        let merged = thresholds[i].overridden_by(e.thresholds());
+        merged.check().map_err(|(key, message)| ConfigError::Threshold {
+            origin: cfg.origin.clone(),
+            place: format!("pair_thresholds[{k}] ({a} / {b}, with the values of its group or obstacle)"),
+            key,
+            message,
+        })?;
+        thresholds[i] = merged;
+    }
+    Ok(())
 }
