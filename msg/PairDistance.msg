@@ -20,6 +20,8 @@ uint8 STATUS_POSE_MISSING=4   # a body's frame has no pose (yet) in the TF buffe
 uint8 STATUS_POSE_STALE=5     # a body's pose is older than max_pose_age, or stamped max_future_stamp ahead of the clock,
                               # or superseded: a newer transform of its chain was refused (exit pose_superseded)
 uint8 STATUS_NOT_COMPUTED=6   # not computed (see exit for why)
+uint8 STATUS_FAR=7            # not computed exactly: a proven lower bound on the hull distance exceeds the pair's
+                              # max_distance (distance_lower_bound holds it; docs/thresholds.md)
 
 string body_a                 # link name, or obstacle name when body_a_is_obstacle
 string body_b
@@ -45,3 +47,5 @@ uint32 projections            # point-to-polyhedron projections
 uint32 swap_iterations
 uint32 descent_steps
 bool warm_started             # started from the previous update's face pair
+float64 distance_lower_bound  # metres, proven: distance >= it. FAR: the bounding-sphere bound; computed statuses:
+                              # equal to distance; NaN otherwise

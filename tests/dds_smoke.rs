@@ -143,6 +143,7 @@ fn tricky_distances() -> PairDistanceArray {
             swap_iterations: 7,
             descent_steps: 0,
             warm_started: i % 3 == 0,
+            distance_lower_bound: nan_or(0.5 * f),
         });
     }
     PairDistanceArray {

@@ -74,6 +74,7 @@ fn big_array(n: usize, tag: &str) -> PairDistanceArray {
                 swap_iterations: (i % 5) as u32,
                 descent_steps: (i % 7) as u32,
                 warm_started: i % 2 == 1,
+                distance_lower_bound: 1e-3 * f,
             }
         })
         .collect();

@@ -113,6 +113,7 @@ fn own_constants_match_the_files() {
         ("STATUS_POSE_MISSING", P::STATUS_POSE_MISSING),
         ("STATUS_POSE_STALE", P::STATUS_POSE_STALE),
         ("STATUS_NOT_COMPUTED", P::STATUS_NOT_COMPUTED),
+        ("STATUS_FAR", P::STATUS_FAR),
     ];
     assert_eq!(pd, want.iter().map(|(n, v)| (n.to_string(), *v as i64)).collect::<Vec<_>>());
     let q = constants(include_str!("../srv/QueryDistances.srv"));

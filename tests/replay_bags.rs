@@ -522,7 +522,7 @@ fn msg_json(m: &PairDistanceArray) -> Value {
             "approximation_error": fj(p.approximation_error), "pose_age": fj(p.pose_age),
             "polygon_distances": p.polygon_distances, "projections": p.projections,
             "swap_iterations": p.swap_iterations, "descent_steps": p.descent_steps,
-            "warm_started": p.warm_started,
+            "warm_started": p.warm_started, "distance_lower_bound": fj(p.distance_lower_bound),
         })).collect::<Vec<_>>(),
         "closest_index": m.closest_index,
         "compute_time": fj(m.compute_time),

@@ -32,6 +32,9 @@ pub struct PairDistance {
     pub swap_iterations: u32,
     pub descent_steps: u32,
     pub warm_started: bool,
+    /// Proven lower bound on `distance`: the bounding-sphere bound of a FAR pair, `distance`
+    /// itself for the computed statuses, NaN otherwise.
+    pub distance_lower_bound: f64,
 }
 
 impl PairDistance {
@@ -42,6 +45,7 @@ impl PairDistance {
     pub const STATUS_POSE_MISSING: u8 = 4;
     pub const STATUS_POSE_STALE: u8 = 5;
     pub const STATUS_NOT_COMPUTED: u8 = 6;
+    pub const STATUS_FAR: u8 = 7;
 
     /// Whether `distance` holds a computed value (statuses `SEPARATED` .. `CONTAINED`).
     pub fn has_distance(&self) -> bool {
@@ -58,6 +62,7 @@ impl PairDistance {
             Self::STATUS_POSE_MISSING => "pose_missing",
             Self::STATUS_POSE_STALE => "pose_stale",
             Self::STATUS_NOT_COMPUTED => "not_computed",
+            Self::STATUS_FAR => "far",
             _ => "unknown",
         }
     }

@@ -3,8 +3,14 @@
 //! not computed) and one summary status for the node. Every computed pair reports its
 //! `signed_distance_m` and `penetration_depth_m` (0 unless the hulls overlap; then also the
 //! depth's proven bounds and exit); the summary reports the deepest overlap.
+//!
+//! Per-pair thresholds ([`PairLimits`], from the pairs config, docs/thresholds.md): ERROR when the
+//! signed distance is below the pair's `stop_distance`, WARN below its `warn_distance` (the
+//! node's `warn_distance` when the pair sets none); a FAR pair is OK with its lower bound, unless
+//! that bound is below one of them (then the pair is not known to be clear: WARN).
 
 use crate::msgs::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
+use crate::scene::Scene;
 
 use super::monitor::{PairOutcome, Snapshot};
 use super::output::{depth_exit_name, exit_name};
@@ -35,7 +41,37 @@ fn kv(key: &str, value: impl ToString) -> KeyValue {
     KeyValue { key: key.into(), value: value.to_string() }
 }
 
+/// The diagnostics thresholds of one pair, in metres.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairLimits {
+    /// WARN when the signed distance is below it (0: only overlaps warn).
+    pub warn_distance: f64,
+    /// ERROR when the signed distance is below it.
+    pub stop_distance: Option<f64>,
+    /// The pair's cut-off (reported only).
+    pub max_distance: Option<f64>,
+}
+
+/// The limits of every pair of `scene` (index = [`Scene::pairs`] index): the config's
+/// thresholds, `default_warn` (the node's `warn_distance`) where a pair sets no warn_distance.
+pub fn pair_limits(scene: &Scene, default_warn: f64) -> Vec<PairLimits> {
+    scene
+        .pairs()
+        .iter()
+        .map(|p| PairLimits {
+            warn_distance: p.thresholds.warn_distance.unwrap_or(default_warn),
+            stop_distance: p.thresholds.stop_distance,
+            max_distance: p.thresholds.max_distance,
+        })
+        .collect()
+}
+
+fn metres_or_none(v: Option<f64>) -> String {
+    v.map_or("none".to_string(), |v| v.to_string())
+}
+
 /// The diagnostics message; `name_prefix` is the node's name (e.g. `link_distance_monitor`).
+/// Every pair has the same `warn_distance` and no stop distance (see [`diagnostics_with_limits`]).
 pub fn diagnostics(
     snapshot: &Snapshot,
     name_prefix: &str,
@@ -43,12 +79,33 @@ pub fn diagnostics(
     figures: &NodeFigures,
     now_ns: i64,
 ) -> DiagnosticArray {
+    let uniform = PairLimits { warn_distance, ..Default::default() };
+    diagnostics_with_limits(snapshot, name_prefix, &|_| uniform, figures, now_ns)
+}
+
+/// The diagnostics message with each pair's limits (`limits(pair index)`, the index of
+/// [`Scene::pairs`]).
+pub fn diagnostics_with_limits(
+    snapshot: &Snapshot,
+    name_prefix: &str,
+    limits: &dyn Fn(usize) -> PairLimits,
+    figures: &NodeFigures,
+    now_ns: i64,
+) -> DiagnosticArray {
     let mut status = Vec::with_capacity(snapshot.pairs.len() + 1);
     let mut worst = DiagnosticStatus::OK;
     for r in &snapshot.pairs {
         let (a, b) = (r.body_a.plain(), r.body_b.plain());
-        let mut values =
-            vec![kv("pose_age_s", format!("{:.6}", r.pose_age)), kv("approximation_error_m", r.approximation_error)];
+        let lim = limits(r.pair);
+        let warn_distance = lim.warn_distance;
+        let mut values = vec![
+            kv("pose_age_s", format!("{:.6}", r.pose_age)),
+            kv("approximation_error_m", r.approximation_error),
+            kv("warn_distance_m", warn_distance),
+            kv("stop_distance_m", metres_or_none(lim.stop_distance)),
+            kv("max_distance_m", metres_or_none(lim.max_distance)),
+        ];
+        let below_stop = |d: f64| lim.stop_distance.is_some_and(|s| d < s);
         let (level, message) = match &r.outcome {
             PairOutcome::Computed { result, warm_started } => {
                 values.push(kv("distance_m", format!("{:.9}", result.distance)));
@@ -63,7 +120,18 @@ pub fn diagnostics(
                 values.push(kv("exit", exit_name(result.exit)));
                 values.push(kv("warm_started", warm_started));
                 values.push(kv("polygon_distances", result.stats.polygon_distances));
-                if let Some(d) = result.depth.filter(|d| !d.exit.is_exact()) {
+                if below_stop(result.signed_distance) {
+                    // An upper bound (inexact exit) below it is below it too.
+                    (
+                        DiagnosticStatus::ERROR,
+                        format!(
+                            "signed distance {:.4} m, below the stop distance {} m ({})",
+                            result.signed_distance,
+                            lim.stop_distance.unwrap_or_default(),
+                            result.status.wire_name()
+                        ),
+                    )
+                } else if let Some(d) = result.depth.filter(|d| !d.exit.is_exact()) {
                     (
                         DiagnosticStatus::WARN,
                         format!(
@@ -90,7 +158,7 @@ pub fn diagnostics(
                             result.signed_distance
                         ),
                     )
-                } else if warn_distance > 0.0 && result.distance < warn_distance {
+                } else if warn_distance > 0.0 && result.signed_distance < warn_distance {
                     (
                         DiagnosticStatus::WARN,
                         format!("{:.4} m, below the warning distance {warn_distance} m", result.distance),
@@ -103,6 +171,27 @@ pub fn diagnostics(
                 (DiagnosticStatus::STALE, r.outcome.reason().unwrap_or_default())
             }
             PairOutcome::NotComputed { .. } => (DiagnosticStatus::ERROR, r.outcome.reason().unwrap_or_default()),
+            PairOutcome::Far { lower_bound } => {
+                values.push(kv("distance_lower_bound_m", format!("{lower_bound:.9}")));
+                values.push(kv("status", "far"));
+                let lb = *lower_bound;
+                if below_stop(lb) || (warn_distance > 0.0 && lb < warn_distance) {
+                    // Beyond max_distance, yet not proven clear of a threshold below it.
+                    (
+                        DiagnosticStatus::WARN,
+                        format!(
+                            "far (not computed): at least {lb:.4} m, not proven above the {} distance {} m; set max_distance at or above it",
+                            if below_stop(lb) { "stop" } else { "warning" },
+                            if below_stop(lb) { lim.stop_distance.unwrap_or_default() } else { warn_distance }
+                        ),
+                    )
+                } else {
+                    (
+                        DiagnosticStatus::OK,
+                        format!("far: at least {lb:.4} m (beyond max_distance, not computed exactly)"),
+                    )
+                }
+            }
         };
         worst = worst.max(level);
         status.push(DiagnosticStatus {

@@ -115,6 +115,11 @@ pub enum PairOutcome {
     /// `pose_stale` with exit `pose_superseded`; `PairReport::pose_age` is the held pose's age.
     /// `reason` is the TF buffer's account of the refusal ([`Superseded::reason`]).
     PoseSuperseded { frame: String, reason: String },
+    /// Not computed exactly: a proven lower bound on the hull distance (the distance between
+    /// the two hulls' bounding spheres, rounded down) exceeds the pair's `max_distance`. The
+    /// hull distance is at least `lower_bound`. The pair's warm start is kept for when it comes
+    /// back within the cut-off.
+    Far { lower_bound: f64 },
 }
 
 /// Why a body has no usable pose in the fixed frame.
@@ -162,6 +167,16 @@ impl PairReport {
             _ => None,
         }
     }
+
+    /// A proven lower bound on the hull distance: the bound of a FAR pair, the distance itself
+    /// of a computed one (0 when the hulls overlap), `None` otherwise.
+    pub fn distance_lower_bound(&self) -> Option<f64> {
+        match &self.outcome {
+            PairOutcome::Computed { result, .. } => Some(result.distance),
+            PairOutcome::Far { lower_bound } => Some(*lower_bound),
+            _ => None,
+        }
+    }
 }
 
 /// Results of one evaluation.
@@ -172,7 +187,8 @@ pub struct Snapshot {
     /// Frame of every point and normal.
     pub frame_id: String,
     pub pairs: Vec<PairReport>,
-    /// Index in `pairs` of the smallest computed signed distance (the deepest overlap when hulls
+    /// Index in `pairs` of the smallest computed signed distance (FAR pairs are not computed, so
+    /// never closest; the deepest overlap when hulls
     /// overlap; otherwise the smallest distance).
     pub closest: Option<usize>,
     pub compute_time: Duration,
@@ -185,7 +201,11 @@ impl Snapshot {
     /// with neither would say nothing a consumer can act on. (The node's watchdog and its
     /// fixed-rate publishing output every snapshot they make: silence is what they replace.)
     pub fn has_output(&self) -> bool {
-        self.pairs.iter().any(|r| r.result().is_some() || matches!(r.outcome, PairOutcome::PoseSuperseded { .. }))
+        // A FAR pair says something too (its bound): a scene whose pairs are all beyond their
+        // cut-offs still publishes.
+        self.pairs.iter().any(|r| {
+            r.result().is_some() || matches!(r.outcome, PairOutcome::PoseSuperseded { .. } | PairOutcome::Far { .. })
+        })
     }
 }
 
@@ -626,6 +646,14 @@ impl Monitor {
                 // from it, whatever its stamp says (issue 10, item 1).
                 if let Some(Superseded { frame, reason }) = supa.or(supb) {
                     break 'pair (PairOutcome::PoseSuperseded { frame, reason }, None);
+                }
+                // The max_distance cut-off: a proven lower bound beyond it, no exact query; the
+                // warm start stays for when the pair comes back (docs/thresholds.md).
+                if let Some(max) = p.thresholds.max_distance {
+                    let lower_bound = self.scene.distance_lower_bound(p.a, &pa, p.b, &pb);
+                    if lower_bound > max {
+                        break 'pair (PairOutcome::Far { lower_bound }, self.warm[i]);
+                    }
                 }
                 let w = if self.settings.warm_start { self.warm[i] } else { None };
                 let result =

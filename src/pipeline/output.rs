@@ -52,7 +52,9 @@ pub fn pair_to_msg(r: &PairReport) -> PairDistance {
             m.status = PairDistance::STATUS_POSE_STALE
         }
         PairOutcome::NotComputed { .. } => m.status = PairDistance::STATUS_NOT_COMPUTED,
+        PairOutcome::Far { .. } => m.status = PairDistance::STATUS_FAR,
     }
+    m.distance_lower_bound = r.distance_lower_bound().unwrap_or(f64::NAN);
     m.exit = r.outcome.exit_name().to_string();
     m
 }
@@ -100,6 +102,36 @@ impl Snapshot {
             compute_time: self.compute_time.as_secs_f64(),
         }
     }
+
+    /// The message of this snapshot with the node's `publish_threshold` applied: `+inf`
+    /// publishes every pair; any other value leaves out the computed pairs whose signed
+    /// distance is at or above it, and the FAR pairs. Pairs without a distance for another
+    /// reason (pose missing, stale, not computed) are always kept: their status is news.
+    /// `closest_index` indexes the pairs published.
+    pub fn to_msg_below(&self, publish_threshold: f64) -> PairDistanceArray {
+        if publish_threshold == f64::INFINITY {
+            return self.to_msg();
+        }
+        let kept: Vec<usize> =
+            (0..self.pairs.len()).filter(|&k| is_published(&self.pairs[k], publish_threshold)).collect();
+        let closest = self.closest.and_then(|c| kept.iter().position(|&k| k == c));
+        PairDistanceArray {
+            header: Header { stamp: Time::from_nanos(self.stamp_ns), frame_id: self.frame_id.clone() },
+            pairs: kept.iter().map(|&k| pair_to_msg(&self.pairs[k])).collect(),
+            closest_index: closest.map_or(-1, |i| i as i32),
+            compute_time: self.compute_time.as_secs_f64(),
+        }
+    }
+}
+
+/// Whether a pair is published under `publish_threshold` (see [`Snapshot::to_msg_below`]).
+pub fn is_published(r: &PairReport, publish_threshold: f64) -> bool {
+    match &r.outcome {
+        _ if publish_threshold == f64::INFINITY => true,
+        PairOutcome::Computed { result, .. } => result.signed_distance < publish_threshold,
+        PairOutcome::Far { .. } => false,
+        _ => true,
+    }
 }
 
 impl PairOutcome {
@@ -112,6 +144,7 @@ impl PairOutcome {
             PairOutcome::PoseStale { .. } => "pose_stale",
             PairOutcome::NotComputed { .. } => "not_computed",
             PairOutcome::PoseSuperseded { .. } => "pose_superseded",
+            PairOutcome::Far { .. } => "far",
         }
     }
 
@@ -129,6 +162,9 @@ impl PairOutcome {
             PairOutcome::PoseSuperseded { frame, reason } => Some(format!(
                 "pose of frame {frame:?} is superseded: its newest transform was refused ({reason}), so the pose held is not where it is"
             )),
+            PairOutcome::Far { lower_bound } => {
+                Some(format!("beyond max_distance: the hulls are at least {lower_bound:.4} m apart (not computed exactly)"))
+            }
         }
     }
 }

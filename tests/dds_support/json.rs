@@ -112,6 +112,7 @@ pub fn pair_distance_from_json(v: &Value) -> PairDistance {
         swap_iterations: json_u64(v, "swap_iterations") as u32,
         descent_steps: json_u64(v, "descent_steps") as u32,
         warm_started: json_bool(v, "warm_started"),
+        distance_lower_bound: json_f64(v, "distance_lower_bound"),
     }
 }
 
@@ -147,6 +148,7 @@ pub fn pair_distance_array_to_json(m: &PairDistanceArray) -> Value {
             "polygon_distances": p.polygon_distances, "projections": p.projections,
             "swap_iterations": p.swap_iterations, "descent_steps": p.descent_steps,
             "warm_started": p.warm_started,
+            "distance_lower_bound": f64_to_json(p.distance_lower_bound),
         })).collect::<Vec<_>>(),
         "closest_index": m.closest_index,
         "compute_time": f64_to_json(m.compute_time),

@@ -96,6 +96,7 @@ class PairDistance(IdlStruct, typename="link_distance_monitor::msg::dds_::PairDi
     swap_iterations: types.uint32
     descent_steps: types.uint32
     warm_started: bool
+    distance_lower_bound: types.float64
 
 
 @dataclass
@@ -202,6 +203,7 @@ def pair_distance_from_json(d):
         swap_iterations=int(d["swap_iterations"]),
         descent_steps=int(d["descent_steps"]),
         warm_started=bool(d["warm_started"]),
+        distance_lower_bound=float_from_json(d["distance_lower_bound"]),
     )
 
 
