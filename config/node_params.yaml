@@ -25,7 +25,8 @@
     publish_markers: true         # MarkerArray lines between closest points
     marker_hulls: false           # also draw the convex hulls
     marker_max_distance: 0.5      # m; line colour goes red (0) to green (this distance)
-    warn_distance: 0.0            # m; closer pairs are WARN in /diagnostics; 0.0 = off
+    warn_distance: 0.0            # m; closer pairs are WARN in /diagnostics; 0.0 = off (a pair's own warn_distance wins)
+    publish_threshold: .inf       # m; publish only pairs with signed distance below it (FAR pairs left out); .inf = all
     diagnostics_rate: 1.0         # Hz
 
     # QLDPA (changeable at run time).

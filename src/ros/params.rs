@@ -209,6 +209,9 @@ pub struct NodeParams {
     pub marker_hulls: bool,
     pub marker_max_distance: f64,
     pub warn_distance: f64,
+    /// Pairs whose signed distance is at or above it, and FAR pairs, are left out of the
+    /// distances topic; `+inf` (the default) publishes every pair.
+    pub publish_threshold: f64,
     pub diagnostics_rate: f64,
     pub warm_start: bool,
     pub eps: f64,
@@ -238,6 +241,7 @@ impl Default for NodeParams {
             marker_hulls: false,
             marker_max_distance: 0.5,
             warn_distance: 0.0,
+            publish_threshold: f64::INFINITY,
             diagnostics_rate: 1.0,
             warm_start: true,
             eps: q.eps,
@@ -265,7 +269,8 @@ const SPECS: &[(&str, ParamType, bool, &str, &str)] = &[
     ("publish_markers", ParamType::Bool, false, "Publish visualization_msgs/MarkerArray lines between the closest points.", ""),
     ("marker_hulls", ParamType::Bool, false, "Also publish the convex hulls as triangle-list markers.", ""),
     ("marker_max_distance", ParamType::Double, false, "Distance (m) at which marker lines turn fully green (red at 0).", "> 0"),
-    ("warn_distance", ParamType::Double, false, "A pair closer than this (m) is WARN in /diagnostics. 0: no distance warnings.", ">= 0"),
+    ("warn_distance", ParamType::Double, false, "A pair closer than this (m) is WARN in /diagnostics, unless its pairs config entry sets its own warn_distance. 0: no distance warnings.", ">= 0"),
+    ("publish_threshold", ParamType::Double, false, "Publish on the distances topic only the pairs whose signed distance is below this (m), plus those without a distance for a reason other than max_distance (pose missing, stale, not computed); FAR pairs are left out. .inf: publish every pair.", "finite or .inf"),
     ("diagnostics_rate", ParamType::Double, false, "Rate (Hz) of the /diagnostics status.", "> 0"),
     ("warm_start", ParamType::Bool, false, "Start each pair's QLDPA query from the previous update's face pair.", ""),
     ("eps", ParamType::Double, false, "Convergence threshold (m) of QLDPA's swap steps.", "> 0"),
@@ -333,6 +338,7 @@ impl NodeParams {
             "marker_hulls" => Bool(self.marker_hulls),
             "marker_max_distance" => Double(self.marker_max_distance),
             "warn_distance" => Double(self.warn_distance),
+            "publish_threshold" => Double(self.publish_threshold),
             "diagnostics_rate" => Double(self.diagnostics_rate),
             "warm_start" => Bool(self.warm_start),
             "eps" => Double(self.eps),
@@ -440,6 +446,7 @@ impl NodeParams {
             "max_future_stamp" => &mut self.max_future_stamp,
             "marker_max_distance" => &mut self.marker_max_distance,
             "warn_distance" => &mut self.warn_distance,
+            "publish_threshold" => &mut self.publish_threshold,
             "diagnostics_rate" => &mut self.diagnostics_rate,
             _ => &mut self.eps,
         }
@@ -474,6 +481,14 @@ impl NodeParams {
             if v < 0.0 {
                 return invalid(name, format!("{v:?}"), "must be >= 0");
             }
+        }
+        // Any finite signed distance (negative: only overlaps deeper than its magnitude), or +inf.
+        if self.publish_threshold.is_nan() || self.publish_threshold == f64::NEG_INFINITY {
+            return invalid(
+                "publish_threshold",
+                format!("{:?}", self.publish_threshold),
+                "must be a finite number of metres, or .inf to publish every pair",
+            );
         }
         for (name, v) in
             [("max_descent_steps", self.max_descent_steps), ("max_swap_iterations", self.max_swap_iterations)]

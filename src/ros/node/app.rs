@@ -12,7 +12,7 @@ use super::endpoints::Endpoints;
 use super::live::{Live, Retime};
 use super::{NodeConfig, NodeSummary};
 use crate::msgs::{Clock, JointState, QueryDistancesRequest, TFMessage};
-use crate::pipeline::diagnostics::{diagnostics, NodeFigures};
+use crate::pipeline::diagnostics::{diagnostics_with_limits, pair_limits, NodeFigures};
 use crate::pipeline::markers::{hull_markers, witness_markers};
 use crate::pipeline::{query, EvalTime, Monitor, MonitorSettings, PairOutcome, PoseInput, Snapshot, TfUpdate};
 use crate::ros::log::Logger;
@@ -360,8 +360,9 @@ impl<'a> NodeApp<'a> {
                 ignored_joint_names: self.summary.ignored_joint_names,
                 undecodable_messages: self.summary.undecodable_messages,
             };
-            let msg =
-                diagnostics(snap, &self.cfg.node_name, self.live.params.warn_distance, &figures, self.now().stamp_ns());
+            let limits = pair_limits(&self.scene, self.live.params.warn_distance);
+            let limit = |i: usize| limits.get(i).copied().unwrap_or_default();
+            let msg = diagnostics_with_limits(snap, &self.cfg.node_name, &limit, &figures, self.now().stamp_ns());
             let _ = self.ep.diagnostics.publish(msg);
         }
         if self.live.params.publish_markers && self.live.params.marker_hulls && !self.hulls_sent {
@@ -426,7 +427,10 @@ impl<'a> NodeApp<'a> {
     }
 
     fn send(&mut self, snap: &Snapshot, received: Option<Instant>) -> Result<(), String> {
-        self.ep.distances.publish(snap.to_msg()).map_err(|e| format!("{e:?}"))?;
+        self.ep
+            .distances
+            .publish(snap.to_msg_below(self.live.params.publish_threshold))
+            .map_err(|e| format!("{e:?}"))?;
         if let Some(r) = received {
             self.summary.latency.record(r.elapsed());
         }
