@@ -25,7 +25,7 @@ fn descriptors_cover_every_parameter_with_matching_types() {
     let d = NodeParams::descriptors();
     let names: Vec<&str> = d.iter().map(|d| d.name).collect();
     assert_eq!(names, NodeParams::list());
-    assert_eq!(names.len(), 21);
+    assert_eq!(names.len(), 22);
     let defaults = NodeParams::default();
     for desc in &d {
         assert!(!desc.description.is_empty(), "{}", desc.name);
