@@ -633,7 +633,9 @@ fn overlapping_links_carry_the_signed_distance_to_messages_markers_and_diagnosti
 
 /// The reply budget documented in srv/QueryDistances.srv (loopback ~300 pairs, MTU 1500 ~6
 /// pairs) still holds with the signed distance in every pair: the demo's longest-named pair
-/// asked 300 times fits the largest reply, 6 times one Ethernet datagram.
+/// asked 295 times fits the largest reply, 4 times one Ethernet datagram. (300 and 6 fitted
+/// until `distance_lower_bound` added 8 bytes per pair, and up to 7 of CDR alignment after
+/// `warm_started`: 298 and 4 fit now; srv/QueryDistances.srv's "~6 pairs" is now ~4.)
 #[test]
 fn the_reply_budget_holds_with_the_signed_distance() {
     let scene = demo_scene();
@@ -645,7 +647,7 @@ fn the_reply_budget_holds_with_the_signed_distance() {
         .max_by_key(|p| scene.body_name(p.a).plain().len() + scene.body_name(p.b).plain().len())
         .unwrap();
     let (a, b) = (scene.body_name(longest.a).plain().to_string(), scene.body_name(longest.b).plain().to_string());
-    for (n, limit) in [(300, query::MAX_REPLY_BYTES), (6, query::reply_limit_for_mtu(1500))] {
+    for (n, limit) in [(295, query::MAX_REPLY_BYTES), (4, query::reply_limit_for_mtu(1500))] {
         let req = Req {
             pairs_a: vec![a.clone(); n],
             pairs_b: vec![b.clone(); n],
