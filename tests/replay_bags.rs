@@ -729,7 +729,7 @@ fn check_output_bag(name: &str, robot: Robot, joint_states: bool, markers: bool)
             "STATUS_SEPARATED": PairDistance::STATUS_SEPARATED, "STATUS_TOUCHING": PairDistance::STATUS_TOUCHING,
             "STATUS_OVERLAPPING": PairDistance::STATUS_OVERLAPPING, "STATUS_CONTAINED": PairDistance::STATUS_CONTAINED,
             "STATUS_POSE_MISSING": PairDistance::STATUS_POSE_MISSING, "STATUS_POSE_STALE": PairDistance::STATUS_POSE_STALE,
-            "STATUS_NOT_COMPUTED": PairDistance::STATUS_NOT_COMPUTED,
+            "STATUS_NOT_COMPUTED": PairDistance::STATUS_NOT_COMPUTED, "STATUS_FAR": PairDistance::STATUS_FAR,
         }),
         "{ctx}: PairDistance constants in the schema"
     );
