@@ -589,3 +589,42 @@ fn diagnostics_levels_follow_the_pair_thresholds() {
     }
     assert_eq!(msg.status[0].level, DiagnosticStatus::ERROR);
 }
+
+/// `replay` of the demo bag with a cut-off: FAR rows in the CSV (no distance), FAR counted in the
+/// summary's statuses, and every update still output.
+#[test]
+fn replay_counts_far_pairs() {
+    let cfg = write_config(
+        "replay.yaml",
+        &demo_config_text(|t| t.replace("    use_srdf: true\n", "    use_srdf: true\n    max_distance: 0.05\n"), ""),
+    );
+    let csv = cfg.with_file_name("replay.csv");
+    let summary = cfg.with_file_name("replay.json");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_link_distance"))
+        .current_dir(repo("."))
+        .args(["replay", "--bag", "bags/demo_arm.mcap", "--config"])
+        .arg(&cfg)
+        .arg("--csv")
+        .arg(&csv)
+        .arg("--summary-json")
+        .arg(&summary)
+        .arg("--quiet")
+        .output()
+        .expect("start link_distance");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let far_rows: Vec<&str> = text.lines().filter(|l| l.split(',').nth(6) == Some("far")).collect();
+    assert!(!far_rows.is_empty(), "no far row in the CSV");
+    assert!(far_rows.iter().all(|l| l.split(',').nth(5) == Some("")), "a far row with a distance: {:?}", far_rows[0]);
+    // The summary's statuses column counts them: some pair went through `far N`.
+    assert!(stdout.lines().any(|l| l.contains(" far ")), "{stdout}");
+    assert!(stdout.contains("1601 updates"), "every update is output: {stdout}");
+    // Pairs FAR in every update are not a problem: not warned about as "never had a distance".
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    let pairs = json["pairs"].as_array().expect("pairs");
+    let always_far = pairs.iter().filter(|p| p["statuses"] == serde_json::json!({"far": 1601})).count();
+    assert!(always_far > 0, "{json}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("never had a distance"), "{stderr}");
+}

@@ -363,9 +363,16 @@ pub fn replay(
         undecodable_messages: decode_errors as u64,
         updates_without_distance: without_distance,
     };
-    // Frames that never appeared: name them once, with the pairs they cost.
-    let never: Vec<String> =
-        summary.pairs.iter().filter(|p| p.min.is_none()).map(|p| format!("{} / {}", p.body_a, p.body_b)).collect();
+    // Frames that never appeared: name them once, with the pairs they cost. A pair FAR in every
+    // update (beyond its max_distance throughout) is not a problem: not named.
+    let always_far =
+        |p: &crate::replay::summary::PairSummary| !p.statuses.is_empty() && p.statuses.keys().all(|s| *s == "far");
+    let never: Vec<String> = summary
+        .pairs
+        .iter()
+        .filter(|p| p.min.is_none() && !always_far(p))
+        .map(|p| format!("{} / {}", p.body_a, p.body_b))
+        .collect();
     if !never.is_empty() {
         let frames: Vec<String> = scene
             .links()

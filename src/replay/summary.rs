@@ -72,7 +72,7 @@ pub struct PairSummary {
     pub overlapping: u64,
     /// Seconds spent below the threshold (each update holds until the next one).
     pub time_below: f64,
-    /// Updates per status name (`separated`, `touching`, ..., `pose_stale`).
+    /// Updates per status name (`separated`, `touching`, ..., `pose_stale`, `far`).
     pub statuses: BTreeMap<&'static str, u64>,
     /// Updates whose signed distance was not exact (the distance only an upper bound, or the
     /// depth only bounded).
