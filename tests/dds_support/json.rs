@@ -187,6 +187,7 @@ pub fn assert_pair_distance_arrays_equal(got: &PairDistanceArray, want: &PairDis
                 p.normal.z,
                 p.approximation_error,
                 p.pose_age,
+                p.distance_lower_bound,
             ]
         };
         for (k, (x, y)) in floats(g).iter().zip(floats(w)).enumerate() {
@@ -202,6 +203,7 @@ pub fn assert_pair_distance_arrays_equal(got: &PairDistanceArray, want: &PairDis
             p.normal = Vector3::default();
             p.approximation_error = 0.0;
             p.pose_age = 0.0;
+            p.distance_lower_bound = 0.0;
         }
         assert_eq!(g2, w2, "pair {i}: non-float fields");
     }
