@@ -187,16 +187,15 @@ pub struct Snapshot {
     /// Frame of every point and normal.
     pub frame_id: String,
     pub pairs: Vec<PairReport>,
-    /// Index in `pairs` of the smallest computed signed distance (FAR pairs are not computed, so
-    /// never closest; the deepest overlap when hulls
-    /// overlap; otherwise the smallest distance).
+    /// Index in `pairs` of the smallest computed signed distance (the deepest overlap when hulls
+    /// overlap; otherwise the smallest distance). FAR pairs are not computed: never the closest.
     pub closest: Option<usize>,
     pub compute_time: Duration,
 }
 
 impl Snapshot {
     /// Whether this snapshot is output (published, written to a bag) when it follows a pose
-    /// update: when one pair has a distance, or says its pose was superseded. The other pairs
+    /// update: when one pair has a distance, is FAR, or says its pose was superseded. The other pairs
     /// carry their status, so a frame that never appears costs its own pairs only; a snapshot
     /// with neither would say nothing a consumer can act on. (The node's watchdog and its
     /// fixed-rate publishing output every snapshot they make: silence is what they replace.)
