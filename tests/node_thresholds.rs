@@ -71,6 +71,10 @@ fn node_leaves_far_and_distant_pairs_out() {
         &threshold_param,
     ]);
     node.wait_ready(Duration::from_secs(30));
+    // MAX_DISTANCE is below PUBLISH_THRESHOLD: the node says what absence then means.
+    dds_support::wait_for(Duration::from_secs(10), "the publish_threshold caveat", || {
+        node.stderr().contains("publish_threshold 0.2 m is above the max_distance of").then_some(())
+    });
     wait_subscribers(&peer, &js_pub, 1, Duration::from_secs(20), "/joint_states");
     wait_publishers(&peer, &d_sub, 1, Duration::from_secs(20), "/link_distance_monitor/distances");
 

@@ -10,6 +10,7 @@ use link_distance_monitor::geometry::{convex_hull, exhaustive_distance, Bounding
 use link_distance_monitor::msgs::TFMessage;
 use link_distance_monitor::msgs::{DiagnosticStatus, PairDistance};
 use link_distance_monitor::pipeline::diagnostics::{diagnostics_with_limits, pair_limits, NodeFigures, PairLimits};
+use link_distance_monitor::pipeline::output::publish_threshold_caveat;
 use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform;
 use link_distance_monitor::pipeline::{Monitor, MonitorSettings, PairOutcome, Snapshot};
 use link_distance_monitor::ros::params::{NodeParams, ParamValue};
@@ -504,6 +505,20 @@ fn publish_threshold_filters_pairs() {
     // At exactly a pair's signed distance the pair is left out (at or above: not published).
     let at = s.to_msg_below(signed[0]);
     assert!(at.pairs.iter().all(|p| p.signed_distance != signed[0]));
+}
+
+/// The node warns when publish_threshold is above a pair's max_distance (a FAR pair left out
+/// may then be closer than the threshold), and only then.
+#[test]
+fn publish_threshold_caveat_names_the_pairs_cut_below_it() {
+    let (scene, _) = mixed_snapshot();
+    let cut = scene.pairs().iter().filter(|p| p.thresholds.max_distance == Some(0.1)).count();
+    assert!(cut > 0);
+    assert_eq!(publish_threshold_caveat(&scene, f64::INFINITY), None);
+    assert_eq!(publish_threshold_caveat(&scene, 0.1), None, "max_distance 0.1 is not below 0.1");
+    assert_eq!(publish_threshold_caveat(&scene, 0.05), None);
+    let w = publish_threshold_caveat(&scene, 0.3).expect("a caveat");
+    assert!(w.contains(&format!("max_distance of {cut} pairs (lowest 0.1 m)")), "{w}");
 }
 
 #[test]

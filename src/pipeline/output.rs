@@ -124,6 +124,24 @@ impl Snapshot {
     }
 }
 
+/// Why an absent pair under `publish_threshold` may still be closer than it: the pairs whose
+/// `max_distance` is below it (a FAR pair is left out with a bound that may be below the
+/// threshold). `None` when every absent pair is at least `publish_threshold` away.
+pub fn publish_threshold_caveat(scene: &crate::scene::Scene, publish_threshold: f64) -> Option<String> {
+    if publish_threshold == f64::INFINITY {
+        return None;
+    }
+    let below: Vec<f64> =
+        scene.pairs().iter().filter_map(|p| p.thresholds.max_distance).filter(|&m| m < publish_threshold).collect();
+    let lowest = below.iter().copied().reduce(f64::min)?;
+    Some(format!(
+        "publish_threshold {publish_threshold} m is above the max_distance of {} pairs (lowest {lowest} m): such a pair \
+         FAR is left out of the distances topic although it may be closer than {publish_threshold} m; set max_distance \
+         at or above publish_threshold where absence must mean \"at least publish_threshold\" (docs/thresholds.md)",
+        below.len()
+    ))
+}
+
 /// Whether a pair is published under `publish_threshold` (see [`Snapshot::to_msg_below`]).
 pub fn is_published(r: &PairReport, publish_threshold: f64) -> bool {
     match &r.outcome {

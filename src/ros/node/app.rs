@@ -14,6 +14,7 @@ use super::{NodeConfig, NodeSummary};
 use crate::msgs::{Clock, JointState, QueryDistancesRequest, TFMessage};
 use crate::pipeline::diagnostics::{diagnostics_with_limits, pair_limits, NodeFigures};
 use crate::pipeline::markers::{hull_markers, witness_markers};
+use crate::pipeline::output::publish_threshold_caveat;
 use crate::pipeline::{query, EvalTime, Monitor, MonitorSettings, PairOutcome, PoseInput, Snapshot, TfUpdate};
 use crate::ros::log::Logger;
 use crate::ros::params::ParamValue;
@@ -89,6 +90,9 @@ impl<'a> NodeApp<'a> {
             LogLevel::Info,
             &format!("monitoring {pairs} pairs of robot {:?} in frame {:?}", scene.robot_name(), monitor.fixed_frame()),
         );
+        if let Some(caveat) = publish_threshold_caveat(&scene, p.publish_threshold) {
+            log.log(Some(node), LogLevel::Warn, &caveat);
+        }
         let path_mtu = crate::ros::dds::smallest_path_mtu(cfg.discovery);
         let reply_limit = query::reply_limit_for_mtu(path_mtu);
         log.log(
@@ -143,6 +147,11 @@ impl<'a> NodeApp<'a> {
             self.hulls_sent = false;
         }
         self.log.log(Some(self.node), LogLevel::Info, &format!("parameter {name} set to {v:?}"));
+        if name == "publish_threshold" {
+            if let Some(caveat) = publish_threshold_caveat(&self.scene, self.live.params.publish_threshold) {
+                self.log.log(Some(self.node), LogLevel::Warn, &caveat);
+            }
+        }
         retime
     }
 
