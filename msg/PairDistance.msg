@@ -20,6 +20,8 @@ uint8 STATUS_POSE_MISSING=4   # a body's frame has no pose (yet) in the TF buffe
 uint8 STATUS_POSE_STALE=5     # a body's pose is older than max_pose_age, or stamped max_future_stamp ahead of the clock,
                               # or superseded: a newer transform of its chain was refused (exit pose_superseded)
 uint8 STATUS_NOT_COMPUTED=6   # not computed (see exit for why)
+uint8 STATUS_FAR=7            # not computed exactly: a proven lower bound on the hull distance exceeds the pair's
+                              # max_distance (distance_lower_bound holds it; docs/thresholds.md)
 
 string body_a                 # link name, or obstacle name when body_a_is_obstacle
 string body_b
@@ -45,6 +47,8 @@ uint32 projections            # point-to-polyhedron projections
 uint32 swap_iterations
 uint32 descent_steps
 bool warm_started             # started from the previous update's face pair
+float64 distance_lower_bound  # metres, proven: distance >= it. FAR: the bounding-sphere bound; computed statuses:
+                              # equal to distance; NaN otherwise
 
 # Gradient row (node parameter publish_jacobians, or a query's with_jacobians; otherwise
 # JACOBIAN_NONE with an empty row). Over the enclosing array's joint_names: the robot's
@@ -55,9 +59,9 @@ bool warm_started             # started from the previous update's face pair
 # with it). The robot's root is taken as fixed: a moving base is not a column.
 uint8 JACOBIAN_NONE=0           # no row: not asked for, or no signed distance (status not SEPARATED .. CONTAINED)
 uint8 JACOBIAN_SMOOTH=1         # signed_distance is differentiable here: the row is its gradient
-uint8 JACOBIAN_FEATURE_SWITCH=2 # the witness points are not unique (parallel faces or edges): signed_distance is
-                                # not differentiable here; the row is the derivative for the reported points, one of
-                                # its one-sided derivatives
+uint8 JACOBIAN_FEATURE_SWITCH=2 # the witness points are not unique (parallel faces or edges) and the row differs
+                                # between them: signed_distance is not differentiable in the joints here; the row is
+                                # the derivative for the reported points, one of its one-sided derivatives
 uint8 JACOBIAN_INEXACT=3        # the distance is not exact (exact false): the row is of the reported points
 uint8 JACOBIAN_UNAVAILABLE=4    # a link frame on a body's kinematic chain has no pose; the row is empty
 uint8 jacobian_status

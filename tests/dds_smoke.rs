@@ -143,6 +143,11 @@ fn tricky_distances() -> PairDistanceArray {
             swap_iterations: 7,
             descent_steps: 0,
             warm_started: i % 3 == 0,
+            distance_lower_bound: nan_or(0.5 * f),
+            jacobian_status: if computed { PairDistance::JACOBIAN_SMOOTH } else { PairDistance::JACOBIAN_NONE },
+            // Empty, one entry, and rows with NaN, subnormal and huge entries.
+            jacobian: if computed { vec![0.25 * f, -1e-310, f64::NAN, 1e300][..i.min(4)].to_vec() } else { vec![] },
+            distance_rate: nan_or(-0.125 * f),
         });
     }
     PairDistanceArray {
@@ -150,6 +155,9 @@ fn tricky_distances() -> PairDistanceArray {
         pairs,
         closest_index: 2,
         compute_time: 1.5e-5,
+        joint_names: vec!["j1".into(), "ğripper_jöint".into(), String::new()],
+        joint_positions: vec![0.5, f64::NAN, -3.0e-9],
+        joint_velocities: vec![],
     }
 }
 

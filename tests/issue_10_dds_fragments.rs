@@ -74,6 +74,10 @@ fn big_array(n: usize, tag: &str) -> PairDistanceArray {
                 swap_iterations: (i % 5) as u32,
                 descent_steps: (i % 7) as u32,
                 warm_started: i % 2 == 1,
+                distance_lower_bound: 1e-3 * f,
+                jacobian_status: PairDistance::JACOBIAN_SMOOTH,
+                jacobian: vec![0.1 * f, -f / 3.0, 1e-3 * f],
+                distance_rate: -1e-4 * f,
             }
         })
         .collect();
@@ -85,6 +89,9 @@ fn big_array(n: usize, tag: &str) -> PairDistanceArray {
         pairs,
         closest_index: 0,
         compute_time: 1e-5 * n as f64,
+        joint_names: vec!["j1".into(), "j2".into(), "j3".into()],
+        joint_positions: vec![0.1, -0.2, n as f64],
+        joint_velocities: vec![],
     }
 }
 

@@ -522,7 +522,7 @@ fn msg_json(m: &PairDistanceArray) -> Value {
             "approximation_error": fj(p.approximation_error), "pose_age": fj(p.pose_age),
             "polygon_distances": p.polygon_distances, "projections": p.projections,
             "swap_iterations": p.swap_iterations, "descent_steps": p.descent_steps,
-            "warm_started": p.warm_started,
+            "warm_started": p.warm_started, "distance_lower_bound": fj(p.distance_lower_bound),
         })).collect::<Vec<_>>(),
         "closest_index": m.closest_index,
         "compute_time": fj(m.compute_time),
@@ -729,7 +729,7 @@ fn check_output_bag(name: &str, robot: Robot, joint_states: bool, markers: bool)
             "STATUS_SEPARATED": PairDistance::STATUS_SEPARATED, "STATUS_TOUCHING": PairDistance::STATUS_TOUCHING,
             "STATUS_OVERLAPPING": PairDistance::STATUS_OVERLAPPING, "STATUS_CONTAINED": PairDistance::STATUS_CONTAINED,
             "STATUS_POSE_MISSING": PairDistance::STATUS_POSE_MISSING, "STATUS_POSE_STALE": PairDistance::STATUS_POSE_STALE,
-            "STATUS_NOT_COMPUTED": PairDistance::STATUS_NOT_COMPUTED,
+            "STATUS_NOT_COMPUTED": PairDistance::STATUS_NOT_COMPUTED, "STATUS_FAR": PairDistance::STATUS_FAR,
         }),
         "{ctx}: PairDistance constants in the schema"
     );

@@ -32,6 +32,9 @@ pub struct PairDistance {
     pub swap_iterations: u32,
     pub descent_steps: u32,
     pub warm_started: bool,
+    /// Proven lower bound on `distance`: the bounding-sphere bound of a FAR pair, `distance`
+    /// itself for the computed statuses, NaN otherwise.
+    pub distance_lower_bound: f64,
     pub jacobian_status: u8,
     pub jacobian: Vec<f64>,
     pub distance_rate: f64,
@@ -45,6 +48,7 @@ impl PairDistance {
     pub const STATUS_POSE_MISSING: u8 = 4;
     pub const STATUS_POSE_STALE: u8 = 5;
     pub const STATUS_NOT_COMPUTED: u8 = 6;
+    pub const STATUS_FAR: u8 = 7;
     pub const JACOBIAN_NONE: u8 = 0;
     pub const JACOBIAN_SMOOTH: u8 = 1;
     pub const JACOBIAN_FEATURE_SWITCH: u8 = 2;
@@ -66,6 +70,7 @@ impl PairDistance {
             Self::STATUS_POSE_MISSING => "pose_missing",
             Self::STATUS_POSE_STALE => "pose_stale",
             Self::STATUS_NOT_COMPUTED => "not_computed",
+            Self::STATUS_FAR => "far",
             _ => "unknown",
         }
     }

@@ -59,7 +59,9 @@ pub fn pair_to_msg(r: &PairReport) -> PairDistance {
             m.status = PairDistance::STATUS_POSE_STALE
         }
         PairOutcome::NotComputed { .. } => m.status = PairDistance::STATUS_NOT_COMPUTED,
+        PairOutcome::Far { .. } => m.status = PairDistance::STATUS_FAR,
     }
+    m.distance_lower_bound = r.distance_lower_bound().unwrap_or(f64::NAN);
     m.exit = r.outcome.exit_name().to_string();
     m
 }
@@ -111,15 +113,63 @@ pub fn status_code(s: ContactStatus) -> u8 {
 impl Snapshot {
     /// The `PairDistanceArray` message of this snapshot.
     pub fn to_msg(&self) -> PairDistanceArray {
+        self.array(self.pairs.iter().map(pair_to_msg).collect(), self.closest)
+    }
+
+    /// The array of `pairs` (this snapshot's, all or some) with `closest` indexing them.
+    fn array(&self, pairs: Vec<PairDistance>, closest: Option<usize>) -> PairDistanceArray {
         PairDistanceArray {
             header: Header { stamp: Time::from_nanos(self.stamp_ns), frame_id: self.frame_id.clone() },
-            pairs: self.pairs.iter().map(pair_to_msg).collect(),
-            closest_index: self.closest.map_or(-1, |i| i as i32),
+            pairs,
+            closest_index: closest.map_or(-1, |i| i as i32),
             compute_time: self.compute_time.as_secs_f64(),
             joint_names: self.joints.as_ref().map(|j| j.names.clone()).unwrap_or_default(),
             joint_positions: self.joints.as_ref().map(|j| j.positions.clone()).unwrap_or_default(),
             joint_velocities: self.joints.as_ref().map(|j| j.velocities.clone()).unwrap_or_default(),
         }
+    }
+
+    /// The message of this snapshot with the node's `publish_threshold` applied: `+inf`
+    /// publishes every pair; any other value leaves out the computed pairs whose signed
+    /// distance is at or above it, and the FAR pairs. Pairs without a distance for another
+    /// reason (pose missing, stale, not computed) are always kept: their status is news.
+    /// `closest_index` indexes the pairs published.
+    pub fn to_msg_below(&self, publish_threshold: f64) -> PairDistanceArray {
+        if publish_threshold == f64::INFINITY {
+            return self.to_msg();
+        }
+        let kept: Vec<usize> =
+            (0..self.pairs.len()).filter(|&k| is_published(&self.pairs[k], publish_threshold)).collect();
+        let closest = self.closest.and_then(|c| kept.iter().position(|&k| k == c));
+        self.array(kept.iter().map(|&k| pair_to_msg(&self.pairs[k])).collect(), closest)
+    }
+}
+
+/// Why an absent pair under `publish_threshold` may still be closer than it: the pairs whose
+/// `max_distance` is below it (a FAR pair is left out with a bound that may be below the
+/// threshold). `None` when every absent pair is at least `publish_threshold` away.
+pub fn publish_threshold_caveat(scene: &crate::scene::Scene, publish_threshold: f64) -> Option<String> {
+    if publish_threshold == f64::INFINITY {
+        return None;
+    }
+    let below: Vec<f64> =
+        scene.pairs().iter().filter_map(|p| p.thresholds.max_distance).filter(|&m| m < publish_threshold).collect();
+    let lowest = below.iter().copied().reduce(f64::min)?;
+    Some(format!(
+        "publish_threshold {publish_threshold} m is above the max_distance of {} pairs (lowest {lowest} m): such a pair \
+         FAR is left out of the distances topic although it may be closer than {publish_threshold} m; set max_distance \
+         at or above publish_threshold where absence must mean \"at least publish_threshold\" (docs/thresholds.md)",
+        below.len()
+    ))
+}
+
+/// Whether a pair is published under `publish_threshold` (see [`Snapshot::to_msg_below`]).
+pub fn is_published(r: &PairReport, publish_threshold: f64) -> bool {
+    match &r.outcome {
+        _ if publish_threshold == f64::INFINITY => true,
+        PairOutcome::Computed { result, .. } => result.signed_distance < publish_threshold,
+        PairOutcome::Far { .. } => false,
+        _ => true,
     }
 }
 
@@ -133,6 +183,7 @@ impl PairOutcome {
             PairOutcome::PoseStale { .. } => "pose_stale",
             PairOutcome::NotComputed { .. } => "not_computed",
             PairOutcome::PoseSuperseded { .. } => "pose_superseded",
+            PairOutcome::Far { .. } => "far",
         }
     }
 
@@ -150,6 +201,9 @@ impl PairOutcome {
             PairOutcome::PoseSuperseded { frame, reason } => Some(format!(
                 "pose of frame {frame:?} is superseded: its newest transform was refused ({reason}), so the pose held is not where it is"
             )),
+            PairOutcome::Far { lower_bound } => {
+                Some(format!("beyond max_distance: the hulls are at least {lower_bound:.4} m apart (not computed exactly)"))
+            }
         }
     }
 }

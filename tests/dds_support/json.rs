@@ -135,6 +135,7 @@ pub fn pair_distance_from_json(v: &Value) -> PairDistance {
         swap_iterations: json_u64(v, "swap_iterations") as u32,
         descent_steps: json_u64(v, "descent_steps") as u32,
         warm_started: json_bool(v, "warm_started"),
+        distance_lower_bound: json_f64(v, "distance_lower_bound"),
         jacobian_status: json_u64(v, "jacobian_status") as u8,
         jacobian: json_f64_list(v, "jacobian"),
         distance_rate: json_f64(v, "distance_rate"),
@@ -176,6 +177,7 @@ pub fn pair_distance_array_to_json(m: &PairDistanceArray) -> Value {
             "polygon_distances": p.polygon_distances, "projections": p.projections,
             "swap_iterations": p.swap_iterations, "descent_steps": p.descent_steps,
             "warm_started": p.warm_started,
+            "distance_lower_bound": f64_to_json(p.distance_lower_bound),
         })).collect::<Vec<_>>(),
         "closest_index": m.closest_index,
         "compute_time": f64_to_json(m.compute_time),
@@ -214,6 +216,7 @@ pub fn assert_pair_distance_arrays_equal(got: &PairDistanceArray, want: &PairDis
                 p.normal.z,
                 p.approximation_error,
                 p.pose_age,
+                p.distance_lower_bound,
             ]
         };
         for (k, (x, y)) in floats(g).iter().zip(floats(w)).enumerate() {
@@ -229,6 +232,7 @@ pub fn assert_pair_distance_arrays_equal(got: &PairDistanceArray, want: &PairDis
             p.normal = Vector3::default();
             p.approximation_error = 0.0;
             p.pose_age = 0.0;
+            p.distance_lower_bound = 0.0;
         }
         assert_eq!(g2, w2, "pair {i}: non-float fields");
     }

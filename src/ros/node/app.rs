@@ -12,8 +12,9 @@ use super::endpoints::Endpoints;
 use super::live::{Live, Retime};
 use super::{NodeConfig, NodeSummary};
 use crate::msgs::{Clock, JointState, QueryDistancesRequest, TFMessage};
-use crate::pipeline::diagnostics::{diagnostics, NodeFigures};
+use crate::pipeline::diagnostics::{diagnostics_with_limits, pair_limits, NodeFigures};
 use crate::pipeline::markers::{hull_markers, witness_markers};
+use crate::pipeline::output::publish_threshold_caveat;
 use crate::pipeline::{query, EvalTime, Monitor, MonitorSettings, PairOutcome, PoseInput, Snapshot, TfUpdate};
 use crate::ros::log::Logger;
 use crate::ros::params::ParamValue;
@@ -90,6 +91,9 @@ impl<'a> NodeApp<'a> {
             LogLevel::Info,
             &format!("monitoring {pairs} pairs of robot {:?} in frame {:?}", scene.robot_name(), monitor.fixed_frame()),
         );
+        if let Some(caveat) = publish_threshold_caveat(&scene, p.publish_threshold) {
+            log.log(Some(node), LogLevel::Warn, &caveat);
+        }
         let path_mtu = crate::ros::dds::smallest_path_mtu(cfg.discovery);
         let reply_limit = query::reply_limit_for_mtu(path_mtu);
         log.log(
@@ -144,6 +148,11 @@ impl<'a> NodeApp<'a> {
             self.hulls_sent = false;
         }
         self.log.log(Some(self.node), LogLevel::Info, &format!("parameter {name} set to {v:?}"));
+        if name == "publish_threshold" {
+            if let Some(caveat) = publish_threshold_caveat(&self.scene, self.live.params.publish_threshold) {
+                self.log.log(Some(self.node), LogLevel::Warn, &caveat);
+            }
+        }
         retime
     }
 
@@ -362,8 +371,9 @@ impl<'a> NodeApp<'a> {
                 ignored_joint_names: self.summary.ignored_joint_names,
                 undecodable_messages: self.summary.undecodable_messages,
             };
-            let msg =
-                diagnostics(snap, &self.cfg.node_name, self.live.params.warn_distance, &figures, self.now().stamp_ns());
+            let limits = pair_limits(&self.scene, self.live.params.warn_distance);
+            let limit = |i: usize| limits.get(i).copied().unwrap_or_default();
+            let msg = diagnostics_with_limits(snap, &self.cfg.node_name, &limit, &figures, self.now().stamp_ns());
             let _ = self.ep.diagnostics.publish(msg);
         }
         if self.live.params.publish_markers && self.live.params.marker_hulls && !self.hulls_sent {
@@ -428,7 +438,10 @@ impl<'a> NodeApp<'a> {
     }
 
     fn send(&mut self, snap: &Snapshot, received: Option<Instant>) -> Result<(), String> {
-        self.ep.distances.publish(snap.to_msg()).map_err(|e| format!("{e:?}"))?;
+        self.ep
+            .distances
+            .publish(snap.to_msg_below(self.live.params.publish_threshold))
+            .map_err(|e| format!("{e:?}"))?;
         if let Some(r) = received {
             self.summary.latency.record(r.elapsed());
         }
