@@ -178,9 +178,15 @@ pub fn pair_distance_array_to_json(m: &PairDistanceArray) -> Value {
             "swap_iterations": p.swap_iterations, "descent_steps": p.descent_steps,
             "warm_started": p.warm_started,
             "distance_lower_bound": f64_to_json(p.distance_lower_bound),
+            "jacobian_status": p.jacobian_status,
+            "jacobian": p.jacobian.iter().map(|x| f64_to_json(*x)).collect::<Vec<_>>(),
+            "distance_rate": f64_to_json(p.distance_rate),
         })).collect::<Vec<_>>(),
         "closest_index": m.closest_index,
         "compute_time": f64_to_json(m.compute_time),
+        "joint_names": m.joint_names,
+        "joint_positions": m.joint_positions.iter().map(|x| f64_to_json(*x)).collect::<Vec<_>>(),
+        "joint_velocities": m.joint_velocities.iter().map(|x| f64_to_json(*x)).collect::<Vec<_>>(),
     })
 }
 
@@ -199,6 +205,13 @@ pub fn assert_pair_distance_arrays_equal(got: &PairDistanceArray, want: &PairDis
         got.compute_time,
         want.compute_time
     );
+    assert_eq!(got.joint_names, want.joint_names, "joint_names");
+    for (what, g, w) in [
+        ("joint_positions", &got.joint_positions, &want.joint_positions),
+        ("joint_velocities", &got.joint_velocities, &want.joint_velocities),
+    ] {
+        assert!(g.len() == w.len() && g.iter().zip(w).all(|(x, y)| same_f64(*x, *y)), "{what}: {g:?} vs {w:?}");
+    }
     assert_eq!(got.pairs.len(), want.pairs.len(), "number of pairs");
     for (i, (g, w)) in got.pairs.iter().zip(&want.pairs).enumerate() {
         let floats = |p: &PairDistance| {
@@ -222,6 +235,12 @@ pub fn assert_pair_distance_arrays_equal(got: &PairDistanceArray, want: &PairDis
         for (k, (x, y)) in floats(g).iter().zip(floats(w)).enumerate() {
             assert!(same_f64(*x, y), "pair {i}: float field #{k} {x:e} vs {y:e}\ngot  {g:?}\nwant {w:?}");
         }
+        assert!(
+            same_f64(g.distance_rate, w.distance_rate)
+                && g.jacobian.len() == w.jacobian.len()
+                && g.jacobian.iter().zip(&w.jacobian).all(|(x, y)| same_f64(*x, *y)),
+            "pair {i}: jacobian / distance_rate\ngot  {g:?}\nwant {w:?}"
+        );
         let mut g2 = g.clone();
         let mut w2 = w.clone();
         for p in [&mut g2, &mut w2] {
@@ -233,6 +252,8 @@ pub fn assert_pair_distance_arrays_equal(got: &PairDistanceArray, want: &PairDis
             p.approximation_error = 0.0;
             p.pose_age = 0.0;
             p.distance_lower_bound = 0.0;
+            p.distance_rate = 0.0;
+            p.jacobian.clear();
         }
         assert_eq!(g2, w2, "pair {i}: non-float fields");
     }

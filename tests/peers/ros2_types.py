@@ -210,6 +210,9 @@ def pair_distance_from_json(d):
         descent_steps=int(d["descent_steps"]),
         warm_started=bool(d["warm_started"]),
         distance_lower_bound=float_from_json(d["distance_lower_bound"]),
+        jacobian_status=int(d["jacobian_status"]),
+        jacobian=[float_from_json(x) for x in d["jacobian"]],
+        distance_rate=float_from_json(d["distance_rate"]),
     )
 
 
@@ -219,6 +222,9 @@ def pair_distance_array_from_json(d):
         pairs=[pair_distance_from_json(p) for p in d["pairs"]],
         closest_index=int(d["closest_index"]),
         compute_time=float_from_json(d["compute_time"]),
+        joint_names=list(d["joint_names"]),
+        joint_positions=[float_from_json(x) for x in d["joint_positions"]],
+        joint_velocities=[float_from_json(x) for x in d["joint_velocities"]],
     )
 
 
