@@ -252,8 +252,8 @@ fn query_flood_keeps_tf_answered() {
     let c = client(&mut peer, &rt);
     let all = first_call(&rt, &c, Req { source: Req::SOURCE_CURRENT, ..Default::default() });
     let (a, b) = (all.distances.pairs[0].body_a.clone(), all.distances.pairs[0].body_b.clone());
-    // 300 pairs: the largest request whose reply (~53 kB) fits one loopback datagram.
-    let n_pairs: usize = std::env::var("LDM_FLOOD_PAIRS").map_or(300, |v| v.parse().expect("LDM_FLOOD_PAIRS"));
+    // 280 pairs: about the largest request whose reply (~58 kB) fits one loopback datagram.
+    let n_pairs: usize = std::env::var("LDM_FLOOD_PAIRS").map_or(280, |v| v.parse().expect("LDM_FLOOD_PAIRS"));
     let flood_req = Req {
         pairs_a: vec![a; n_pairs],
         pairs_b: vec![b; n_pairs],

@@ -647,7 +647,7 @@ fn the_reply_budget_holds_with_the_signed_distance() {
         .max_by_key(|p| scene.body_name(p.a).plain().len() + scene.body_name(p.b).plain().len())
         .unwrap();
     let (a, b) = (scene.body_name(longest.a).plain().to_string(), scene.body_name(longest.b).plain().to_string());
-    for (n, limit) in [(295, query::MAX_REPLY_BYTES), (4, query::reply_limit_for_mtu(1500))] {
+    for (n, limit) in [(275, query::MAX_REPLY_BYTES), (4, query::reply_limit_for_mtu(1500))] {
         let req = Req {
             pairs_a: vec![a.clone(); n],
             pairs_b: vec![b.clone(); n],

@@ -523,9 +523,15 @@ fn msg_json(m: &PairDistanceArray) -> Value {
             "polygon_distances": p.polygon_distances, "projections": p.projections,
             "swap_iterations": p.swap_iterations, "descent_steps": p.descent_steps,
             "warm_started": p.warm_started, "distance_lower_bound": fj(p.distance_lower_bound),
+            "jacobian_status": p.jacobian_status,
+            "jacobian": p.jacobian.iter().map(|x| fj(*x)).collect::<Vec<_>>(),
+            "distance_rate": fj(p.distance_rate),
         })).collect::<Vec<_>>(),
         "closest_index": m.closest_index,
         "compute_time": fj(m.compute_time),
+        "joint_names": m.joint_names,
+        "joint_positions": m.joint_positions.iter().map(|x| fj(*x)).collect::<Vec<_>>(),
+        "joint_velocities": m.joint_velocities.iter().map(|x| fj(*x)).collect::<Vec<_>>(),
     })
 }
 
@@ -730,6 +736,9 @@ fn check_output_bag(name: &str, robot: Robot, joint_states: bool, markers: bool)
             "STATUS_OVERLAPPING": PairDistance::STATUS_OVERLAPPING, "STATUS_CONTAINED": PairDistance::STATUS_CONTAINED,
             "STATUS_POSE_MISSING": PairDistance::STATUS_POSE_MISSING, "STATUS_POSE_STALE": PairDistance::STATUS_POSE_STALE,
             "STATUS_NOT_COMPUTED": PairDistance::STATUS_NOT_COMPUTED, "STATUS_FAR": PairDistance::STATUS_FAR,
+            "JACOBIAN_NONE": PairDistance::JACOBIAN_NONE, "JACOBIAN_SMOOTH": PairDistance::JACOBIAN_SMOOTH,
+            "JACOBIAN_FEATURE_SWITCH": PairDistance::JACOBIAN_FEATURE_SWITCH,
+            "JACOBIAN_INEXACT": PairDistance::JACOBIAN_INEXACT, "JACOBIAN_UNAVAILABLE": PairDistance::JACOBIAN_UNAVAILABLE,
         }),
         "{ctx}: PairDistance constants in the schema"
     );

@@ -25,7 +25,7 @@ fn descriptors_cover_every_parameter_with_matching_types() {
     let d = NodeParams::descriptors();
     let names: Vec<&str> = d.iter().map(|d| d.name).collect();
     assert_eq!(names, NodeParams::list());
-    assert_eq!(names.len(), 22);
+    assert_eq!(names.len(), 23);
     let defaults = NodeParams::default();
     for desc in &d {
         assert!(!desc.description.is_empty(), "{}", desc.name);
@@ -34,6 +34,8 @@ fn descriptors_cover_every_parameter_with_matching_types() {
     }
     let ro: Vec<&str> = d.iter().filter(|d| d.read_only).map(|d| d.name).collect();
     assert!(ro.contains(&"urdf_file") && ro.contains(&"tf_topic") && !ro.contains(&"publish_rate"), "{ro:?}");
+    // Rows are chosen at start: under /tf input they decide whether /joint_states is read.
+    assert!(ro.contains(&"publish_jacobians") && !defaults.publish_jacobians, "{ro:?}");
     assert_eq!(NodeParams::default().get("nope"), None);
 }
 
