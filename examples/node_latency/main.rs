@@ -73,6 +73,13 @@ struct Args {
     /// Pairs config (default: config/bench_50_pairs.yaml of this crate).
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Run the node with `publish_jacobians` (a gradient row per computed pair).
+    #[arg(long)]
+    publish_jacobians: bool,
+    /// The node's `publish_threshold` (m): pairs at or above it, and FAR pairs, are left out of
+    /// the distances (default: every pair is published).
+    #[arg(long)]
+    publish_threshold: Option<f64>,
     /// Node diagnostics rate (Hz) during the runs (0: none).
     #[arg(long, default_value_t = 1.0)]
     diagnostics_rate: f64,

@@ -168,9 +168,12 @@ pub(crate) fn report(args: &Args, runs: &[RunResult], config: &Path, tick: f64) 
     o +=
         &format!("- Machine: {model}, {cores} cores (shared with other work: see the load averages), Linux {kernel}\n");
     o += &format!(
-        "- Scene: `{}` (demo arm, {} monitored pairs), rustc/profile: release\n",
+        "- Scene: `{}` ({} pairs per published message), rustc/profile: release; node parameters beyond the defaults: \
+         publish_jacobians {}, publish_threshold {}\n",
         config.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),
-        runs.first().map_or(0, |r| r.pairs_per_msg)
+        runs.first().map_or(0, |r| r.pairs_per_msg),
+        args.publish_jacobians,
+        args.publish_threshold.map_or("inf (every pair)".to_string(), |t| format!("{t} m"))
     );
     o += &format!(
         "- Setup: one process, in a private network namespace (only `lo`), loopback-only RustDDS participants (ros2-client 0.12 / RustDDS 0.15): \

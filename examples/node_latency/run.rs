@@ -81,7 +81,7 @@ pub(crate) fn wait_until(timeout: Duration, what: &str, mut f: impl FnMut() -> b
     Ok(())
 }
 
-pub(crate) fn node_config(spec: &RunSpec, urdf: &Path, config: &Path, diagnostics_rate: f64) -> NodeConfig {
+pub(crate) fn node_config(spec: &RunSpec, urdf: &Path, config: &Path, args: &Args) -> NodeConfig {
     NodeConfig {
         node_name: "link_distance_monitor".into(),
         namespace: "/".into(),
@@ -105,7 +105,9 @@ pub(crate) fn node_config(spec: &RunSpec, urdf: &Path, config: &Path, diagnostic
             publish_markers: spec.markers,
             marker_hulls: true,
             warn_distance: 0.05,
-            diagnostics_rate,
+            diagnostics_rate: args.diagnostics_rate,
+            publish_jacobians: args.publish_jacobians,
+            publish_threshold: args.publish_threshold.unwrap_or(f64::INFINITY),
             ..NodeParams::default()
         },
         log_level: LogLevel::Info,
@@ -288,7 +290,7 @@ pub(crate) fn run_one(
     let harness_tids: HashSet<u32> = thread_times().into_keys().collect();
 
     // The node, on its own multi-threaded tokio runtime (its main future on "ldm-node-main").
-    let cfg = node_config(spec, urdf, config, args.diagnostics_rate);
+    let cfg = node_config(spec, urdf, config, args);
     let (shutdown_tx, shutdown_rx) = tokio::sync::oneshot::channel::<()>();
     let (node_done_tx, node_done) = mpsc::channel();
     std::thread::Builder::new()

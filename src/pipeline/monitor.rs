@@ -102,13 +102,13 @@ impl Default for MonitorSettings {
 }
 
 /// Why a pair has no distance.
-// `Computed` holds a `DistanceResult` by value (about 1 KB with its depth seed, see
-// `geometry::DepthSeed`); boxing it would allocate per pair per update to save a copy.
-#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum PairOutcome {
-    /// The distance was computed.
-    Computed { result: DistanceResult, warm_started: bool },
+    /// The distance was computed. The result is boxed: it is about 1 KB with its depth seed
+    /// (`geometry::DepthSeed`), and a report of every pair is moved several times per update;
+    /// in a large scene most pairs are FAR or stale and must not pay that copy (measured on the
+    /// 1000-pair benchmark scene: the copies were a quarter of an update's time).
+    Computed { result: Box<DistanceResult>, warm_started: bool },
     /// A body's frame has no pose.
     PoseMissing { frame: String, reason: PoseMissingReason },
     /// A body's pose is older than `max_pose_age` (`age` > 0), or stamped more than
@@ -265,11 +265,16 @@ pub struct Monitor {
     joint_stamp_ns: Option<i64>,
     warm: Vec<Option<WarmStart>>,
     pair_names: Vec<(String, String)>,
+    /// The two bodies of each pair, named once: a report clones them (shared, no allocation).
+    pair_bodies: Vec<(BodyName, BodyName)>,
 }
 
 /// A frame's pose in the fixed frame, the stamps it was composed from, and the transform on its
 /// chain that was superseded, if any.
 type FramePose = (Isometry3<f64>, Option<StampRange>, Option<Superseded>);
+
+/// Warm starts an evaluation changed: (pair index, new start or none).
+type WarmChanges = Vec<(usize, Option<WarmStart>)>;
 
 /// Poses given in place of the buffer's (frame → pose in the fixed frame, with its stamp).
 type Overrides = HashMap<String, FramePose>;
@@ -286,6 +291,7 @@ impl Monitor {
             .iter()
             .map(|p| (scene.body_name(p.a).plain().to_string(), scene.body_name(p.b).plain().to_string()))
             .collect();
+        let pair_bodies = scene.pairs().iter().map(|p| (scene.body_name(p.a), scene.body_name(p.b))).collect();
         // The frames the scene looks up: link frames, obstacle frames and the root link (placed
         // by TF under joint-state input); the TF buffer keeps these and their ancestors first.
         let scene_frames: Vec<String> = scene
@@ -306,6 +312,7 @@ impl Monitor {
             velocities: HashMap::new(),
             joint_stamp_ns: None,
             pair_names,
+            pair_bodies,
         }
     }
 
@@ -626,21 +633,31 @@ impl Monitor {
 
     /// Evaluates `pairs` and keeps their results as the next warm starts (tracking).
     fn evaluate_with(&mut self, pairs: &[usize], o: &Overrides, at: EvalTime) -> Snapshot {
-        let (snap, new_warm) = self.run(pairs, o, at, self.settings.jacobians);
-        for (k, &i) in pairs.iter().enumerate() {
-            self.warm[i] = new_warm[k];
+        let (snap, changes) = self.run(pairs, o, at, self.settings.jacobians);
+        for (i, w) in changes {
+            self.warm[i] = w;
         }
         snap
     }
 
-    fn run(&self, pairs: &[usize], o: &Overrides, at: EvalTime, jacobians: bool) -> (Snapshot, Vec<Option<WarmStart>>) {
+    /// Evaluates `pairs`; returns the snapshot and the warm starts that change (pair index, the
+    /// new start or none). A FAR pair keeps its start (it was not computed), and is not listed:
+    /// a warm start is about 1 KB with its depth seed, and in a large scene most pairs are FAR.
+    fn run(&self, pairs: &[usize], o: &Overrides, at: EvalTime, jacobians: bool) -> (Snapshot, WarmChanges) {
         let start = Instant::now();
         let mut reports = Vec::with_capacity(pairs.len());
         let mut next_warm = Vec::with_capacity(pairs.len());
         let mut oldest: Option<i64> = None;
         let (max_age, max_ahead) = (self.settings.max_pose_age, self.settings.max_future_stamp);
         // Each body's pose once per evaluation: a link is in many pairs.
-        let mut body_poses: HashMap<BodyId, Result<FramePose, Box<(String, PoseMissingReason)>>> = HashMap::new();
+        // Indexed by body (links, then obstacles): a hash per lookup cost more than the lookup.
+        let links = self.scene.links().len();
+        let slot = |id: BodyId| match id {
+            BodyId::Link(i) => i,
+            BodyId::Obstacle(i) => links + i,
+        };
+        let mut body_poses: Vec<Option<Result<FramePose, Box<(String, PoseMissingReason)>>>> =
+            vec![None; links + self.scene.obstacles().len()];
         // Link frames of the gradient rows' kinematic chains, each looked up once.
         let chain_poses: RefCell<HashMap<String, Option<Isometry3<f64>>>> = RefCell::new(HashMap::new());
         let link_pose = |name: &str| -> Option<Isometry3<f64>> {
@@ -654,17 +671,17 @@ impl Monitor {
         let velocities = if jacobians { self.velocity_vector(at) } else { None };
         for &i in pairs {
             let p = &self.scene.pairs()[i];
-            let (body_a, body_b) = (self.scene.body_name(p.a), self.scene.body_name(p.b));
+            let (body_a, body_b) = self.pair_bodies[i].clone();
             let approximation_error = self.scene.approximation_error(p.a) + self.scene.approximation_error(p.b);
             let mut pose_age = 0.0;
-            let mut pose_of = |id: BodyId| body_poses.entry(id).or_insert_with(|| self.body_pose(id, o)).clone();
+            let mut pose_of = |id: BodyId| body_poses[slot(id)].get_or_insert_with(|| self.body_pose(id, o)).clone();
             let poses = (pose_of(p.a), pose_of(p.b));
             let mut pair_gradient = None;
             let (outcome, warm) = 'pair: {
                 let ((pa, sa, supa), (pb, sb, supb)) = match poses {
                     (Err(missing), _) | (_, Err(missing)) => {
                         let (frame, reason) = *missing;
-                        break 'pair (PairOutcome::PoseMissing { frame, reason }, None);
+                        break 'pair (PairOutcome::PoseMissing { frame, reason }, Some(None));
                     }
                     (Ok(a), Ok(b)) => (a, b),
                 };
@@ -689,7 +706,7 @@ impl Monitor {
                     if let Some((age, body)) = stale {
                         let frame = self.body_frame(body).0;
                         pose_age = age;
-                        break 'pair (PairOutcome::PoseStale { frame, age }, None);
+                        break 'pair (PairOutcome::PoseStale { frame, age }, Some(None));
                     }
                     if supa.is_some() || supb.is_some() {
                         // The true age of what is held, ahead of the clock included.
@@ -699,14 +716,14 @@ impl Monitor {
                 // A pose whose newest transform was refused is not where the body is: no distance
                 // from it, whatever its stamp says (issue 10, item 1).
                 if let Some(Superseded { frame, reason }) = supa.or(supb) {
-                    break 'pair (PairOutcome::PoseSuperseded { frame, reason }, None);
+                    break 'pair (PairOutcome::PoseSuperseded { frame, reason }, Some(None));
                 }
                 // The max_distance cut-off: a proven lower bound beyond it, no exact query; the
                 // warm start stays for when the pair comes back (docs/thresholds.md).
                 if let Some(max) = p.thresholds.max_distance {
                     let lower_bound = self.scene.distance_lower_bound(p.a, &pa, p.b, &pb);
                     if lower_bound > max {
-                        break 'pair (PairOutcome::Far { lower_bound }, self.warm[i]);
+                        break 'pair (PairOutcome::Far { lower_bound }, None);
                     }
                 }
                 let w = if self.settings.warm_start { self.warm[i] } else { None };
@@ -717,7 +734,7 @@ impl Monitor {
                     pair_gradient =
                         Some(self.gradient_of(p.a, &pa, p.b, &pb, &result, &link_pose, velocities.as_deref()));
                 }
-                (PairOutcome::Computed { result, warm_started: w.is_some() }, Some(next))
+                (PairOutcome::Computed { result: Box::new(result), warm_started: w.is_some() }, Some(Some(next)))
             };
             reports.push(PairReport {
                 pair: i,
@@ -728,7 +745,9 @@ impl Monitor {
                 approximation_error,
                 gradient: pair_gradient,
             });
-            next_warm.push(warm);
+            if let Some(w) = warm {
+                next_warm.push((i, w));
+            }
         }
         let closest = reports
             .iter()
@@ -755,8 +774,8 @@ impl Monitor {
                 let p = &self.scene.pairs()[i];
                 PairReport {
                     pair: i,
-                    body_a: self.scene.body_name(p.a),
-                    body_b: self.scene.body_name(p.b),
+                    body_a: self.pair_bodies[i].0.clone(),
+                    body_b: self.pair_bodies[i].1.clone(),
                     outcome: PairOutcome::NotComputed { reason: reason.clone() },
                     pose_age: 0.0,
                     approximation_error: self.scene.approximation_error(p.a) + self.scene.approximation_error(p.b),

@@ -264,7 +264,7 @@ pub fn link_collision_points(
     opts: &BuildOptions,
     cache: &MeshCache,
 ) -> Result<BodyPoints, SceneError> {
-    let body = BodyName::Link(link.to_string());
+    let body = BodyName::Link(link.into());
     let l = model.link(link).ok_or_else(|| {
         SceneError::Config(ConfigError::UnknownLink {
             origin: model.source.to_string(),
@@ -350,7 +350,7 @@ pub fn build_link_body(
     cache: &MeshCache,
 ) -> Result<LinkBody, SceneError> {
     let start = Instant::now();
-    let body = BodyName::Link(link.to_string());
+    let body = BodyName::Link(link.into());
     let pts = link_collision_points(model, link, search, opts, cache)?;
     let (hull, pts, collision_points, hull_input_points, simplification) = hull_of(&body, pts, opts)?;
     let approximation_error = pts.error + simplification.as_ref().map_or(0.0, |s| s.bound);
@@ -386,7 +386,7 @@ pub(super) fn build_obstacle(
     cache: &MeshCache,
 ) -> Result<ObstacleBody, SceneError> {
     let start = Instant::now();
-    let body = BodyName::Obstacle(o.name.clone());
+    let body = BodyName::Obstacle(o.name.as_str().into());
     let origin = check_placement(&body, &o.frame, o.origin.xyz, o.origin.rpy)?;
     // The config is the local user's file: its obstacle meshes may be anywhere `..` leads.
     let ctx = MeshContext { search, base_dir: cfg.base_dir.as_deref(), relative: RelativePaths::MayLeaveBase, cache };

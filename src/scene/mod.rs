@@ -62,11 +62,12 @@ pub use simplify::{SimplifyReport, SimplifyTarget};
 pub use srdf::{DisabledPair, SrdfError};
 pub use urdf::{RobotModel, UrdfError, UrdfSource};
 
-/// A body of the scene, named for messages: `link "x"` or `obstacle "y"`.
+/// A body of the scene, named for messages: `link "x"` or `obstacle "y"`. The name is shared
+/// (`Arc`): every report of every update names its pair's bodies, and a clone must not allocate.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub enum BodyName {
-    Link(String),
-    Obstacle(String),
+    Link(std::sync::Arc<str>),
+    Obstacle(std::sync::Arc<str>),
 }
 
 impl BodyName {
@@ -560,8 +561,8 @@ impl Scene {
     /// Name of a body.
     pub fn body_name(&self, id: BodyId) -> BodyName {
         match id {
-            BodyId::Link(i) => BodyName::Link(self.links[i].name.clone()),
-            BodyId::Obstacle(i) => BodyName::Obstacle(self.obstacles[i].name.clone()),
+            BodyId::Link(i) => BodyName::Link(self.links[i].name.as_str().into()),
+            BodyId::Obstacle(i) => BodyName::Obstacle(self.obstacles[i].name.as_str().into()),
         }
     }
 
