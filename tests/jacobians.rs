@@ -435,7 +435,7 @@ fn positions_from_poses_of_real_robots_and_a_mismatched_transform() {
         let k = Kinematics::new(&model).unwrap();
         for q in configurations(&k, 20, 11) {
             let poses = k.forward(&q).unwrap();
-            let read = k.positions_from_poses(&|n| poses.get(n).copied());
+            let read = k.positions_from_poses(&|_, n| poses.get(n).copied());
             for (j, (r, want)) in read.iter().zip(&q).enumerate() {
                 let got = *r.as_ref().unwrap_or_else(|e| panic!("{rel}: {e}"));
                 // Revolute joints with limits beyond ±π (UR5: ±2π) read modulo 2π.
@@ -449,7 +449,7 @@ fn positions_from_poses_of_real_robots_and_a_mismatched_transform() {
     let model = RobotModel::from_file(sup::demo_urdf()).unwrap();
     let k = Kinematics::new(&model).unwrap();
     let poses = k.forward(&[0.1, 0.2, 0.3, 0.4, 0.01]).unwrap();
-    let moved = |n: &str| {
+    let moved = |_: usize, n: &str| {
         let p = *poses.get(n)?;
         Some(if n == "forearm" { Isometry3::translation(0.0, 0.001, 0.0) * p } else { p })
     };
@@ -458,7 +458,7 @@ fn positions_from_poses_of_real_robots_and_a_mismatched_transform() {
     assert!(matches!(e, RecoveryError::Inconsistent { joint, .. } if joint == "j3"), "{e}");
     assert!(e.to_string().contains("do not come from this URDF"), "{e}");
     assert!(read[0].is_ok() && read[1].is_ok(), "the other joints still read");
-    let missing = k.positions_from_poses(&|n| if n == "wrist" { None } else { poses.get(n).copied() });
+    let missing = k.positions_from_poses(&|_, n| if n == "wrist" { None } else { poses.get(n).copied() });
     assert!(missing.iter().any(|r| matches!(r, Err(RecoveryError::MissingPose { link, .. }) if link == "wrist")));
 }
 

@@ -48,7 +48,11 @@ fn random_q(scene: &Scene, rng: &mut impl Rng) -> Vec<f64> {
     k.joint_limits()
         .iter()
         .map(|&(lo, hi)| {
-            let (lo, hi) = if lo.is_finite() && hi.is_finite() && hi > lo { (lo, hi) } else { (-3.14, 3.14) };
+            let (lo, hi) = if lo.is_finite() && hi.is_finite() && hi > lo {
+                (lo, hi)
+            } else {
+                (-std::f64::consts::PI, std::f64::consts::PI)
+            };
             rng.random_range(lo..=hi)
         })
         .collect()

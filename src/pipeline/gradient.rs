@@ -103,15 +103,28 @@ pub const SUPPORT_TOLERANCE_M: f64 = 1e-9;
 /// The vertices (fixed frame) of `hull` at `pose` whose support along `dir` is within
 /// [`SUPPORT_TOLERANCE_M`] of the maximum; at most 3 are returned (enough to tell a vertex, an
 /// edge and a face apart).
+///
+/// The support vertex is found by hill climbing, and the others by a walk over the edges from
+/// it: the vertices of a convex polytope above any level of a linear function are connected in
+/// its edge graph, so the walk finds them without a scan of every vertex.
 fn supporting_vertices(hull: &ConvexPolyhedron, pose: &Isometry3<f64>, dir: &Vector3<f64>) -> Vec<Vector3<f64>> {
     let local = pose.rotation.inverse() * dir;
-    let max = hull.vertices().iter().map(|v| local.dot(&v.coords)).fold(f64::NEG_INFINITY, f64::max);
-    hull.vertices()
-        .iter()
-        .filter(|v| local.dot(&v.coords) >= max - SUPPORT_TOLERANCE_M)
-        .take(3)
-        .map(|v| pose.rotation * v.coords)
-        .collect()
+    let (top, _) = hull.support_vertex(&local);
+    let max = local.dot(&hull.vertex(top).coords);
+    let mut found = vec![top];
+    let mut stack = vec![top];
+    'walk: while let Some(v) = stack.pop() {
+        for &u in hull.vertex_neighbors(v) {
+            if found.len() == 3 {
+                break 'walk;
+            }
+            if !found.contains(&u) && local.dot(&hull.vertex(u).coords) >= max - SUPPORT_TOLERANCE_M {
+                found.push(u);
+                stack.push(u);
+            }
+        }
+    }
+    found.into_iter().map(|v| pose.rotation * hull.vertex(v).coords).collect()
 }
 
 /// The directions (unit vectors, fixed frame) along which the witness points of `result` can
@@ -199,4 +212,50 @@ pub fn distance_rate(row: &[f64], velocities: &[f64]) -> Option<f64> {
         }
     }
     Some(rate)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::convex_hull;
+    use crate::geometry::shapes::parallelepiped;
+    use nalgebra::{Point3, UnitQuaternion};
+
+    /// The vertices within the tolerance of the maximum, by a scan of all of them.
+    fn by_scan(hull: &ConvexPolyhedron, pose: &Isometry3<f64>, dir: &Vector3<f64>) -> usize {
+        let local = pose.rotation.inverse() * dir;
+        let max = hull.vertices().iter().map(|v| local.dot(&v.coords)).fold(f64::NEG_INFINITY, f64::max);
+        hull.vertices().iter().filter(|v| local.dot(&v.coords) >= max - SUPPORT_TOLERANCE_M).count().min(3)
+    }
+
+    #[test]
+    fn the_walk_finds_the_supporting_vertices_a_scan_finds() {
+        let mut seed = 7u64;
+        let mut rnd = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let cloud: Vec<Point3<f64>> = (0..200).map(|_| Point3::new(rnd(), rnd(), rnd())).collect();
+        let bodies = [parallelepiped(0.3, 0.2, 0.1), convex_hull(&cloud).unwrap()];
+        let mut ties = 0;
+        for body in &bodies {
+            for k in 0..500 {
+                let pose = Isometry3::from_parts(
+                    Default::default(),
+                    UnitQuaternion::from_euler_angles(0.3 * rnd(), 0.3 * rnd(), 0.3 * rnd()),
+                );
+                // Face normals of the box (ties of 4 and 2 vertices) and random directions.
+                let dir = if k % 2 == 0 {
+                    pose.rotation
+                        * [Vector3::x(), Vector3::y(), -Vector3::z(), (Vector3::x() + Vector3::y()).normalize()][k % 4]
+                } else {
+                    Vector3::new(rnd(), rnd(), rnd()).normalize()
+                };
+                let walked = supporting_vertices(body, &pose, &dir).len();
+                assert_eq!(walked, by_scan(body, &pose, &dir), "direction {dir:?}");
+                ties += usize::from(walked > 1);
+            }
+        }
+        assert!(ties > 200, "{ties} directions with a tie");
+    }
 }

@@ -17,7 +17,7 @@ use nalgebra::Isometry3;
 
 use crate::geometry::{qldpa_distance, DistanceResult, QueryParams, WarmStart};
 use crate::msgs::{JointState, TFMessage};
-use crate::scene::kinematics::JointKind;
+use crate::scene::kinematics::{JointKind, LinkPoseOf};
 use crate::scene::{BodyId, BodyName, KinematicsError, Scene};
 
 use crate::limits::{check_coordinate, check_coordinates, shown_name, CoordinateError};
@@ -267,11 +267,17 @@ pub struct Monitor {
     pair_names: Vec<(String, String)>,
     /// The two bodies of each pair, named once: a report clones them (shared, no allocation).
     pair_bodies: Vec<(BodyName, BodyName)>,
+    /// Per body (links, then obstacles): the robot link it moves with, if any (a link itself;
+    /// an obstacle whose frame is a link).
+    moving_links: Vec<Option<String>>,
 }
 
 /// A frame's pose in the fixed frame, the stamps it was composed from, and the transform on its
 /// chain that was superseded, if any.
 type FramePose = (Isometry3<f64>, Option<StampRange>, Option<Superseded>);
+
+/// A body's pose, or the frame that has none and why (boxed: the rare path).
+type BodyPose = Result<FramePose, Box<(String, PoseMissingReason)>>;
 
 /// Warm starts an evaluation changed: (pair index, new start or none).
 type WarmChanges = Vec<(usize, Option<WarmStart>)>;
@@ -292,6 +298,15 @@ impl Monitor {
             .map(|p| (scene.body_name(p.a).plain().to_string(), scene.body_name(p.b).plain().to_string()))
             .collect();
         let pair_bodies = scene.pairs().iter().map(|p| (scene.body_name(p.a), scene.body_name(p.b))).collect();
+        let robot_links: std::collections::HashSet<&str> =
+            scene.kinematics().map(|k| k.link_names().iter().map(String::as_str).collect()).unwrap_or_default();
+        let moving_links = scene
+            .links()
+            .iter()
+            .map(|l| &l.name)
+            .chain(scene.obstacles().iter().map(|o| &o.frame))
+            .map(|f| robot_links.contains(f.as_str()).then(|| f.clone()))
+            .collect();
         // The frames the scene looks up: link frames, obstacle frames and the root link (placed
         // by TF under joint-state input); the TF buffer keeps these and their ancestors first.
         let scene_frames: Vec<String> = scene
@@ -313,6 +328,7 @@ impl Monitor {
             joint_stamp_ns: None,
             pair_names,
             pair_bodies,
+            moving_links,
         }
     }
 
@@ -515,7 +531,7 @@ impl Monitor {
         let (mut snap, _) = self.run(pairs, &o, at, jacobians);
         if let (Some(j), Ok(k)) = (&mut snap.joints, self.scene.kinematics()) {
             // The positions the given poses imply, whatever the input.
-            let pose = |n: &str| self.frame_pose(n, &o).ok().map(|(p, _, _)| p);
+            let pose = |_: usize, n: &str| self.frame_pose(n, &o).ok().map(|(p, _, _)| p);
             j.positions = k.positions_from_poses(&pose).into_iter().map(|r| r.unwrap_or(f64::NAN)).collect();
             j.position_source = JointPositionSource::LinkPoses;
         }
@@ -616,7 +632,7 @@ impl Monitor {
     /// it, and is refused here rather than handed to the geometry, whose rounding would then
     /// exceed the distances it reports. The error (the frame and the reason) is boxed: it is
     /// the rare path, and keeps the cached `Result`s small.
-    fn body_pose(&self, id: BodyId, o: &Overrides) -> Result<FramePose, Box<(String, PoseMissingReason)>> {
+    fn body_pose(&self, id: BodyId, o: &Overrides) -> BodyPose {
         let (frame, origin) = self.body_frame(id);
         let (pose, stamps, superseded) = self.frame_pose(&frame, o).map_err(|e| Box::new((frame.clone(), e.into())))?;
         let pose = pose * origin;
@@ -656,16 +672,18 @@ impl Monitor {
             BodyId::Link(i) => i,
             BodyId::Obstacle(i) => links + i,
         };
-        let mut body_poses: Vec<Option<Result<FramePose, Box<(String, PoseMissingReason)>>>> =
-            vec![None; links + self.scene.obstacles().len()];
+        let mut body_poses: Vec<Option<BodyPose>> = vec![None; links + self.scene.obstacles().len()];
         // Link frames of the gradient rows' kinematic chains, each looked up once.
-        let chain_poses: RefCell<HashMap<String, Option<Isometry3<f64>>>> = RefCell::new(HashMap::new());
-        let link_pose = |name: &str| -> Option<Isometry3<f64>> {
-            if let Some(p) = chain_poses.borrow().get(name) {
-                return *p;
+        let kinematic_links = self.scene.kinematics().map_or(0, |k| k.link_names().len());
+        let chain_poses: RefCell<Vec<Option<Option<Isometry3<f64>>>>> = RefCell::new(vec![None; kinematic_links]);
+        let link_pose = |index: usize, name: &str| -> Option<Isometry3<f64>> {
+            if let Some(p) = chain_poses.borrow().get(index).copied().flatten() {
+                return p;
             }
             let p = self.frame_pose(name, o).ok().map(|(p, _, _)| p);
-            chain_poses.borrow_mut().insert(name.to_string(), p);
+            if let Some(slot) = chain_poses.borrow_mut().get_mut(index) {
+                *slot = Some(p);
+            }
             p
         };
         let velocities = if jacobians { self.velocity_vector(at) } else { None };
@@ -795,10 +813,12 @@ impl Monitor {
 
     /// The link a body moves with: its own for a link, its frame for an obstacle whose frame is
     /// a link of the robot (attached); `None` for an obstacle that does not move with the joints.
-    fn moving_link(&self, id: BodyId) -> Option<String> {
-        let k = self.scene.kinematics().ok()?;
-        let (frame, _) = self.body_frame(id);
-        k.link_names().iter().any(|l| *l == frame).then_some(frame)
+    fn moving_link(&self, id: BodyId) -> Option<&str> {
+        let slot = match id {
+            BodyId::Link(i) => i,
+            BodyId::Obstacle(i) => self.scene.links().len() + i,
+        };
+        self.moving_links[slot].as_deref()
     }
 
     /// The velocity of every independent joint from the newest `/joint_states` (NaN where it gave
@@ -827,7 +847,7 @@ impl Monitor {
         b: BodyId,
         pb: &Isometry3<f64>,
         result: &DistanceResult,
-        link_pose: &dyn Fn(&str) -> Option<Isometry3<f64>>,
+        link_pose: LinkPoseOf<'_>,
         velocities: Option<&[f64]>,
     ) -> PairGradient {
         let k = match self.scene.kinematics() {
@@ -838,14 +858,14 @@ impl Monitor {
             }
         };
         let (la, lb) = (self.moving_link(a), self.moving_link(b));
-        let side_a = la.as_deref().map(|l| (l, &result.point_a));
-        let side_b = lb.as_deref().map(|l| (l, &result.point_b));
+        let side_a = la.map(|l| (l, &result.point_a));
+        let side_b = lb.map(|l| (l, &result.point_b));
         match k.distance_row(side_a, side_b, &result.normal, link_pose) {
             Ok(row) => {
                 let directions = gradient::witness_directions(self.scene.hull(a), pa, self.scene.hull(b), pb, result);
                 let smooth = directions.is_empty() || {
-                    let omega = |l: &Option<String>| l.as_deref().map(|l| k.angular_jacobian(l, link_pose)).transpose();
-                    match (omega(&la), omega(&lb)) {
+                    let omega = |l: Option<&str>| l.map(|l| k.angular_jacobian(l, link_pose)).transpose();
+                    match (omega(la), omega(lb)) {
                         (Ok(wa), Ok(wb)) => gradient::row_is_smooth(
                             &directions,
                             wa.as_deref(),
@@ -871,11 +891,7 @@ impl Monitor {
     /// The joints of the rows and their positions at the poses used: `/joint_states` under
     /// joint-state input, else read off the link poses (so they are the positions the rows were
     /// computed at, whatever a `/joint_states` topic says).
-    fn joint_snapshot(
-        &self,
-        link_pose: &dyn Fn(&str) -> Option<Isometry3<f64>>,
-        velocities: Option<Vec<f64>>,
-    ) -> Option<JointSnapshot> {
+    fn joint_snapshot(&self, link_pose: LinkPoseOf<'_>, velocities: Option<Vec<f64>>) -> Option<JointSnapshot> {
         let k = self.scene.kinematics().ok()?;
         let names = k.joint_names().to_vec();
         let (positions, position_source) = match self.settings.input {

@@ -25,7 +25,7 @@ use super::urdf::RobotModel;
 use crate::limits::{check_coordinate, CoordinateError, MAX_COORDINATE_M};
 
 mod jacobian;
-pub use jacobian::{JacobianError, RecoveryError, RECOVERY_TOLERANCE};
+pub use jacobian::{JacobianError, LinkPoseOf, RecoveryError, RECOVERY_TOLERANCE};
 
 /// The joint types forward kinematics handles.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]

@@ -40,6 +40,10 @@ pub enum RecoveryError {
     Inconsistent { joint: String, parent: String, child: String, translation_m: f64, rotation_rad: f64, tolerance: f64 },
 }
 
+/// A link's pose in the fixed frame, asked for by index (in [`Kinematics::link_names`]) and
+/// name: a caller can cache by index, the other by name.
+pub type LinkPoseOf<'a> = &'a dyn Fn(usize, &str) -> Option<Isometry3<f64>>;
+
 /// Largest mismatch (metres, radians) between the link poses and the joint's motion that still
 /// reads as a position of the joint: rounding of float64 poses composed along a chain is ~1e-15;
 /// poses sent as float32 or through a lossy bridge are still within this.
@@ -62,21 +66,21 @@ impl Kinematics {
 
     /// The translational Jacobian, in the fixed frame of `pose_of`, of the point fixed to `link`
     /// that is at `point` (fixed frame) now: column `v` is `d point / d q_v` for each independent
-    /// joint (mimic joints folded in). `pose_of(name)` gives a link's pose in the fixed frame;
+    /// joint (mimic joints folded in). `pose_of(index, name)` gives a link's pose in the fixed frame;
     /// it is asked for the child link of each moving joint above `link`. The root link's pose
     /// is taken as fixed: a moving base that is not a joint of the URDF is not a column.
     pub fn point_jacobian(
         &self,
         link: &str,
         point: &Point3<f64>,
-        pose_of: &dyn Fn(&str) -> Option<Isometry3<f64>>,
+        pose_of: LinkPoseOf<'_>,
     ) -> Result<Vec<Vector3<f64>>, JacobianError> {
         let &l = self.link_index.get(link).ok_or_else(|| JacobianError::UnknownLink { link: link.to_string() })?;
         let mut columns = vec![Vector3::zeros(); self.variables.len()];
         for ji in self.moving_chain(l) {
             let j = &self.joints[ji];
             let child = &self.links[j.child];
-            let pose = pose_of(child)
+            let pose = pose_of(j.child, child)
                 .ok_or_else(|| JacobianError::MissingPose { link: child.clone(), of: link.to_string() })?;
             let axis = pose.rotation * j.axis.into_inner();
             let (v, multiplier, _) = j.source.expect("the moving chain holds moving joints");
@@ -95,11 +99,7 @@ impl Kinematics {
     /// The angular Jacobian of `link`, in the fixed frame of `pose_of`: column `v` is the
     /// angular velocity of the link per unit velocity of independent joint `v` (the sum of the
     /// revolute and continuous joints' axes above it that `v` drives, times their multipliers).
-    pub fn angular_jacobian(
-        &self,
-        link: &str,
-        pose_of: &dyn Fn(&str) -> Option<Isometry3<f64>>,
-    ) -> Result<Vec<Vector3<f64>>, JacobianError> {
+    pub fn angular_jacobian(&self, link: &str, pose_of: LinkPoseOf<'_>) -> Result<Vec<Vector3<f64>>, JacobianError> {
         let &l = self.link_index.get(link).ok_or_else(|| JacobianError::UnknownLink { link: link.to_string() })?;
         let mut columns = vec![Vector3::zeros(); self.variables.len()];
         for ji in self.moving_chain(l) {
@@ -108,7 +108,7 @@ impl Kinematics {
                 continue;
             }
             let child = &self.links[j.child];
-            let pose = pose_of(child)
+            let pose = pose_of(j.child, child)
                 .ok_or_else(|| JacobianError::MissingPose { link: child.clone(), of: link.to_string() })?;
             let (v, multiplier, _) = j.source.expect("the moving chain holds moving joints");
             columns[v] += multiplier * (pose.rotation * j.axis.into_inner());
@@ -125,7 +125,7 @@ impl Kinematics {
         a: Option<(&str, &Point3<f64>)>,
         b: Option<(&str, &Point3<f64>)>,
         normal: &Vector3<f64>,
-        pose_of: &dyn Fn(&str) -> Option<Isometry3<f64>>,
+        pose_of: LinkPoseOf<'_>,
     ) -> Result<Vec<f64>, JacobianError> {
         let mut row = vec![0.0; self.variables.len()];
         for (side, sign) in [(a, -1.0), (b, 1.0)] {
@@ -144,10 +144,7 @@ impl Kinematics {
     /// in (-π, π] and moved by 2π into the joint's limits when that is the only way to be
     /// within them (the poses cannot tell q from q + 2π). Each entry says why not when it
     /// cannot be read (a pose missing, or poses that no position of the joint explains).
-    pub fn positions_from_poses(
-        &self,
-        pose_of: &dyn Fn(&str) -> Option<Isometry3<f64>>,
-    ) -> Vec<Result<f64, RecoveryError>> {
+    pub fn positions_from_poses(&self, pose_of: LinkPoseOf<'_>) -> Vec<Result<f64, RecoveryError>> {
         self.variables
             .iter()
             .enumerate()
@@ -155,8 +152,8 @@ impl Kinematics {
                 let j = &self.joints[self.joint_by_name[name]];
                 let (parent, child) = (&self.links[j.parent], &self.links[j.child]);
                 let missing = |link: &String| RecoveryError::MissingPose { joint: name.clone(), link: link.clone() };
-                let p = pose_of(parent).ok_or_else(|| missing(parent))?;
-                let c = pose_of(child).ok_or_else(|| missing(child))?;
+                let p = pose_of(j.parent, parent).ok_or_else(|| missing(parent))?;
+                let c = pose_of(j.child, child).ok_or_else(|| missing(child))?;
                 // The joint's motion: origin⁻¹ · parent⁻¹ · child.
                 let motion = j.origin.inverse() * p.inverse() * c;
                 let axis = j.axis.into_inner();
