@@ -3,6 +3,7 @@
 //! witness points (Python, in the suite's venv), the joint positions that produced the `/tf`
 //! transforms, and the finite difference of the distance along a joint-velocity direction.
 
+mod pipeline_support;
 mod scene_support;
 
 use std::collections::HashMap;
@@ -12,7 +13,6 @@ use std::process::{Command, Stdio};
 use std::sync::Arc;
 
 use link_distance_monitor::msgs::{JointState, PairDistance, TFMessage, Time};
-use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform;
 use link_distance_monitor::pipeline::{
     EvalTime, GradientStatus, JointPositionSource, Monitor, MonitorSettings, PairOutcome, PoseInput, Snapshot,
 };
@@ -38,9 +38,7 @@ fn robot_scene(rel: &str) -> Arc<Scene> {
     Arc::new(Scene::build(&model, &cfg, &sup::example_robot_data_search()).unwrap_or_else(|e| panic!("{rel}: {e}")))
 }
 
-fn demo_scene() -> Arc<Scene> {
-    Arc::new(Scene::load(Some(&sup::demo_urdf()), &sup::demo_config()).expect("demo scene"))
-}
+use pipeline_support::demo_scene;
 
 /// Random configurations within the limits (unbounded joints in [-π, π]).
 fn configurations(k: &Kinematics, n: usize, seed: u64) -> Vec<Vec<f64>> {
@@ -374,24 +372,10 @@ fn rows_are_off_unless_asked_for_and_empty_for_pairs_without_a_distance() {
     }
 }
 
-/// `(static, dynamic)` TF messages of configuration `q`, one transform per URDF joint, as
+/// `(static, dynamic)` TF messages of the demo arm at configuration `q`, as
 /// robot_state_publisher sends them.
 fn rsp(scene: &Scene, q: &[f64], ns: i64) -> (TFMessage, TFMessage) {
-    let k = scene.kinematics().unwrap();
-    let poses = k.forward(q).unwrap();
-    let urdf = RobotModel::from_file(sup::demo_urdf()).unwrap();
-    let (mut stat, mut dynamic) = (TFMessage::default(), TFMessage::default());
-    for j in &urdf.robot.joints {
-        let (p, c) = (&j.parent.link, &j.child.link);
-        let rel = poses.get(p).unwrap().inverse() * poses.get(c).unwrap();
-        let t = isometry_to_transform(p, c, &rel, ns);
-        if matches!(j.joint_type, urdf_rs::JointType::Fixed) {
-            stat.transforms.push(t);
-        } else {
-            dynamic.transforms.push(t);
-        }
-    }
-    (stat, dynamic)
+    pipeline_support::rsp_messages(&scene.kinematics().unwrap().forward(q).unwrap(), ns)
 }
 
 #[test]
