@@ -3,25 +3,22 @@
 //! cut-off against the same monitor without it, config validation, publish_threshold filtering,
 //! per-pair diagnostics levels, and FAR on the wire.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use link_distance_monitor::geometry::{convex_hull, exhaustive_distance, BoundingSphere, ConvexPolyhedron};
-use link_distance_monitor::msgs::TFMessage;
 use link_distance_monitor::msgs::{DiagnosticStatus, PairDistance};
 use link_distance_monitor::pipeline::diagnostics::{diagnostics_with_limits, pair_limits, NodeFigures, PairLimits};
 use link_distance_monitor::pipeline::output::publish_threshold_caveat;
-use link_distance_monitor::pipeline::tf_buffer::isometry_to_transform;
 use link_distance_monitor::pipeline::{Monitor, MonitorSettings, PairOutcome, Snapshot};
 use link_distance_monitor::ros::params::{NodeParams, ParamValue};
-use link_distance_monitor::scene::{BodyId, LinkPoses, RobotModel, Scene, SceneConfig};
+use link_distance_monitor::scene::{BodyId, LinkPoses, Scene, SceneConfig};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 
-fn repo(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
-}
+mod pipeline_support;
+use pipeline_support::{demo_scene, repo, rsp_messages};
 
 /// The demo pairs config with `extra` YAML appended and `edit` applied to its text, written to
 /// a fresh file (paths made absolute) and loaded.
@@ -66,24 +63,6 @@ fn random_q(scene: &Scene, rng: &mut impl Rng) -> Vec<f64> {
         .collect()
 }
 
-/// TF messages of the demo arm's link poses, one transform per joint, as robot_state_publisher
-/// sends them.
-fn rsp_messages(poses: &LinkPoses, ns: i64) -> (TFMessage, TFMessage) {
-    let urdf = RobotModel::from_file(repo("robots/demo/demo_arm.urdf")).unwrap();
-    let (mut stat, mut dynamic) = (TFMessage::default(), TFMessage::default());
-    for j in &urdf.robot.joints {
-        let (p, c) = (&j.parent.link, &j.child.link);
-        let rel = poses.get(p).unwrap().inverse() * poses.get(c).unwrap();
-        let t = isometry_to_transform(p, c, &rel, ns);
-        if matches!(j.joint_type, urdf_rs::JointType::Fixed) {
-            stat.transforms.push(t);
-        } else {
-            dynamic.transforms.push(t);
-        }
-    }
-    (stat, dynamic)
-}
-
 fn feed(m: &mut Monitor, scene: &Scene, q: &[f64], ns: i64) -> LinkPoses {
     let poses = scene.kinematics().unwrap().forward(q).unwrap();
     let (stat, dynamic) = rsp_messages(&poses, ns);
@@ -93,7 +72,7 @@ fn feed(m: &mut Monitor, scene: &Scene, q: &[f64], ns: i64) -> LinkPoses {
 }
 
 fn demo_hulls() -> Vec<ConvexPolyhedron> {
-    let scene = Scene::load(None, &repo("config/demo_pairs.yaml")).expect("demo scene");
+    let scene = demo_scene();
     let ids = (0..scene.links().len()).map(BodyId::Link).chain((0..scene.obstacles().len()).map(BodyId::Obstacle));
     ids.map(|id| scene.hull(id).clone()).collect()
 }

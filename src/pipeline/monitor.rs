@@ -667,12 +667,7 @@ impl Monitor {
         let (max_age, max_ahead) = (self.settings.max_pose_age, self.settings.max_future_stamp);
         // Each body's pose once per evaluation: a link is in many pairs.
         // Indexed by body (links, then obstacles): a hash per lookup cost more than the lookup.
-        let links = self.scene.links().len();
-        let slot = |id: BodyId| match id {
-            BodyId::Link(i) => i,
-            BodyId::Obstacle(i) => links + i,
-        };
-        let mut body_poses: Vec<Option<BodyPose>> = vec![None; links + self.scene.obstacles().len()];
+        let mut body_poses: Vec<Option<BodyPose>> = vec![None; self.moving_links.len()];
         // Link frames of the gradient rows' kinematic chains, each looked up once.
         let kinematic_links = self.scene.kinematics().map_or(0, |k| k.link_names().len());
         let chain_poses: RefCell<Vec<Option<Option<Isometry3<f64>>>>> = RefCell::new(vec![None; kinematic_links]);
@@ -692,7 +687,8 @@ impl Monitor {
             let (body_a, body_b) = self.pair_bodies[i].clone();
             let approximation_error = self.scene.approximation_error(p.a) + self.scene.approximation_error(p.b);
             let mut pose_age = 0.0;
-            let mut pose_of = |id: BodyId| body_poses[slot(id)].get_or_insert_with(|| self.body_pose(id, o)).clone();
+            let mut pose_of =
+                |id: BodyId| body_poses[self.body_slot(id)].get_or_insert_with(|| self.body_pose(id, o)).clone();
             let poses = (pose_of(p.a), pose_of(p.b));
             let mut pair_gradient = None;
             let (outcome, warm) = 'pair: {
@@ -814,11 +810,15 @@ impl Monitor {
     /// The link a body moves with: its own for a link, its frame for an obstacle whose frame is
     /// a link of the robot (attached); `None` for an obstacle that does not move with the joints.
     fn moving_link(&self, id: BodyId) -> Option<&str> {
-        let slot = match id {
+        self.moving_links[self.body_slot(id)].as_deref()
+    }
+
+    /// Index of a body in the per-body tables: links, then obstacles.
+    fn body_slot(&self, id: BodyId) -> usize {
+        match id {
             BodyId::Link(i) => i,
             BodyId::Obstacle(i) => self.scene.links().len() + i,
-        };
-        self.moving_links[slot].as_deref()
+        }
     }
 
     /// The velocity of every independent joint from the newest `/joint_states` (NaN where it gave
